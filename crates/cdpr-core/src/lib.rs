@@ -1,0 +1,2 @@
+//! cdpr-core (being written).
+#![cfg_attr(not(feature = "std"), no_std)]

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Runs every test of the project: the Rust workspace, the embedded build of the core, and the Python side.
+# Usage: bash scripts/test.sh        (from anywhere; needs rustup, cargo and python3 >= 3.9)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+
+# A venv of our own keeps the Python tools (Feetech's SDK for the interoperability test, maturin, pytest)
+# away from the system's; it is made once and reused.
+venv="$root/.venv"
+if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+fi
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r scripts/requirements-test.txt
+export CDPR_PYTHON="$venv/bin/python"
+
+echo "== cargo test (workspace)"
+cargo test --workspace --exclude cdpr-py
+
+echo "== embedded build of cdpr-core (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
+RUSTFLAGS="-D warnings" cargo build -p cdpr-core --no-default-features --target thumbv7em-none-eabihf
