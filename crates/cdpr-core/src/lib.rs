@@ -1,2 +1,46 @@
-//! cdpr-core (being written).
+//! cdpr-core: the math of cable-driven parallel robots, from a microcontroller to a notebook.
+//!
+//! An immutable [`Robot`] (geometry, limits, winches) plus plain functions over it:
+//! [`kinematics`] (inverse kinematics and the structure matrix), [`tension`] (tension distribution),
+//! [`workspace`] (wrench closure and wrench feasibility), [`fk`] (forward kinematics),
+//! [`stiffness`] (Cartesian stiffness and compliance) and [`winch`] (cable length to servo steps).
+//!
+//! Units are SI everywhere: m, N, N m, rad, s. Poses are coordinate vectors whose meaning the
+//! [`MotionPattern`] gives; the structure matrix `A = C^T` has one column `[t_i ; (R b_i) x t_i]` per
+//! cable (restricted to the pattern's axes), and the statics read `A f + w = 0`.
+//!
+//! Features: `std` (default) adds robot description files (TOML), the Clarabel QP oracle and
+//! workspace grids. Without it the crate is `no_std` and allocates nothing, for embedded targets.
 #![cfg_attr(not(feature = "std"), no_std)]
+#![warn(missing_docs)]
+
+pub mod error;
+pub mod fk;
+pub mod kinematics;
+mod math;
+pub mod pattern;
+pub mod pulley;
+pub mod robot;
+pub mod seed;
+pub mod stiffness;
+pub mod tension;
+pub mod winch;
+pub mod workspace;
+
+#[cfg(feature = "std")]
+pub mod description;
+
+pub use error::{CoreError, ModelError};
+pub use kinematics::Kinematics;
+pub use pattern::{MotionPattern, PlanarPoint, PlanarPose, SpatialPoint, SpatialPose};
+pub use robot::{Cable, Robot};
+pub use tension::{Limits, TensionResult, TensionStatus};
+pub use winch::Winch;
+
+/// Re-exported so that users name the same matrix types as the core.
+pub use nalgebra;
+
+/// A robot moving in the plane with position and orientation (x, y, phi), as in the seed paper.
+pub type PlanarRobot<const M: usize> = Robot<PlanarPose, 3, M>;
+/// The seed paper's robot type: planar pose, four cables.
+pub type SeedRobot = PlanarRobot<4>;

@@ -1,0 +1,206 @@
+//! Inverse kinematics (seed eq. 2), the structure matrix (eq. 5) and cable speeds.
+//!
+//! `l_i = a_i - p - R b_i`, `L_i = |l_i|`, `t_i = l_i / L_i` (from the platform towards the anchor), and
+//! column i of `A = C^T` is `[t_i ; (R b_i) x t_i]` on the pattern's axes. With a pulley, the exit point C_i
+//! replaces a_i in `t_i` and `L_i = l_free + r * wrap` (cdpr-math.md section 8). Either way
+//! `dL/dt = -A^T T(x) dx/dt`.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use crate::error::CoreError;
+use crate::math::all_finite;
+use crate::pattern::MotionPattern;
+use crate::robot::Robot;
+
+/// Everything inverse kinematics knows about one pose. The tension, wrench and stiffness functions take
+/// this value, so they can never see a structure matrix from another pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics<const N: usize, const M: usize> {
+    /// The pose this was computed for.
+    pub pose: SVector<f64, N>,
+    /// Cable lengths L_i, m (pulley-corrected where pulleys are configured).
+    pub lengths: SVector<f64, M>,
+    /// Unit vectors t_i, world frame, from the attachment towards the exit point.
+    pub units: [Vector3<f64>; M],
+    /// Arms r_i = R b_i, world frame, m.
+    pub arms: [Vector3<f64>; M],
+    /// Exit points (the anchors, or the pulley exit points), world frame, m.
+    pub exits: [Vector3<f64>; M],
+    /// Straight free length from exit point to attachment, m (equals `lengths` without pulleys).
+    pub free_lengths: SVector<f64, M>,
+    /// Structure matrix A = C^T (n x m).
+    pub structure: SMatrix<f64, N, M>,
+}
+
+impl<const N: usize, const M: usize> Kinematics<N, M> {
+    /// Cable speeds dL/dt, m/s, for a pose-coordinate rate `pose_rate` (`-A^T T(x) x'`).
+    pub fn cable_speeds<P: MotionPattern<N>>(&self, pose_rate: &SVector<f64, N>) -> SVector<f64, M> {
+        -(self.structure.transpose() * (P::rate_map(&self.pose) * pose_rate))
+    }
+}
+
+/// Checks that a pose is finite and that its position lies inside the frame (the anchors' bounding box).
+pub fn check_pose<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+) -> Result<(), CoreError> {
+    if !all_finite(pose) {
+        return Err(CoreError::NotFinite { what: "pose" });
+    }
+    let (p, _) = P::placement(pose);
+    let (lo, hi) = (robot.frame_min(), robot.frame_max());
+    // Planar patterns live in z = 0 whatever the anchors' heights; spatial ones are bounded on all axes.
+    let axes = if P::PLANAR { 2 } else { 3 };
+    for axis in 0..axes {
+        // A tolerance of 1 nm keeps poses exactly on the frame's edge valid despite rounding.
+        if p[axis] < lo[axis] - 1e-9 || p[axis] > hi[axis] + 1e-9 {
+            return Err(CoreError::OutsideFrame { axis, value: p[axis], min: lo[axis], max: hi[axis] });
+        }
+    }
+    Ok(())
+}
+
+/// Inverse kinematics and structure matrix of `robot` at `pose`.
+pub fn inverse<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+) -> Result<Kinematics<N, M>, CoreError> {
+    check_pose(robot, pose)?;
+    Ok(inverse_unchecked(robot, pose)?)
+}
+
+/// Inverse kinematics without the frame check (poses are still required to be finite by the caller).
+/// Forward kinematics and the simulator use it on intermediate poses that may stray outside the frame.
+pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+) -> Result<Kinematics<N, M>, CoreError> {
+    let (p, rot) = P::placement(pose);
+    let mut k = Kinematics {
+        pose: *pose,
+        lengths: SVector::zeros(),
+        units: [Vector3::zeros(); M],
+        arms: [Vector3::zeros(); M],
+        exits: [Vector3::zeros(); M],
+        free_lengths: SVector::zeros(),
+        structure: SMatrix::zeros(),
+    };
+    for (i, c) in robot.cables().iter().enumerate() {
+        let r = rot * c.attachment;
+        let b = p + r;
+        let (exit, length) = match &c.pulley {
+            None => (c.anchor, None),
+            Some(pulley) => {
+                let e = pulley.exit(&c.anchor, &b).ok_or(CoreError::InsidePulley { cable: i })?;
+                (e.exit, Some(e.free_length + pulley.radius * e.wrap))
+            }
+        };
+        let l = exit - b;
+        let free = l.norm();
+        // Below 1 um the direction is numerical noise; such a pose is a collision with the anchor.
+        if !(free > 1e-6) {
+            return Err(CoreError::ZeroLength { cable: i });
+        }
+        let t = l / free;
+        k.units[i] = t;
+        k.arms[i] = r;
+        k.exits[i] = exit;
+        k.free_lengths[i] = free;
+        k.lengths[i] = length.unwrap_or(free);
+        k.structure.set_column(i, &P::column(&t, &r));
+    }
+    Ok(k)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pattern::PlanarPose;
+    use crate::pulley::Pulley;
+    use crate::seed;
+
+    fn pose(x: f64, y: f64, phi: f64) -> SVector<f64, 3> {
+        SVector::from([x, y, phi])
+    }
+
+    #[test]
+    fn seed_structure_matrix_at_s0_matches_the_reference() {
+        // cdpr-math.md section 4, s = 0, crossed wiring; the moment row there is in N mm.
+        let k = inverse(&seed::robot(), &pose(0.225, -0.110, 0.0)).unwrap();
+        let expect = [
+            [0.4588, 0.3642, -0.7919, -0.9063],
+            [-0.8885, 0.9313, 0.6107, -0.4227],
+            [-67.3677, 64.7768, -70.1282, 66.4475],
+        ];
+        for r in 0..3 {
+            for c in 0..4 {
+                let scale = if r == 2 { 1e3 } else { 1.0 };
+                // The reference prints 4 decimals.
+                assert!((k.structure[(r, c)] * scale - expect[r][c]).abs() < 6e-5, "A[{r},{c}]");
+            }
+        }
+    }
+
+    #[test]
+    fn cable_speeds_are_the_derivative_of_the_lengths() {
+        let robot = seed::robot();
+        let x = pose(-0.1, 0.05, 0.2);
+        let v = pose(0.3, -0.2, 0.7);
+        let h = 1e-6;
+        let k = inverse(&robot, &x).unwrap();
+        let fd = (inverse(&robot, &(x + v * h)).unwrap().lengths
+            - inverse(&robot, &(x - v * h)).unwrap().lengths)
+            / (2.0 * h);
+        // Central differences: truncation ~h^2 * L''' ~ 1e-12, rounding ~1e-16 / 1e-6 = 1e-10.
+        assert!((k.cable_speeds::<PlanarPose>(&v) - fd).abs().max() < 1e-8);
+    }
+
+    #[test]
+    fn pulley_lengths_have_the_exit_direction_as_gradient() {
+        // With a swivelling pulley, dL/dx = -A^T still holds with t taken from the exit point.
+        let mut cables = *seed::robot().cables();
+        for c in cables.iter_mut() {
+            c.pulley = Pulley::with_axis(0.015, Vector3::new(0.0, 0.0, 1.0));
+            c.anchor.z = -0.015;
+        }
+        let robot = crate::SeedRobot::new(cables).unwrap();
+        let x = pose(0.05, -0.1, 0.1);
+        let k = inverse(&robot, &x).unwrap();
+        let h = 1e-6;
+        for dir in 0..3 {
+            let mut e = pose(0.0, 0.0, 0.0);
+            e[dir] = 1.0;
+            let fd = (inverse(&robot, &(x + e * h)).unwrap().lengths
+                - inverse(&robot, &(x - e * h)).unwrap().lengths)
+                / (2.0 * h);
+            let an = k.cable_speeds::<PlanarPose>(&e);
+            // Same finite-difference budget as above.
+            assert!((an - fd).abs().max() < 1e-8, "direction {dir}: {an} vs {fd}");
+        }
+        // The pulley adds wrap length: at least the free length, at most free + pi r.
+        let plain = inverse(&seed::robot(), &x).unwrap();
+        for i in 0..4 {
+            assert!(k.lengths[i] > k.free_lengths[i]);
+            assert!(k.lengths[i] < k.free_lengths[i] + core::f64::consts::PI * 0.015);
+            // and it is close to the point-anchor length (within a few pulley radii).
+            assert!((k.lengths[i] - plain.lengths[i]).abs() < 0.05);
+        }
+    }
+
+    #[test]
+    fn bad_poses_are_errors_not_panics() {
+        let robot = seed::robot();
+        assert!(matches!(
+            inverse(&robot, &pose(f64::NAN, 0.0, 0.0)),
+            Err(CoreError::NotFinite { .. })
+        ));
+        assert!(matches!(
+            inverse(&robot, &pose(0.0, f64::INFINITY, 0.0)),
+            Err(CoreError::NotFinite { .. })
+        ));
+        assert!(matches!(
+            inverse(&robot, &pose(2.0, 0.0, 0.0)),
+            Err(CoreError::OutsideFrame { axis: 0, .. })
+        ));
+    }
+}

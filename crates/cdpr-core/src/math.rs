@@ -1,0 +1,144 @@
+//! Small numeric helpers shared by the modules: libm wrappers (so `no_std` works) and 3-vector algebra.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+#[inline]
+pub fn sqrt(x: f64) -> f64 {
+    libm::sqrt(x)
+}
+#[inline]
+pub fn sin(x: f64) -> f64 {
+    libm::sin(x)
+}
+#[inline]
+pub fn cos(x: f64) -> f64 {
+    libm::cos(x)
+}
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+#[inline]
+pub fn atan(x: f64) -> f64 {
+    libm::atan(x)
+}
+#[inline]
+pub fn acos(x: f64) -> f64 {
+    libm::acos(x.clamp(-1.0, 1.0))
+}
+
+/// The cross-product matrix: `skew(a) * b == a x b`.
+#[inline]
+pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// True when every entry is finite.
+#[inline]
+pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+    m.iter().all(|v| v.is_finite())
+}
+
+/// Infinity norm of a vector.
+#[inline]
+pub fn norm_inf<const R: usize>(v: &SVector<f64, R>) -> f64 {
+    v.iter().fold(0.0, |acc, x| acc.max(x.abs()))
+}
+
+/// Cholesky factor of a symmetric positive definite matrix, `None` if it is not (numerically) positive
+/// definite. Used for `A A^T`, whose failure means the structure matrix lost rank.
+#[inline]
+pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<nalgebra::Cholesky<f64, nalgebra::Const<N>>> {
+    // A relative pivot floor keeps near-singular matrices from passing as positive definite.
+    let scale = s.diagonal().iter().fold(0.0f64, |a, d| a.max(d.abs()));
+    if !(scale > 0.0) || !scale.is_finite() {
+        return None;
+    }
+    let chol = s.cholesky()?;
+    let l = chol.l_dirty();
+    for i in 0..N {
+        if l[(i, i)] * l[(i, i)] < 1e-12 * scale {
+            return None;
+        }
+    }
+    Some(chol)
+}
+
+/// Solves `S x = b` for symmetric positive definite `S`; `None` if `S` is not positive definite.
+#[inline]
+pub fn spd_solve<const N: usize>(s: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+    Some(spd_factor(s)?.solve(b))
+}
+
+/// Determinant of a small square matrix: closed forms for n <= 3, else LU with partial pivoting.
+/// (nalgebra's own needs trait bounds that generic const sizes cannot state.)
+pub fn det<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
+    match N {
+        0 => 1.0,
+        1 => m[(0, 0)],
+        2 => m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)],
+        3 => {
+            m[(0, 0)] * (m[(1, 1)] * m[(2, 2)] - m[(1, 2)] * m[(2, 1)])
+                - m[(0, 1)] * (m[(1, 0)] * m[(2, 2)] - m[(1, 2)] * m[(2, 0)])
+                + m[(0, 2)] * (m[(1, 0)] * m[(2, 1)] - m[(1, 1)] * m[(2, 0)])
+        }
+        _ => {
+            let mut a = *m;
+            let mut d = 1.0;
+            for c in 0..N {
+                let p = (c..N).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap_or(c);
+                if a[(p, c)] == 0.0 {
+                    return 0.0;
+                }
+                if p != c {
+                    a.swap_rows(p, c);
+                    d = -d;
+                }
+                d *= a[(c, c)];
+                for r in c + 1..N {
+                    let factor = a[(r, c)] / a[(c, c)];
+                    for k in c..N {
+                        a[(r, k)] -= factor * a[(c, k)];
+                    }
+                }
+            }
+            d
+        }
+    }
+}
+
+/// Solves `m x = b` by Gaussian elimination with partial pivoting. `None` when a pivot falls below
+/// `1e-13` times the largest entry of `m`, i.e. the matrix is singular to working precision.
+pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+    let mut a = *m;
+    let mut x = *b;
+    let scale = m.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    if !(scale > 0.0) || !scale.is_finite() || !x.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    for c in 0..N {
+        let p = (c..N).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap_or(c);
+        if !(a[(p, c)].abs() > 1e-13 * scale) {
+            return None;
+        }
+        if p != c {
+            a.swap_rows(p, c);
+            x.swap_rows(p, c);
+        }
+        for r in c + 1..N {
+            let factor = a[(r, c)] / a[(c, c)];
+            for k in c..N {
+                a[(r, k)] -= factor * a[(c, k)];
+            }
+            x[r] -= factor * x[c];
+        }
+    }
+    for c in (0..N).rev() {
+        let mut s = x[c];
+        for k in c + 1..N {
+            s -= a[(c, k)] * x[k];
+        }
+        x[c] = s / a[(c, c)];
+    }
+    Some(x)
+}

@@ -1,0 +1,219 @@
+//! The robot model: frame anchors, platform attachments, cable limits and winches, validated once.
+//!
+//! A [`Robot`] is immutable after [`Robot::new`]; the algorithms take it by reference together with
+//! explicit per-call inputs (the Model/Data split of Pinocchio).
+
+use core::marker::PhantomData;
+
+use nalgebra::{SVector, Vector3};
+
+use crate::error::ModelError;
+use crate::pattern::MotionPattern;
+use crate::pulley::Pulley;
+use crate::tension::Limits;
+use crate::winch::Winch;
+
+/// One cable: where it leaves the frame, where it holds the platform, its limits and its winch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cable {
+    /// Anchor a_i, the exit point on the frame, world frame, m. With a pulley it is the point on the
+    /// swivel axis where the cable meets the pulley.
+    pub anchor: Vector3<f64>,
+    /// Attachment b_i on the platform, platform frame, m.
+    pub attachment: Vector3<f64>,
+    /// Optional swivelling exit pulley.
+    pub pulley: Option<Pulley>,
+    /// Smallest allowed tension, N.
+    pub f_min: f64,
+    /// Largest allowed tension, N.
+    pub f_max: f64,
+    /// Shortest allowed length, m.
+    pub length_min: f64,
+    /// Longest allowed length, m.
+    pub length_max: f64,
+    /// Axial stiffness EA, N (cable stiffness is EA / L).
+    pub ea: f64,
+    /// The winch that winds this cable.
+    pub winch: Winch,
+}
+
+/// A cable robot with motion pattern `P` (`N` degrees of freedom) and `M` cables.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Robot<P: MotionPattern<N>, const N: usize, const M: usize> {
+    cables: [Cable; M],
+    limits: Limits<M>,
+    frame_min: Vector3<f64>,
+    frame_max: Vector3<f64>,
+    characteristic_length: f64,
+    _pattern: PhantomData<P>,
+}
+
+impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
+    /// Validates and builds a robot. Errors name the cable (counted from 1) and the field.
+    pub fn new(cables: [Cable; M]) -> Result<Self, ModelError> {
+        if M < N + 1 {
+            return Err(ModelError::TooFewCables { cables: M, dof: N });
+        }
+        for (i, c) in cables.iter().enumerate() {
+            validate_cable::<P, N>(i, c)?;
+        }
+        if anchors_collinear(&cables) {
+            return Err(ModelError::CollinearAnchors);
+        }
+        let mut frame_min = cables[0].anchor;
+        let mut frame_max = cables[0].anchor;
+        let mut reach = 0.0f64;
+        for c in &cables {
+            frame_min = frame_min.inf(&c.anchor);
+            frame_max = frame_max.sup(&c.anchor);
+            reach = reach.max(c.attachment.norm());
+        }
+        let limits = Limits {
+            f_min: SVector::from_fn(|i, _| cables[i].f_min),
+            f_max: SVector::from_fn(|i, _| cables[i].f_max),
+        };
+        // The characteristic length turns moments into forces where margins mix the two (section 1 of
+        // cdpr-math.md); the platform's reach is the natural one, with a floor for point platforms.
+        let characteristic_length = if reach > 1e-6 { reach } else { 1.0 };
+        Ok(Robot { cables, limits, frame_min, frame_max, characteristic_length, _pattern: PhantomData })
+    }
+
+    /// The cables, in order.
+    pub fn cables(&self) -> &[Cable; M] {
+        &self.cables
+    }
+
+    /// Cable i.
+    pub fn cable(&self, i: usize) -> &Cable {
+        &self.cables[i]
+    }
+
+    /// Tension limits of all cables.
+    pub fn limits(&self) -> &Limits<M> {
+        &self.limits
+    }
+
+    /// Lower corner of the frame (the anchors' bounding box), m.
+    pub fn frame_min(&self) -> Vector3<f64> {
+        self.frame_min
+    }
+
+    /// Upper corner of the frame, m.
+    pub fn frame_max(&self) -> Vector3<f64> {
+        self.frame_max
+    }
+
+    /// Length, m, that converts moments to forces in mixed-unit margins: the platform's reach.
+    pub fn characteristic_length(&self) -> f64 {
+        self.characteristic_length
+    }
+
+    /// Axial stiffness EA of every cable, N.
+    pub fn axial_stiffness(&self) -> SVector<f64, M> {
+        SVector::from_fn(|i, _| self.cables[i].ea)
+    }
+
+    /// The redundancy r = m - n.
+    pub const fn redundancy(&self) -> usize {
+        M - N
+    }
+
+    /// The same robot with cable i's winch replaced (homing sets the zero of each winch).
+    pub fn with_winch(&self, i: usize, winch: Winch) -> Result<Self, ModelError> {
+        let mut cables = self.cables;
+        cables[i].winch = winch;
+        Self::new(cables)
+    }
+
+    /// The anchors' centroid with zero orientation: a cold-start guess for forward kinematics.
+    pub fn centre_pose(&self) -> SVector<f64, N> {
+        let c = (self.frame_min + self.frame_max) * 0.5;
+        SVector::from_fn(|i, _| match P::AXES[i] {
+            a @ 0..=2 => c[a],
+            _ => 0.0,
+        })
+    }
+}
+
+fn validate_cable<P: MotionPattern<N>, const N: usize>(i: usize, c: &Cable) -> Result<(), ModelError> {
+    let cable = Some(i);
+    let vectors = [("anchor", c.anchor), ("attachment", c.attachment)];
+    for (field, v) in vectors {
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(ModelError::NotFinite { cable, field });
+        }
+    }
+    let scalars = [
+        ("f_min", c.f_min),
+        ("f_max", c.f_max),
+        ("length_min", c.length_min),
+        ("length_max", c.length_max),
+        ("ea", c.ea),
+    ];
+    for (field, v) in scalars {
+        if !v.is_finite() {
+            return Err(ModelError::NotFinite { cable, field });
+        }
+    }
+    if c.f_min < 0.0 {
+        return Err(ModelError::NotPositive { cable, field: "f_min", value: c.f_min, unit: "N" });
+    }
+    if !(c.f_min < c.f_max) {
+        return Err(ModelError::BoundsOrder {
+            cable: i,
+            lower: "f_min",
+            lower_value: c.f_min,
+            upper: "f_max",
+            upper_value: c.f_max,
+            unit: "N",
+        });
+    }
+    if !(c.length_min > 0.0) {
+        let value = c.length_min * 1e3;
+        return Err(ModelError::NotPositive { cable, field: "length_min", value, unit: "mm" });
+    }
+    if !(c.length_min < c.length_max) {
+        return Err(ModelError::BoundsOrder {
+            cable: i,
+            lower: "length_min",
+            lower_value: c.length_min * 1e3,
+            upper: "length_max",
+            upper_value: c.length_max * 1e3,
+            unit: "mm",
+        });
+    }
+    if !(c.ea > 0.0) {
+        return Err(ModelError::NotPositive { cable, field: "ea", value: c.ea, unit: "N" });
+    }
+    if let Some(p) = &c.pulley {
+        if !p.radius.is_finite() || !p.frame.iter().all(|x| x.is_finite()) {
+            return Err(ModelError::NotFinite { cable, field: "pulley" });
+        }
+        if !(p.radius > 0.0) {
+            let value = p.radius * 1e3;
+            return Err(ModelError::NotPositive { cable, field: "pulley.radius", value, unit: "mm" });
+        }
+        if !(p.axis().norm() > 0.5) {
+            return Err(ModelError::PulleyAxis { cable: i });
+        }
+    }
+    c.winch.validate(i, c.length_min, c.length_max)
+}
+
+/// True when all anchors lie on one line (within 1 um over the frame's size).
+fn anchors_collinear<const M: usize>(cables: &[Cable; M]) -> bool {
+    let a0 = cables[0].anchor;
+    let Some(far) = cables.iter().map(|c| c.anchor - a0).max_by(|u, v| u.norm().total_cmp(&v.norm()))
+    else {
+        return true;
+    };
+    let size = far.norm();
+    if size < 1e-9 {
+        return true;
+    }
+    let dir = far / size;
+    cables.iter().all(|c| {
+        let d = c.anchor - a0;
+        (d - dir * d.dot(&dir)).norm() < 1e-6 * size.max(1.0)
+    })
+}

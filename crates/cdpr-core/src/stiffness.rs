@@ -1,0 +1,164 @@
+//! Stiffness: cable stiffness EA / L, the Cartesian stiffness with its tension-dependent geometric term,
+//! and the compliance solve dX = K^-1 dW.
+//!
+//! `K = -d(A f)/dx = A diag(k) A^T + K_g`, where `k_i = EA_i / L_i` and `K_g = -sum_i f_i d(col_i)/dx` at
+//! fixed tensions (cdpr-math.md section 6). Displacements are small twists: translation dp and rotation
+//! dtheta about the world axes, restricted to the pattern's axes (for the planar pose this is exactly
+//! (dx, dy, dphi)). Exit pulleys are treated as fixed points here; their motion changes K by O(r / L).
+
+use nalgebra::{Matrix3, SMatrix, SVector};
+
+use crate::error::CoreError;
+use crate::kinematics::Kinematics;
+use crate::math::{skew, solve};
+use crate::pattern::MotionPattern;
+use crate::robot::Robot;
+
+/// A Cartesian stiffness matrix split into its two parts (N/m, N, N m per rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stiffness<const N: usize> {
+    /// Elastic part `A diag(EA / L) A^T`.
+    pub elastic: SMatrix<f64, N, N>,
+    /// Geometric part from the tensions turning with the cables.
+    pub geometric: SMatrix<f64, N, N>,
+}
+
+impl<const N: usize> Stiffness<N> {
+    /// The total stiffness K = K_e + K_g.
+    pub fn total(&self) -> SMatrix<f64, N, N> {
+        self.elastic + self.geometric
+    }
+}
+
+/// Axial stiffness of each cable, EA / L, N/m.
+pub fn cable_stiffness<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    kin: &Kinematics<N, M>,
+) -> SVector<f64, M> {
+    SVector::from_fn(|i, _| robot.cable(i).ea / kin.lengths[i])
+}
+
+/// Cartesian stiffness at the pose of `kin` under `tensions` (N).
+pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    kin: &Kinematics<N, M>,
+    tensions: &SVector<f64, M>,
+) -> Stiffness<N> {
+    let k = cable_stiffness(robot, kin);
+    let a = &kin.structure;
+    let elastic = a * SMatrix::<f64, M, M>::from_diagonal(&k) * a.transpose();
+    let mut g6 = SMatrix::<f64, 6, 6>::zeros();
+    for i in 0..M {
+        let (t, r, l, f) = (kin.units[i], kin.arms[i], kin.free_lengths[i], tensions[i]);
+        let p = Matrix3::identity() - t * t.transpose();
+        let (sr, st) = (skew(&r), skew(&t));
+        let blocks = [
+            (0, 0, p * (f / l)),
+            (0, 3, -(p * sr) * (f / l)),
+            (3, 0, (sr * p) * (f / l)),
+            (3, 3, -(st * sr) * f - (sr * p * sr) * (f / l)),
+        ];
+        for (r, c, b) in blocks {
+            let mut view = g6.fixed_view_mut::<3, 3>(r, c);
+            view += b;
+        }
+    }
+    let geometric = SMatrix::from_fn(|r, c| g6[(P::AXES[r], P::AXES[c])]);
+    Stiffness { elastic, geometric }
+}
+
+/// Compliance solve `dX = (K + eps I)^-1 dW`, with `eps` a small regularisation (0 for none).
+/// Errors when K is singular to working precision (a pose at a singularity, or slack cables).
+pub fn compliance_solve<const N: usize>(
+    k: &SMatrix<f64, N, N>,
+    dw: &SVector<f64, N>,
+    eps: f64,
+) -> Result<SVector<f64, N>, CoreError> {
+    let reg = k + SMatrix::<f64, N, N>::identity() * eps;
+    solve(&reg, dw).ok_or(CoreError::Singular { what: "Cartesian stiffness" })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::{inverse, inverse_unchecked};
+    use crate::seed;
+    use crate::tension::{closed_form, Limits};
+
+    /// K from finite differences of the net cable wrench -A f(x), with tensions from linear springs
+    /// at fixed rest lengths: f(x) = f0 + EA/L0 (L(x) - L0).
+    fn fd_stiffness(robot: &crate::SeedRobot, x: SVector<f64, 3>, f0: SVector<f64, 4>) -> SMatrix<f64, 3, 3> {
+        let k0 = inverse(robot, &x).unwrap();
+        let stiff = cable_stiffness(robot, &k0);
+        let wrench = |x: &SVector<f64, 3>| {
+            let k = inverse_unchecked(robot, x).unwrap();
+            let f = f0 + stiff.component_mul(&(k.lengths - k0.lengths));
+            -(k.structure * f)
+        };
+        let h = 1e-7;
+        SMatrix::from_fn(|r, c| {
+            let mut e = SVector::<f64, 3>::zeros();
+            e[c] = h;
+            (wrench(&(x + e))[r] - wrench(&(x - e))[r]) / (2.0 * h)
+        })
+    }
+
+    #[test]
+    fn cartesian_stiffness_matches_finite_differences() {
+        let robot = seed::robot();
+        for x in [seed::circle_pose(0.0), SVector::from([-0.2, 0.1, 0.3]), SVector::from([0.1, -0.3, -0.25])] {
+            let kin = inverse(&robot, &x).unwrap();
+            let f = closed_form(&kin.structure, &SVector::zeros(), robot.limits()).tensions;
+            let k = cartesian(&robot, &kin, &f).total();
+            let fd = fd_stiffness(&robot, x, f);
+            // Central differences with h = 1e-7 m: truncation ~h^2 K''' and rounding ~1e-16 * 2e4 N / h;
+            // both stay below 1e-6 of the largest entry (~4e4 N/m).
+            let rel = (k - fd).abs().max() / fd.abs().max();
+            assert!(rel < 1e-6, "relative error {rel:e} at {x}");
+        }
+    }
+
+    #[test]
+    fn seed_stiffness_at_s0_matches_the_reference() {
+        // cdpr-math.md section 6: EA = 1000 N, f = f_CF, units N/mm, N, N mm.
+        let mut cables = *seed::robot().cables();
+        for c in cables.iter_mut() {
+            c.ea = 1000.0;
+        }
+        let robot = crate::SeedRobot::new(cables).unwrap();
+        let kin = inverse(&robot, &seed::circle_pose(0.0)).unwrap();
+        let f = closed_form(&kin.structure, &SVector::zeros(), &Limits::uniform(1.0, 20.0)).tensions;
+        let s = cartesian(&robot, &kin, &f);
+        let ke = [[1.7456, -0.4703, -14.7359], [-0.4703, 2.4810, 75.6568], [-14.7359, 75.6568, 19159.14]];
+        let kg = [[0.0277, 0.0044, -0.0394], [0.0044, 0.0135, -0.4640], [-0.0394, -0.4640, -387.83]];
+        // SI (N/m, N, N m) to the reference's (N/mm, N, N mm): the force block scales by 1e-3, the
+        // mixed entries (N per rad, N m per m) not at all, the moment entry by 1e3.
+        for r in 0..3 {
+            for c in 0..3 {
+                let conv = match (r == 2, c == 2) {
+                    (false, false) => 1e-3,
+                    (true, true) => 1e3,
+                    _ => 1.0,
+                };
+                let (e, g) = (s.elastic[(r, c)] * conv, s.geometric[(r, c)] * conv);
+                // The reference prints 4 decimals (2 for the largest entry): compare to half a unit of
+                // the last digit, relative to the entry's size.
+                assert!((e - ke[r][c]).abs() < 1e-4 + 1e-5 * ke[r][c].abs(), "K_e[{r},{c}] = {e}");
+                assert!((g - kg[r][c]).abs() < 1e-4 + 1e-5 * kg[r][c].abs(), "K_g[{r},{c}] = {g}");
+            }
+        }
+    }
+
+    #[test]
+    fn compliance_undoes_stiffness_and_rejects_singular_matrices() {
+        let robot = seed::robot();
+        let kin = inverse(&robot, &seed::circle_pose(1.0)).unwrap();
+        let f = closed_form(&kin.structure, &SVector::zeros(), robot.limits()).tensions;
+        let k = cartesian(&robot, &kin, &f).total();
+        let dw = SVector::from([2.0, -1.0, 0.01]);
+        let dx = compliance_solve(&k, &dw, 0.0).unwrap();
+        // K is well conditioned here (cond ~ 1e4), so the round trip holds to ~1e-12 relative.
+        assert!((k * dx - dw).norm() < 1e-9);
+        assert!(compliance_solve(&SMatrix::<f64, 3, 3>::zeros(), &dw, 0.0).is_err());
+    }
+}

@@ -1,0 +1,169 @@
+//! The winch: the exact map between cable length and multi-turn servo steps, both ways.
+//!
+//! The seed's drum rides on a fixed lead screw (Fig. 2): each revolution it turns once and advances one
+//! pitch, so the exit point stays fixed and the wound length is exactly proportional to the angle,
+//! `dL = theta * sqrt(r^2 + (p / 2 pi)^2)` with `r = (d_drum + d_cable) / 2` (cdpr-math.md section 8).
+
+use core::f64::consts::PI;
+
+use crate::error::{CoreError, ModelError};
+use crate::math::sqrt;
+
+/// Largest magnitude of a multi-turn position in the SMS/STS registers (sign-magnitude, bit 15).
+pub const MAX_STEPS: i32 = 32767;
+
+/// One cable's winch: drum, lead screw, servo resolution, wiring direction and zero.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Winch {
+    /// Drum diameter at the groove bottom, m.
+    pub drum_diameter: f64,
+    /// Cable diameter, m; the cable's centre line winds at radius (drum + cable) / 2.
+    pub cable_diameter: f64,
+    /// Lead-screw pitch, m per drum revolution.
+    pub pitch: f64,
+    /// Servo steps per servo revolution (4096 for the SM30's magnetic encoder).
+    pub steps_per_rev: u32,
+    /// Servo revolutions per drum revolution (1 for a drum on the servo horn).
+    pub gear_ratio: f64,
+    /// +1 if increasing steps pay cable out (lengthen it), -1 if they wind it in.
+    pub direction: i32,
+    /// Servo reading, steps, at which the cable has `reference_length`.
+    pub zero_offset: i32,
+    /// Cable length, m, at `zero_offset` steps; homing sets it.
+    pub reference_length: f64,
+}
+
+impl Winch {
+    /// Cable length wound per drum revolution, m (helix length, not just the circumference).
+    pub fn length_per_rev(&self) -> f64 {
+        let r = 0.5 * (self.drum_diameter + self.cable_diameter);
+        let lead = self.pitch / (2.0 * PI);
+        2.0 * PI * sqrt(r * r + lead * lead)
+    }
+
+    /// Cable length per servo step, m.
+    pub fn length_per_step(&self) -> f64 {
+        self.length_per_rev() / (self.steps_per_rev as f64 * self.gear_ratio)
+    }
+
+    /// Servo steps (not rounded) for a cable length `length` in m.
+    pub fn steps_exact(&self, length: f64) -> f64 {
+        self.zero_offset as f64
+            + self.direction as f64 * (length - self.reference_length) / self.length_per_step()
+    }
+
+    /// Servo goal in whole steps for a cable length, or an error if it leaves the multi-turn range.
+    /// The quantisation error is at most half a step (`length_per_step() / 2`).
+    pub fn steps(&self, cable: usize, length: f64) -> Result<i32, CoreError> {
+        if !length.is_finite() {
+            return Err(CoreError::NotFinite { what: "cable length" });
+        }
+        let s = libm::round(self.steps_exact(length));
+        if s.abs() > MAX_STEPS as f64 {
+            return Err(CoreError::StepsOutOfRange { cable, steps: s });
+        }
+        Ok(s as i32)
+    }
+
+    /// Cable length, m, for a servo reading in steps.
+    pub fn length(&self, steps: i32) -> f64 {
+        self.length_exact(steps as f64)
+    }
+
+    /// Cable length, m, for a (possibly fractional) step count.
+    pub fn length_exact(&self, steps: f64) -> f64 {
+        self.reference_length
+            + self.direction as f64 * (steps - self.zero_offset as f64) * self.length_per_step()
+    }
+
+    /// Checks the winch parameters of cable `cable` and that lengths in `[l_min, l_max]` fit the
+    /// servo's multi-turn range.
+    pub fn validate(&self, cable: usize, l_min: f64, l_max: f64) -> Result<(), ModelError> {
+        let c = Some(cable);
+        for (field, v) in [
+            ("drum_diameter", self.drum_diameter),
+            ("cable_diameter", self.cable_diameter),
+            ("pitch", self.pitch),
+            ("gear_ratio", self.gear_ratio),
+            ("reference_length", self.reference_length),
+        ] {
+            if !v.is_finite() {
+                return Err(ModelError::NotFinite { cable: c, field });
+            }
+        }
+        for (field, v, unit) in [
+            ("drum_diameter", self.drum_diameter * 1e3, "mm"),
+            ("gear_ratio", self.gear_ratio, ""),
+            ("steps_per_rev", self.steps_per_rev as f64, ""),
+        ] {
+            if !(v > 0.0) {
+                return Err(ModelError::NotPositive { cable: c, field, value: v, unit });
+            }
+        }
+        for (field, v) in [("cable_diameter", self.cable_diameter), ("pitch", self.pitch)] {
+            if v < 0.0 {
+                return Err(ModelError::NotPositive { cable: c, field, value: v * 1e3, unit: "mm" });
+            }
+        }
+        if self.direction != 1 && self.direction != -1 {
+            return Err(ModelError::Direction { cable, value: self.direction });
+        }
+        for l in [l_min, l_max] {
+            let s = self.steps_exact(l);
+            if s.abs() > MAX_STEPS as f64 {
+                return Err(ModelError::StepRange { cable, needed: s, limit: MAX_STEPS });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn drum(d: f64, p: f64) -> Winch {
+        Winch {
+            drum_diameter: d,
+            cable_diameter: 0.0,
+            pitch: p,
+            steps_per_rev: 4096,
+            gear_ratio: 1.0,
+            direction: 1,
+            zero_offset: 100,
+            reference_length: 1.0,
+        }
+    }
+
+    #[test]
+    fn helix_length_per_turn_matches_the_reference() {
+        // cdpr-math.md section 8: d = 40 mm, p = 2 mm gives 125.680 mm per turn (vs 125.664 flat).
+        let w = drum(0.040, 0.002);
+        assert!((w.length_per_rev() * 1e3 - 125.680).abs() < 5e-4); // the reference prints 3 decimals
+    }
+
+    #[test]
+    fn steps_and_lengths_invert_each_other() {
+        let mut w = drum(0.032, 0.001);
+        for dir in [1, -1] {
+            w.direction = dir;
+            for s in [-30000, -1, 0, 100, 4096, 30000] {
+                let l = w.length(s);
+                assert_eq!(w.steps(0, l).unwrap(), s);
+                // Exact inverse up to rounding of f64 arithmetic (~1e-16 relative).
+                assert!((w.steps_exact(l) - s as f64).abs() < 1e-9);
+            }
+        }
+        w.direction = 1;
+        // One drum revolution is 4096 steps and one helix length (to f64 rounding of metre values).
+        assert!((w.length(4196) - w.length(100) - w.length_per_rev()).abs() < 1e-14);
+    }
+
+    #[test]
+    fn out_of_range_lengths_are_errors() {
+        let w = drum(0.032, 0.001);
+        assert!(matches!(w.steps(2, 10.0), Err(CoreError::StepsOutOfRange { cable: 2, .. })));
+        assert!(matches!(w.steps(0, f64::NAN), Err(CoreError::NotFinite { .. })));
+        assert!(matches!(w.validate(1, 0.2, 9.0), Err(ModelError::StepRange { cable: 1, .. })));
+    }
+}

@@ -1,0 +1,287 @@
+//! Workspace conditions: wrench closure, wrench feasibility for a required wrench box, capacity margin,
+//! and (std) their evaluation over a grid of poses.
+//!
+//! The available wrench set is the zonotope `Z = A f_m + sum_k (Delta_k / 2) [-1, 1] a_k`; a wrench w is
+//! feasible when `-w` lies in Z. Its facets have normals orthogonal to n - 1 of the columns, so testing
+//! `|n^T (-w - A f_m)| <= sum_k (Delta_k / 2) |n^T a_k|` on every such normal is exact for any m and n
+//! (hyperplane shifting, cdpr-math.md section 3). Moments are divided by the robot's characteristic length
+//! so that margins are in newtons.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use crate::kinematics::Kinematics;
+use crate::math::spd_factor;
+use crate::pattern::MotionPattern;
+use crate::robot::Robot;
+use crate::tension::{Limits, null_vector};
+
+/// An axis-aligned box of wrenches that must all be balanced (e.g. +-2 N of disturbance force).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WrenchBox<const N: usize> {
+    /// Lower corner (N, N m).
+    pub lower: SVector<f64, N>,
+    /// Upper corner (N, N m).
+    pub upper: SVector<f64, N>,
+}
+
+impl<const N: usize> WrenchBox<N> {
+    /// A single wrench.
+    pub fn point(w: SVector<f64, N>) -> Self {
+        WrenchBox { lower: w, upper: w }
+    }
+
+    /// `+-force` on each force axis and `+-moment` on each moment axis of pattern `P`.
+    pub fn symmetric<P: MotionPattern<N>>(force: f64, moment: f64) -> Self {
+        let upper = SVector::from_fn(|i, _| if P::AXES[i] < 3 { force } else { moment });
+        WrenchBox { lower: -upper, upper }
+    }
+
+    /// Vertex k (0 <= k < 2^N) of the box; degenerate axes repeat vertices, which is harmless.
+    pub fn vertex(&self, k: usize) -> SVector<f64, N> {
+        SVector::from_fn(|i, _| if (k >> i) & 1 == 1 { self.upper[i] } else { self.lower[i] })
+    }
+
+    /// Number of distinct vertices, `2^(axes with non-zero width)`.
+    pub fn vertex_count(&self) -> usize {
+        1 << (0..N).filter(|&i| self.upper[i] != self.lower[i]).count()
+    }
+
+    /// The distinct vertices, visited in order.
+    pub fn for_each_vertex(&self, mut f: impl FnMut(SVector<f64, N>)) {
+        let wide: [bool; N] = core::array::from_fn(|i| self.upper[i] != self.lower[i]);
+        'outer: for k in 0..(1usize << N) {
+            for i in 0..N {
+                if !wide[i] && (k >> i) & 1 == 1 {
+                    continue 'outer;
+                }
+            }
+            f(self.vertex(k));
+        }
+    }
+}
+
+/// Wrench closure: every wrench can be balanced by non-negative tensions. For m = n + 1 the null vector
+/// has entries of one sign; otherwise no facet normal of the column cone has all columns on one side.
+pub fn wrench_closure<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> bool {
+    if spd_factor(&(a * a.transpose())).is_none() {
+        return false;
+    }
+    if M == N + 1 {
+        // Relative to |h| = 1; entries this small put the pose on the closure boundary.
+        return null_vector(a).is_some_and(|h| h.iter().all(|&x| x > 1e-12));
+    }
+    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut closure = true;
+    for_each_facet_normal(a, |n| {
+        let (mut pos, mut neg) = (false, false);
+        for k in 0..M {
+            let d = n.dot(&a.column(k));
+            pos |= d > 1e-12 * scale;
+            neg |= d < -1e-12 * scale;
+        }
+        closure &= pos && neg;
+    });
+    closure
+}
+
+/// The tension factor min h / max h for redundancy one (Pham et al. 2009); 0 when not wrench-closure.
+pub fn tension_factor<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> f64 {
+    match null_vector(a) {
+        Some(h) if h.iter().all(|&x| x > 0.0) => h.min() / h.max(),
+        _ => 0.0,
+    }
+}
+
+/// Capacity margin, N: the smallest distance from any required wrench (as `-w`) to a facet of the
+/// available wrench set, in the row-scaled wrench space. Non-negative exactly when the whole box is
+/// feasible. `row_scale` multiplies each wrench row (1 for forces, 1 / length for moments).
+/// Returns `-inf` when A has rank below n.
+pub fn capacity_margin<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, M>,
+    limits: &Limits<M>,
+    required: &WrenchBox<N>,
+    row_scale: &SVector<f64, N>,
+) -> f64 {
+    let a_s = SMatrix::<f64, N, M>::from_fn(|r, c| a[(r, c)] * row_scale[r]);
+    if spd_factor(&(a_s * a_s.transpose())).is_none() {
+        return f64::NEG_INFINITY;
+    }
+    let centre = a_s * limits.mean();
+    let half = (limits.f_max - limits.f_min) * 0.5;
+    let mut margin = f64::INFINITY;
+    for_each_facet_normal(&a_s, |n| {
+        let d: f64 = (0..M).map(|k| half[k] * n.dot(&a_s.column(k)).abs()).sum();
+        let nc = n.dot(&centre);
+        required.for_each_vertex(|w| {
+            let nw = -(0..N).map(|i| n[i] * w[i] * row_scale[i]).sum::<f64>();
+            margin = margin.min(d - (nw - nc).abs());
+        });
+    });
+    margin
+}
+
+/// True when `-w` is certainly outside the available wrench set (so no tensions exist), beyond 1e-9.
+pub(crate) fn outside_wrench_set<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, M>,
+    w: &SVector<f64, N>,
+    limits: &Limits<M>,
+) -> bool {
+    capacity_margin(a, limits, &WrenchBox::point(*w), &SVector::repeat(1.0)) < -1e-9
+}
+
+/// Calls `f` with the unit normal of every hyperplane spanned by n - 1 linearly independent columns.
+fn for_each_facet_normal<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, M>,
+    mut f: impl FnMut(&SVector<f64, N>),
+) {
+    let k = N - 1;
+    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut idx = [0usize; N];
+    for (i, v) in idx.iter_mut().enumerate().take(k) {
+        *v = i;
+    }
+    loop {
+        let n = generalised_cross(a, &idx[..k]);
+        let len = n.norm();
+        // Columns that are (nearly) dependent span no hyperplane; their "normal" is noise.
+        if len > 1e-10 * scale.powi(k as i32).max(1e-300) {
+            f(&(n / len));
+        }
+        // Next combination of k indices out of M, in lexicographic order.
+        let mut i = k;
+        loop {
+            if i == 0 {
+                return;
+            }
+            i -= 1;
+            if idx[i] < M - k + i {
+                idx[i] += 1;
+                for j in i + 1..k {
+                    idx[j] = idx[j - 1] + 1;
+                }
+                break;
+            }
+            if i == 0 {
+                return;
+            }
+        }
+    }
+}
+
+/// The vector orthogonal to the given n - 1 columns: entry i is det([columns, e_i]).
+fn generalised_cross<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, cols: &[usize]) -> SVector<f64, N> {
+    if N == 2 {
+        let v = a.column(cols[0]);
+        return SVector::from_fn(|i, _| if i == 0 { -v[1] } else { v[0] });
+    }
+    if N == 3 {
+        let (u, v) = (a.column(cols[0]), a.column(cols[1]));
+        let c = Vector3::new(u[0], u[1], u[2]).cross(&Vector3::new(v[0], v[1], v[2]));
+        return SVector::from_fn(|i, _| c[i]);
+    }
+    let mut m = SMatrix::<f64, N, N>::zeros();
+    for (j, &c) in cols.iter().enumerate() {
+        m.set_column(j, &a.column(c));
+    }
+    SVector::from_fn(|i, _| {
+        let mut mi = m;
+        mi[(i, N - 1)] = 1.0;
+        crate::math::det(&mi)
+    })
+}
+
+/// Rows scales for pattern `P`: 1 for forces, 1 / `length` for moments.
+pub fn row_scale<P: MotionPattern<N>, const N: usize>(length: f64) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| if P::AXES[i] < 3 { 1.0 } else { 1.0 / length })
+}
+
+/// Wrench feasibility of one pose for a box of required wrenches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Feasibility {
+    /// Every wrench of the box can be balanced within the limits.
+    pub feasible: bool,
+    /// Capacity margin, N (moments divided by the robot's characteristic length).
+    pub margin: f64,
+    /// The pose is wrench-closure.
+    pub closure: bool,
+}
+
+/// Wrench closure and wrench feasibility of `robot` at the pose of `kin`.
+pub fn feasibility<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    kin: &Kinematics<N, M>,
+    required: &WrenchBox<N>,
+) -> Feasibility {
+    let scale = row_scale::<P, N>(robot.characteristic_length());
+    let margin = capacity_margin(&kin.structure, robot.limits(), required, &scale);
+    Feasibility { feasible: margin >= 0.0, margin, closure: wrench_closure(&kin.structure) }
+}
+
+#[cfg(feature = "std")]
+pub use grid::{Grid, planar_grid};
+
+#[cfg(feature = "std")]
+mod grid {
+    use super::*;
+    use crate::PlanarRobot;
+    use crate::kinematics::inverse;
+
+    /// A planar grid of wrench-feasibility results, row-major in y then x (index `iy * nx + ix`).
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct Grid {
+        /// x coordinates of the columns, m.
+        pub xs: Vec<f64>,
+        /// y coordinates of the rows, m.
+        pub ys: Vec<f64>,
+        /// Capacity margin per point, N; `-inf` outside the frame or at singular poses.
+        pub margin: Vec<f64>,
+    }
+
+    impl Grid {
+        /// Whether point (ix, iy) is wrench-feasible.
+        pub fn feasible(&self, ix: usize, iy: usize) -> bool {
+            self.margin[iy * self.xs.len() + ix] >= 0.0
+        }
+
+        /// Fraction of feasible points.
+        pub fn feasible_fraction(&self) -> f64 {
+            self.margin.iter().filter(|m| **m >= 0.0).count() as f64 / self.margin.len().max(1) as f64
+        }
+    }
+
+    /// Evaluates wrench feasibility on an nx x ny grid over [x0, x1] x [y0, y1] at orientation `phi`,
+    /// split over the machine's cores.
+    #[allow(clippy::too_many_arguments)]
+    pub fn planar_grid<const M: usize>(
+        robot: &PlanarRobot<M>,
+        x: (f64, f64),
+        y: (f64, f64),
+        nx: usize,
+        ny: usize,
+        phi: f64,
+        required: &WrenchBox<3>,
+    ) -> Grid {
+        let lin = |(a, b): (f64, f64), n: usize| -> Vec<f64> {
+            (0..n).map(|i| if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }).collect()
+        };
+        let (xs, ys) = (lin(x, nx), lin(y, ny));
+        let mut margin = vec![f64::NEG_INFINITY; nx * ny];
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(ny.max(1));
+        let rows_per = ny.div_ceil(threads.max(1)).max(1);
+        std::thread::scope(|s| {
+            for (chunk_index, chunk) in margin.chunks_mut(rows_per * nx.max(1)).enumerate() {
+                let (xs, ys) = (&xs, &ys);
+                s.spawn(move || {
+                    for (k, out) in chunk.iter_mut().enumerate() {
+                        let iy = chunk_index * rows_per + k / nx;
+                        let pose = SVector::from([xs[k % nx], ys[iy], phi]);
+                        if let Ok(kin) = inverse(robot, &pose) {
+                            *out = feasibility(robot, &kin, required).margin;
+                        }
+                    }
+                });
+            }
+        });
+        Grid { xs, ys, margin }
+    }
+}
