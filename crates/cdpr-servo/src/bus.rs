@@ -212,6 +212,10 @@ impl<P: Port> Bus<P> {
             }
             let now = Instant::now();
             if now >= end {
+                // Before giving up, look behind a false header that garbage may have left (see decoder).
+                if self.decoder.abandon_partial() {
+                    continue;
+                }
                 return Attempt::Failed(BusErrorKind::Timeout { waited: wait, retries: 0, last_decode_error: last_decode });
             }
             match self.port.read_timeout(&mut self.rx, end - now) {
@@ -587,6 +591,9 @@ impl<P: Port> Bus<P> {
             }
             let now = Instant::now();
             if now >= end {
+                if self.decoder.abandon_partial() {
+                    continue;
+                }
                 let silent = ids.iter().enumerate().find(|(i, id)| !got[*i] && listed.contains(id)).map(|(_, id)| *id);
                 return Ok(silent.map(|id| (id, last)));
             }

@@ -121,6 +121,19 @@ impl FrameDecoder {
         &self.buf[5..f.size - 1]
     }
 
+    /// Gives up on a buffered incomplete frame by dropping its first byte, so a frame hidden behind a
+    /// false header (garbage whose LEN promised more bytes than ever came) can still be found.
+    fn abandon_partial(&mut self) -> bool {
+        let drop = core::mem::take(&mut self.pending_drop);
+        self.drop_front(drop);
+        if self.len == 0 {
+            return false;
+        }
+        self.drop_front(1);
+        self.discarded += 1;
+        true
+    }
+
     fn reset(&mut self) {
         self.len = 0;
         self.pending_drop = 0;
@@ -148,6 +161,13 @@ macro_rules! decoder_common {
         /// Bytes buffered but not yet part of a complete frame.
         pub fn buffered(&self) -> usize {
             self.0.len - self.0.pending_drop.min(self.0.len)
+        }
+
+        /// At the end of input (a deadline): drops the first byte of an incomplete buffered frame and
+        /// returns true if there was one; poll again afterwards. Repeat until it returns false to find
+        /// frames that a false header in garbage was hiding.
+        pub fn abandon_partial(&mut self) -> bool {
+            self.0.abandon_partial()
         }
 
         /// Forgets all buffered bytes (stale input, ref §1 rule 7).

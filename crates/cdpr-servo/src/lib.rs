@@ -2,9 +2,9 @@
 //!
 //! Layers (see `README.md` of this crate):
 //! * codec (`no_std`, no allocator): [`checksum`], [`packet`], [`instruction`], [`decoder`], [`register`],
-//!   [`encoding`], [`units`], [`feedback`], [`status`], [`timing`], [`id`], [`error`];
+//!   [`encoding`], [`units`], [`feedback`], [`status`], [`timing`], [`id`], [`error`], and the plant trait [`physics`];
 //! * client transport (feature `std`): [`port`], [`bus`], [`bus_stats`];
-//! * device side (feature `std`): [`physics`], [`virtual_servo`], [`fault`], [`virtual_bus`], [`link`], [`pty`].
+//! * device side (feature `std`): [`first_order`], [`virtual_servo`], [`fault`], [`virtual_bus`], [`link`], [`pty`].
 //!
 //! Protocol facts are cited from `shared/reference/feetech-protocol.md` as "ref §n".
 #![cfg_attr(not(feature = "std"), no_std)]
@@ -23,6 +23,7 @@ pub mod feedback;
 pub mod id;
 pub mod instruction;
 pub mod packet;
+pub mod physics;
 pub mod register;
 pub mod status;
 pub mod timing;
@@ -37,7 +38,7 @@ pub mod fault;
 #[cfg(feature = "std")]
 pub mod link;
 #[cfg(feature = "std")]
-pub mod physics;
+pub mod first_order;
 #[cfg(feature = "std")]
 pub mod port;
 #[cfg(feature = "std")]
@@ -59,8 +60,9 @@ pub use status::StatusFlags;
 pub use bus::{Bus, BusConfig, Goal, Reply};
 #[cfg(feature = "std")]
 pub use error::{BusError, BusErrorKind, Request};
+pub use physics::{ServoCommand, ServoPhysics, ServoState};
 #[cfg(feature = "std")]
-pub use physics::{FirstOrderServos, ServoCommand, ServoPhysics, ServoState};
+pub use first_order::{FirstOrderParams, FirstOrderServos};
 #[cfg(feature = "std")]
 pub use pty::{PtyOptions, PtyServer};
 #[cfg(feature = "std")]

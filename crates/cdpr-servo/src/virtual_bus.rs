@@ -9,7 +9,8 @@ use crate::fault::{Fault, FaultPlan};
 use crate::id::ServoId;
 use crate::instruction::{Instruction, InstructionCode};
 use crate::packet::{MAX_FRAME, encode_status};
-use crate::physics::{FirstOrderServos, ServoCommand, ServoPhysics};
+use crate::first_order::FirstOrderServos;
+use crate::physics::{ServoCommand, ServoPhysics};
 use crate::register;
 use crate::virtual_servo::{Response, VirtualServo};
 

@@ -26,6 +26,14 @@ fn decode_all_status(bytes: &[u8], chunk: usize) -> Vec<(u8, u8, Vec<u8>)> {
             }
         }
     }
+    // End of input: look behind false headers, as the bus does at its deadline.
+    while d.abandon_partial() {
+        while let Some(r) = d.poll() {
+            if let Ok(p) = r {
+                out.push((p.id.get(), p.error.bits(), p.params.to_vec()));
+            }
+        }
+    }
     out
 }
 
@@ -34,19 +42,24 @@ proptest! {
 
     #[test]
     fn status_round_trip_after_noise(
-        noise in proptest::collection::vec(any::<u8>(), 0..64),
+        // A false header whose LEN (0x40: 64 more bytes) promises more than ever follows (≤ 30 noise
+        // + ≤ 31 frame bytes), or a stray FF; then noise without FF. Any header that could complete
+        // would pass its checksum by chance 1 in 256 and legitimately swallow our frame.
+        prefix in prop_oneof![Just(vec![]), Just(vec![0xFF, 0xFF, 0x00, 0x40]), Just(vec![0xFF])],
+        noise in proptest::collection::vec(0u8..0xFF, 0..30),
         id in 0u8..=0xFD,
         error in 0u8..=0x7F,
-        data in proptest::collection::vec(any::<u8>(), 0..40),
+        data in proptest::collection::vec(any::<u8>(), 0..26),
         chunk in 1usize..32,
     ) {
         let mut buf = [0u8; 300];
         let n = encode_status(&mut buf, ServoId::new(id).unwrap(), StatusFlags::from_bits(error), &data).unwrap();
         let mut stream = noise.clone();
         stream.extend_from_slice(&buf[..n]);
+        stream.splice(0..0, prefix);
         let frames = decode_all_status(&stream, chunk);
-        // Noise may itself contain valid frames; ours must be the last one found.
-        prop_assert_eq!(frames.last(), Some(&(id, error, data.clone())));
+        // Without FF in the noise, ours is the only frame that can come out.
+        prop_assert_eq!(frames, vec![(id, error, data.clone())]);
     }
 
     #[test]

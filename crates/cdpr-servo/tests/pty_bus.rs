@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use cdpr_servo::bus::{BusConfig, Goal};
 use cdpr_servo::fault::Fault;
-use cdpr_servo::physics::FirstOrderServos;
+use cdpr_servo::FirstOrderServos;
 use cdpr_servo::port::open_serial;
 use cdpr_servo::register;
 use cdpr_servo::{Bus, BusErrorKind, Feedback, PtyOptions, PtyServer, ServoId, StatusFlags, VirtualBus, VirtualServo};
@@ -267,4 +267,15 @@ fn wire_emulation_still_answers_correctly_at_115200() {
     let mut fb = [Feedback::default(); 2];
     bus.sync_read_feedback(&[id(1), id(2)], &mut fb).expect("sync read at 115200");
     assert!(fb.iter().all(|f| f.position == 2048));
+}
+
+#[test]
+fn a_second_client_can_open_after_the_first_closed() {
+    // serialport opens exclusively (TIOCEXCL + flock, ref §9); the lock must go with the client.
+    let s = server();
+    let mut bus = client(&s);
+    bus.ping(id(1)).expect("first client");
+    drop(bus);
+    let mut bus = client(&s);
+    bus.ping(id(1)).expect("second client");
 }
