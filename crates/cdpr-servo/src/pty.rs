@@ -112,6 +112,7 @@ fn serve(mut master: TTYPort, slave: TTYPort, bus: Arc<Mutex<VirtualBus>>, stop:
     let epoch = Instant::now();
     let mut buf = [0u8; 1024];
     let mut replies = Vec::new();
+    let mut out = Vec::new();
     while !stop.load(Ordering::SeqCst) {
         let n = match master.read(&mut buf) {
             Ok(0) => continue,
@@ -132,10 +133,18 @@ fn serve(mut master: TTYPort, slave: TTYPort, bus: Arc<Mutex<VirtualBus>>, stop:
                 replies.push(t);
             }
         }
+        // All replies to one instruction leave in one write once the last would have crossed the
+        // wire: the client sees no byte early, and wakes once per transaction instead of once per
+        // reply (a USB adapter also hands bytes over in chunks, ref §7).
+        let mut done = None;
+        out.clear();
         for t in replies.drain(..) {
-            let done = wire.transmit(end, t.return_delay, t.late, t.bytes.len());
+            done = Some(wire.transmit(end, t.return_delay, t.late, t.bytes.len()));
+            out.extend_from_slice(&t.bytes);
+        }
+        if let Some(done) = done {
             wait_until(done);
-            match master.write_all(&t.bytes) {
+            match master.write_all(&out) {
                 Ok(()) => {}
                 // A client that stopped reading fills the pty; drop the reply like a bus nobody listens to.
                 Err(e) if e.kind() == io::ErrorKind::TimedOut => {}

@@ -86,3 +86,27 @@ fn status_level_0_silences_writes_but_not_reads() {
     assert!(e.is_timeout(), "{e}");
     assert_eq!(b.read_register(id(1), &register::ACCELERATION).expect("READ still answers").value, 5);
 }
+
+#[test]
+fn wire_emulation_at_1_mbaud_gives_the_same_answers() {
+    let ids = [id(1), id(2), id(3), id(4)];
+    let config = BusConfig { latency_margin: Duration::from_millis(5), eeprom_settle: Duration::ZERO, ..BusConfig::default() };
+    let mut b = Bus::new(VirtualLink::new(VirtualBus::new(&ids), true), config);
+    let goals: Vec<_> = ids.iter().map(|&i| (i, Goal { position: 2048, speed: Some(100), acceleration: Some(5) })).collect();
+    let mut fb = [Feedback::default(); 4];
+    for _ in 0..10 {
+        b.cycle(&goals, &ids, &mut fb).expect("cycle");
+    }
+    assert!(fb.iter().all(|f| f.goal_position == 2048 && f.position == 2048));
+    assert_eq!(b.read_register(id(3), &register::ACCELERATION).expect("read").value, 5);
+    assert_eq!(b.stats().cycle.count, 10);
+}
+
+#[test]
+fn factory_reset_restores_eeprom_but_keeps_the_id() {
+    let mut b = bus(&[id(5)]);
+    b.write_eeprom(id(5), register::MAX_TEMPERATURE.address, &[55]).expect("eeprom");
+    b.factory_reset(id(5)).expect("factory reset");
+    assert_eq!(b.read_register(id(5), &register::MAX_TEMPERATURE).expect("read").value, 70);
+    assert_eq!(b.read_register(id(5), &register::ID).expect("read").value, 5);
+}
