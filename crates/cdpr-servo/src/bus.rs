@@ -160,6 +160,11 @@ impl<P: Port> Bus<P> {
         self.no_sync_read.contains(id)
     }
 
+    /// Forgets which servos were switched to the READ fallback, so the next cycle probes SYNC_READ again.
+    pub fn reset_read_fallback(&mut self) {
+        self.no_sync_read = IdSet::default();
+    }
+
     fn deadline(&self, bytes: usize, replies: usize) -> Duration {
         transfer_time(bytes, self.config.baud) + self.config.return_delay * replies as u32 + self.config.latency_margin
     }

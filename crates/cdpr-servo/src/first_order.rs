@@ -111,10 +111,10 @@ impl ServoPhysics for FirstOrderServos {
             if dt_total <= 0.0 {
                 continue;
             }
-            // Long idle gaps: after 40 time constants the plant has settled; do not integrate forever.
-            let span = dt_total.min(40.0 * prm.time_constant_s + 20.0);
-            let steps = (span / Self::MAX_STEP_S).ceil().max(1.0);
-            let dt = span / steps;
+            // Steps of at most 0.5 ms, but no more than 20 000 per call: a longer step is still
+            // stable because `step` never moves past the goal (v·dt ≥ error lands on the goal).
+            let steps = (dt_total / Self::MAX_STEP_S).ceil().clamp(1.0, 20_000.0);
+            let dt = dt_total / steps;
             for _ in 0..(steps as u64) {
                 Self::step(p, c, &prm, dt);
             }
@@ -127,7 +127,7 @@ impl ServoPhysics for FirstOrderServos {
         let load = q(p.load);
         Some(ServoState {
             position: q(p.position),
-            speed: if (p.position - p.position.round()).abs() < f64::EPSILON && p.speed.abs() < 0.5 { 0 } else { q(p.speed) },
+            speed: q(p.speed),
             load,
             current: q(f64::from(load) * self.params.current_per_load),
             voltage: self.params.voltage,

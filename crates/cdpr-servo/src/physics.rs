@@ -54,3 +54,15 @@ pub trait ServoPhysics: Send {
     fn state(&self, id: ServoId) -> Option<ServoState>;
 }
 
+
+/// A plant shared with its owner: the virtual bus (or the pty thread) drives it while the owner keeps
+/// a handle, e.g. the simulator reading cable tensions. A poisoned lock still yields the plant.
+#[cfg(feature = "std")]
+impl<P: ServoPhysics> ServoPhysics for std::sync::Arc<std::sync::Mutex<P>> {
+    fn advance(&mut self, now_s: f64, commands: &[ServoCommand]) {
+        self.lock().unwrap_or_else(|p| p.into_inner()).advance(now_s, commands);
+    }
+    fn state(&self, id: ServoId) -> Option<ServoState> {
+        self.lock().unwrap_or_else(|p| p.into_inner()).state(id)
+    }
+}

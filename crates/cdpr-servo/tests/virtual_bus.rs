@@ -111,3 +111,15 @@ fn plant_time_is_the_argument() {
     let at5 = replies(&mut bus)[0].2.clone();
     assert_eq!(u16::from_le_bytes([at5[0], at5[1]]), 3000, "settled after 5 s (100 time constants)");
 }
+
+#[test]
+fn a_shared_plant_stays_reachable_by_its_owner() {
+    use cdpr_servo::{FirstOrderServos, ServoPhysics, VirtualServo};
+    use std::sync::{Arc, Mutex};
+    let plant = Arc::new(Mutex::new(FirstOrderServos::default()));
+    plant.lock().expect("lock").set_position(id(1), 100);
+    let mut bus = VirtualBus::with_physics(vec![VirtualServo::new(id(1))], Box::new(plant.clone()));
+    bus.receive(0.0, &frame(id(1), Instruction::Read { address: 56, length: 2 }));
+    assert_eq!(replies(&mut bus)[0].2, 100u16.to_le_bytes());
+    assert_eq!(plant.state(id(1)).map(|s| s.position), Some(100));
+}
