@@ -1,1 +1,467 @@
-//! Robot description files (TOML): being written.
+//! Robot description files (std): TOML through serde, units in the key names, unknown keys rejected.
+//!
+//! ```toml
+//! name = "seed"
+//! pattern = "planar-pose"          # planar-pose | planar-point | spatial-point | spatial-pose
+//!
+//! [defaults]                       # every [[cable]] takes these unless it sets the key itself
+//! f_min_n = 1.0
+//! f_max_n = 20.0
+//! length_min_mm = 250.0
+//! length_max_mm = 1850.0
+//! ea_n = 10000.0
+//! [defaults.winch]
+//! drum_diameter_mm = 32.0
+//! cable_diameter_mm = 0.5
+//! pitch_mm = 1.0
+//! steps_per_rev = 4096
+//! gear_ratio = 1.0
+//! direction = 1                    # +1: increasing steps pay cable out
+//! zero_offset_steps = 0
+//! reference_length_mm = 1050.0
+//!
+//! [[cable]]
+//! anchor_mm = [590.0, -670.0]      # x, y (planar) or x, y, z
+//! attachment_mm = [50.0, 50.0]
+//! pulley = { radius_mm = 15.0, axis = [0.0, 0.0, 1.0] }   # optional swivelling exit pulley
+//! ```
+//! Files use mm because the unit is written in every key; the model is SI.
+
+use std::fmt;
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::error::ModelError;
+use crate::pattern::MotionPattern;
+use crate::pulley::Pulley;
+use crate::robot::{Cable, Robot};
+use crate::winch::Winch;
+
+/// What went wrong reading or building a robot description. The message names the file (when read
+/// from one), the cable (counted from 1) and the key.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DescriptionError {
+    /// The file could not be read.
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+    /// TOML syntax, a wrong type, or an unknown key (toml's message names the key and line).
+    Parse {
+        /// The file, if any.
+        path: Option<String>,
+        /// toml's message.
+        message: String,
+    },
+    /// A key is set neither on the cable nor in `[defaults]`.
+    Missing {
+        /// The file, if any.
+        path: Option<String>,
+        /// Cable index, 0-based.
+        cable: usize,
+        /// The key.
+        key: &'static str,
+    },
+    /// A point has the wrong number of coordinates.
+    Dimension {
+        /// The file, if any.
+        path: Option<String>,
+        /// Cable index, 0-based.
+        cable: usize,
+        /// The key.
+        key: &'static str,
+        /// Coordinates given.
+        found: usize,
+    },
+    /// The file describes another motion pattern or number of cables than the caller builds.
+    Shape {
+        /// The file, if any.
+        path: Option<String>,
+        /// What the caller builds, e.g. "planar-pose with 4 cables".
+        expected: String,
+        /// What the file has.
+        found: String,
+    },
+    /// The values are read but do not make a valid robot.
+    Model {
+        /// The file, if any.
+        path: Option<String>,
+        /// The model's complaint.
+        error: ModelError,
+    },
+}
+
+impl DescriptionError {
+    fn with_path(mut self, p: &str) -> Self {
+        match &mut self {
+            DescriptionError::Io { .. } => {}
+            DescriptionError::Parse { path, .. }
+            | DescriptionError::Missing { path, .. }
+            | DescriptionError::Dimension { path, .. }
+            | DescriptionError::Shape { path, .. }
+            | DescriptionError::Model { path, .. } => *path = Some(p.to_string()),
+        }
+        self
+    }
+}
+
+impl fmt::Display for DescriptionError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let at = |f: &mut fmt::Formatter<'_>, p: &Option<String>| match p {
+            Some(p) => write!(f, "{p}: "),
+            None => Ok(()),
+        };
+        match self {
+            DescriptionError::Io { path, message } => write!(f, "{path}: {message}"),
+            DescriptionError::Parse { path, message } => {
+                at(f, path)?;
+                write!(f, "{}", message.trim_end())
+            }
+            DescriptionError::Missing { path, cable, key } => {
+                at(f, path)?;
+                write!(f, "cable {}: {key} is missing (set it in the [[cable]] or in [defaults])", cable + 1)
+            }
+            DescriptionError::Dimension { path, cable, key, found } => {
+                at(f, path)?;
+                write!(f, "cable {}: {key} has {found} coordinates; expected 2 (x, y) or 3 (x, y, z)", cable + 1)
+            }
+            DescriptionError::Shape { path, expected, found } => {
+                at(f, path)?;
+                write!(f, "the file describes {found}, but {expected} is needed")
+            }
+            DescriptionError::Model { path, error } => {
+                at(f, path)?;
+                write!(f, "{error}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for DescriptionError {}
+
+/// A parsed robot description (the file's content, before validation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Description {
+    /// A name for logs and plots.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Motion pattern name.
+    pub pattern: String,
+    /// Values every cable takes unless it sets them.
+    #[serde(default)]
+    pub defaults: CableDescription,
+    /// The cables, in order.
+    #[serde(rename = "cable")]
+    pub cables: Vec<CableDescription>,
+}
+
+/// One cable's keys; all optional so that `[defaults]` can supply them.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct CableDescription {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor_mm: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attachment_mm: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_min_n: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_max_n: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length_min_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length_max_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ea_n: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pulley: Option<PulleyDescription>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winch: Option<WinchDescription>,
+}
+
+/// A swivelling exit pulley.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PulleyDescription {
+    /// Pulley radius, mm.
+    pub radius_mm: f64,
+    /// Swivel axis (any length), pointing along the incoming cable away from the winch.
+    pub axis: [f64; 3],
+}
+
+/// Winch keys; all optional so that `[defaults.winch]` can supply them.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct WinchDescription {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drum_diameter_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable_diameter_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pitch_mm: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps_per_rev: Option<u32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gear_ratio: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<i32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_offset_steps: Option<i32>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_length_mm: Option<f64>,
+}
+
+impl Description {
+    /// Parses TOML text.
+    pub fn from_toml(text: &str) -> Result<Self, DescriptionError> {
+        toml::from_str(text).map_err(|e| DescriptionError::Parse { path: None, message: e.to_string() })
+    }
+
+    /// Reads and parses a file; errors carry its path.
+    pub fn from_path(path: &Path) -> Result<Self, DescriptionError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| DescriptionError::Io { path: p.clone(), message: e.to_string() })?;
+        Self::from_toml(&text).map_err(|e| e.with_path(&p))
+    }
+
+    /// The TOML text of this description.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain data with string keys cannot fail.
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// Builds and validates the robot for motion pattern `P` with `M` cables.
+    pub fn build<P: MotionPattern<N>, const N: usize, const M: usize>(
+        &self,
+    ) -> Result<Robot<P, N, M>, DescriptionError> {
+        if self.pattern != P::NAME || self.cables.len() != M {
+            return Err(DescriptionError::Shape {
+                path: None,
+                expected: format!("{} with {M} cables", P::NAME),
+                found: format!("{} with {} cables", self.pattern, self.cables.len()),
+            });
+        }
+        let mut cables = Vec::with_capacity(M);
+        for (i, c) in self.cables.iter().enumerate() {
+            cables.push(self.cable(i, c)?);
+        }
+        let cables: [Cable; M] = cables.try_into().map_err(|_| DescriptionError::Shape {
+            path: None,
+            expected: format!("{M} cables"),
+            found: format!("{} cables", self.cables.len()),
+        })?;
+        Robot::new(cables).map_err(|error| DescriptionError::Model { path: None, error })
+    }
+
+    /// Reads a file and builds the robot; every error names the file.
+    pub fn load<P: MotionPattern<N>, const N: usize, const M: usize>(
+        path: &Path,
+    ) -> Result<Robot<P, N, M>, DescriptionError> {
+        let p = path.display().to_string();
+        Self::from_path(path)?.build().map_err(|e| e.with_path(&p))
+    }
+
+    fn cable(&self, i: usize, c: &CableDescription) -> Result<Cable, DescriptionError> {
+        let d = &self.defaults;
+        let missing = |key| DescriptionError::Missing { path: None, cable: i, key };
+        let num = |v: Option<f64>, dv: Option<f64>, key| v.or(dv).ok_or_else(|| missing(key));
+        let point = |v: &Option<Vec<f64>>, dv: &Option<Vec<f64>>, key| -> Result<Vector3<f64>, DescriptionError> {
+            let v = v.as_ref().or(dv.as_ref()).ok_or_else(|| missing(key))?;
+            match v.as_slice() {
+                [x, y] => Ok(Vector3::new(*x, *y, 0.0) * 1e-3),
+                [x, y, z] => Ok(Vector3::new(*x, *y, *z) * 1e-3),
+                _ => Err(DescriptionError::Dimension { path: None, cable: i, key, found: v.len() }),
+            }
+        };
+        let empty = WinchDescription::default();
+        let (w, dw) = (c.winch.as_ref().unwrap_or(&empty), d.winch.as_ref().unwrap_or(&empty));
+        let winch = Winch {
+            drum_diameter: num(w.drum_diameter_mm, dw.drum_diameter_mm, "winch.drum_diameter_mm")? * 1e-3,
+            cable_diameter: w.cable_diameter_mm.or(dw.cable_diameter_mm).unwrap_or(0.0) * 1e-3,
+            pitch: w.pitch_mm.or(dw.pitch_mm).unwrap_or(0.0) * 1e-3,
+            steps_per_rev: w.steps_per_rev.or(dw.steps_per_rev).unwrap_or(4096),
+            gear_ratio: w.gear_ratio.or(dw.gear_ratio).unwrap_or(1.0),
+            direction: w.direction.or(dw.direction).unwrap_or(1),
+            zero_offset: w.zero_offset_steps.or(dw.zero_offset_steps).unwrap_or(0),
+            reference_length: num(w.reference_length_mm, dw.reference_length_mm, "winch.reference_length_mm")?
+                * 1e-3,
+        };
+        let pulley = match c.pulley.as_ref().or(d.pulley.as_ref()) {
+            None => None,
+            Some(p) => Some(
+                Pulley::with_axis(p.radius_mm * 1e-3, Vector3::from(p.axis))
+                    .ok_or(DescriptionError::Model { path: None, error: ModelError::PulleyAxis { cable: i } })?,
+            ),
+        };
+        Ok(Cable {
+            anchor: point(&c.anchor_mm, &d.anchor_mm, "anchor_mm")?,
+            attachment: point(&c.attachment_mm, &d.attachment_mm, "attachment_mm")?,
+            pulley,
+            f_min: num(c.f_min_n, d.f_min_n, "f_min_n")?,
+            f_max: num(c.f_max_n, d.f_max_n, "f_max_n")?,
+            length_min: num(c.length_min_mm, d.length_min_mm, "length_min_mm")? * 1e-3,
+            length_max: num(c.length_max_mm, d.length_max_mm, "length_max_mm")? * 1e-3,
+            ea: num(c.ea_n, d.ea_n, "ea_n")?,
+            winch,
+        })
+    }
+
+    /// The description of a robot: shared values in `[defaults]` (from cable 1), the rest per cable.
+    pub fn of<P: MotionPattern<N>, const N: usize, const M: usize>(robot: &Robot<P, N, M>, name: &str) -> Self {
+        let full: Vec<CableDescription> = robot.cables().iter().map(|c| describe::<P, N>(c)).collect();
+        let mut defaults = full[0].clone();
+        defaults.anchor_mm = None;
+        defaults.attachment_mm = None;
+        let cables = full
+            .into_iter()
+            .map(|c| strip_defaults(c, &defaults))
+            .collect();
+        Description { name: Some(name.to_string()), pattern: P::NAME.to_string(), defaults, cables }
+    }
+}
+
+fn mm(v: f64) -> f64 {
+    // Round to 1e-9 mm so that SI -> mm does not print 49.99999999999999.
+    (v * 1e3 * 1e9).round() / 1e9
+}
+
+fn describe<P: MotionPattern<N>, const N: usize>(c: &Cable) -> CableDescription {
+    let point = |v: &Vector3<f64>| {
+        if P::PLANAR && v.z == 0.0 { vec![mm(v.x), mm(v.y)] } else { vec![mm(v.x), mm(v.y), mm(v.z)] }
+    };
+    let w = &c.winch;
+    CableDescription {
+        anchor_mm: Some(point(&c.anchor)),
+        attachment_mm: Some(point(&c.attachment)),
+        f_min_n: Some(c.f_min),
+        f_max_n: Some(c.f_max),
+        length_min_mm: Some(mm(c.length_min)),
+        length_max_mm: Some(mm(c.length_max)),
+        ea_n: Some(c.ea),
+        pulley: c.pulley.map(|p| {
+            let a = p.axis();
+            PulleyDescription { radius_mm: mm(p.radius), axis: [a.x, a.y, a.z] }
+        }),
+        winch: Some(WinchDescription {
+            drum_diameter_mm: Some(mm(w.drum_diameter)),
+            cable_diameter_mm: Some(mm(w.cable_diameter)),
+            pitch_mm: Some(mm(w.pitch)),
+            steps_per_rev: Some(w.steps_per_rev),
+            gear_ratio: Some(w.gear_ratio),
+            direction: Some(w.direction),
+            zero_offset_steps: Some(w.zero_offset),
+            reference_length_mm: Some(mm(w.reference_length)),
+        }),
+    }
+}
+
+/// Drops every key whose value equals the default.
+fn strip_defaults(mut c: CableDescription, d: &CableDescription) -> CableDescription {
+    fn drop_eq<T: PartialEq>(v: &mut Option<T>, d: &Option<T>) {
+        if v == d {
+            *v = None;
+        }
+    }
+    drop_eq(&mut c.f_min_n, &d.f_min_n);
+    drop_eq(&mut c.f_max_n, &d.f_max_n);
+    drop_eq(&mut c.length_min_mm, &d.length_min_mm);
+    drop_eq(&mut c.length_max_mm, &d.length_max_mm);
+    drop_eq(&mut c.ea_n, &d.ea_n);
+    drop_eq(&mut c.pulley, &d.pulley);
+    if let (Some(w), Some(dw)) = (c.winch.as_mut(), d.winch.as_ref()) {
+        drop_eq(&mut w.drum_diameter_mm, &dw.drum_diameter_mm);
+        drop_eq(&mut w.cable_diameter_mm, &dw.cable_diameter_mm);
+        drop_eq(&mut w.pitch_mm, &dw.pitch_mm);
+        drop_eq(&mut w.steps_per_rev, &dw.steps_per_rev);
+        drop_eq(&mut w.gear_ratio, &dw.gear_ratio);
+        drop_eq(&mut w.direction, &dw.direction);
+        drop_eq(&mut w.zero_offset_steps, &dw.zero_offset_steps);
+        drop_eq(&mut w.reference_length_mm, &dw.reference_length_mm);
+    }
+    if c.winch.as_ref() == Some(&WinchDescription::default()) {
+        c.winch = None;
+    }
+    c
+}
+
+/// The bundled robots by name: `seed` (crossed wiring) and `seed-literal` (Table 3 as printed).
+pub fn builtin(name: &str) -> Option<crate::SeedRobot> {
+    match name {
+        "seed" => Some(crate::seed::robot()),
+        "seed-literal" => Some(crate::seed::literal()),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{PlanarPose, SeedRobot, seed};
+
+    #[test]
+    fn bundled_robots_round_trip_through_toml() {
+        for (name, robot) in [("seed", seed::robot()), ("seed-literal", seed::literal())] {
+            let text = Description::of(&robot, name).to_toml();
+            let back: SeedRobot = Description::from_toml(&text).unwrap().build().unwrap();
+            for (a, b) in robot.cables().iter().zip(back.cables()) {
+                // mm rounding to 1e-9 mm changes SI values by at most 1e-12 m.
+                assert!((a.anchor - b.anchor).norm() < 1e-12 && (a.attachment - b.attachment).norm() < 1e-12);
+                assert_eq!(a.f_min, b.f_min);
+                assert!((a.winch.length_per_step() - b.winch.length_per_step()).abs() < 1e-15);
+            }
+            assert!(text.contains("[defaults]") && text.contains("pattern = \"planar-pose\""));
+        }
+    }
+
+    fn err(text: &str) -> String {
+        Description::from_toml(text).and_then(|d| d.build::<PlanarPose, 3, 4>()).unwrap_err().to_string()
+    }
+
+    fn seed_text() -> String {
+        Description::of(&seed::robot(), "seed").to_toml()
+    }
+
+    #[test]
+    fn errors_name_the_cable_and_the_key() {
+        let bad = seed_text().replacen("[[cable]]", "[[cable]]\nf_min_n = 5.0\nf_max_n = 2.0", 3);
+        let e = err(&bad);
+        assert!(e.contains("cable 1: f_min 5 N is not below f_max 2 N"), "{e}");
+        let unknown = seed_text().replace("ea_n =", "stiffness_n = 1.0\nea_n =");
+        assert!(err(&unknown).contains("stiffness_n"), "{}", err(&unknown));
+        let missing = seed_text().replace("ea_n = 10000.0\n", "");
+        assert!(err(&missing).contains("cable 1: ea_n is missing"), "{}", err(&missing));
+        let collinear = seed_text()
+            .replace("[590.0, -670.0]", "[0.0, 0.0]")
+            .replace("[670.0, 850.0]", "[100.0, 0.0]")
+            .replace("[-590.0, 430.0]", "[200.0, 0.0]")
+            .replace("[-940.0, -580.0]", "[300.0, 0.0]");
+        assert!(err(&collinear).contains("anchors are collinear"), "{}", err(&collinear));
+        let dims = seed_text().replace("[590.0, -670.0]", "[590.0]");
+        assert!(err(&dims).contains("cable 1: anchor_mm has 1 coordinates"), "{}", err(&dims));
+        let shape = seed_text().replace("planar-pose", "planar-point");
+        assert!(err(&shape).contains("planar-point with 4 cables"), "{}", err(&shape));
+        let steps = seed_text().replace("length_max_mm = 1850.0", "length_max_mm = 5000.0");
+        assert!(err(&steps).contains("multi-turn limit"), "{}", err(&steps));
+    }
+
+    #[test]
+    fn file_errors_carry_the_path() {
+        let dir = std::env::temp_dir().join(format!("cdpr-desc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("robot.toml");
+        std::fs::write(&path, seed_text().replacen("f_max_n = 20.0", "f_max_n = -3.0", 1)).unwrap();
+        let e = Description::load::<PlanarPose, 3, 4>(&path).unwrap_err().to_string();
+        assert!(e.starts_with(&path.display().to_string()) && e.contains("f_max"), "{e}");
+        let e = Description::load::<PlanarPose, 3, 4>(&dir.join("absent.toml")).unwrap_err().to_string();
+        assert!(e.contains("absent.toml"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

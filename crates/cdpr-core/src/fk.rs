@@ -9,7 +9,7 @@ use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
 use crate::kinematics::inverse_unchecked;
-use crate::math::{all_finite, norm_inf, spd_solve};
+use crate::math::{all_finite, norm_inf, spd_solve, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 
@@ -71,8 +71,8 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
     let mut cost = rho.norm_squared();
     let mut mu = settings.mu;
     for iteration in 1..=settings.max_iterations {
-        if cost.sqrt() < settings.residual_tolerance {
-            return Ok(FkResult { pose: x, residual: cost.sqrt(), iterations: iteration - 1, converged: true });
+        if sqrt(cost) < settings.residual_tolerance {
+            return Ok(FkResult { pose: x, residual: sqrt(cost), iterations: iteration - 1, converged: true });
         }
         let jtj = jac.transpose() * jac;
         let g = jac.transpose() * rho;
@@ -97,13 +97,13 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
                 cost = rho.norm_squared();
                 mu = (mu * 0.3).max(1e-15);
                 if norm_inf(&step) < settings.step_tolerance {
-                    return Ok(FkResult { pose: x, residual: cost.sqrt(), iterations: iteration, converged: true });
+                    return Ok(FkResult { pose: x, residual: sqrt(cost), iterations: iteration, converged: true });
                 }
             }
             _ => {
                 // A step that does not lower the residual is rounding-level once it is this short.
                 if norm_inf(&step) < settings.step_tolerance {
-                    return Ok(FkResult { pose: x, residual: cost.sqrt(), iterations: iteration, converged: true });
+                    return Ok(FkResult { pose: x, residual: sqrt(cost), iterations: iteration, converged: true });
                 }
                 mu *= 10.0;
                 if mu > 1e12 {
@@ -112,5 +112,88 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
             }
         }
     }
-    Ok(FkResult { pose: x, residual: cost.sqrt(), iterations: settings.max_iterations, converged: false })
+    Ok(FkResult { pose: x, residual: sqrt(cost), iterations: settings.max_iterations, converged: false })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::inverse;
+    use crate::pattern::SpatialPose;
+    use crate::seed;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(500))]
+
+        #[test]
+        fn round_trip_recovers_the_pose(
+            x in -0.7f64..0.5, y in -0.5f64..0.7, phi in -0.5f64..0.5,
+            dx in -0.05f64..0.05, dy in -0.05f64..0.05, dphi in -0.1f64..0.1,
+        ) {
+            let robot = seed::robot();
+            let pose = SVector::from([x, y, phi]);
+            let Ok(k) = inverse(&robot, &pose) else { return Ok(()) };
+            let guess = pose + SVector::from([dx, dy, dphi]);
+            let r = forward(&robot, &k.lengths, &guess, &FkSettings::default()).unwrap();
+            prop_assert!(r.converged);
+            // Issue 2: pose error below 1e-9 m (and 1e-9 rad) for exact lengths.
+            prop_assert!((r.pose - pose).abs().max() < 1e-9, "{} vs {}", r.pose, pose);
+            prop_assert!(r.residual < 1e-9);
+        }
+    }
+
+    #[test]
+    fn cold_start_from_the_frame_centre_converges_on_the_seed_circle() {
+        let robot = seed::robot();
+        for deg in (0..360).step_by(10) {
+            let pose = seed::circle_pose((deg as f64).to_radians());
+            let k = inverse(&robot, &pose).unwrap();
+            let r = forward(&robot, &k.lengths, &robot.centre_pose(), &FkSettings::default()).unwrap();
+            assert!(r.converged && (r.pose - pose).abs().max() < 1e-9, "s = {deg}: {:?}", r);
+            // The reference reports 5-7 iterations from the centroid; allow damping's extra rejects.
+            assert!(r.iterations <= 20, "s = {deg}: {} iterations", r.iterations);
+        }
+    }
+
+    #[test]
+    fn noisy_lengths_give_the_least_squares_pose_and_unreachable_ones_say_so() {
+        let robot = seed::robot();
+        let pose = seed::circle_pose(1.0);
+        let k = inverse(&robot, &pose).unwrap();
+        let noisy = k.lengths + SVector::from([1e-4, -1e-4, 5e-5, 0.0]);
+        let r = forward(&robot, &noisy, &pose, &FkSettings::default()).unwrap();
+        // 0.1 mm of length noise moves a well-conditioned pose by about as much.
+        assert!(r.converged && (r.pose - pose).fixed_rows::<2>(0).norm() < 5e-4);
+        assert!(r.residual > 1e-6, "redundant noisy lengths cannot all be met");
+        // Negative lengths cannot be met at all, and NaN is refused.
+        let bad = SVector::from([-1.0, -1.0, -1.0, -1.0]);
+        let r = forward(&robot, &bad, &pose, &FkSettings::default()).unwrap();
+        assert!(r.residual > 1.0);
+        assert!(forward(&robot, &SVector::repeat(f64::NAN), &pose, &FkSettings::default()).is_err());
+    }
+
+    #[test]
+    fn spatial_pose_round_trip_with_zyz_angles() {
+        // An 8-cable spatial robot (a cube frame), away from the ZYZ singularity beta = 0.
+        use crate::robot::{Cable, Robot};
+        use nalgebra::Vector3;
+        let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+        let cables: [Cable; 8] = core::array::from_fn(|i| {
+            let (cx, cy) = corners[i % 4];
+            let z = if i < 4 { 0.0 } else { 2.0 };
+            let bz = if i < 4 { -0.05 } else { 0.05 };
+            Cable {
+                anchor: Vector3::new(cx, cy, z),
+                attachment: Vector3::new(cx * 0.1, -cy * 0.1, bz),
+                ..seed::robot().cables()[0]
+            }
+        });
+        let robot = Robot::<SpatialPose, 6, 8>::new(cables).unwrap();
+        let pose = SVector::from([0.1, -0.2, 1.1, 0.3, 0.4, -0.2]);
+        let k = inverse(&robot, &pose).unwrap();
+        let guess = pose + SVector::from([0.02, 0.01, -0.02, 0.03, 0.02, -0.02]);
+        let r = forward(&robot, &k.lengths, &guess, &FkSettings::default()).unwrap();
+        assert!(r.converged && (r.pose - pose).abs().max() < 1e-9, "{:?}", r);
+    }
 }

@@ -44,10 +44,18 @@ pub fn check_pose<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     pose: &SVector<f64, N>,
 ) -> Result<(), CoreError> {
-    if !all_finite(pose) {
-        return Err(CoreError::NotFinite { what: "pose" });
-    }
-    let (p, _) = P::placement(pose);
+    check_finite(pose)?;
+    check_frame(robot, &P::placement(pose).0)
+}
+
+fn check_finite<const N: usize>(pose: &SVector<f64, N>) -> Result<(), CoreError> {
+    if all_finite(pose) { Ok(()) } else { Err(CoreError::NotFinite { what: "pose" }) }
+}
+
+fn check_frame<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    p: &Vector3<f64>,
+) -> Result<(), CoreError> {
     let (lo, hi) = (robot.frame_min(), robot.frame_max());
     // Planar patterns live in z = 0 whatever the anchors' heights; spatial ones are bounded on all axes.
     let axes = if P::PLANAR { 2 } else { 3 };
@@ -61,21 +69,35 @@ pub fn check_pose<P: MotionPattern<N>, const N: usize, const M: usize>(
 }
 
 /// Inverse kinematics and structure matrix of `robot` at `pose`.
+#[inline]
 pub fn inverse<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     pose: &SVector<f64, N>,
 ) -> Result<Kinematics<N, M>, CoreError> {
-    check_pose(robot, pose)?;
-    Ok(inverse_unchecked(robot, pose)?)
+    check_finite(pose)?;
+    let (p, rot) = P::placement(pose);
+    check_frame(robot, &p)?;
+    fill(robot, pose, &p, &rot)
 }
 
-/// Inverse kinematics without the frame check (poses are still required to be finite by the caller).
-/// Forward kinematics and the simulator use it on intermediate poses that may stray outside the frame.
+/// Inverse kinematics without the frame check (the pose must still be finite). Forward kinematics
+/// and the simulator use it on intermediate poses that may stray outside the frame.
 pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     pose: &SVector<f64, N>,
 ) -> Result<Kinematics<N, M>, CoreError> {
+    check_finite(pose)?;
     let (p, rot) = P::placement(pose);
+    fill(robot, pose, &p, &rot)
+}
+
+#[inline(always)]
+fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+    p: &Vector3<f64>,
+    rot: &nalgebra::Matrix3<f64>,
+) -> Result<Kinematics<N, M>, CoreError> {
     let mut k = Kinematics {
         pose: *pose,
         lengths: SVector::zeros(),
@@ -97,11 +119,7 @@ pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
         };
         let l = exit - b;
         let free = l.norm();
-        // Below 1 um the direction is numerical noise; such a pose is a collision with the anchor.
-        if !(free > 1e-6) {
-            return Err(CoreError::ZeroLength { cable: i });
-        }
-        let t = l / free;
+        let t = l * (1.0 / free);
         k.units[i] = t;
         k.arms[i] = r;
         k.exits[i] = exit;
@@ -109,7 +127,12 @@ pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
         k.lengths[i] = length.unwrap_or(free);
         k.structure.set_column(i, &P::column(&t, &r));
     }
-    Ok(k)
+    // Checked after the loop so that the loop has no early exit; below 1 um a cable's direction is
+    // numerical noise, and such a pose is a collision with the anchor.
+    match k.free_lengths.iter().position(|&f| !(f > 1e-6)) {
+        Some(cable) => Err(CoreError::ZeroLength { cable }),
+        None => Ok(k),
+    }
 }
 
 #[cfg(test)]

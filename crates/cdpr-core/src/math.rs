@@ -2,29 +2,44 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-#[inline]
-pub fn sqrt(x: f64) -> f64 {
-    libm::sqrt(x)
+// With std the platform's libm (vectorised, hardware sqrt) is used; without it the `libm` crate.
+macro_rules! float_fns {
+    ($($name:ident($($arg:ident),*)),* $(,)?) => {$(
+        #[inline]
+        pub fn $name($($arg: f64),*) -> f64 {
+            #[cfg(feature = "std")]
+            { float_fns!(@std $name $($arg),*) }
+            #[cfg(not(feature = "std"))]
+            { libm::$name($($arg),*) }
+        }
+    )*};
+    (@std sqrt $x:ident) => { $x.sqrt() };
+    (@std sin $x:ident) => { $x.sin() };
+    (@std cos $x:ident) => { $x.cos() };
+    (@std atan $x:ident) => { $x.atan() };
+    (@std atan2 $y:ident, $x:ident) => { $y.atan2($x) };
+    (@std round $x:ident) => { $x.round() };
 }
+
+float_fns!(sqrt(x), sin(x), cos(x), atan(x), atan2(y, x), round(x));
+
+/// `x^n` by repeated multiplication (n is a matrix size here, so small).
 #[inline]
-pub fn sin(x: f64) -> f64 {
-    libm::sin(x)
+pub fn powi(x: f64, n: usize) -> f64 {
+    (0..n).fold(1.0, |p, _| p * x)
 }
-#[inline]
-pub fn cos(x: f64) -> f64 {
-    libm::cos(x)
-}
-#[inline]
-pub fn atan2(y: f64, x: f64) -> f64 {
-    libm::atan2(y, x)
-}
-#[inline]
-pub fn atan(x: f64) -> f64 {
-    libm::atan(x)
-}
+
 #[inline]
 pub fn acos(x: f64) -> f64 {
-    libm::acos(x.clamp(-1.0, 1.0))
+    let x = x.clamp(-1.0, 1.0);
+    #[cfg(feature = "std")]
+    {
+        x.acos()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::acos(x)
+    }
 }
 
 /// The cross-product matrix: `skew(a) * b == a x b`.

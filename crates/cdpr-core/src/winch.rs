@@ -58,7 +58,7 @@ impl Winch {
         if !length.is_finite() {
             return Err(CoreError::NotFinite { what: "cable length" });
         }
-        let s = libm::round(self.steps_exact(length));
+        let s = crate::math::round(self.steps_exact(length));
         if s.abs() > MAX_STEPS as f64 {
             return Err(CoreError::StepsOutOfRange { cable, steps: s });
         }

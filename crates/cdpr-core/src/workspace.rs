@@ -144,7 +144,7 @@ fn for_each_facet_normal<const N: usize, const M: usize>(
         let n = generalised_cross(a, &idx[..k]);
         let len = n.norm();
         // Columns that are (nearly) dependent span no hyperplane; their "normal" is noise.
-        if len > 1e-10 * scale.powi(k as i32).max(1e-300) {
+        if len > 1e-10 * crate::math::powi(scale, k).max(1e-300) {
             f(&(n / len));
         }
         // Next combination of k indices out of M, in lexicographic order.
@@ -283,5 +283,83 @@ mod grid {
             }
         });
         Grid { xs, ys, margin }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::inverse;
+    use crate::pattern::PlanarPose;
+    use crate::seed;
+    use crate::tension::{Choice, exact};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(400))]
+
+        /// The facet test and the per-vertex lambda-interval test are two exact answers to one question.
+        #[test]
+        fn capacity_margin_agrees_with_the_exact_method_on_every_vertex(
+            x in -0.8f64..0.55, y in -0.6f64..0.8, phi in -0.4f64..0.4, force in 0.0f64..12.0, moment in 0.0f64..0.3,
+        ) {
+            let robot = seed::robot();
+            let Ok(k) = inverse(&robot, &SVector::from([x, y, phi])) else { return Ok(()) };
+            let required = WrenchBox::symmetric::<PlanarPose>(force, moment);
+            let f = feasibility(&robot, &k, &required);
+            let mut all = true;
+            required.for_each_vertex(|w| {
+                all &= exact(&k.structure, &w, robot.limits(), Choice::MinNorm).unwrap().is_feasible();
+            });
+            // Exactly on a facet the two may round differently: skip margins within 1e-9 N of zero.
+            prop_assume!(f.margin.abs() > 1e-9);
+            prop_assert_eq!(f.feasible, all, "margin {}", f.margin);
+        }
+
+        #[test]
+        fn general_closure_test_agrees_with_the_null_vector(x in -0.9f64..0.65, y in -0.65f64..0.85, phi in -1.5f64..1.5) {
+            let robot = seed::literal();
+            let Ok(k) = inverse(&robot, &SVector::from([x, y, phi])) else { return Ok(()) };
+            let h = null_vector(&k.structure).unwrap();
+            let mut by_facets = true;
+            // The facet form of the test, which serves m > n + 1, applied to m = n + 1 for comparison.
+            for_each_facet_normal(&k.structure, |n| {
+                let d: [f64; 4] = core::array::from_fn(|c| n.dot(&k.structure.column(c)));
+                by_facets &= d.iter().any(|&v| v > 1e-12) && d.iter().any(|&v| v < -1e-12);
+            });
+            prop_assume!(h.min().abs() > 1e-9); // away from the closure boundary
+            prop_assert_eq!(by_facets, wrench_closure(&k.structure));
+        }
+    }
+
+    #[test]
+    fn seed_circle_is_wrench_feasible_for_a_2_newton_disturbance() {
+        let robot = seed::robot();
+        let required = WrenchBox::symmetric::<PlanarPose>(2.0, 0.0);
+        for deg in 0..360 {
+            let k = inverse(&robot, &seed::circle_pose((deg as f64).to_radians())).unwrap();
+            let f = feasibility(&robot, &k, &required);
+            assert!(f.closure && f.feasible, "s = {deg}: margin {}", f.margin);
+        }
+        // The literal wiring fails at s = 200 (inside the lost arc) even for w = 0.
+        let k = inverse(&seed::literal(), &seed::circle_pose(200f64.to_radians())).unwrap();
+        let f = feasibility(&seed::literal(), &k, &WrenchBox::point(SVector::zeros()));
+        assert!(!f.closure && !f.feasible);
+    }
+
+    #[test]
+    fn grid_matches_pointwise_evaluation_and_excludes_the_outside() {
+        let robot = seed::robot();
+        let required = WrenchBox::symmetric::<PlanarPose>(2.0, 0.0);
+        let g = planar_grid(&robot, (-1.0, 0.8), (-0.8, 1.0), 37, 29, 0.0, &required);
+        for iy in 0..29 {
+            for ix in 0..37 {
+                let pose = SVector::from([g.xs[ix], g.ys[iy], 0.0]);
+                let expect = inverse(&robot, &pose).map_or(false, |k| feasibility(&robot, &k, &required).feasible);
+                assert_eq!(g.feasible(ix, iy), expect, "({ix}, {iy})");
+            }
+        }
+        let frac = g.feasible_fraction();
+        assert!(frac > 0.2 && frac < 0.9, "a seed-frame grid is partly feasible: {frac}");
     }
 }

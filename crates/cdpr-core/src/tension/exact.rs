@@ -39,7 +39,7 @@ pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> Op
     let norm = h.norm();
     // Relative to the size of A's entries: below this, the cofactors are rounding noise.
     let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if !(norm > 1e-12 * scale.powi(N as i32)) || !norm.is_finite() {
+    if !(norm > 1e-12 * crate::math::powi(scale, N)) || !norm.is_finite() {
         return None;
     }
     h /= norm;
