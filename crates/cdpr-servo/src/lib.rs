@@ -3,8 +3,8 @@
 //! Layers (see `README.md` of this crate):
 //! * codec (`no_std`, no allocator): [`checksum`], [`packet`], [`instruction`], [`decoder`], [`register`],
 //!   [`encoding`], [`units`], [`feedback`], [`status`], [`timing`], [`id`], [`error`], and the plant trait [`physics`];
-//! * client transport (feature `std`): [`port`], [`bus`], [`bus_stats`];
-//! * device side (feature `std`): [`first_order`], [`virtual_servo`], [`fault`], [`virtual_bus`], [`link`], [`pty`].
+//! * client transport (feature `std`): `port`, `bus`, `bus_stats`;
+//! * device side (feature `std`): `first_order`, `virtual_servo`, `fault`, `virtual_bus`, `link`, `pty`.
 //!
 //! Protocol facts are cited from `shared/reference/feetech-protocol.md` as "ref §n".
 #![cfg_attr(not(feature = "std"), no_std)]

@@ -1,12 +1,12 @@
 //! The plant behind the virtual servos: a bus-level trait one object implements for all IDs (the
 //! cable-robot simulator plugs in here). `no_std`, so a plant crate can implement it without `std`;
-//! the default model is [`crate::first_order`].
+//! the default model is `first_order` (feature `std`).
 
 use crate::id::ServoId;
 use crate::status::StatusFlags;
 
 /// What one servo's registers command, in plant terms. Positions are absolute plant steps (the
-/// virtual servo has already removed its turn count and offset, see [`crate::VirtualServo`]).
+/// virtual servo has already removed its turn count and offset, see `VirtualServo`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ServoCommand {
     /// Servo.
