@@ -162,7 +162,7 @@ impl VirtualServo {
 
     /// Register position of a plant position: raw = plant − turn base − offset; single-turn wraps mod 4096.
     fn register_position(&self, plant: i32) -> i32 {
-        let raw = plant - self.turn_base - self.offset();
+        let raw = plant.saturating_sub(self.turn_base).saturating_sub(self.offset());
         if self.multi_turn() { raw } else { raw.rem_euclid(4096) }
     }
 
@@ -170,14 +170,14 @@ impl VirtualServo {
     pub fn command(&self) -> ServoCommand {
         let goal_reg = sm_decode(self.word(register::GOAL_POSITION.address), 15);
         let goal = if self.multi_turn() {
-            goal_reg + self.turn_base + self.offset()
+            goal_reg.saturating_add(self.turn_base).saturating_add(self.offset())
         } else {
             // Single-turn: within the current turn, clamped to the angle limits.
             let lo = self.get(&register::MIN_ANGLE_LIMIT);
             let hi = self.get(&register::MAX_ANGLE_LIMIT).max(lo);
             let g = goal_reg.clamp(lo, hi);
-            let raw = self.plant_position - self.turn_base - self.offset();
-            raw - raw.rem_euclid(4096) + g + self.turn_base + self.offset()
+            let raw = self.plant_position.saturating_sub(self.turn_base).saturating_sub(self.offset());
+            (raw - raw.rem_euclid(4096)).saturating_add(g).saturating_add(self.turn_base).saturating_add(self.offset())
         };
         ServoCommand {
             id: self.id(),
@@ -228,7 +228,8 @@ impl VirtualServo {
         for (i, &b) in data.iter().enumerate() {
             let Some(a) = (address as usize).checked_add(i).filter(|a| *a < 256) else { break };
             let writable = (5..56).contains(&a) || (71..80).contains(&a);
-            if !writable {
+            // IDs are 0–253 (ref §1, §3 range); a servo never takes the broadcast ID or 0xFF.
+            if !writable || (a == 5 && b > ServoId::MAX_UNICAST) {
                 continue;
             }
             self.regs[a] = b;
@@ -243,7 +244,7 @@ impl VirtualServo {
         }
         if touches(&register::TORQUE_ENABLE) && self.regs[40] == 128 {
             // 128: the current position becomes 2048 (ref §3 torque enable).
-            self.turn_base = self.plant_position - self.offset() - 2048;
+            self.turn_base = self.plant_position.saturating_sub(self.offset()).saturating_sub(2048);
             self.regs[40] = 1;
             self.set_word(56, 2048);
             self.set_word(42, 2048);
@@ -286,8 +287,8 @@ impl VirtualServo {
             }
             Instruction::Reset => {
                 // Clears the turn count, keeps the single-turn angle; torque goes off (ref §4, ABBY).
-                let raw = self.plant_position - self.turn_base - self.offset();
-                self.turn_base += raw - raw.rem_euclid(4096);
+                let raw = self.plant_position.saturating_sub(self.turn_base).saturating_sub(self.offset());
+                self.turn_base = self.turn_base.saturating_add(raw - raw.rem_euclid(4096));
                 let pos = self.register_position(self.plant_position);
                 self.set_word(56, sm_encode_saturating(pos, 15));
                 self.set_word(42, sm_encode_saturating(pos, 15));
@@ -304,7 +305,7 @@ impl VirtualServo {
             }
             Instruction::Calibrate(target) => {
                 let to = target.map_or(2048, i32::from);
-                self.turn_base = self.plant_position - self.offset() - to;
+                self.turn_base = self.plant_position.saturating_sub(self.offset()).saturating_sub(to);
                 reply_empty(false)
             }
             Instruction::Restart => {

@@ -123,3 +123,35 @@ fn a_shared_plant_stays_reachable_by_its_owner() {
     assert_eq!(replies(&mut bus)[0].2, 100u16.to_le_bytes());
     assert_eq!(plant.state(id(1)).map(|s| s.position), Some(100));
 }
+
+mod arbitrary_input {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(500))]
+
+        /// Any sequence of well-framed instructions (known or unknown codes, any parameters) leaves the
+        /// virtual bus without a panic, and every reply is a valid status frame with bit 7 clear.
+        #[test]
+        fn virtual_bus_survives_arbitrary_instructions(
+            frames in proptest::collection::vec(
+                (prop_oneof![Just(1u8), Just(2), Just(3), Just(4), Just(5), Just(6), Just(8), Just(10), Just(11), Just(0x82), Just(0x83), any::<u8>()],
+                 prop_oneof![Just(1u8), Just(2), Just(0xFE), any::<u8>()],
+                 proptest::collection::vec(any::<u8>(), 0..40)),
+                1..20),
+            t in 0.0f64..100.0,
+        ) {
+            let mut bus = VirtualBus::new(&[id(1), id(2)]);
+            for (code, target, params) in frames {
+                let Some(target) = ServoId::new(target) else { continue };
+                let mut buf = [0u8; 64];
+                let n = cdpr_servo::packet::encode_frame(&mut buf, target, code, params.iter().copied()).unwrap();
+                bus.receive(t, &buf[..n]);
+                for (_, status, _) in replies(&mut bus) {
+                    prop_assert!(status & 0x80 == 0);
+                }
+            }
+        }
+    }
+}
