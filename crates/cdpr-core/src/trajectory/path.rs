@@ -1,0 +1,309 @@
+//! Geometric paths parameterised by arc length: the trait, the circle of seed eq. 7 and the straight line.
+//!
+//! A path maps arc length `s` (m, along the platform's position, cdpr-math.md section 9) to a pose, so
+//! that a 1-D profile `s(t)` times it: `x(t) = x(s(t))`, `x' = x_s s'`, `x'' = x_s s'' + x_ss s'^2`.
+
+use nalgebra::SVector;
+
+use super::error::{finite, positive, TrajectoryError};
+use crate::math::{cos, sin, sqrt};
+use crate::pattern::MotionPattern;
+
+/// A path in pose space, parameterised by the arc length `s` of its position part, m.
+///
+/// Every method clamps `s` to `[0, length()]`. The orientation coordinates (if any) follow the
+/// position, so they are functions of `s` too, but they do not add to the length.
+pub trait Path<const N: usize> {
+    /// Arc length of the position part, m. Always positive for a constructed path.
+    fn length(&self) -> f64;
+    /// Pose at arc length `s` (m), in the motion pattern's coordinates (m and rad).
+    fn pose(&self, s: f64) -> SVector<f64, N>;
+    /// d pose / d s at `s`: unit length on the position part (m/m), orientation part in rad/m.
+    fn tangent(&self, s: f64) -> SVector<f64, N>;
+    /// d^2 pose / d s^2 at `s` (1/m on the position part: curvature times the normal), for
+    /// feed-forward acceleration. Zero on straight pieces; polyline corners are not included.
+    fn d2(&self, s: f64) -> SVector<f64, N>;
+}
+
+impl<T: Path<N> + ?Sized, const N: usize> Path<N> for &T {
+    fn length(&self) -> f64 {
+        (**self).length()
+    }
+    fn pose(&self, s: f64) -> SVector<f64, N> {
+        (**self).pose(s)
+    }
+    fn tangent(&self, s: f64) -> SVector<f64, N> {
+        (**self).tangent(s)
+    }
+    fn d2(&self, s: f64) -> SVector<f64, N> {
+        (**self).d2(s)
+    }
+}
+
+/// Number of leading pose coordinates that are positions (m) for pattern `P`: 2 for the planar
+/// patterns, 3 for the spatial ones. Every pattern lists its force axes (0..3) before its moments.
+pub fn position_dims<P: MotionPattern<N>, const N: usize>() -> usize {
+    P::AXES.iter().filter(|&&a| a < 3).count()
+}
+
+/// Euclidean norm of the first `k` coordinates of `v`.
+pub(crate) fn position_norm<const N: usize>(v: &SVector<f64, N>, k: usize) -> f64 {
+    sqrt(v.iter().take(k).map(|x| x * x).sum::<f64>())
+}
+
+/// The circle of the seed's eq. 7, `X = R cos(theta) + x'`, `Y = R sin(theta) + y'`, with
+/// `theta = start + direction * s / R`, at a constant orientation. It is a path for planar poses
+/// (N = 3, `(x, y, phi)`) and planar points (N = 2, `(x, y)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Circle {
+    centre: [f64; 2],
+    radius: f64,
+    start: f64,
+    direction: f64,
+    laps: f64,
+    phi: f64,
+}
+
+impl Circle {
+    /// A circle of `centre` (m) and `radius` (m), starting at angle `start` (rad, from the x axis),
+    /// turning counter-clockwise for `direction = +1` and clockwise for `-1`, for `laps` turns (may be
+    /// fractional, must be positive), with the platform held at orientation `phi` (rad; ignored by
+    /// planar points).
+    pub fn new(
+        centre: [f64; 2],
+        radius: f64,
+        start: f64,
+        direction: i32,
+        laps: f64,
+        phi: f64,
+    ) -> Result<Self, TrajectoryError> {
+        finite("circle centre", centre[0])?;
+        finite("circle centre", centre[1])?;
+        positive("circle radius", radius)?;
+        finite("circle start angle", start)?;
+        positive("circle laps", laps)?;
+        finite("circle orientation", phi)?;
+        if direction != 1 && direction != -1 {
+            return Err(TrajectoryError::Direction { value: direction });
+        }
+        Ok(Circle { centre, radius, start, direction: direction as f64, laps, phi })
+    }
+
+    /// The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one counter-clockwise lap
+    /// from s = 0 (the eq. 7 angle), phi = 0.
+    pub fn seed() -> Self {
+        Circle {
+            centre: crate::seed::CIRCLE_CENTRE,
+            radius: crate::seed::CIRCLE_RADIUS,
+            start: 0.0,
+            direction: 1.0,
+            laps: 1.0,
+            phi: 0.0,
+        }
+    }
+
+    /// Radius, m.
+    pub fn radius(&self) -> f64 {
+        self.radius
+    }
+
+    /// The eq. 7 angle theta (rad, not wrapped) at arc length `s` (m, clamped to the path).
+    pub fn angle(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, self.arc_length());
+        self.start + self.direction * s / self.radius
+    }
+
+    /// Arc length (m) at which the eq. 7 angle has turned by `angle` (rad) from the start.
+    pub fn arc_at(&self, angle: f64) -> f64 {
+        angle * self.radius
+    }
+
+    fn arc_length(&self) -> f64 {
+        2.0 * core::f64::consts::PI * self.radius * self.laps
+    }
+
+    /// (cos theta, sin theta) at `s`.
+    fn cs(&self, s: f64) -> (f64, f64) {
+        let th = self.angle(s);
+        (cos(th), sin(th))
+    }
+}
+
+impl Path<3> for Circle {
+    fn length(&self) -> f64 {
+        self.arc_length()
+    }
+    fn pose(&self, s: f64) -> SVector<f64, 3> {
+        let (c, sn) = self.cs(s);
+        SVector::from([self.centre[0] + self.radius * c, self.centre[1] + self.radius * sn, self.phi])
+    }
+    fn tangent(&self, s: f64) -> SVector<f64, 3> {
+        let (c, sn) = self.cs(s);
+        SVector::from([-self.direction * sn, self.direction * c, 0.0])
+    }
+    fn d2(&self, s: f64) -> SVector<f64, 3> {
+        let (c, sn) = self.cs(s);
+        SVector::from([-c / self.radius, -sn / self.radius, 0.0])
+    }
+}
+
+impl Path<2> for Circle {
+    fn length(&self) -> f64 {
+        self.arc_length()
+    }
+    fn pose(&self, s: f64) -> SVector<f64, 2> {
+        let p: SVector<f64, 3> = Path::<3>::pose(self, s);
+        SVector::from([p[0], p[1]])
+    }
+    fn tangent(&self, s: f64) -> SVector<f64, 2> {
+        let p: SVector<f64, 3> = Path::<3>::tangent(self, s);
+        SVector::from([p[0], p[1]])
+    }
+    fn d2(&self, s: f64) -> SVector<f64, 2> {
+        let p: SVector<f64, 3> = Path::<3>::d2(self, s);
+        SVector::from([p[0], p[1]])
+    }
+}
+
+/// A straight line between two poses; the orientation coordinates are interpolated linearly in the
+/// position's arc length (so a line that only rotates has zero length and is rejected).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Line<const N: usize> {
+    from: SVector<f64, N>,
+    to: SVector<f64, N>,
+    length: f64,
+}
+
+impl<const N: usize> Line<N> {
+    /// The line from `from` to `to` (poses of pattern `P`, m and rad). Errors on non-finite poses and
+    /// on a zero-length position part.
+    pub fn new<P: MotionPattern<N>>(
+        from: SVector<f64, N>,
+        to: SVector<f64, N>,
+    ) -> Result<Self, TrajectoryError> {
+        if !from.iter().chain(to.iter()).all(|v| v.is_finite()) {
+            return Err(TrajectoryError::NotFinite { what: "line end" });
+        }
+        let length = position_norm(&(to - from), position_dims::<P, N>());
+        // Below 1 nm the direction is rounding noise (and far below any winch's resolution).
+        if length.is_nan() || length <= 1e-9 {
+            return Err(TrajectoryError::ZeroLength);
+        }
+        Ok(Line { from, to, length })
+    }
+
+    /// Start pose.
+    pub fn from(&self) -> SVector<f64, N> {
+        self.from
+    }
+
+    /// End pose.
+    pub fn to(&self) -> SVector<f64, N> {
+        self.to
+    }
+}
+
+impl<const N: usize> Path<N> for Line<N> {
+    fn length(&self) -> f64 {
+        self.length
+    }
+    fn pose(&self, s: f64) -> SVector<f64, N> {
+        let u = s.clamp(0.0, self.length) / self.length;
+        // Written as a blend so that u = 1 gives `to` exactly.
+        self.from * (1.0 - u) + self.to * u
+    }
+    fn tangent(&self, _s: f64) -> SVector<f64, N> {
+        (self.to - self.from) / self.length
+    }
+    fn d2(&self, _s: f64) -> SVector<f64, N> {
+        SVector::zeros()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pattern::{PlanarPoint, PlanarPose};
+    use crate::seed;
+    use core::f64::consts::PI;
+
+    #[test]
+    fn seed_circle_points_are_eq7() {
+        let c = Circle::seed();
+        // 2 pi R laps, to rounding.
+        assert!((Path::<3>::length(&c) - 2.0 * PI * 0.35).abs() < 1e-15);
+        for deg in [0.0, 72.0, 144.0, 216.0, 288.0, 360.0] {
+            let s = c.arc_at(f64::to_radians(deg));
+            let p: SVector<f64, 3> = c.pose(s);
+            // Same formula evaluated along a different route (s / R): rounding only, 1e-15 m.
+            assert!((p - seed::circle_pose(f64::to_radians(deg))).norm() < 1e-12, "{deg} deg");
+        }
+    }
+
+    #[test]
+    fn circle_tangent_and_curvature_are_the_derivatives() {
+        let c = Circle::new([0.1, -0.2], 0.3, 1.0, -1, 1.5, 0.2).unwrap();
+        assert!((Path::<3>::length(&c) - 2.0 * PI * 0.3 * 1.5).abs() < 1e-14);
+        let h = 1e-5;
+        for s in [0.1, 0.5, 1.2, 2.7] {
+            let fd = (Path::<3>::pose(&c, s + h) - Path::<3>::pose(&c, s - h)) / (2.0 * h);
+            let fd2 = (Path::<3>::tangent(&c, s + h) - Path::<3>::tangent(&c, s - h)) / (2.0 * h);
+            // Central differences: truncation h^2 / (6 R^2) ~ 2e-10, rounding 1e-16 / h ~ 1e-11.
+            assert!((Path::<3>::tangent(&c, s) - fd).norm() < 1e-9);
+            assert!((Path::<3>::d2(&c, s) - fd2).norm() < 1e-8);
+            assert!((Path::<3>::tangent(&c, s).norm() - 1.0).abs() < 1e-15); // unit speed
+        }
+    }
+
+    #[test]
+    fn circle_direction_and_start_angle() {
+        let cw = Circle::new([0.0, 0.0], 0.5, PI / 2.0, -1, 0.25, 0.0).unwrap();
+        let p0: SVector<f64, 2> = cw.pose(0.0);
+        let p1: SVector<f64, 2> = cw.pose(Path::<2>::length(&cw));
+        // Quarter turn clockwise from the top ends on the +x axis (exact trig up to 1e-16).
+        assert!((p0 - SVector::from([0.0, 0.5])).norm() < 1e-15);
+        assert!((p1 - SVector::from([0.5, 0.0])).norm() < 1e-15);
+        let t: SVector<f64, 2> = cw.tangent(0.0);
+        assert!((t - SVector::from([1.0, 0.0])).norm() < 1e-15);
+        // Clamping: beyond the end stays at the end.
+        let p2: SVector<f64, 2> = cw.pose(10.0);
+        assert_eq!(p1, p2);
+    }
+
+    #[test]
+    fn bad_circles_are_errors() {
+        assert!(matches!(
+            Circle::new([0.0, 0.0], -1.0, 0.0, 1, 1.0, 0.0),
+            Err(TrajectoryError::NotPositive { .. })
+        ));
+        assert!(matches!(
+            Circle::new([f64::NAN, 0.0], 1.0, 0.0, 1, 1.0, 0.0),
+            Err(TrajectoryError::NotFinite { .. })
+        ));
+        assert!(matches!(
+            Circle::new([0.0, 0.0], 1.0, 0.0, 0, 1.0, 0.0),
+            Err(TrajectoryError::Direction { value: 0 })
+        ));
+        assert!(matches!(
+            Circle::new([0.0, 0.0], 1.0, 0.0, 1, 0.0, 0.0),
+            Err(TrajectoryError::NotPositive { .. })
+        ));
+    }
+
+    #[test]
+    fn line_interpolates_orientation_by_position_arc_length() {
+        let a = SVector::from([0.0, 0.0, 0.0]);
+        let b = SVector::from([0.3, 0.4, 1.0]);
+        let l = Line::new::<PlanarPose>(a, b).unwrap();
+        assert!((l.length() - 0.5).abs() < 1e-15); // 3-4-5, phi does not count
+        assert_eq!(l.pose(l.length()), b);
+        assert!((l.pose(0.25) - SVector::from([0.15, 0.2, 0.5])).norm() < 1e-15);
+        assert!((l.tangent(0.1) - SVector::from([0.6, 0.8, 2.0])).norm() < 1e-15);
+        assert!(matches!(
+            Line::new::<PlanarPose>(a, SVector::from([0.0, 0.0, 1.0])),
+            Err(TrajectoryError::ZeroLength)
+        ));
+        let p = Line::new::<PlanarPoint>(SVector::from([0.0, 0.0]), SVector::from([0.0, 2.0])).unwrap();
+        assert_eq!(p.length(), 2.0);
+    }
+}

@@ -1,0 +1,153 @@
+//! A path timed by a profile: samples (pose, velocity, acceleration) at any time, and a sampler at the
+//! control period with the final sample exactly at the end.
+
+use nalgebra::SVector;
+
+use super::error::{positive, TrajectoryError};
+use super::path::{Line, Path};
+use super::profile::{MotionLimits, Profile, ProfileKind};
+use super::speed_cap::{motor_speed_cap, SpeedCap};
+use crate::pattern::MotionPattern;
+use crate::robot::Robot;
+
+/// One set-point of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample<const N: usize> {
+    /// Time from the start, s.
+    pub t: f64,
+    /// Arc length along the path, m.
+    pub s: f64,
+    /// Path speed ds/dt, m/s.
+    pub s_dot: f64,
+    /// Pose (pattern coordinates, m and rad).
+    pub pose: SVector<f64, N>,
+    /// d pose / dt: `x_s s'` (m/s and rad/s).
+    pub velocity: SVector<f64, N>,
+    /// d^2 pose / dt^2: `x_s s'' + x_ss s'^2` (m/s^2 and rad/s^2), the feed-forward acceleration.
+    /// Polyline corners are not included (there it is a velocity jump).
+    pub acceleration: SVector<f64, N>,
+}
+
+/// A path `Pa` timed along its arc length by a rest-to-rest profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trajectory<Pa, const N: usize> {
+    path: Pa,
+    profile: Profile,
+    cap: Option<SpeedCap>,
+}
+
+impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
+    /// Times `path` with a profile of shape `kind` under path limits `limits` (m/s, m/s^2, m/s^3 on
+    /// the arc length). No motor limits: see [`Trajectory::with_motor_limits`].
+    pub fn new(path: Pa, kind: ProfileKind, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
+        let profile = Profile::new(kind, path.length(), limits)?;
+        Ok(Trajectory { path, profile, cap: None })
+    }
+
+    /// Times `path` with a profile planned elsewhere; its distance must equal the path length (to
+    /// 1e-9 relative, rounding of a length computed another way).
+    pub fn from_profile(path: Pa, profile: Profile) -> Result<Self, TrajectoryError> {
+        let (l, d) = (path.length(), profile.distance());
+        if !l.is_finite() || (l - d).abs() > 1e-9 * l {
+            return Err(TrajectoryError::DistanceMismatch { path: l, profile: d });
+        }
+        Ok(Trajectory { path, profile, cap: None })
+    }
+
+    /// Times `path` for `robot` as [`Trajectory::new`] does, with the path speed lowered to the
+    /// motors' cap ([`motor_speed_cap`]) so that no cable exceeds `cable_speed_max` (m/s, one per
+    /// cable). The cap found (limiting arc length and cable) is kept in [`Trajectory::speed_cap`].
+    pub fn with_motor_limits<P: MotionPattern<N>, const M: usize>(
+        robot: &Robot<P, N, M>,
+        path: Pa,
+        kind: ProfileKind,
+        limits: &MotionLimits,
+        cable_speed_max: &SVector<f64, M>,
+    ) -> Result<Self, TrajectoryError> {
+        let cap = motor_speed_cap(robot, &path, cable_speed_max)?;
+        let profile = Profile::new(kind, path.length(), &limits.with_speed_at_most(cap.speed))?;
+        Ok(Trajectory { path, profile, cap: Some(cap) })
+    }
+
+    /// The path.
+    pub fn path(&self) -> &Pa {
+        &self.path
+    }
+
+    /// The profile along the arc length.
+    pub fn profile(&self) -> &Profile {
+        &self.profile
+    }
+
+    /// The motors' speed cap, if the trajectory was planned with [`Trajectory::with_motor_limits`].
+    pub fn speed_cap(&self) -> Option<&SpeedCap> {
+        self.cap.as_ref()
+    }
+
+    /// Total time, s.
+    pub fn duration(&self) -> f64 {
+        self.profile.duration()
+    }
+
+    /// The set-point at time `t` (s, clamped to [0, duration]); at the duration it is exactly the
+    /// path's end pose, at rest.
+    pub fn sample(&self, t: f64) -> Sample<N> {
+        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, self.duration()) };
+        let st = self.profile.at(t);
+        let tangent = self.path.tangent(st.s);
+        let velocity = tangent * st.v;
+        let acceleration = tangent * st.a + self.path.d2(st.s) * (st.v * st.v);
+        Sample { t, s: st.s, s_dot: st.v, pose: self.path.pose(st.s), velocity, acceleration }
+    }
+
+    /// Samples at `t = k * period` (s, positive) for k = 0, 1, ... while before the end, then one
+    /// final sample exactly at the duration (a regular sample within 1e-9 periods of the end is
+    /// replaced by it, so the last interval is in (1e-9 period, period]).
+    pub fn sampler(&self, period: f64) -> Result<Sampler<'_, Pa, N>, TrajectoryError> {
+        let period = positive("sampling period", period)?;
+        Ok(Sampler { trajectory: self, period, k: 0, done: false })
+    }
+}
+
+/// Iterator over a trajectory's set-points at the control period ([`Trajectory::sampler`]). Allocates
+/// nothing.
+#[derive(Debug, Clone)]
+pub struct Sampler<'a, Pa, const N: usize> {
+    trajectory: &'a Trajectory<Pa, N>,
+    period: f64,
+    k: u64,
+    done: bool,
+}
+
+impl<Pa: Path<N>, const N: usize> Iterator for Sampler<'_, Pa, N> {
+    type Item = Sample<N>;
+
+    fn next(&mut self) -> Option<Sample<N>> {
+        if self.done {
+            return None;
+        }
+        let end = self.trajectory.duration();
+        // k * period rather than a running sum, so that the times do not drift.
+        let t = self.k as f64 * self.period;
+        if t >= end - 1e-9 * self.period {
+            self.done = true;
+            return Some(self.trajectory.sample(end));
+        }
+        self.k += 1;
+        Some(self.trajectory.sample(t))
+    }
+}
+
+/// The safer point-to-point move (cdpr-math.md section 9): a straight line in pose space from `from`
+/// to `to`, timed with `kind` under the path limits and slowed to the motors' cap, so that every cable
+/// length comes from inverse kinematics of a pose on the line.
+pub fn pose_move<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    from: SVector<f64, N>,
+    to: SVector<f64, N>,
+    kind: ProfileKind,
+    limits: &MotionLimits,
+    cable_speed_max: &SVector<f64, M>,
+) -> Result<Trajectory<Line<N>, N>, TrajectoryError> {
+    Trajectory::with_motor_limits(robot, Line::new::<P>(from, to)?, kind, limits, cable_speed_max)
+}
