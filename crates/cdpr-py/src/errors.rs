@@ -1,0 +1,103 @@
+//! The one place where errors become Python exceptions.
+//!
+//! Every error of the bindings is an [`Error`]; `From<Error> for PyErr` picks the exception class.
+//! The classes form one tree under `cdpr.CdprError` (itself a `ValueError`, so generic handlers
+//! still catch it):
+//!
+//! - `ModelError`: a robot that cannot be built (the core's `ModelError`);
+//!   - `DescriptionError`: a description file or text that cannot be read, parsed or built, or that
+//!     describes a robot type the bindings do not support;
+//! - `InputError`: an argument the algorithms cannot use: wrong shape or dtype, NaN, a pose outside
+//!   the frame, a length beyond the winch's range, an unknown method name;
+//! - `SingularError`: a matrix that must be invertible is singular at this pose.
+//!
+//! Messages are the core's, prefixed with the argument and row they concern (`poses[17]: ...`).
+
+use cdpr_core::CoreError;
+use cdpr_core::description::DescriptionError as CoreDescriptionError;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::create_exception;
+
+create_exception!(cdpr, CdprError, PyValueError, "Base class of every error raised by cdpr.");
+create_exception!(cdpr, ModelError, CdprError, "A robot model that cannot be built (a limit out of order, collinear anchors, ...).");
+create_exception!(
+    cdpr,
+    DescriptionError,
+    ModelError,
+    "A robot description (TOML file or text) that cannot be read, parsed or built, or that describes an unsupported robot type."
+);
+create_exception!(
+    cdpr,
+    InputError,
+    CdprError,
+    "An argument the algorithms cannot use: wrong shape or dtype, NaN, a pose outside the frame, an unknown option."
+);
+create_exception!(cdpr, SingularError, CdprError, "A matrix that must be invertible is singular at this pose.");
+
+/// Everything that can go wrong in the bindings.
+#[derive(Debug)]
+pub enum Error {
+    /// The core refused a robot model.
+    Model(cdpr_core::ModelError),
+    /// A description could not be read, parsed or built.
+    Description(CoreDescriptionError),
+    /// The core refused an input; `context` names the argument and row, e.g. `poses[3]`.
+    Core { context: String, error: CoreError },
+    /// An argument of the wrong shape, dtype or value, detected by the bindings themselves.
+    Input(String),
+}
+
+impl Error {
+    /// An input error with this message.
+    pub fn input(message: impl Into<String>) -> Self {
+        Error::Input(message.into())
+    }
+}
+
+impl From<cdpr_core::ModelError> for Error {
+    fn from(e: cdpr_core::ModelError) -> Self {
+        Error::Model(e)
+    }
+}
+
+impl From<CoreDescriptionError> for Error {
+    fn from(e: CoreDescriptionError) -> Self {
+        Error::Description(e)
+    }
+}
+
+/// The exception class of a core error.
+fn core_class(e: &CoreError, message: String) -> PyErr {
+    match e {
+        CoreError::NotFinite { .. }
+        | CoreError::OutsideFrame { .. }
+        | CoreError::ZeroLength { .. }
+        | CoreError::InsidePulley { .. }
+        | CoreError::Redundancy { .. }
+        | CoreError::StepsOutOfRange { .. } => InputError::new_err(message),
+        CoreError::Singular { .. } => SingularError::new_err(message),
+    }
+}
+
+impl From<Error> for PyErr {
+    fn from(e: Error) -> PyErr {
+        match e {
+            Error::Model(m) => ModelError::new_err(m.to_string()),
+            Error::Description(d) => DescriptionError::new_err(d.to_string()),
+            Error::Core { context, error } => core_class(&error, format!("{context}: {error}")),
+            Error::Input(message) => InputError::new_err(message),
+        }
+    }
+}
+
+/// Adds the exception classes to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("CdprError", py.get_type::<CdprError>())?;
+    m.add("ModelError", py.get_type::<ModelError>())?;
+    m.add("DescriptionError", py.get_type::<DescriptionError>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("SingularError", py.get_type::<SingularError>())?;
+    Ok(())
+}
