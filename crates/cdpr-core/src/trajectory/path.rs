@@ -12,7 +12,8 @@ use crate::pattern::MotionPattern;
 /// A path in pose space, parameterised by the arc length `s` of its position part, m.
 ///
 /// Every method clamps `s` to `[0, length()]`. The orientation coordinates (if any) follow the
-/// position, so they are functions of `s` too, but they do not add to the length.
+/// position, so they are functions of `s` too, but they do not add to the length (the one exception:
+/// [`Line::with_rotation_length`], which weights the rotation so that turns in place can be timed).
 pub trait Path<const N: usize> {
     /// Arc length of the position part, m. Always positive for a constructed path.
     fn length(&self) -> f64;
@@ -166,7 +167,8 @@ impl Path<2> for Circle {
 }
 
 /// A straight line between two poses; the orientation coordinates are interpolated linearly in the
-/// position's arc length (so a line that only rotates has zero length and is rejected).
+/// position's arc length (so a line that only rotates has zero length and is rejected, unless built
+/// with [`Line::with_rotation_length`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Line<const N: usize> {
     from: SVector<f64, N>,
@@ -181,10 +183,29 @@ impl<const N: usize> Line<N> {
         from: SVector<f64, N>,
         to: SVector<f64, N>,
     ) -> Result<Self, TrajectoryError> {
+        Self::with_rotation_length::<P>(from, to, 0.0)
+    }
+
+    /// The line from `from` to `to` whose parameter also counts rotation: `s` runs over
+    /// `sqrt(|dp|^2 + (rho |d angles|)^2)` with `rho = rotation_length` (m/rad, >= 0), so that a pure
+    /// rotation (a turn in place) is a path too. With rho the platform's reach, `ds/dt` bounds the
+    /// speed of its attachment points to within a factor sqrt(2). `rho = 0` is [`Line::new`].
+    pub fn with_rotation_length<P: MotionPattern<N>>(
+        from: SVector<f64, N>,
+        to: SVector<f64, N>,
+        rotation_length: f64,
+    ) -> Result<Self, TrajectoryError> {
         if !from.iter().chain(to.iter()).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite { what: "line end" });
         }
-        let length = position_norm(&(to - from), position_dims::<P, N>());
+        if !(rotation_length.is_finite() && rotation_length >= 0.0) {
+            return Err(TrajectoryError::NotPositive { what: "rotation length", value: rotation_length });
+        }
+        let d = to - from;
+        let k = position_dims::<P, N>();
+        let p = position_norm(&d, k);
+        let r = rotation_length * sqrt(d.iter().skip(k).map(|x| x * x).sum::<f64>());
+        let length = sqrt(p * p + r * r);
         // Below 1 nm the direction is rounding noise (and far below any winch's resolution).
         if length.is_nan() || length <= 1e-9 {
             return Err(TrajectoryError::ZeroLength);
@@ -305,5 +326,10 @@ mod tests {
         ));
         let p = Line::new::<PlanarPoint>(SVector::from([0.0, 0.0]), SVector::from([0.0, 2.0])).unwrap();
         assert_eq!(p.length(), 2.0);
+        // A turn in place with rho = 0.05 m/rad: 1 rad counts as 50 mm.
+        let turn = Line::with_rotation_length::<PlanarPose>(a, SVector::from([0.0, 0.0, 1.0]), 0.05).unwrap();
+        assert!((turn.length() - 0.05).abs() < 1e-15);
+        assert!((turn.tangent(0.0) - SVector::from([0.0, 0.0, 20.0])).norm() < 1e-12);
+        assert!(Line::with_rotation_length::<PlanarPose>(a, b, -1.0).is_err());
     }
 }

@@ -137,6 +137,12 @@ fn pose_move_reaches_its_target_within_the_cable_limits() {
         // The cap is sampled every 0.7 mm on this 700 mm line; 1e-5 relative slack as above.
         assert!(speeds.abs().max() <= 0.1 * (1.0 + 1e-5));
     }
+    // A turn in place is a move too (rotation weighted by the platform's reach).
+    let x2 = SVector::from([x0[0], x0[1], 0.3]);
+    let turn =
+        pose_move(&robot, x0, x2, ProfileKind::SCurve, &MotionLimits::REFERENCE, &SVector::repeat(0.1))
+            .unwrap();
+    assert_eq!(turn.sample(turn.duration()).pose, x2);
 }
 
 #[test]

@@ -140,7 +140,9 @@ impl<Pa: Path<N>, const N: usize> Iterator for Sampler<'_, Pa, N> {
 
 /// The safer point-to-point move (cdpr-math.md section 9): a straight line in pose space from `from`
 /// to `to`, timed with `kind` under the path limits and slowed to the motors' cap, so that every cable
-/// length comes from inverse kinematics of a pose on the line.
+/// length comes from inverse kinematics of a pose on the line. Rotation counts in the arc length with
+/// the robot's characteristic length (its platform reach, [`Line::with_rotation_length`]), so a turn in
+/// place is a move too.
 pub fn pose_move<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     from: SVector<f64, N>,
@@ -149,5 +151,6 @@ pub fn pose_move<P: MotionPattern<N>, const N: usize, const M: usize>(
     limits: &MotionLimits,
     cable_speed_max: &SVector<f64, M>,
 ) -> Result<Trajectory<Line<N>, N>, TrajectoryError> {
-    Trajectory::with_motor_limits(robot, Line::new::<P>(from, to)?, kind, limits, cable_speed_max)
+    let line = Line::with_rotation_length::<P>(from, to, robot.characteristic_length())?;
+    Trajectory::with_motor_limits(robot, line, kind, limits, cable_speed_max)
 }
