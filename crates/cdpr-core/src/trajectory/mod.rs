@@ -10,6 +10,9 @@
 //!   [`Trajectory::with_motor_limits`] plans below it.
 //! - [`Trajectory`]: path plus profile, sampled at any time ([`Sample`]: pose, velocity, acceleration)
 //!   or at the control period ([`Sampler`]).
+//! - [`ScaledTrajectory`]: the faster alternative to the uniform slowdown, timed under the motors'
+//!   speed-limit curve by forward and backward acceleration passes (speed and acceleration limited,
+//!   not jerk-limited). Both implement [`Timed`].
 //! - [`JointMove`]: the seed's per-motor point-to-point move, synchronised; [`pose_move`] is the
 //!   safer pose-space move.
 //!
@@ -35,6 +38,7 @@ mod joint;
 mod path;
 mod polyline;
 mod profile;
+mod scaled;
 mod speed_cap;
 mod timed;
 
@@ -55,5 +59,6 @@ pub use path::{position_dims, Circle, Line, Path};
 pub use polyline::OwnedPolyline;
 pub use polyline::{cumulative_lengths, Polyline};
 pub use profile::{MotionLimits, Profile, ProfileKind, ProfileState, SCurve, Trapezoid};
+pub use scaled::ScaledTrajectory;
 pub use speed_cap::{cable_speed_from_servo, motor_speed_cap, SpeedCap, CAP_STEP, MAX_SAMPLES, MIN_SAMPLES};
-pub use timed::{pose_move, Sample, Sampler, Trajectory};
+pub use timed::{pose_move, Sample, Sampler, Timed, Trajectory};

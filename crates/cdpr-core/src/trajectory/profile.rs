@@ -354,8 +354,8 @@ mod tests {
         let lim = MotionLimits::REFERENCE;
         // D = 0.02 m < V^2/A = 0.04 m: triangle, T = 2 sqrt(D/A), peak sqrt(D A).
         let t = Trapezoid::new(0.02, &lim).unwrap();
-        assert!((t.duration() - 2.0 * (0.02f64).sqrt()).abs() < 1e-12);
-        assert!((t.peak_speed() - (0.02f64).sqrt()).abs() < 1e-12);
+        assert!((t.duration() - 2.0 * sqrt(0.02)).abs() < 1e-12);
+        assert!((t.peak_speed() - sqrt(0.02)).abs() < 1e-12);
         check(&Profile::Trapezoid(t), &lim, false);
         // S-curve below 2 d_acc = 0.06 m, still reaching A (v >= A^2/J = 0.1 m/s): D = 0.05 m.
         // And far below it, A is never reached: D = 0.001 m gives v = (D^2 J / 4)^(1/3).
@@ -378,7 +378,7 @@ mod tests {
         // V J < A^2: T_j = sqrt(V/J), T_a = 0 (section 9, second case).
         let lim = MotionLimits { speed: 0.2, acceleration: 1.0, jerk: 2.0 };
         let s = SCurve::new(1.0, &lim).unwrap();
-        assert!((s.jerk_time() - (0.1f64).sqrt()).abs() < 1e-15);
+        assert!((s.jerk_time() - sqrt(0.1)).abs() < 1e-15);
         assert_eq!(s.constant_accel_time(), 0.0);
         check(&Profile::SCurve(s), &lim, true);
     }

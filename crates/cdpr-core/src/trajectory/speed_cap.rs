@@ -67,16 +67,35 @@ where
     let n = (libm::ceil(length / step) as usize).clamp(MIN_SAMPLES, MAX_SAMPLES);
     let mut cap = SpeedCap { speed: f64::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
     for k in 0..=n {
-        let s = length * (k as f64 / n as f64);
-        let kin = inverse(robot, &path.pose(s)).map_err(|error| TrajectoryError::Kinematics { s, error })?;
-        // dL/ds: the cable speeds at unit path speed.
-        let dl_ds = kin.cable_speeds::<P>(&path.tangent(s));
-        for i in 0..M {
-            let ratio = dl_ds[i].abs();
-            let speed = cable_speed_max[i] / ratio;
-            if speed < cap.speed {
-                cap = SpeedCap { speed, s, cable: i, ratio };
-            }
+        let here = point_cap(robot, path, length * (k as f64 / n as f64), cable_speed_max)?;
+        if here.speed < cap.speed {
+            cap = here;
+        }
+    }
+    Ok(cap)
+}
+
+/// The cap at one arc length `s` (m): `min_i v_i / |dL_i/ds|`, with the limiting cable. The limits
+/// must have been checked.
+pub(crate) fn point_cap<P, Pa, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    path: &Pa,
+    s: f64,
+    cable_speed_max: &SVector<f64, M>,
+) -> Result<SpeedCap, TrajectoryError>
+where
+    P: MotionPattern<N>,
+    Pa: Path<N> + ?Sized,
+{
+    let kin = inverse(robot, &path.pose(s)).map_err(|error| TrajectoryError::Kinematics { s, error })?;
+    // dL/ds: the cable speeds at unit path speed.
+    let dl_ds = kin.cable_speeds::<P>(&path.tangent(s));
+    let mut cap = SpeedCap { speed: f64::INFINITY, s, cable: 0, ratio: 0.0 };
+    for i in 0..M {
+        let ratio = dl_ds[i].abs();
+        let speed = cable_speed_max[i] / ratio;
+        if speed < cap.speed {
+            cap = SpeedCap { speed, s, cable: i, ratio };
         }
     }
     Ok(cap)

@@ -93,33 +93,68 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     /// path's end pose, at rest.
     pub fn sample(&self, t: f64) -> Sample<N> {
         let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, self.duration()) };
-        let st = self.profile.at(t);
-        let tangent = self.path.tangent(st.s);
-        let velocity = tangent * st.v;
-        let acceleration = tangent * st.a + self.path.d2(st.s) * (st.v * st.v);
-        Sample { t, s: st.s, s_dot: st.v, pose: self.path.pose(st.s), velocity, acceleration }
+        sample_path(&self.path, t, &self.profile.at(t))
     }
 
     /// Samples at `t = k * period` (s, positive) for k = 0, 1, ... while before the end, then one
     /// final sample exactly at the duration (a regular sample within 1e-9 periods of the end is
     /// replaced by it, so the last interval is in (1e-9 period, period]).
-    pub fn sampler(&self, period: f64) -> Result<Sampler<'_, Pa, N>, TrajectoryError> {
-        let period = positive("sampling period", period)?;
-        Ok(Sampler { trajectory: self, period, k: 0, done: false })
+    pub fn sampler(&self, period: f64) -> Result<Sampler<'_, Self, N>, TrajectoryError> {
+        Sampler::new(self, period)
     }
 }
 
-/// Iterator over a trajectory's set-points at the control period ([`Trajectory::sampler`]). Allocates
-/// nothing.
+impl<Pa: Path<N>, const N: usize> Timed<N> for Trajectory<Pa, N> {
+    fn duration(&self) -> f64 {
+        Trajectory::duration(self)
+    }
+    fn sample(&self, t: f64) -> Sample<N> {
+        Trajectory::sample(self, t)
+    }
+}
+
+/// The set-point on `path` at time `t` for the arc-length state `st`: `x(s)`, `x_s s'`,
+/// `x_s s'' + x_ss s'^2`.
+pub(crate) fn sample_path<Pa: Path<N> + ?Sized, const N: usize>(
+    path: &Pa,
+    t: f64,
+    st: &super::profile::ProfileState,
+) -> Sample<N> {
+    let tangent = path.tangent(st.s);
+    let velocity = tangent * st.v;
+    let acceleration = tangent * st.a + path.d2(st.s) * (st.v * st.v);
+    Sample { t, s: st.s, s_dot: st.v, pose: path.pose(st.s), velocity, acceleration }
+}
+
+/// Anything that gives a set-point at any time within a duration: [`Trajectory`] and
+/// [`ScaledTrajectory`](super::ScaledTrajectory). The simulator and the CLI can take either.
+pub trait Timed<const N: usize> {
+    /// Total time, s.
+    fn duration(&self) -> f64;
+    /// The set-point at time `t` (s, clamped to [0, duration]); exactly the end pose at the duration.
+    fn sample(&self, t: f64) -> Sample<N>;
+}
+
+/// Iterator over set-points at the control period ([`Trajectory::sampler`], [`Sampler::new`]):
+/// `t = k * period` for k = 0, 1, ... while before the end, then one final sample exactly at the
+/// duration. Allocates nothing.
 #[derive(Debug, Clone)]
-pub struct Sampler<'a, Pa, const N: usize> {
-    trajectory: &'a Trajectory<Pa, N>,
+pub struct Sampler<'a, T: ?Sized, const N: usize> {
+    trajectory: &'a T,
     period: f64,
     k: u64,
     done: bool,
 }
 
-impl<Pa: Path<N>, const N: usize> Iterator for Sampler<'_, Pa, N> {
+impl<'a, T: Timed<N> + ?Sized, const N: usize> Sampler<'a, T, N> {
+    /// Samples `trajectory` every `period` (s, positive).
+    pub fn new(trajectory: &'a T, period: f64) -> Result<Self, TrajectoryError> {
+        let period = positive("sampling period", period)?;
+        Ok(Sampler { trajectory, period, k: 0, done: false })
+    }
+}
+
+impl<T: Timed<N> + ?Sized, const N: usize> Iterator for Sampler<'_, T, N> {
     type Item = Sample<N>;
 
     fn next(&mut self) -> Option<Sample<N>> {
