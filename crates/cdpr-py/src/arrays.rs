@@ -39,7 +39,9 @@ pub fn float_array<'py>(obj: &Bound<'py, PyAny>, name: &str) -> Result<PyReadonl
     }
     let kwargs = PyDict::new(py);
     kwargs.set_item("dtype", np.getattr("float64")?)?;
-    let converted = np.call_method("ascontiguousarray", (arr,), Some(&kwargs))?;
+    // Not ascontiguousarray: it turns 0-d arrays into 1-d ones.
+    kwargs.set_item("order", "C")?;
+    let converted = np.call_method("asarray", (arr,), Some(&kwargs))?;
     let a = converted.downcast_into::<PyArrayDyn<f64>>().map_err(PyErr::from)?;
     a.try_readonly().map_err(|e| Error::input(format!("{name}: {e}")).into())
 }

@@ -80,14 +80,14 @@ def status_names(status: object) -> object:
     """The names ('feasible', 'infeasible', ...) of an array of status codes, as a numpy array of str."""
     import numpy as np
 
-    return np.asarray(STATUS_NAMES, dtype=object)[np.asarray(status, dtype=np.intp)].astype(str)
+    return np.asarray(STATUS_NAMES)[np.asarray(status, dtype=np.intp)]
 
 
 def reason_names(reason: object) -> object:
     """The names ('none', 'below_min', ...) of an array of reason codes, as a numpy array of str."""
     import numpy as np
 
-    return np.asarray(REASON_NAMES, dtype=object)[np.asarray(reason, dtype=np.intp)].astype(str)
+    return np.asarray(REASON_NAMES)[np.asarray(reason, dtype=np.intp)]
 
 
 __all__ = [

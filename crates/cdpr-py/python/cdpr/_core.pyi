@@ -1,0 +1,246 @@
+"""Type stubs of the native module cdpr._core (import from ``cdpr`` instead).
+
+Shapes: ``...`` is the batch shape of the poses (``(N,)`` for an (N, dof) input, ``()`` for a single
+pose); n = ``robot.dof`` (3 for a planar pose (x, y, phi)), m = ``robot.cable_count``.
+Units: m, N, N m, rad, s.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Iterator, Literal, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+F64 = npt.NDArray[np.float64]
+Method = Literal["closed_form", "improved_closed_form", "exact", "dykstra", "qp"]
+Choice = Literal["clamped_closed_form", "min_norm", "midpoint"]
+
+STATUS_NAMES: list[str]
+REASON_NAMES: list[str]
+SEED_CIRCLE_RADIUS: float
+SEED_CIRCLE_CENTRE: list[float]
+__version__: str
+
+class CdprError(ValueError):
+    """Base class of every error raised by cdpr."""
+
+class ModelError(CdprError):
+    """A robot model that cannot be built (a limit out of order, collinear anchors, ...)."""
+
+class DescriptionError(ModelError):
+    """A robot description that cannot be read, parsed or built, or describes an unsupported robot type."""
+
+class InputError(CdprError):
+    """An argument the algorithms cannot use: wrong shape or dtype, NaN, a pose outside the frame, an unknown option."""
+
+class SingularError(CdprError):
+    """A matrix that must be invertible is singular at this pose."""
+
+def seed_circle(s: ArrayLike) -> F64:
+    """Poses (x, y, 0) on the seed paper's circle (eq. 7) at angles ``s`` (rad): shape s.shape + (3,)."""
+
+class WrenchBox:
+    """A required set of wrenches: an axis-aligned box (N on force axes, N m on moment axes)."""
+
+    def __init__(self, lower: ArrayLike, upper: ArrayLike) -> None:
+        """A box with corners ``lower`` and ``upper``, one value per degree of freedom."""
+    @staticmethod
+    def symmetric(force: float, moment: float = 0.0) -> WrenchBox:
+        """+-``force`` (N) on every force axis and +-``moment`` (N m) on every moment axis."""
+    @staticmethod
+    def point(wrench: ArrayLike) -> WrenchBox:
+        """A single wrench."""
+
+class TensionResult:
+    """Tensions of a batch of poses. Iterating gives ``(tensions, status)``."""
+
+    tensions: F64
+    """Tensions, N, shape (..., m); within the limits in every case (see ``status``)."""
+    status: npt.NDArray[np.int8]
+    """Status per pose, shape (...): codes of :class:`cdpr.Status` (0 feasible, 1 infeasible, 2 rank
+    deficient, 3 not converged, 4 invalid input)."""
+    reason: npt.NDArray[np.int8]
+    """Why infeasible, codes of :class:`cdpr.Reason`; 0 otherwise."""
+    cable: npt.NDArray[np.int8]
+    """The cable (0-based) that ``reason`` names (below_min, above_max, empty_interval), else -1."""
+    feasible: npt.NDArray[np.bool_]
+    """``status == 0``."""
+    residual: F64
+    """Equilibrium residual |A f + w| (N and N m mixed, as in A)."""
+    margin: F64
+    """Smallest distance to the tension limits, N."""
+    iterations: npt.NDArray[np.uint32]
+    """Iterations (sweeps, clamps or solver iterations)."""
+    method: str
+    def __iter__(self) -> Iterator[Any]: ...
+
+class FkResult:
+    """Forward kinematics of a batch of length sets. Iterating gives ``(poses, residual, converged)``."""
+
+    poses: F64
+    """Pose estimates, shape (..., n)."""
+    residual: F64
+    """Norm of the length residual, m, shape (...)."""
+    iterations: npt.NDArray[np.uint32]
+    converged: npt.NDArray[np.bool_]
+    def __iter__(self) -> Iterator[Any]: ...
+
+class Feasibility:
+    """Wrench feasibility of a batch of poses."""
+
+    feasible: npt.NDArray[np.bool_]
+    """Every wrench of the required box can be balanced within the limits."""
+    margin: F64
+    """Capacity margin, N (moments divided by the characteristic length); >= 0 iff feasible."""
+    closure: npt.NDArray[np.bool_]
+    """The pose is wrench-closure."""
+    tension_factor: F64
+    """min h / max h of the null vector (redundancy one); 0 where not wrench-closure."""
+
+class WorkspaceMap:
+    """A planar workspace map; every map has shape (ny, nx) (y then x, as numpy.meshgrid(x, y))."""
+
+    x: F64
+    y: F64
+    phi: float
+    feasible: npt.NDArray[np.bool_]
+    margin: F64
+    """Capacity margin, N; -inf where the robot cannot be (outside the frame, on an anchor)."""
+    closure: npt.NDArray[np.bool_]
+    tension_factor: F64
+    feasible_fraction: float
+
+class StiffnessResult:
+    """Cartesian stiffness K = K_e + K_g, defined by dW_ext = K dX (N/m, N, N m per rad)."""
+
+    elastic: F64
+    """A diag(EA / L) A^T, shape (..., n, n)."""
+    geometric: F64
+    """The tension-dependent geometric part, shape (..., n, n)."""
+    total: F64
+    """elastic + geometric."""
+    tensions: F64
+    """The tensions used, N, shape (..., m)."""
+
+class Robot:
+    """A cable robot: immutable geometry, limits and winches, validated once. Today the bindings
+    support the seed's type, a planar pose (x, y, phi) with 4 cables."""
+
+    @staticmethod
+    def seed() -> Robot:
+        """The seed paper's robot with the crossed wiring (closure on the whole circle)."""
+    @staticmethod
+    def seed_literal() -> Robot:
+        """The seed paper's robot with Table 3's wiring as printed (loses closure for s in ~131..316 deg)."""
+    @staticmethod
+    def from_toml(source: Union[str, os.PathLike[str]]) -> Robot:
+        """A robot from a TOML description: a path, or the TOML text (a str with a newline or '=').
+        Raises DescriptionError (file, syntax, keys, unsupported pattern or cable count) or ModelError."""
+    def to_toml(self) -> str:
+        """The TOML description (lengths in mm, as the keys say)."""
+    @property
+    def name(self) -> Optional[str]: ...
+    @property
+    def pattern(self) -> str:
+        """Motion pattern, e.g. 'planar-pose'."""
+    @property
+    def dof(self) -> int:
+        """Degrees of freedom n."""
+    @property
+    def cable_count(self) -> int:
+        """Number of cables m."""
+    @property
+    def redundancy(self) -> int:
+        """m - n."""
+    @property
+    def anchors(self) -> F64:
+        """Cable exit points a_i, world frame, m, shape (m, 3)."""
+    @property
+    def attachments(self) -> F64:
+        """Attachment points b_i, platform frame, m, shape (m, 3)."""
+    @property
+    def f_min(self) -> F64:
+        """Smallest allowed tension, N, shape (m,)."""
+    @property
+    def f_max(self) -> F64:
+        """Largest allowed tension, N, shape (m,)."""
+    @property
+    def length_min(self) -> F64:
+        """Shortest allowed cable length, m, shape (m,)."""
+    @property
+    def length_max(self) -> F64:
+        """Longest allowed cable length, m, shape (m,)."""
+    @property
+    def axial_stiffness(self) -> F64:
+        """EA per cable, N (a cable's stiffness is EA / L), shape (m,)."""
+    @property
+    def length_per_step(self) -> F64:
+        """Cable length per winch step, m, shape (m,)."""
+    @property
+    def frame_min(self) -> F64:
+        """Lower corner of the anchors' bounding box, m, shape (3,)."""
+    @property
+    def frame_max(self) -> F64:
+        """Upper corner of the anchors' bounding box, m, shape (3,)."""
+    @property
+    def characteristic_length(self) -> float:
+        """Length, m, that turns moments into forces in margins (the platform's reach)."""
+    @property
+    def winches(self) -> list[dict[str, Any]]:
+        """Each cable's winch: drum_diameter, cable_diameter, pitch (m), steps_per_rev, gear_ratio,
+        direction (+1 pays out with increasing steps), zero_offset (steps), reference_length (m)."""
+    @property
+    def centre_pose(self) -> F64:
+        """Frame centre with zero orientation (the default FK guess), shape (n,)."""
+    def inverse_kinematics(self, poses: ArrayLike) -> F64:
+        """Cable lengths, m: poses (..., n) -> (..., m). Raises InputError for poses outside the frame."""
+    def structure_matrix(self, poses: ArrayLike) -> F64:
+        """A = C^T, column i = [t_i ; (R b_i) x t_i]: poses (..., n) -> (..., n, m). Statics A f + w = 0."""
+    def cable_speeds(self, poses: ArrayLike, pose_rates: ArrayLike) -> F64:
+        """dL/dt = -A^T x', m/s: poses (..., n) and rates (n,) or (..., n) -> (..., m)."""
+    def forward_kinematics(
+        self,
+        lengths: ArrayLike,
+        guess: Optional[ArrayLike] = None,
+        warm_start: bool = False,
+        max_iterations: int = 60,
+    ) -> FkResult:
+        """Poses from lengths (..., m) by Levenberg-Marquardt; guess (n,) or (..., n), default the
+        frame centre; ``warm_start`` chains each set from the previous answer."""
+    def tensions(
+        self,
+        poses: ArrayLike,
+        wrench: Optional[ArrayLike] = None,
+        method: Method = "closed_form",
+        choice: Choice = "clamped_closed_form",
+        reference: Union[None, Literal["mean", "zero"], ArrayLike] = None,
+        tolerance: float = 1e-7,
+        max_iterations: int = 2000,
+    ) -> TensionResult:
+        """Tensions balancing the external ``wrench`` ((n,) or (..., n), N and N m; default zero):
+        A f + w = 0 within [f_min, f_max]. Infeasible poses are reported in ``status``, not raised."""
+    def wrench_feasible(self, poses: ArrayLike, wrench_box: Optional[WrenchBox] = None) -> Feasibility:
+        """Whether every wrench of ``wrench_box`` (default: zero only) can be balanced at each pose."""
+    def workspace(
+        self, x: ArrayLike, y: ArrayLike, phi: float = 0.0, wrench_box: Optional[WrenchBox] = None
+    ) -> WorkspaceMap:
+        """Wrench-feasibility map over the grid x (nx,) by y (ny,) at orientation phi; maps (ny, nx)."""
+    def stiffness(
+        self,
+        poses: ArrayLike,
+        tensions: Optional[ArrayLike] = None,
+        wrench: Optional[ArrayLike] = None,
+        method: Method = "closed_form",
+    ) -> StiffnessResult:
+        """Cartesian stiffness at poses under ``tensions`` ((m,) or (..., m)), or under the tensions
+        ``method`` gives for ``wrench``."""
+    def length_to_steps(self, lengths: ArrayLike, exact: bool = False) -> npt.NDArray[Any]:
+        """Winch steps for lengths (..., m): int32 whole steps (InputError beyond the multi-turn
+        range), or float64 unrounded with ``exact``."""
+    def steps_to_length(self, steps: ArrayLike) -> F64:
+        """Cable lengths, m, for winch steps (..., m)."""
+    def __eq__(self, other: object) -> bool: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[str]]: ...
