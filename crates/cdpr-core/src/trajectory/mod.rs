@@ -13,6 +13,8 @@
 //! - [`ScaledTrajectory`]: the faster alternative to the uniform slowdown, timed under the motors'
 //!   speed-limit curve by forward and backward acceleration passes (speed and acceleration limited,
 //!   not jerk-limited). Both implement [`Timed`].
+//! - [`cable_peaks`]: each cable's length range, peak speed and peak acceleration over a timed
+//!   trajectory at the control period, for preflight checks.
 //! - [`JointMove`]: the seed's per-motor point-to-point move, synchronised; [`pose_move`] is the
 //!   safer pose-space move.
 //!
@@ -33,6 +35,7 @@
 //! # Ok::<(), cdpr_core::trajectory::TrajectoryError>(())
 //! ```
 
+mod check;
 mod error;
 mod joint;
 mod path;
@@ -50,6 +53,7 @@ pub mod svg;
 #[cfg(test)]
 mod tests;
 
+pub use check::{cable_peaks, CablePeaks};
 #[cfg(feature = "std")]
 pub use error::ParseError;
 pub use error::TrajectoryError;
