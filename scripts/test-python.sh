@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Builds the Python bindings (crates/cdpr-py) the way a user installs them, `pip install
+# ./crates/cdpr-py` (maturin through pip's build isolation, an abi3 wheel), into a venv, and runs
+# their pytest suite. The venv is $CDPR_PYTHON's (scripts/test.sh makes .venv and sets it); without
+# it, .venv at the repository root is made here. Exits non-zero when the build or a test fails.
+# The benchmark (crates/cdpr-py/bench/bench.py) is not run here.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+py="${CDPR_PYTHON:-}"
+if [ -z "$py" ]; then
+    if [ ! -x .venv/bin/python ]; then
+        python3 -m venv .venv
+    fi
+    py=.venv/bin/python
+fi
+
+pip=("$py" -m pip install --quiet --disable-pip-version-check)
+echo "== cdpr-py: building and installing the wheel (pip install ./crates/cdpr-py)"
+"${pip[@]}" numpy pytest
+# --force-reinstall: the version does not change between commits, the code does.
+"${pip[@]}" --force-reinstall --no-deps ./crates/cdpr-py
+
+echo "== cdpr-py: pytest"
+# From the repository root, so that `import cdpr` finds the installed package, not the sources.
+"$py" -m pytest crates/cdpr-py/tests -q
