@@ -14,6 +14,7 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 
+pub mod control;
 pub mod error;
 pub mod fk;
 pub mod kinematics;
@@ -22,13 +23,17 @@ pub mod pattern;
 pub mod pulley;
 pub mod robot;
 pub mod seed;
+pub mod sensing;
 pub mod stiffness;
 pub mod tension;
+pub mod trajectory;
 pub mod winch;
 pub mod workspace;
 
 #[cfg(feature = "std")]
 pub mod description;
+#[cfg(feature = "std")]
+pub mod sim;
 
 pub use error::{CoreError, ModelError};
 pub use kinematics::Kinematics;

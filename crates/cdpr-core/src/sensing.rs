@@ -1,0 +1,236 @@
+//! Tension sensing without a force sensor: cable tension from each servo's own load (or current)
+//! reading, through a per-servo calibration, and (std) the calibration fit from static holds.
+//!
+//! The present-load register is PWM duty in 0.1 % (feetech-protocol.md section 8), not torque. For a
+//! DC motor behind the gear, duty d, supply V, winding resistance R, torque constant k_t and back-EMF
+//! constant k_e (both at the output shaft) give the output torque `tau = k_t (d V - k_e omega) / R`.
+//! The winch turns it into tension at the drum radius r, less the gear and drum friction, which opposes
+//! the motion: `F = (tau - f sign(omega_in)) / r` (winding in, the motor also overcomes friction; paying
+//! out, friction helps it hold). Per servo that is linear in the reading:
+//!
+//! `F = n (load - back_emf * speed) + offset - friction * sign(winding speed)`,
+//!
+//! with `n = k_t V / (1000 R r)` newtons per count. Every one of these numbers varies from servo to
+//! servo, so [`fit`] estimates n, offset and friction from static holds at known poses, where the
+//! robot's statics give the tensions (up to the internal force, which a known applied wrench or the
+//! nominal gain fixes).
+
+use nalgebra::SVector;
+
+/// Calibration of one servo's tension reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadCalibration {
+    /// Tension per load count (0.1 % duty), N. Its sign maps the servo's load sign to pulling.
+    pub newton_per_count: f64,
+    /// Tension at zero reading, N.
+    pub offset: f64,
+    /// Coulomb friction of gear and drum, referred to the cable, N.
+    pub friction: f64,
+    /// Load counts per servo step/s of speed taken by back-EMF.
+    pub back_emf: f64,
+    /// Speeds below this (steps/s) count as standing still (no friction term).
+    pub still_speed: f64,
+    /// +1 if positive servo speed winds the cable in, -1 if it pays out.
+    pub winding: f64,
+}
+
+/// SM30 figures behind the nominal calibration (feetech-protocol.md section 8, all at 12 V): stall
+/// 2.94 N m at 3.8 A gives R = 12 V / 3.8 A = 3.16 ohm; the stall-to-rated slope gives
+/// k_t ~ 0.8 N m / A at the output.
+pub mod sm30 {
+    /// Supply voltage, V.
+    pub const SUPPLY: f64 = 12.0;
+    /// Winding resistance, ohm.
+    pub const RESISTANCE: f64 = 3.16;
+    /// Torque constant at the output shaft, N m / A.
+    pub const TORQUE_CONSTANT: f64 = 0.8;
+    /// Stall torque, N m.
+    pub const STALL_TORQUE: f64 = 2.94;
+    /// Rated speed assumed for the SM30 at 12 V, rad/s (45 rpm; the maker publishes no figure).
+    pub const MAX_SPEED: f64 = 4.7;
+}
+
+impl LoadCalibration {
+    /// The nominal calibration for an SM30 on a drum of effective radius `radius` (m); `direction` is
+    /// the winch's direction (+1: increasing steps pay out).
+    pub fn nominal(radius: f64, direction: i32) -> Self {
+        let n = sm30::TORQUE_CONSTANT * sm30::SUPPLY / (1000.0 * sm30::RESISTANCE * radius);
+        // Back-EMF: k_e omega / V of full duty; speed in steps/s, k_e = k_t in SI.
+        let steps_per_rad = 4096.0 / (2.0 * core::f64::consts::PI);
+        let back_emf = 1000.0 * sm30::TORQUE_CONSTANT / sm30::SUPPLY / steps_per_rad;
+        LoadCalibration {
+            // Paying out (direction +1) means positive steps unwind: a cable pulling the drum towards
+            // paying out is resisted by negative motor effort in the servo's sense.
+            newton_per_count: -(direction as f64) * n,
+            offset: 0.0,
+            friction: 0.0,
+            back_emf,
+            still_speed: 5.0,
+            winding: -(direction as f64),
+        }
+    }
+
+    /// Tension, N, for a load reading (0.1 % duty, signed) and a speed reading (steps/s, signed).
+    pub fn tension(&self, load: i32, speed: i32) -> f64 {
+        let speed = speed as f64;
+        // Back-EMF takes part of the duty in the direction of motion (servo coordinates).
+        let effort = load as f64 - self.back_emf * speed;
+        let moving_in = speed * self.winding;
+        let friction = if moving_in.abs() < self.still_speed { 0.0 } else { self.friction * moving_in.signum() };
+        self.newton_per_count * effort + self.offset - friction
+    }
+}
+
+/// The tension sensor of a whole robot: one calibration per cable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TensionSensor<const M: usize> {
+    /// Calibrations, by cable.
+    pub servos: [LoadCalibration; M],
+}
+
+impl<const M: usize> TensionSensor<M> {
+    /// Nominal calibrations from the robot's winches.
+    pub fn nominal<P: crate::MotionPattern<N>, const N: usize>(robot: &crate::Robot<P, N, M>) -> Self {
+        TensionSensor {
+            servos: core::array::from_fn(|i| {
+                let w = &robot.cable(i).winch;
+                LoadCalibration::nominal(w.length_per_rev() / (2.0 * core::f64::consts::PI * w.gear_ratio), w.direction)
+            }),
+        }
+    }
+
+    /// Tensions, N, from each servo's load and speed readings.
+    pub fn tensions(&self, loads: &[i32; M], speeds: &[i32; M]) -> SVector<f64, M> {
+        SVector::from_fn(|i, _| self.servos[i].tension(loads[i], speeds[i]))
+    }
+}
+
+#[cfg(feature = "std")]
+pub use fit::{CalibrationError, Hold, fit};
+
+#[cfg(feature = "std")]
+mod fit {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// One static hold: the platform held still at a known pose with a known external wrench, the
+    /// averaged servo loads, and from which side each winch approached (for friction).
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct Hold<const N: usize, const M: usize> {
+        /// Structure matrix at the hold pose.
+        pub structure: nalgebra::SMatrix<f64, N, M>,
+        /// Known external wrench on the platform, N and N m (0 when nothing is applied).
+        pub wrench: SVector<f64, N>,
+        /// Averaged load readings, counts.
+        pub loads: [f64; M],
+        /// +1 if the winch last wound in before the hold, -1 if it paid out, 0 if unknown.
+        pub approach: [f64; M],
+    }
+
+    /// Why a calibration could not be fitted.
+    #[derive(Debug, Clone, PartialEq)]
+    pub enum CalibrationError {
+        /// Fewer holds than the unknowns need.
+        TooFewHolds {
+            /// Holds given.
+            holds: usize,
+            /// Holds needed.
+            needed: usize,
+        },
+        /// The holds do not determine the parameters (e.g. every hold at the same pose).
+        Degenerate,
+    }
+
+    impl core::fmt::Display for CalibrationError {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            match self {
+                CalibrationError::TooFewHolds { holds, needed } => {
+                    write!(f, "calibration needs at least {needed} static holds, got {holds}")
+                }
+                CalibrationError::Degenerate => write!(f, "the holds do not determine the calibration (poses too alike)"),
+            }
+        }
+    }
+
+    impl std::error::Error for CalibrationError {}
+
+    /// Fits gain, offset and friction of every servo by linear least squares on the statics
+    /// `A_k F_k + w_k = 0` of all holds. With no applied wrench the statics fix the tensions only up to
+    /// a common scale, so the sum of the gains is held at the nominal sum, with weight `1 / prior`
+    /// relative to the statics rows (e.g. `prior = 1e-3`); with known wrenches in the holds, a larger
+    /// `prior` lets the data decide the scale.
+    pub fn fit<const N: usize, const M: usize>(
+        holds: &[Hold<N, M>],
+        nominal: &TensionSensor<M>,
+        prior: f64,
+    ) -> Result<TensionSensor<M>, CalibrationError> {
+        // Unknowns per servo: n_i, offset_i, friction_i.
+        let unknowns = 3 * M;
+        let needed = unknowns.div_ceil(N).max(2);
+        if holds.len() < needed {
+            return Err(CalibrationError::TooFewHolds { holds: holds.len(), needed });
+        }
+        let rows = holds.len() * N + 1;
+        let mut a = DMatrix::<f64>::zeros(rows, unknowns);
+        let mut b = DVector::<f64>::zeros(rows);
+        for (k, h) in holds.iter().enumerate() {
+            for r in 0..N {
+                let row = k * N + r;
+                for i in 0..M {
+                    let c = h.structure[(r, i)];
+                    a[(row, 3 * i)] = c * h.loads[i];
+                    a[(row, 3 * i + 1)] = c;
+                    a[(row, 3 * i + 2)] = -c * h.approach[i];
+                }
+                b[row] = -h.wrench[r];
+            }
+        }
+        // The statics alone admit F = 0 (all gains zero); one heavily weighted row holds the sum of
+        // the gains at the nominal sum, which fixes the scale and leaves the ratios to the statics.
+        let weight = prior.max(1e-12).recip() * a.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1.0);
+        let last = holds.len() * N;
+        for i in 0..M {
+            a[(last, 3 * i)] = weight;
+        }
+        b[last] = weight * nominal.servos.iter().map(|s| s.newton_per_count).sum::<f64>();
+        let svd = a.svd(true, true);
+        let smax = svd.singular_values.max();
+        if svd.singular_values.iter().any(|s| *s < 1e-10 * smax) {
+            return Err(CalibrationError::Degenerate);
+        }
+        let x = svd.solve(&b, 1e-12 * smax).map_err(|_| CalibrationError::Degenerate)?;
+        let mut out = *nominal;
+        for i in 0..M {
+            out.servos[i].newton_per_count = x[3 * i];
+            out.servos[i].offset = x[3 * i + 1];
+            out.servos[i].friction = x[3 * i + 2];
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nominal_gain_follows_the_motor_constants() {
+        // 1 count = 0.1 % duty = 12 mV over 3.16 ohm = 3.8 mA, times 0.8 N m / A over 16.25 mm: ~0.187 N.
+        let c = LoadCalibration::nominal(0.01625, 1);
+        assert!((c.newton_per_count.abs() - 0.187).abs() < 1e-3);
+        // A still servo reading -100 counts (paying-out direction resisted) reads +18.7 N.
+        assert!((c.tension(-100, 0) - 18.7).abs() < 0.1);
+    }
+
+    #[test]
+    fn friction_opposes_the_winding_direction() {
+        let mut c = LoadCalibration::nominal(0.01625, 1);
+        c.friction = 0.5;
+        c.back_emf = 0.0;
+        let still = c.tension(-50, 0);
+        // Winding in (winding = -1 for direction +1, so negative speed): the motor also fights friction,
+        // so the same effort means 0.5 N less tension; paying out, 0.5 N more.
+        assert!((c.tension(-50, -100) - (still - 0.5)).abs() < 1e-12);
+        assert!((c.tension(-50, 100) - (still + 0.5)).abs() < 1e-12);
+    }
+}
