@@ -61,7 +61,7 @@ pub use joint::JointMove;
 pub use path::{position_dims, Circle, Line, Path};
 #[cfg(feature = "std")]
 pub use polyline::OwnedPolyline;
-pub use polyline::{cumulative_lengths, Polyline};
+pub use polyline::{cumulative_lengths, cumulative_lengths_with_rotation, Polyline};
 pub use profile::{MotionLimits, Profile, ProfileKind, ProfileState, SCurve, Trapezoid};
 pub use scaled::ScaledTrajectory;
 pub use speed_cap::{cable_speed_from_servo, motor_speed_cap, SpeedCap, CAP_STEP, MAX_SAMPLES, MIN_SAMPLES};

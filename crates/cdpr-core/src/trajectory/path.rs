@@ -26,6 +26,22 @@ pub trait Path<const N: usize> {
     fn d2(&self, s: f64) -> SVector<f64, N>;
 }
 
+#[cfg(feature = "std")]
+impl<T: Path<N> + ?Sized, const N: usize> Path<N> for Box<T> {
+    fn length(&self) -> f64 {
+        (**self).length()
+    }
+    fn pose(&self, s: f64) -> SVector<f64, N> {
+        (**self).pose(s)
+    }
+    fn tangent(&self, s: f64) -> SVector<f64, N> {
+        (**self).tangent(s)
+    }
+    fn d2(&self, s: f64) -> SVector<f64, N> {
+        (**self).d2(s)
+    }
+}
+
 impl<T: Path<N> + ?Sized, const N: usize> Path<N> for &T {
     fn length(&self) -> f64 {
         (**self).length()
@@ -45,6 +61,26 @@ impl<T: Path<N> + ?Sized, const N: usize> Path<N> for &T {
 /// patterns, 3 for the spatial ones. Every pattern lists its force axes (0..3) before its moments.
 pub fn position_dims<P: MotionPattern<N>, const N: usize>() -> usize {
     P::AXES.iter().filter(|&&a| a < 3).count()
+}
+
+/// Length of a pose step `d` with `k` position coordinates, the rotation weighted by `rho` (m/rad):
+/// `sqrt(|d_pos|^2 + rho^2 |d_rot|^2)`.
+pub(crate) fn step_length<const N: usize>(d: &SVector<f64, N>, k: usize, rho: f64) -> f64 {
+    let p = position_norm(d, k);
+    if rho == 0.0 {
+        return p;
+    }
+    let r = rho * sqrt(d.iter().skip(k).map(|x| x * x).sum::<f64>());
+    sqrt(p * p + r * r)
+}
+
+/// Checks a rotation length (m/rad): finite and not negative.
+pub(crate) fn check_rotation_length(rho: f64) -> Result<f64, TrajectoryError> {
+    if rho.is_finite() && rho >= 0.0 {
+        Ok(rho)
+    } else {
+        Err(TrajectoryError::NotPositive { what: "rotation length", value: rho })
+    }
 }
 
 /// Euclidean norm of the first `k` coordinates of `v`.
@@ -198,14 +234,8 @@ impl<const N: usize> Line<N> {
         if !from.iter().chain(to.iter()).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite { what: "line end" });
         }
-        if !(rotation_length.is_finite() && rotation_length >= 0.0) {
-            return Err(TrajectoryError::NotPositive { what: "rotation length", value: rotation_length });
-        }
-        let d = to - from;
-        let k = position_dims::<P, N>();
-        let p = position_norm(&d, k);
-        let r = rotation_length * sqrt(d.iter().skip(k).map(|x| x * x).sum::<f64>());
-        let length = sqrt(p * p + r * r);
+        let rho = check_rotation_length(rotation_length)?;
+        let length = step_length(&(to - from), position_dims::<P, N>(), rho);
         // Below 1 nm the direction is rounding noise (and far below any winch's resolution).
         if length.is_nan() || length <= 1e-9 {
             return Err(TrajectoryError::ZeroLength);

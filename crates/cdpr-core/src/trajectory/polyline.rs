@@ -8,7 +8,7 @@
 use nalgebra::SVector;
 
 use super::error::TrajectoryError;
-use super::path::{position_dims, position_norm, Path};
+use super::path::{check_rotation_length, position_dims, step_length, Path};
 use crate::pattern::MotionPattern;
 
 /// Fills `out[i]` with the arc length (position part, m) from waypoint 0 to waypoint i and returns the
@@ -18,6 +18,18 @@ pub fn cumulative_lengths<P: MotionPattern<N>, const N: usize>(
     points: &[SVector<f64, N>],
     out: &mut [f64],
 ) -> Result<f64, TrajectoryError> {
+    cumulative_lengths_with_rotation::<P, N>(points, 0.0, out)
+}
+
+/// [`cumulative_lengths`] with rotation counted in the arc length, weighted by `rotation_length`
+/// (m/rad, >= 0) as in [`Line::with_rotation_length`](super::Line::with_rotation_length), so that
+/// turns in place between waypoints are allowed.
+pub fn cumulative_lengths_with_rotation<P: MotionPattern<N>, const N: usize>(
+    points: &[SVector<f64, N>],
+    rotation_length: f64,
+    out: &mut [f64],
+) -> Result<f64, TrajectoryError> {
+    let rho = check_rotation_length(rotation_length)?;
     if points.len() < 2 {
         return Err(TrajectoryError::TooFewPoints { points: points.len() });
     }
@@ -32,7 +44,7 @@ pub fn cumulative_lengths<P: MotionPattern<N>, const N: usize>(
     out[0] = 0.0;
     for i in 1..points.len() {
         let d = points[i] - points[i - 1];
-        let len = position_norm(&d, k);
+        let len = step_length(&d, k, rho);
         // 1 nm: below any winch's resolution; shorter segments only carry rounding noise.
         let len = if len > 1e-9 { len } else { 0.0 };
         if len == 0.0 && d.iter().skip(k).any(|v| v.abs() > 1e-12) {
@@ -63,6 +75,17 @@ impl<'a, const N: usize> Polyline<'a, N> {
         cumulative: &'a mut [f64],
     ) -> Result<Self, TrajectoryError> {
         cumulative_lengths::<P, N>(points, cumulative)?;
+        Ok(Polyline { points, cumulative })
+    }
+
+    /// Builds a polyline whose arc length also counts rotation, weighted by `rotation_length` (m/rad),
+    /// filling `cumulative` with [`cumulative_lengths_with_rotation`].
+    pub fn with_rotation_length<P: MotionPattern<N>>(
+        points: &'a [SVector<f64, N>],
+        rotation_length: f64,
+        cumulative: &'a mut [f64],
+    ) -> Result<Self, TrajectoryError> {
+        cumulative_lengths_with_rotation::<P, N>(points, rotation_length, cumulative)?;
         Ok(Polyline { points, cumulative })
     }
 
@@ -155,8 +178,17 @@ pub struct OwnedPolyline<const N: usize> {
 impl<const N: usize> OwnedPolyline<N> {
     /// Builds the polyline of pattern `P` through `points`.
     pub fn new<P: MotionPattern<N>>(points: Vec<SVector<f64, N>>) -> Result<Self, TrajectoryError> {
+        Self::with_rotation_length::<P>(points, 0.0)
+    }
+
+    /// Builds the polyline of pattern `P` through `points`, counting rotation in the arc length with
+    /// weight `rotation_length` (m/rad), so that turns in place between waypoints are allowed.
+    pub fn with_rotation_length<P: MotionPattern<N>>(
+        points: Vec<SVector<f64, N>>,
+        rotation_length: f64,
+    ) -> Result<Self, TrajectoryError> {
         let mut cumulative = vec![0.0; points.len()];
-        cumulative_lengths::<P, N>(&points, &mut cumulative)?;
+        cumulative_lengths_with_rotation::<P, N>(&points, rotation_length, &mut cumulative)?;
         Ok(OwnedPolyline { points, cumulative })
     }
 
@@ -257,6 +289,11 @@ mod tests {
             Polyline::new::<PlanarPose>(&turn, &mut cum),
             Err(TrajectoryError::OrientationJump { segment: 0 })
         ));
+        // With rotation counted (0.1 m/rad), the turn in place is a 50 mm segment instead.
+        let mut c3 = [0.0; 3];
+        let turning = Polyline::with_rotation_length::<PlanarPose>(&turn, 0.1, &mut c3).unwrap();
+        assert!((turning.cumulative()[1] - 0.05).abs() < 1e-15 && (turning.length() - 1.05).abs() < 1e-15);
+        assert_eq!(turning.pose(0.025), p3(0.0, 0.0, 0.25));
         let nan = [p3(0.0, 0.0, 0.0), p3(f64::NAN, 0.0, 0.0)];
         assert!(matches!(
             Polyline::new::<PlanarPose>(&nan, &mut cum[..2]),

@@ -170,3 +170,16 @@ fn polyline_trajectory_ends_on_the_last_waypoint() {
     // Trapezoid over 0.3 m: 0.3 / 0.2 + 0.2 / 1 = 1.7 s (closed form, rounding only).
     assert!((traj.duration() - 1.7).abs() < 1e-12);
 }
+
+#[cfg(feature = "std")]
+#[test]
+fn boxed_paths_let_callers_choose_the_shape_at_run_time() {
+    // The CLI picks circle, line or file at run time: one trajectory type for all of them.
+    let line = Line::new::<PlanarPose>(seed::circle_pose(0.0), seed::circle_pose(1.0)).unwrap();
+    let shapes: Vec<Box<dyn Path<3>>> = vec![Box::new(Circle::seed()), Box::new(line)];
+    for shape in shapes {
+        let end = shape.pose(shape.length());
+        let traj = Trajectory::new(shape, ProfileKind::SCurve, &MotionLimits::REFERENCE).unwrap();
+        assert_eq!(traj.sample(traj.duration()).pose, end);
+    }
+}
