@@ -1,8 +1,96 @@
-//! `cdpr-cli`: drives a cable robot over the servo bus or the simulator (commands arrive with issue 5).
+//! `cdpr-cli`: drives a four-cable planar robot over a Feetech servo bus, the pty mock, or the simulator.
+//!
+//! `main` parses the arguments and maps the outcome to an exit code (see [`exit`]); each subcommand is
+//! one module. Data (summaries, reports, tables) goes to stdout, logs and progress to stderr.
 
 use std::process::ExitCode;
 
+use clap::{Parser, Subcommand};
+
+mod check;
+mod bus_args;
+mod config;
+mod control_loop;
+mod exit;
+mod home;
+mod mcap_log;
+mod mock;
+mod mock_bus;
+mod ports;
+mod preflight;
+mod progress;
+mod rig;
+mod robot_arg;
+mod run;
+mod scan;
+mod sensing;
+mod setup;
+mod signals;
+mod simulate;
+mod svg;
+mod traj;
+mod workspace;
+
+/// Drive a cable-driven parallel robot (four Feetech SM30 servos on RS485) or its simulator.
+///
+/// Units are SI: positions in m, angles in rad (`--start-angle` in degrees), speeds in m/s.
+#[derive(Parser, Debug)]
+#[command(name = "cdpr-cli", version, after_help = exit::HELP)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Follow a trajectory (circle, path file, goto) on a port or with --mock.
+    #[command(subcommand, after_help = exit::HELP)]
+    Run(run::RunCommand),
+    /// Serve the simulated robot on a pseudo-terminal (path on the first line of stdout).
+    #[command(after_help = exit::HELP)]
+    MockBus(mock_bus::MockBusArgs),
+    /// List serial ports with their USB ids.
+    Ports(ports::PortsArgs),
+    /// Ping servo IDs and show model, firmware, voltage, temperature, mode and multi-turn set-up.
+    Scan(scan::ScanArgs),
+    /// Set up the servos: IDs, baud rate, multi-turn mode, return delay (asks before writing EEPROM).
+    Setup(setup::SetupArgs),
+    /// Declare the current pose: write a homed robot file and ramp up the pretension.
+    Home(home::HomeArgs),
+    /// Pre-flight report of a trajectory: lengths, tensions, margins, motor speeds.
+    #[command(subcommand)]
+    Check(check::CheckCommand),
+    /// Wrench-feasible workspace map as SVG and CSV.
+    Workspace(workspace::WorkspaceArgs),
+    /// Print the built-in robot as TOML (a starting point for --robot FILE).
+    Config(config::ConfigArgs),
+    /// The paper reproduced on the physical simulator: seed circle (Table 4) or near the edge (Table 5).
+    Simulate(simulate::SimulateArgs),
+}
+
+fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
+    let code = match &cli.command {
+        Command::Run(c) => run::run(c),
+        Command::MockBus(a) => mock_bus::run(a),
+        Command::Ports(a) => ports::run(a),
+        Command::Scan(a) => scan::run(a),
+        Command::Setup(a) => setup::run(a),
+        Command::Home(a) => home::run(a),
+        Command::Check(c) => check::run(c),
+        Command::Workspace(a) => workspace::run(a),
+        Command::Config(a) => config::run(a),
+        Command::Simulate(a) => return simulate::run(a),
+    };
+    code.map(ExitCode::from)
+}
+
 fn main() -> ExitCode {
-    eprintln!("cdpr-cli: no commands yet; `run`, `simulate` and `mock-bus` arrive with issues 4 and 5");
-    ExitCode::from(2)
+    let cli = Cli::parse();
+    match dispatch(&cli) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("cdpr-cli: error: {e:#}");
+            ExitCode::from(exit::code_of(&e))
+        }
+    }
 }

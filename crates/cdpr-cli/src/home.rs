@@ -1,0 +1,103 @@
+//! `home`: declares where the platform is now. Each cable's winch zero becomes its present encoder
+//! reading at the inverse-kinematics length of the declared pose; the homed robot is written as a
+//! TOML description (`--out`, else stdout) for `run --robot`. Then the cables are wound in, over
+//! `--ramp-s`, by the stretch of the planned pretension (`L F / EA`), so the platform ends up held
+//! at the declared pose under tension. `--no-pretension` only computes and writes the file.
+//!
+//! The SMS multi-turn turn count is lost on power-off (ref §4): home again after a power cycle.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use cdpr_core::description::Description;
+use cdpr_core::kinematics::inverse;
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::tension::{Choice, Method, distribute};
+use cdpr_servo::{Feedback, Goal, ServoId};
+use clap::Args;
+
+use crate::bus_args::BusArgs;
+use crate::rig::servo_ids;
+use crate::{exit, robot_arg, traj};
+
+/// `home` options.
+#[derive(Args, Debug)]
+pub struct HomeArgs {
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// Robot before homing: `seed` (default), `seed-literal`, or a description file.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<String>,
+    /// The platform's present pose, X,Y[,PHI] in m and rad.
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
+    pub pose: SVector<f64, 3>,
+    /// Write the homed robot description here (default: stdout).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Duration of the pretension ramp, s.
+    #[arg(long, default_value_t = 2.0)]
+    pub ramp_s: f64,
+    /// Do not move: only compute and write the homed description.
+    #[arg(long)]
+    pub no_pretension: bool,
+}
+
+/// Runs `home`.
+pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
+    let loaded = robot_arg::load(a.robot.as_deref())?;
+    let kin = inverse(&loaded.robot, &a.pose).map_err(|e| exit::coded(exit::USAGE, format!("--pose: {e}")))?;
+    let mut rig = a.bus.open(&loaded)?;
+    let ids = servo_ids();
+    let mut fb = [Feedback::default(); 4];
+    rig.bus.sync_read_feedback(&ids, &mut fb).map_err(|e| exit::coded(exit::BUS, format!("reading the servos: {e}")))?;
+    let mut homed = loaded.robot.clone();
+    for i in 0..4 {
+        let mut w = homed.cable(i).winch;
+        w.zero_offset = fb[i].position;
+        w.reference_length = kin.lengths[i];
+        homed = homed.with_winch(i, w).with_context(|| format!("cable {}: the homed winch is out of range", i + 1))?;
+    }
+    let name = format!("{} homed at ({:.4}, {:.4}, {:.4})", loaded.name, a.pose[0], a.pose[1], a.pose[2]);
+    let text = Description::of(&homed, &name).to_toml();
+    match &a.out {
+        Some(p) => std::fs::write(p, &text).with_context(|| format!("writing {}", p.display()))?,
+        None => print!("{text}"),
+    }
+    if a.no_pretension {
+        return Ok(exit::OK);
+    }
+    // Pretension: wind in by the stretch of the planned tensions at the declared pose.
+    let td = distribute(&kin, &SVector::zeros(), homed.limits(), Method::Exact(Choice::ClampedClosedForm));
+    let target: [i32; 4] = std::array::from_fn(|i| {
+        let c = homed.cable(i);
+        let l = kin.lengths[i] - kin.lengths[i] * td.tensions[i] / c.ea;
+        c.winch.steps(i, l).unwrap_or(fb[i].position)
+    });
+    let start: [i32; 4] = std::array::from_fn(|i| fb[i].position);
+    let hold: [(ServoId, Goal); 4] = std::array::from_fn(|i| (ids[i], Goal { position: start[i], ..Goal::default() }));
+    rig.bus.sync_write_goals(&hold).map_err(|e| exit::coded(exit::BUS, e.to_string()))?;
+    for id in ids {
+        rig.bus.set_torque(id, true).map_err(|e| exit::coded(exit::BUS, e.to_string()))?;
+    }
+    let n = (a.ramp_s.max(0.0) * 50.0).ceil() as usize;
+    let t0 = rig.clock.now();
+    for k in 0..=n {
+        let f = if n == 0 { 1.0 } else { k as f64 / n as f64 };
+        let goals: [(ServoId, Goal); 4] = std::array::from_fn(|i| {
+            let p = start[i] as f64 + f * (target[i] - start[i]) as f64;
+            (ids[i], Goal { position: p.round() as i32, ..Goal::default() })
+        });
+        rig.clock.sleep_until(t0 + k as f64 / 50.0);
+        rig.bus.cycle(&goals, &ids, &mut fb).map_err(|e| exit::coded(exit::BUS, format!("pretension ramp: {e}")))?;
+    }
+    eprintln!(
+        "cdpr-cli: homed at x = {:.4} m, y = {:.4} m, phi = {:.4} rad; pretension {:.1}-{:.1} N (wound in {:?} steps); holding",
+        a.pose[0],
+        a.pose[1],
+        a.pose[2],
+        td.tensions.min(),
+        td.tensions.max(),
+        std::array::from_fn::<i32, 4, _>(|i| start[i] - target[i])
+    );
+    Ok(exit::OK)
+}

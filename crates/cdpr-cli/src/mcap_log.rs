@@ -1,0 +1,410 @@
+//! MCAP logs of a run, written off the control thread (see docs/logs.md for the channels).
+//!
+//! The control loop sends one [`CycleRecord`] per cycle through a bounded channel (`try_send`: a full
+//! channel drops the record and counts it, the loop never waits for the disk). The writer thread
+//! serialises JSON messages on Foxglove-compatible channels into uncompressed chunks and finishes the
+//! chunk and flushes the file at least every [`FLUSH_EVERY`], so a killed run keeps everything up to
+//! the last flush. Chunks are built in memory and written whole (`disable_seeking`), so the file on
+//! disk always ends on a complete record except during that one write. [`Logger::finish`] writes the
+//! summary section; it runs on every exit path of `run` (and from `Drop`).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TrySendError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::Context as _;
+use cdpr_core::SeedRobot;
+use mcap::records::MessageHeader;
+use serde_json::{Value, json};
+
+/// Longest time between two flushes of the file.
+pub const FLUSH_EVERY: Duration = Duration::from_millis(500);
+/// Capacity of the channel from the control loop, records.
+const QUEUE: usize = 8192;
+/// Rate of `/cdpr/scene`, Hz (every `ceil(rate / SCENE_HZ)`-th cycle).
+pub const SCENE_HZ: f64 = 30.0;
+
+/// Everything logged per control cycle. SI units.
+#[derive(Clone, Debug)]
+pub struct CycleRecord {
+    /// Cycle number from 0.
+    pub cycle: u64,
+    /// Loop time of the cycle's start, s.
+    pub t: f64,
+    /// Plan segment (`ramp`, `circle`, `stop`, `hold`, ...).
+    pub phase: &'static str,
+    /// Commanded (rest) lengths, m.
+    pub commanded: [f64; 4],
+    /// Commanded winch steps.
+    pub commanded_steps: [i32; 4],
+    /// Lengths from the encoders, m.
+    pub measured: [f64; 4],
+    /// Encoder steps.
+    pub measured_steps: [i32; 4],
+    /// Planned tensions, N.
+    pub tension_set: [f64; 4],
+    /// Estimated tensions (from the servo loads), N, if sensed.
+    pub tension_est: Option<[f64; 4]>,
+    /// Set pose (x, y, phi).
+    pub pose_set: [f64; 3],
+    /// Pose from FK on the encoder lengths.
+    pub pose_est: [f64; 3],
+    /// True pose of the simulated plant, if known.
+    pub pose_true: Option<[f64; 3]>,
+    /// Period since the previous cycle, s.
+    pub period: f64,
+    /// Lateness of the cycle's start against its deadline, s.
+    pub jitter: f64,
+    /// Bus transaction time, s.
+    pub bus_time: f64,
+    /// Controller and bookkeeping time, s.
+    pub compute_time: f64,
+    /// Per servo: speed (steps/s), load (0.1 %), current (6.5 mA counts), voltage (0.1 V), temperature
+    /// (degC), status bits.
+    pub servo: [[i32; 6]; 4],
+}
+
+enum Msg {
+    Cycle(Box<CycleRecord>),
+    Event { t: f64, level: &'static str, text: String },
+    Finish,
+}
+
+/// Handle of the log writer.
+pub struct Logger {
+    tx: Option<SyncSender<Msg>>,
+    thread: Option<JoinHandle<anyhow::Result<LogStats>>>,
+    dropped: u64,
+    path: PathBuf,
+}
+
+/// What was written.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct LogStats {
+    /// File.
+    pub path: String,
+    /// Messages per topic.
+    pub messages: BTreeMap<String, u64>,
+    /// Records the loop dropped because the writer fell behind.
+    pub dropped: u64,
+    /// `/cdpr/scene` gets every n-th cycle.
+    pub scene_every: u64,
+}
+
+/// Static description of the run for the log's metadata and the scene.
+pub struct LogInfo {
+    /// Robot name.
+    pub robot: String,
+    /// Controller name.
+    pub control: String,
+    /// Target rate, Hz.
+    pub rate_hz: f64,
+    /// Planned path (x, y) for the scene.
+    pub path_xy: Vec<[f64; 2]>,
+}
+
+impl Logger {
+    /// Creates the file and starts the writer thread.
+    pub fn start(path: &Path, robot: &SeedRobot, info: LogInfo) -> anyhow::Result<Logger> {
+        let file = File::create(path).with_context(|| format!("cannot create log file {}", path.display()))?;
+        let (tx, rx) = sync_channel(QUEUE);
+        let anchors: Vec<[f64; 2]> = (0..4).map(|i| [robot.cable(i).anchor.x, robot.cable(i).anchor.y]).collect();
+        let attach: Vec<[f64; 2]> = (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
+        let f_max = robot.cable(0).f_max;
+        let p = path.display().to_string();
+        let thread = std::thread::Builder::new()
+            .name("cdpr-mcap".into())
+            .spawn(move || writer(file, rx, info, anchors, attach, f_max, p))?;
+        Ok(Logger { tx: Some(tx), thread: Some(thread), dropped: 0, path: path.to_path_buf() })
+    }
+
+    /// Queues one cycle; never blocks.
+    pub fn cycle(&mut self, r: CycleRecord) {
+        if let Some(tx) = &self.tx {
+            match tx.try_send(Msg::Cycle(Box::new(r))) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => self.dropped += 1,
+            }
+        }
+    }
+
+    /// Queues an event line (`/cdpr/events`).
+    pub fn event(&mut self, t: f64, level: &'static str, text: impl Into<String>) {
+        if let Some(tx) = &self.tx {
+            // Events are rare; waiting for room is fine.
+            let _ = tx.send(Msg::Event { t, level, text: text.into() });
+        }
+    }
+
+    /// Writes the summary section and closes the file.
+    pub fn finish(mut self) -> anyhow::Result<LogStats> {
+        self.finish_inner()
+    }
+
+    fn finish_inner(&mut self) -> anyhow::Result<LogStats> {
+        if let Some(tx) = self.tx.take() {
+            let _ = tx.send(Msg::Finish);
+        }
+        let mut stats = match self.thread.take() {
+            Some(t) => t.join().map_err(|_| anyhow::anyhow!("the log writer thread panicked"))??,
+            None => LogStats::default(),
+        };
+        stats.dropped = self.dropped;
+        let _ = &self.path;
+        Ok(stats)
+    }
+}
+
+impl Drop for Logger {
+    fn drop(&mut self) {
+        let _ = self.finish_inner();
+    }
+}
+
+fn stamp(ns: u64) -> Value {
+    json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
+}
+
+fn quat(phi: f64) -> Value {
+    json!({ "x": 0.0, "y": 0.0, "z": (phi / 2.0).sin(), "w": (phi / 2.0).cos() })
+}
+
+fn pose_json(p: &[f64; 3]) -> Value {
+    json!({ "position": { "x": p[0], "y": p[1], "z": 0.0 }, "orientation": quat(p[2]) })
+}
+
+fn pt(x: f64, y: f64) -> Value {
+    json!({ "x": x, "y": y, "z": 0.0 })
+}
+
+fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
+    json!({ "r": r, "g": g, "b": b, "a": a })
+}
+
+fn identity() -> Value {
+    pose_json(&[0.0, 0.0, 0.0])
+}
+
+fn line(kind: u8, points: Vec<Value>, thickness: f64, c: Value, colors: Vec<Value>) -> Value {
+    json!({ "type": kind, "pose": identity(), "thickness": thickness, "scale_invariant": false,
+            "points": points, "color": c, "colors": colors, "indices": [] })
+}
+
+fn entity(ns: u64, id: &str, lifetime_ns: u64, lines: Vec<Value>, cubes: Vec<Value>) -> Value {
+    json!({ "timestamp": stamp(ns), "frame_id": "world", "id": id, "lifetime": stamp(lifetime_ns), "frame_locked": false,
+            "metadata": [], "arrows": [], "cubes": cubes, "spheres": [], "cylinders": [], "lines": lines,
+            "triangles": [], "texts": [], "models": [] })
+}
+
+struct Channels {
+    lengths: u16,
+    tensions: u16,
+    pose_set: u16,
+    pose_est: u16,
+    pose_true: u16,
+    timing: u16,
+    servo: u16,
+    scene: u16,
+    events: u16,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn writer(
+    file: File,
+    rx: Receiver<Msg>,
+    info: LogInfo,
+    anchors: Vec<[f64; 2]>,
+    attach: Vec<[f64; 2]>,
+    f_max: f64,
+    path: String,
+) -> anyhow::Result<LogStats> {
+    let opts = mcap::WriteOptions::new()
+        .compression(None)
+        .profile("")
+        .library(concat!("cdpr-cli ", env!("CARGO_PKG_VERSION")))
+        .disable_seeking(true)
+        .chunk_size(Some(256 * 1024));
+    let mut w = opts.create(BufWriter::new(file)).context("cannot start the MCAP file")?;
+    let no_meta = BTreeMap::new();
+    let mut add = |topic: &str, schema: &str, body: &str| -> anyhow::Result<u16> {
+        let sid = w.add_schema(schema, "jsonschema", body.as_bytes())?;
+        Ok(w.add_channel(sid, topic, "json", &no_meta)?)
+    };
+    let ch = Channels {
+        lengths: add("/cdpr/cables/length", "cdpr.CableLengths", schemas::CABLE_LENGTHS)?,
+        tensions: add("/cdpr/cables/tension", "cdpr.CableTensions", schemas::CABLE_TENSIONS)?,
+        pose_set: add("/cdpr/pose/set", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
+        pose_est: add("/cdpr/pose/estimated", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
+        pose_true: add("/cdpr/pose/true", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
+        timing: add("/cdpr/timing", "cdpr.LoopTiming", schemas::LOOP_TIMING)?,
+        servo: add("/cdpr/servo/status", "cdpr.ServoStatus", schemas::SERVO_STATUS)?,
+        scene: add("/cdpr/scene", "foxglove.SceneUpdate", schemas::SCENE_UPDATE)?,
+        events: add("/cdpr/events", "foxglove.Log", schemas::LOG)?,
+    };
+    let mut meta = BTreeMap::new();
+    meta.insert("robot".to_string(), info.robot.clone());
+    meta.insert("control".to_string(), info.control.clone());
+    meta.insert("rate_hz".to_string(), format!("{}", info.rate_hz));
+    w.write_metadata(&mcap::records::Metadata { name: "cdpr-run".into(), metadata: meta })?;
+
+    let epoch_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+    let scene_every = (info.rate_hz / SCENE_HZ).ceil().max(1.0) as u64;
+    let mut stats = LogStats { path, scene_every, ..LogStats::default() };
+    let mut seq: BTreeMap<u16, u32> = BTreeMap::new();
+    let topics = [
+        (ch.lengths, "/cdpr/cables/length"),
+        (ch.tensions, "/cdpr/cables/tension"),
+        (ch.pose_set, "/cdpr/pose/set"),
+        (ch.pose_est, "/cdpr/pose/estimated"),
+        (ch.pose_true, "/cdpr/pose/true"),
+        (ch.timing, "/cdpr/timing"),
+        (ch.servo, "/cdpr/servo/status"),
+        (ch.scene, "/cdpr/scene"),
+        (ch.events, "/cdpr/events"),
+    ];
+    let mut put = |w: &mut mcap::Writer<BufWriter<File>>, stats: &mut LogStats, channel: u16, ns: u64, v: &Value| -> anyhow::Result<()> {
+        let s = seq.entry(channel).or_insert(0);
+        *s += 1;
+        let data = serde_json::to_vec(v)?;
+        w.write_to_known_channel(&MessageHeader { channel_id: channel, sequence: *s, log_time: ns, publish_time: ns }, &data)?;
+        let name = topics.iter().find(|(c, _)| *c == channel).map_or("?", |(_, n)| n);
+        *stats.messages.entry(name.to_string()).or_insert(0) += 1;
+        Ok(())
+    };
+
+    // The static part of the scene: the frame and the planned path, kept forever (lifetime 0).
+    let frame_pts: Vec<Value> = anchors.iter().map(|a| pt(a[0], a[1])).collect();
+    let path_pts: Vec<Value> = info.path_xy.iter().map(|p| pt(p[0], p[1])).collect();
+    let mut static_lines = vec![line(1, frame_pts, 0.01, color(0.6, 0.6, 0.6, 1.0), vec![])];
+    if path_pts.len() >= 2 {
+        static_lines.push(line(0, path_pts, 0.004, color(0.2, 0.5, 1.0, 0.8), vec![]));
+    }
+    let scene0 = json!({ "deletions": [], "entities": [entity(epoch_ns, "frame", 0, static_lines, vec![])] });
+    put(&mut w, &mut stats, ch.scene, epoch_ns, &scene0)?;
+
+    let mut last_flush = Instant::now();
+    loop {
+        let msg = match rx.recv_timeout(FLUSH_EVERY / 2) {
+            Ok(m) => Some(m),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => Some(Msg::Finish),
+        };
+        match msg {
+            None => {}
+            Some(Msg::Finish) => break,
+            Some(Msg::Event { t, level, text }) => {
+                let ns = epoch_ns + (t.max(0.0) * 1e9) as u64;
+                let lv = match level {
+                    "warning" => 3,
+                    "error" => 4,
+                    _ => 2,
+                };
+                put(&mut w, &mut stats, ch.events, ns, &json!({ "timestamp": stamp(ns), "level": lv, "message": text, "name": "cdpr-cli", "file": "", "line": 0 }))?;
+            }
+            Some(Msg::Cycle(r)) => {
+                let ns = epoch_ns + (r.t.max(0.0) * 1e9) as u64;
+                put(&mut w, &mut stats, ch.lengths, ns, &json!({
+                    "timestamp": stamp(ns), "cycle": r.cycle, "phase": r.phase,
+                    "commanded": r.commanded, "measured": r.measured,
+                    "commanded_steps": r.commanded_steps, "measured_steps": r.measured_steps }))?;
+                put(&mut w, &mut stats, ch.tensions, ns, &json!({
+                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est }))?;
+                put(&mut w, &mut stats, ch.pose_set, ns, &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_set) }))?;
+                put(&mut w, &mut stats, ch.pose_est, ns, &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_est) }))?;
+                if let Some(p) = r.pose_true {
+                    put(&mut w, &mut stats, ch.pose_true, ns, &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&p) }))?;
+                }
+                put(&mut w, &mut stats, ch.timing, ns, &json!({
+                    "timestamp": stamp(ns), "cycle": r.cycle, "t": r.t, "period": r.period, "jitter": r.jitter,
+                    "bus_time": r.bus_time, "compute_time": r.compute_time }))?;
+                let servos: Vec<Value> = (0..4).map(|i| {
+                    let s = r.servo[i];
+                    json!({ "id": i + 1, "position": r.measured_steps[i], "speed": s[0], "load": s[1], "current": s[2],
+                            "voltage": s[3] as f64 / 10.0, "temperature": s[4], "status": s[5] })
+                }).collect();
+                put(&mut w, &mut stats, ch.servo, ns, &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "servos": servos }))?;
+                if r.cycle % scene_every == 0 {
+                    let p = r.pose_est;
+                    let (c, s) = (p[2].cos(), p[2].sin());
+                    let world = |b: &[f64; 2]| [p[0] + c * b[0] - s * b[1], p[1] + s * b[0] + c * b[1]];
+                    let mut pts = Vec::new();
+                    let mut cols = Vec::new();
+                    for i in 0..4 {
+                        let b = world(&attach[i]);
+                        pts.push(pt(anchors[i][0], anchors[i][1]));
+                        pts.push(pt(b[0], b[1]));
+                        let f = r.tension_est.map_or(r.tension_set[i], |t| t[i]);
+                        let u = (f / f_max).clamp(0.0, 1.0);
+                        let col = color(u, 0.8 * (1.0 - u), 0.2, 1.0);
+                        cols.push(col.clone());
+                        cols.push(col);
+                    }
+                    let cables = line(2, pts, 0.003, color(1.0, 0.6, 0.0, 1.0), cols);
+                    let size = attach.iter().fold(0.0f64, |m, b| m.max(b[0].abs()).max(b[1].abs())) * 2.0;
+                    let platform = json!({ "pose": pose_json(&p), "size": { "x": size, "y": size, "z": 0.005 }, "color": color(0.1, 0.7, 0.9, 0.8) });
+                    let set = json!({ "pose": pose_json(&r.pose_set), "size": { "x": 0.01, "y": 0.01, "z": 0.01 }, "color": color(1.0, 0.1, 0.1, 1.0) });
+                    let scene = json!({ "deletions": [], "entities": [entity(ns, "robot", 0, vec![cables], vec![platform, set])] });
+                    put(&mut w, &mut stats, ch.scene, ns, &scene)?;
+                }
+            }
+        }
+        if last_flush.elapsed() >= FLUSH_EVERY {
+            w.flush()?;
+            last_flush = Instant::now();
+        }
+    }
+    w.finish()?;
+    Ok(stats)
+}
+
+/// JSON Schemas of the channels (Foxglove's for `foxglove.*`, abridged to the fields we write).
+mod schemas {
+    pub const CABLE_LENGTHS: &str = r#"{"title":"cdpr.CableLengths","description":"Commanded and measured cable lengths (m) and winch steps, cables 1-4","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"phase":{"type":"string"},"commanded":{"type":"array","items":{"type":"number"}},"measured":{"type":"array","items":{"type":"number"}},"commanded_steps":{"type":"array","items":{"type":"integer"}},"measured_steps":{"type":"array","items":{"type":"integer"}}}}"#;
+    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned) and estimated cable tensions (N), cables 1-4; estimated is null when not sensed","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":"array","items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}}}}"#;
+    pub const LOOP_TIMING: &str = r#"{"title":"cdpr.LoopTiming","description":"Control-loop timing, s","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"t":{"type":"number"},"period":{"type":"number"},"jitter":{"type":"number"},"bus_time":{"type":"number"},"compute_time":{"type":"number"}}}"#;
+    pub const SERVO_STATUS: &str = r#"{"title":"cdpr.ServoStatus","description":"Feedback of servos 1-4: position (steps), speed (steps/s), load (0.1 % duty), current (6.5 mA counts), voltage (V), temperature (degC), status (alarm bits of register 65)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"servos":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"position":{"type":"integer"},"speed":{"type":"integer"},"load":{"type":"integer"},"current":{"type":"integer"},"voltage":{"type":"number"},"temperature":{"type":"integer"},"status":{"type":"integer"}}}}}}"#;
+    const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#;
+    const VEC3: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
+    const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#;
+    const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}"#;
+    macro_rules! pose {
+        () => {
+            concat!(r#"{"type":"object","properties":{"position":"#, r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#, r#","orientation":"#, r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#, "}}")
+        };
+    }
+    pub const POSE_IN_FRAME: &str = concat!(
+        r#"{"title":"foxglove.PoseInFrame","description":"A timestamped pose for an object or reference frame in 3D space","type":"object","properties":{"timestamp":"#,
+        r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#,
+        r#","frame_id":{"type":"string"},"pose":"#,
+        pose!(),
+        "}}"
+    );
+    pub const LOG: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"level":{"type":"integer","enum":[0,1,2,3,4,5]},"message":{"type":"string"},"name":{"type":"string"},"file":{"type":"string"},"line":{"type":"integer","minimum":0}}}"#;
+    pub const SCENE_UPDATE: &str = concat!(
+        r#"{"title":"foxglove.SceneUpdate","description":"An update to the entities displayed in a 3D scene","type":"object","properties":{"deletions":{"type":"array","items":{"type":"object"}},"entities":{"type":"array","items":{"type":"object","properties":{"timestamp":"#,
+        r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#,
+        r#","frame_id":{"type":"string"},"id":{"type":"string"},"lifetime":"#,
+        r#"{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}}"#,
+        r#","frame_locked":{"type":"boolean"},"metadata":{"type":"array"},"arrows":{"type":"array"},"spheres":{"type":"array"},"cylinders":{"type":"array"},"triangles":{"type":"array"},"texts":{"type":"array"},"models":{"type":"array"},"cubes":{"type":"array","items":{"type":"object","properties":{"pose":"#,
+        pose!(),
+        r#","size":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"color":{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}}}},"lines":{"type":"array","items":{"type":"object","properties":{"type":{"type":"integer","enum":[0,1,2]},"pose":"#,
+        pose!(),
+        r#","thickness":{"type":"number"},"scale_invariant":{"type":"boolean"},"points":{"type":"array","items":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}},"color":{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}},"colors":{"type":"array"},"indices":{"type":"array","items":{"type":"integer"}}}}}}}}}}"#
+    );
+    #[allow(dead_code)]
+    const _UNUSED: [&str; 4] = [TIME, VEC3, QUAT, COLOR];
+
+    #[cfg(test)]
+    mod tests {
+        #[test]
+        fn schemas_are_json() {
+            for s in [super::CABLE_LENGTHS, super::CABLE_TENSIONS, super::LOOP_TIMING, super::SERVO_STATUS, super::POSE_IN_FRAME, super::LOG, super::SCENE_UPDATE] {
+                serde_json::from_str::<serde_json::Value>(s).unwrap_or_else(|e| panic!("{e}: {s}"));
+            }
+        }
+    }
+}

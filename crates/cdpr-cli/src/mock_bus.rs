@@ -1,0 +1,62 @@
+//! `mock-bus`: the simulated robot (servos 1-4 on the plant of `--mock`) served on a pseudo-terminal.
+//! The pty path is the first line of stdout; the server runs until SIGINT or SIGTERM, then prints its
+//! instruction counts as one JSON line on stdout (e.g. `goal_position_writes`) and exits 0.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use cdpr_core::nalgebra::SVector;
+use cdpr_servo::{PtyOptions, PtyServer};
+use clap::Args;
+use signal_hook::consts::{SIGINT, SIGTERM};
+use signal_hook::iterator::Signals;
+
+use crate::{mock, robot_arg, traj};
+
+/// `mock-bus` options.
+#[derive(Args, Debug)]
+pub struct MockBusArgs {
+    /// Robot: `seed` (default), `seed-literal`, or a TOML description file.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<String>,
+    /// Baud rate of the virtual servos (and of the wire emulation), bit/s.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub baud: u32,
+    /// Also make a symlink to the pty at this path (removed on exit).
+    #[arg(long, value_name = "PATH")]
+    pub link: Option<PathBuf>,
+    /// Where the simulated platform rests at the start, X,Y[,PHI] in m and rad (default: frame centre).
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
+    pub start: Option<SVector<f64, 3>>,
+    /// Answer at once instead of pacing replies at the baud rate and return delay.
+    #[arg(long)]
+    pub no_wire: bool,
+}
+
+/// Runs `mock-bus`.
+pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
+    let loaded = robot_arg::load(a.robot.as_deref())?;
+    let start = a.start.unwrap_or_else(|| loaded.robot.centre_pose());
+    let m = mock::mock_bus(&loaded.robot, &start, a.baud)?;
+    let mut signals = Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
+    let opts = PtyOptions { link: a.link.clone(), emulate_wire: !a.no_wire, baud: Some(a.baud) };
+    let server = PtyServer::start(m.bus, opts).context("starting the pty server")?;
+    let shown = server.link().unwrap_or(server.path()).display().to_string();
+    println!("{shown}");
+    eprintln!(
+        "cdpr-cli mock-bus: servos 1-4 of {} at {} bit/s on {} ({}); Ctrl-C or SIGTERM stops",
+        loaded.name,
+        a.baud,
+        server.path().display(),
+        if a.no_wire { "no wire emulation" } else { "wire-time emulation" }
+    );
+    let sig = signals.forever().next();
+    let s = server.stats();
+    server.stop().context("stopping the pty server")?;
+    let j = serde_json::json!({
+        "signal": sig, "goal_position_writes": s.goal_position_writes, "sync_write": s.sync_write, "sync_read": s.sync_read,
+        "ping": s.ping, "read": s.read, "write": s.write, "decode_errors": s.decode_errors, "bytes_in": s.bytes_in, "replies": s.replies,
+    });
+    println!("{j}");
+    Ok(crate::exit::OK)
+}

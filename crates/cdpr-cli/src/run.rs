@@ -1,0 +1,421 @@
+//! `run circle | path FILE | goto X Y [PHI]`: pre-flight check, ramp from the current pose, the real-time
+//! loop, the summary. The same code drives a serial port, the pty of `mock-bus`, and `--mock`.
+
+use std::io::IsTerminal as _;
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use cdpr_core::control::{ControlConfig, ControlKind};
+use cdpr_core::fk::{FkSettings, forward};
+use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_servo::{Feedback, Goal};
+use clap::{Args, Subcommand};
+use serde::Serialize;
+
+use crate::control_loop::{self, LoopConfig, LoopStats, Outcome};
+use crate::exit;
+use crate::mcap_log::{LogInfo, LogStats, Logger};
+use crate::preflight::{self, DEFAULT_MAX_MOTOR_SPEED};
+use crate::progress::Progress;
+use crate::rig::{Rig, Target, servo_ids};
+use crate::robot_arg;
+use crate::traj::{self, Plan, Shape, Timing};
+
+/// `run`'s trajectories.
+#[derive(Subcommand, Debug)]
+pub enum RunCommand {
+    /// The seed paper's circle (eq. 7): X = R cos(s) + x', Y = R sin(s) + y'.
+    Circle(CircleArgs),
+    /// A path from a file: CSV rows `x,y[,phi]` in m, or SVG path data (M L H V C S Q T Z).
+    Path(PathArgs),
+    /// A straight move to a pose.
+    Goto(GotoArgs),
+}
+
+/// Where to run and how (shared by all trajectories).
+#[derive(Args, Debug, Clone)]
+pub struct Common {
+    /// Robot: `seed` (default), `seed-literal`, or a TOML description file (see `config`).
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<String>,
+    /// Serial device of the USB-RS485 adapter, or the pty printed by `mock-bus`.
+    #[arg(long, value_name = "PATH", required_unless_present = "mock", conflicts_with = "mock")]
+    pub port: Option<String>,
+    /// Run the virtual servo bus and the simulator in this process instead of a port.
+    #[arg(long)]
+    pub mock: bool,
+    /// With --mock: run on the wall clock with wire-time emulation instead of simulated time.
+    #[arg(long, requires = "mock")]
+    pub realtime: bool,
+    /// With --mock: where the simulated platform rests at the start, X,Y[,PHI] in m and rad
+    /// (default: the centre of the frame).
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
+    pub start: Option<SVector<f64, 3>>,
+    /// Bus baud rate, bit/s.
+    #[arg(long, default_value_t = 1_000_000)]
+    pub baud: u32,
+    /// Controller.
+    #[arg(long, default_value = "hybrid", value_parser = ["position", "tension", "hybrid"])]
+    pub control: String,
+    /// Control rate, Hz.
+    #[arg(long, default_value_t = 200.0)]
+    pub rate: f64,
+    /// Write an MCAP log (Foxglove; channels in docs/logs.md).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub log: Option<PathBuf>,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress output on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Path acceleration limit, m/s^2.
+    #[arg(long, default_value_t = 0.5)]
+    pub accel: f64,
+    /// Speed of the ramp from the current pose to the start, m/s.
+    #[arg(long, default_value_t = 0.05)]
+    pub ramp_speed: f64,
+    /// Platform mass for the planned inertial wrench, kg.
+    #[arg(long, default_value_t = 0.1)]
+    pub mass: f64,
+    /// Disturbance force every sample must balance (pre-flight check), N.
+    #[arg(long, default_value_t = 2.0)]
+    pub disturbance: f64,
+    /// Motor speed limit, steps/s.
+    #[arg(long, default_value_t = DEFAULT_MAX_MOTOR_SPEED)]
+    pub max_motor_speed: f64,
+    /// Deceleration of a controlled stop (Ctrl-C, safety), m/s^2.
+    #[arg(long, default_value_t = 0.5)]
+    pub stop_decel: f64,
+}
+
+/// The circle's geometry and speed (shared by `run circle` and `check circle`).
+#[derive(Args, Debug, Clone)]
+pub struct CircleShape {
+    /// Radius R, m.
+    #[arg(long, default_value_t = cdpr_core::seed::CIRCLE_RADIUS)]
+    pub radius: f64,
+    /// Centre x',y', m.
+    #[arg(long, value_name = "X,Y", value_parser = traj::parse_xy, default_value = "-0.125,-0.110", allow_hyphen_values = true)]
+    pub center: [f64; 2],
+    /// Number of turns (fractions allowed).
+    #[arg(long, default_value_t = 1.0)]
+    pub laps: f64,
+    /// Path speed, m/s.
+    #[arg(long, default_value_t = 0.05)]
+    pub speed: f64,
+    /// Start angle s, degrees.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub start_angle: f64,
+    /// Turn clockwise.
+    #[arg(long)]
+    pub clockwise: bool,
+}
+
+impl CircleShape {
+    /// The shape and its timing under acceleration limit `accel`.
+    pub fn build(&self, accel: f64) -> anyhow::Result<(Shape, Timing)> {
+        if !(self.radius > 0.0 && self.laps > 0.0 && self.speed > 0.0) {
+            return Err(exit::coded(exit::USAGE, "--radius, --laps and --speed must be positive"));
+        }
+        let shape = Shape::Circle {
+            centre: self.center,
+            radius: self.radius,
+            laps: self.laps,
+            start: self.start_angle.to_radians(),
+            clockwise: self.clockwise,
+            phi: 0.0,
+        };
+        Ok((shape, Timing { speed: self.speed, accel }))
+    }
+}
+
+/// `run circle`.
+#[derive(Args, Debug)]
+pub struct CircleArgs {
+    #[command(flatten)]
+    pub shape: CircleShape,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// A path file and its speed (shared by `run path` and `check path`).
+#[derive(Args, Debug, Clone)]
+pub struct PathShape {
+    /// CSV (`.csv`: x,y[,phi] in m per row) or SVG path data / an SVG file (first `d` attribute).
+    pub file: PathBuf,
+    /// Metres per SVG unit (0.001: SVG in mm).
+    #[arg(long, default_value_t = 0.001)]
+    pub svg_scale: f64,
+    /// Move the SVG path's first point here, X,Y in m (default: SVG coordinates as they are, y flipped).
+    #[arg(long, value_name = "X,Y", value_parser = traj::parse_xy, allow_hyphen_values = true)]
+    pub origin: Option<[f64; 2]>,
+    /// Path speed, m/s.
+    #[arg(long, default_value_t = 0.05)]
+    pub speed: f64,
+}
+
+impl PathShape {
+    /// The shape and its timing under acceleration limit `accel`.
+    pub fn build(&self, accel: f64) -> anyhow::Result<(Shape, Timing)> {
+        if !(self.speed > 0.0) {
+            return Err(exit::coded(exit::USAGE, "--speed must be positive"));
+        }
+        let pts = traj::read_path(&self.file, self.svg_scale, self.origin)?;
+        Ok((Shape::Polyline(pts), Timing { speed: self.speed, accel }))
+    }
+}
+
+/// `run path FILE`.
+#[derive(Args, Debug)]
+pub struct PathArgs {
+    #[command(flatten)]
+    pub shape: PathShape,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// `run goto X Y [PHI]`.
+#[derive(Args, Debug)]
+pub struct GotoArgs {
+    /// x, m.
+    #[arg(allow_hyphen_values = true)]
+    pub x: f64,
+    /// y, m.
+    #[arg(allow_hyphen_values = true)]
+    pub y: f64,
+    /// phi, rad.
+    #[arg(allow_hyphen_values = true)]
+    pub phi: Option<f64>,
+    /// Speed, m/s.
+    #[arg(long, default_value_t = 0.05)]
+    pub speed: f64,
+    #[command(flatten)]
+    pub common: Common,
+}
+
+/// The summary printed at the end (`--json`: this object).
+#[derive(Serialize)]
+struct Summary {
+    robot: String,
+    control: String,
+    port: String,
+    trajectory: &'static str,
+    start_pose: [f64; 3],
+    preflight: PreflightSummary,
+    #[serde(flatten)]
+    stats: LoopStats,
+    log: Option<LogStats>,
+}
+
+#[derive(Serialize)]
+struct PreflightSummary {
+    min_margin_n: f64,
+    max_motor_speed: f64,
+    tension_planned_n: [f64; 2],
+}
+
+/// What to follow after the ramp.
+enum Goal2 {
+    Shape(Shape, Timing),
+    Pose(Vector3<f64>, Timing),
+}
+
+/// Runs a `run` subcommand.
+pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
+    let (common, goal) = match cmd {
+        RunCommand::Circle(a) => {
+            let (shape, timing) = a.shape.build(a.common.accel)?;
+            (&a.common, Goal2::Shape(shape, timing))
+        }
+        RunCommand::Path(a) => {
+            let (shape, timing) = a.shape.build(a.common.accel)?;
+            (&a.common, Goal2::Shape(shape, timing))
+        }
+        RunCommand::Goto(a) => (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), Timing { speed: a.speed, accel: a.common.accel })),
+    };
+    execute(common, goal)
+}
+
+fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
+    if !(c.rate > 0.0 && c.rate.is_finite() && c.accel > 0.0 && c.ramp_speed > 0.0 && c.stop_decel > 0.0) {
+        return Err(exit::coded(exit::USAGE, "--rate, --accel, --ramp-speed and --stop-decel must be positive"));
+    }
+    let loaded = robot_arg::load(c.robot.as_deref())?;
+    let robot = &loaded.robot;
+    let kind = ControlKind::parse(&c.control).context("unknown controller")?;
+    let period = 1.0 / c.rate;
+    let target = match &c.port {
+        Some(p) => Target::Port(p.clone()),
+        None => Target::Mock { realtime: c.realtime, start: c.start.unwrap_or_else(|| robot.centre_pose()) },
+    };
+    let mut rig = Rig::open(&target, c.baud, robot)?;
+
+    // Where the platform is now: FK on the encoder lengths (reading only; nothing is written yet).
+    let ids = servo_ids();
+    let mut fb = [Feedback::default(); 4];
+    rig.bus
+        .sync_read_feedback(&ids, &mut fb)
+        .map_err(|e| exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)))?;
+    let lengths = SVector::<f64, 4>::from_fn(|i, _| robot.cable(i).winch.length(fb[i].position));
+    let fk = forward(robot, &lengths, &robot.centre_pose(), &FkSettings::default())
+        .map_err(|e| exit::coded(exit::REFUSED, format!("cannot locate the platform from the encoder lengths {lengths:?}: {e}")))?;
+    if !fk.converged {
+        return Err(exit::coded(
+            exit::REFUSED,
+            format!("the encoder lengths {:?} m do not fit any pose (FK residual {:.2} mm); run `home` first", lengths.as_slice(), fk.residual * 1e3),
+        ));
+    }
+    let current = fk.pose;
+
+    // The plan: a ramp from here to the start, then the trajectory.
+    let ramp_timing = Timing { speed: c.ramp_speed, accel: c.accel };
+    let (name, plan) = match &goal {
+        Goal2::Shape(shape, timing) => (shape.name(), build_plan(Some(&current), shape, *timing, ramp_timing, period)),
+        Goal2::Pose(p, timing) => {
+            let mut plan = Plan::new(period);
+            plan.push("goto", traj::ramp(&current, p, *timing, period));
+            if plan.samples.is_empty() {
+                plan.push("hold", vec![traj::Sample { t: 0.0, pose: current, vel: Vector3::zeros(), acc: Vector3::zeros() }]);
+            }
+            ("goto", plan)
+        }
+    };
+
+    // Pre-flight: refuse before anything reaches the bus.
+    let limits = preflight::Limits { disturbance: c.disturbance, mass: c.mass, max_motor_speed: c.max_motor_speed };
+    let report = preflight::check(robot, &plan, &limits, None);
+    if let Some(v) = &report.first_violation {
+        if c.json {
+            let j = serde_json::json!({ "outcome": "refused", "message": v.to_string(), "first_violation": v, "violations": report.violations, "samples": report.samples });
+            println!("{}", serde_json::to_string_pretty(&j)?);
+        }
+        return Err(exit::coded(exit::REFUSED, format!("refused by the pre-flight check ({} of {} samples fail); first: {v}", report.violations, report.samples)));
+    }
+
+    // Log, signals, progress.
+    let mut logger = match &c.log {
+        Some(p) => {
+            let path_xy = plan.samples.iter().step_by((plan.samples.len() / 2000).max(1)).map(|s| [s.pose[0], s.pose[1]]).collect();
+            let info = LogInfo { robot: loaded.name.clone(), control: c.control.clone(), rate_hz: c.rate, path_xy };
+            Some(Logger::start(p, robot, info)?)
+        }
+        None => None,
+    };
+    let interrupts = crate::signals::install()?;
+    let mut progress = Progress::new(plan.samples.len(), c.quiet);
+    if let Some(l) = logger.as_mut() {
+        l.event(0.0, "info", format!("{} on {} at {} Hz, {} control, {} samples", name, rig.label, c.rate, c.control, plan.samples.len()));
+    }
+    progress.note(&format!(
+        "{} on {}: {} samples ({:.1} s at {} Hz), platform at x = {:.4} m, y = {:.4} m, phi = {:.4} rad",
+        name,
+        rig.label,
+        plan.samples.len(),
+        plan.duration(),
+        c.rate,
+        current[0],
+        current[1],
+        current[2]
+    ));
+
+    // Arm: hold the present positions, then torque on.
+    let hold: [(cdpr_servo::ServoId, Goal); 4] = std::array::from_fn(|i| (ids[i], Goal { position: fb[i].position, ..Goal::default() }));
+    let armed = rig.bus.sync_write_goals(&hold).and_then(|_| ids.iter().try_for_each(|&id| rig.bus.set_torque(id, true).map(|_| ())));
+    if let Err(e) = armed {
+        let msg = format!("cannot enable the servos on {}: {e}", rig.label);
+        if let Some(l) = logger.take() {
+            l.finish()?;
+        }
+        return Err(exit::coded(exit::BUS, msg));
+    }
+
+    let mut control = ControlConfig::new(kind, period);
+    control.slack_tension = 0.2;
+    let cfg = LoopConfig {
+        control,
+        mass: c.mass,
+        stop_decel: c.stop_decel,
+        slack_tension: robot.cable(0).f_min * 0.2,
+        slack_grace: 0.1,
+        over_tension_factor: 1.2,
+        hold_after_interrupt: std::io::stdin().is_terminal(),
+    };
+    let result = control_loop::run(&mut rig, robot, &plan, &cfg, logger.as_mut(), &mut progress, &interrupts, current);
+    progress.finish();
+    let log_stats = match logger.take() {
+        Some(l) => Some(l.finish().context("finishing the MCAP log")?),
+        None => None,
+    };
+    let (outcome, stats) = result?;
+    let summary = Summary {
+        robot: loaded.name.clone(),
+        control: c.control.clone(),
+        port: rig.label.clone(),
+        trajectory: name,
+        start_pose: current.into(),
+        preflight: PreflightSummary {
+            min_margin_n: report.min_margin_n,
+            max_motor_speed: report.max_motor_speed,
+            tension_planned_n: [report.tensions_n.min, report.tensions_n.max],
+        },
+        stats,
+        log: log_stats,
+    };
+    if c.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_human(&summary);
+    }
+    let code = match &outcome {
+        Outcome::Completed => exit::OK,
+        Outcome::Interrupted { .. } => exit::INTERRUPTED,
+        Outcome::SafetyStop(m) => {
+            eprintln!("cdpr-cli: safety stop: {m}");
+            exit::SAFETY
+        }
+        Outcome::BusLost(m) => {
+            eprintln!("cdpr-cli: error: {m}; the run was stopped");
+            exit::BUS
+        }
+    };
+    Ok(code)
+}
+
+fn print_human(s: &Summary) {
+    let l = &s.stats;
+    println!("outcome           {}{}", l.outcome, l.message.as_ref().map_or(String::new(), |m| format!(" ({m})")));
+    println!("trajectory        {} on {} ({}, {} control, {} clock)", s.trajectory, s.port, s.robot, s.control, l.clock);
+    println!("samples           {} of {} planned, {:.2} s (wall {:.2} s)", l.samples, l.plan_samples, l.duration_s, l.wall_time_s);
+    println!("rate              {:.1} Hz achieved of {:.1} Hz", l.achieved_rate_hz, l.rate_hz);
+    println!("jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us", l.jitter_us.p50, l.jitter_us.p99, l.jitter_us.max);
+    println!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries);
+    if let Some(c) = l.cpu_us_per_cycle {
+        println!("cpu               {c:.1} us per cycle");
+    }
+    println!("tracking error    max {:.3} mm, rms {:.3} mm (FK on encoders)", l.max_tracking_error_m * 1e3, l.rms_tracking_error_m * 1e3);
+    if let (Some(m), Some(r)) = (l.max_true_error_m, l.rms_true_error_m) {
+        println!("true error        max {:.3} mm, rms {:.3} mm (simulator)", m * 1e3, r * 1e3);
+    }
+    println!("tension desired   {:.2} .. {:.2} N", l.tension_desired_n.min, l.tension_desired_n.max);
+    match &l.tension_estimated_n {
+        Some(t) => println!("tension estimated {:.2} .. {:.2} N", t.min, t.max),
+        None => println!("tension estimated not sensed"),
+    }
+    println!("slack samples     {}", l.slack_samples);
+    println!("faults            {}", if l.faults.is_empty() { "none".to_string() } else { l.faults.join("; ") });
+    if let Some(log) = &s.log {
+        let total: u64 = log.messages.values().sum();
+        println!("log               {} ({} messages, {} dropped)", log.path, total, log.dropped);
+    }
+}
+
+/// A ramp from `from` (if given) to the shape's start, then the shape.
+pub fn build_plan(from: Option<&Vector3<f64>>, shape: &Shape, timing: Timing, ramp_timing: Timing, period: f64) -> Plan {
+    let mut plan = Plan::new(period);
+    if let Some(f) = from {
+        plan.push("ramp", traj::ramp(f, &shape.start(), ramp_timing, period));
+    }
+    plan.push(shape.name(), traj::shape_samples(shape, timing, period));
+    plan
+}

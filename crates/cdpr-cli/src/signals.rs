@@ -1,0 +1,42 @@
+//! SIGINT and SIGTERM as counters the control loop polls (no work in the signal handler itself).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use signal_hook::consts::{SIGINT, SIGTERM};
+use signal_hook::iterator::Signals;
+
+/// What arrived so far.
+#[derive(Default)]
+pub struct Interrupts {
+    ints: AtomicUsize,
+    term: AtomicBool,
+}
+
+impl Interrupts {
+    /// Number of SIGINTs (Ctrl-C).
+    pub fn ints(&self) -> usize {
+        self.ints.load(Ordering::SeqCst)
+    }
+    /// True once SIGTERM arrived.
+    pub fn terminated(&self) -> bool {
+        self.term.load(Ordering::SeqCst)
+    }
+}
+
+/// Installs the handlers; a thread counts the signals.
+pub fn install() -> anyhow::Result<Arc<Interrupts>> {
+    let state = Arc::new(Interrupts::default());
+    let mut signals = Signals::new([SIGINT, SIGTERM])?;
+    let s = state.clone();
+    std::thread::Builder::new().name("cdpr-signals".into()).spawn(move || {
+        for sig in signals.forever() {
+            if sig == SIGINT {
+                s.ints.fetch_add(1, Ordering::SeqCst);
+            } else {
+                s.term.store(true, Ordering::SeqCst);
+            }
+        }
+    })?;
+    Ok(state)
+}
