@@ -1,0 +1,320 @@
+//! `simulate`: the paper's experiments on the physical simulator, one JSON summary per controller,
+//! and with `--out DIR` the CSV samples and SVG plots of Figs. 5 and 6 and of the error.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use cdpr_core::control::ControlKind;
+use cdpr_core::sim::scenario::{Curve, Scenario};
+use cdpr_core::sim::{PlantConfig, Record};
+use cdpr_core::trajectory::Circle;
+use clap::{Args, ValueEnum};
+use serde::Serialize;
+
+use crate::robot_arg;
+
+/// Run the seed circle (Table 4) or a curve near the workspace edge (Table 5) in simulation.
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// `circle`: the seed circle of eq. 7 (R = 350 mm about (-125, -110) mm); `edge`: R = 470 mm about
+    /// (-30, -50) mm, close to the edge of the +-2 N wrench-feasible workspace.
+    pub curve: CurveArg,
+    /// Controller: position, tension (optimisation, open loop), hybrid, or all three in one run.
+    #[arg(long, value_enum, default_value = "hybrid")]
+    pub control: ControlArg,
+    /// Largest random disturbance force, N, drawn anew every control cycle.
+    #[arg(long, default_value_t = 2.0)]
+    pub disturbance: f64,
+    /// Seed of every random draw (geometry errors, sensor errors, disturbance, noise).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Plant: `seed` (anchors 2 mm off, drum 0.2 %, load gains +-3 %: errors the controller does not
+    /// know) or `ideal` (the controller's model is exact).
+    #[arg(long, value_enum, default_value = "seed")]
+    pub plant: PlantArg,
+    /// Path speed, m/s.
+    #[arg(long, default_value_t = 0.06)]
+    pub speed: f64,
+    /// Control rate, Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Skip the static-hold calibration of the tension sensors before a hybrid run (use nominal gains).
+    #[arg(long)]
+    pub no_calibration: bool,
+    /// Robot: `seed`, `seed-literal` or a TOML description file.
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Print JSON (one object, or an array for `--control all`) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write samples (CSV) and plots (SVG) of lengths, tensions and error against s here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// The curve.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum CurveArg {
+    /// The seed circle (Table 4).
+    Circle,
+    /// Near the workspace edge (Table 5).
+    Edge,
+}
+
+/// The controller(s).
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum ControlArg {
+    /// IK only.
+    Position,
+    /// Tension optimisation (closed form plus stretch compensation, open loop).
+    Tension,
+    /// The hybrid force-position loop.
+    Hybrid,
+    /// All three, on the same plant and disturbance sequence.
+    All,
+}
+
+/// The plant.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum PlantArg {
+    /// Unknown errors as on a real build.
+    Seed,
+    /// A perfect model.
+    Ideal,
+}
+
+/// One row of Table 4's layout.
+#[derive(Serialize, Debug)]
+struct TableRow {
+    s_deg: f64,
+    dx_mm: f64,
+    dy_mm: f64,
+}
+
+/// The JSON summary of one run.
+#[derive(Serialize, Debug)]
+struct Report {
+    curve: &'static str,
+    control: &'static str,
+    plant: &'static str,
+    seed: u64,
+    disturbance_n: f64,
+    samples: usize,
+    duration_s: f64,
+    max_error_mm: f64,
+    rms_error_mm: f64,
+    tension_min_n: f64,
+    tension_max_n: f64,
+    slack_samples: usize,
+    over_limit_samples: usize,
+    infeasible_samples: usize,
+    table: Vec<TableRow>,
+}
+
+/// Table 4's angles, degrees.
+const TABLE_ANGLES: [f64; 5] = [0.0, 72.0, 144.0, 216.0, 288.0];
+
+/// Runs the subcommand.
+pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
+    for (name, v, ok) in [
+        ("--disturbance", args.disturbance, args.disturbance >= 0.0),
+        ("--speed", args.speed, args.speed > 0.0),
+        ("--rate", args.rate, args.rate > 0.0),
+    ] {
+        if !v.is_finite() || !ok {
+            return Err(crate::exit::coded(crate::exit::USAGE, format!("{name} {v} is out of range")));
+        }
+    }
+    let loaded = robot_arg::load(args.robot.as_deref())?;
+    let robot = loaded.robot;
+    let mut plant = match args.plant {
+        PlantArg::Seed => PlantConfig::seed(),
+        PlantArg::Ideal => PlantConfig::ideal(),
+    };
+    plant.disturbance = args.disturbance;
+    plant.seed = args.seed;
+    plant.disturbance_period = 1.0 / args.rate;
+    let curve = match args.curve {
+        CurveArg::Circle => Curve::SeedCircle,
+        CurveArg::Edge => Curve::Edge,
+    };
+    let mut scenario = Scenario::new(curve, plant);
+    scenario.limits.speed = args.speed;
+    scenario.period = 1.0 / args.rate;
+    scenario.calibrate = !args.no_calibration;
+    let kinds: Vec<ControlKind> = match args.control {
+        ControlArg::Position => vec![ControlKind::Position],
+        ControlArg::Tension => vec![ControlKind::Tension],
+        ControlArg::Hybrid => vec![ControlKind::Hybrid],
+        ControlArg::All => vec![ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid],
+    };
+    let mut reports = Vec::new();
+    for kind in kinds {
+        let record = scenario.run(&robot, kind).map_err(|e| anyhow::anyhow!("simulate {}: {e}", kind.name()))?;
+        let report = report(args, &scenario, &robot, kind, &record);
+        if let Some(dir) = &args.out {
+            write_outputs(dir, kind, &scenario.curve.circle(), &record)
+                .with_context(|| format!("writing {}", dir.display()))?;
+        }
+        if !args.json {
+            print_table(&report);
+        }
+        reports.push(report);
+    }
+    if args.json {
+        let text = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0])? } else { serde_json::to_string_pretty(&reports)? };
+        println!("{text}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The arc length at which the circle reaches angle `deg` after its start; 0 degrees is taken at the
+/// end of the lap, where the run is in its steady state (the start is the homed pose itself).
+fn arc_at(circle: &Circle, deg: f64) -> f64 {
+    let full = 2.0 * std::f64::consts::PI * circle.radius();
+    if deg == 0.0 { full } else { full * deg / 360.0 }
+}
+
+fn report(args: &SimulateArgs, sc: &Scenario, robot: &cdpr_core::SeedRobot, kind: ControlKind, rec: &Record<4>) -> Report {
+    let s = rec.summary();
+    let circle = sc.curve.circle();
+    let table = TABLE_ANGLES
+        .iter()
+        .map(|&deg| {
+            let k = rec.at_progress(arc_at(&circle, deg));
+            let e = rec.error(k);
+            TableRow { s_deg: deg, dx_mm: e[0] * 1e3, dy_mm: e[1] * 1e3 }
+        })
+        .collect();
+    let limits = robot.limits();
+    let over = rec.tensions.iter().filter(|f| (0..4).any(|i| f[i] > limits.f_max[i] || f[i] < limits.f_min[i])).count();
+    Report {
+        curve: match sc.curve {
+            Curve::SeedCircle => "circle",
+            Curve::Edge => "edge",
+        },
+        control: kind.name(),
+        plant: match args.plant {
+            PlantArg::Seed => "seed",
+            PlantArg::Ideal => "ideal",
+        },
+        seed: args.seed,
+        disturbance_n: args.disturbance,
+        samples: s.samples,
+        duration_s: rec.t.last().copied().unwrap_or(0.0),
+        max_error_mm: s.max_error * 1e3,
+        rms_error_mm: s.rms_error * 1e3,
+        tension_min_n: s.tension_min,
+        tension_max_n: s.tension_max,
+        slack_samples: s.slack_samples,
+        over_limit_samples: over,
+        infeasible_samples: s.infeasible_samples,
+        table,
+    }
+}
+
+fn print_table(r: &Report) {
+    println!(
+        "{} / {} control / {} plant: {} samples, error max {:.3} mm rms {:.3} mm, tensions [{:.2}, {:.2}] N, slack samples {}, outside [f_min, f_max] {}",
+        r.curve, r.control, r.plant, r.samples, r.max_error_mm, r.rms_error_mm, r.tension_min_n, r.tension_max_n,
+        r.slack_samples, r.over_limit_samples
+    );
+    println!("  s [deg]   dX [mm]   dY [mm]");
+    for row in &r.table {
+        println!("  {:7.0} {:9.4} {:9.4}", row.s_deg, row.dx_mm, row.dy_mm);
+    }
+}
+
+/// Angle along the circle of each sample, degrees from its start.
+fn angles(circle: &Circle, rec: &Record<4>) -> Vec<f64> {
+    rec.progress.iter().map(|p| p / circle.radius() * 180.0 / std::f64::consts::PI).collect()
+}
+
+fn write_outputs(dir: &Path, kind: ControlKind, circle: &Circle, rec: &Record<4>) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let name = kind.name();
+    let s = angles(circle, rec);
+    let mut csv = String::from(
+        "t_s,s_deg,x_set_mm,y_set_mm,x_mm,y_mm,error_mm,L1_mm,L2_mm,L3_mm,L4_mm,F1_n,F2_n,F3_n,F4_n,Fset1_n,Fset2_n,Fset3_n,Fset4_n,Fmeas1_n,Fmeas2_n,Fmeas3_n,Fmeas4_n\n",
+    );
+    for k in 0..rec.t.len() {
+        let (ps, pt) = (rec.pose_set[k], rec.pose_true[k]);
+        let _ = write!(csv, "{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5}", rec.t[k], s[k], ps[0] * 1e3, ps[1] * 1e3, pt[0] * 1e3, pt[1] * 1e3, rec.error(k).norm() * 1e3);
+        for v in rec.lengths[k].iter() {
+            let _ = write!(csv, ",{:.4}", v * 1e3);
+        }
+        for f in [&rec.tensions[k], &rec.tensions_set[k], &rec.tensions_measured[k]] {
+            for v in f.iter() {
+                let _ = write!(csv, ",{v:.4}");
+            }
+        }
+        csv.push('\n');
+    }
+    std::fs::write(dir.join(format!("{name}.csv")), csv)?;
+    // Plots are decimated to ~2000 points: enough for the eye, small files.
+    let step = (rec.t.len() / 2000).max(1);
+    let pick = |f: &dyn Fn(usize) -> f64| -> Vec<f64> { (0..rec.t.len()).step_by(step).map(f).collect() };
+    let xs = pick(&|k| s[k]);
+    let cable = |get: &dyn Fn(usize, usize) -> f64| -> Vec<(String, Vec<f64>)> {
+        (0..4).map(|i| (format!("cable {}", i + 1), pick(&|k| get(k, i)))).collect()
+    };
+    let lengths = cable(&|k, i| rec.lengths[k][i] * 1e3);
+    std::fs::write(dir.join(format!("{name}-lengths.svg")), chart(&format!("Fig. 5: commanded cable lengths ({name} control)"), "s [deg]", "L [mm]", &xs, &lengths))?;
+    let tensions = cable(&|k, i| rec.tensions[k][i]);
+    std::fs::write(dir.join(format!("{name}-tensions.svg")), chart(&format!("Fig. 6: cable tensions ({name} control)"), "s [deg]", "F [N]", &xs, &tensions))?;
+    let error = vec![
+        ("dX".to_string(), pick(&|k| rec.error(k)[0] * 1e3)),
+        ("dY".to_string(), pick(&|k| rec.error(k)[1] * 1e3)),
+    ];
+    std::fs::write(dir.join(format!("{name}-error.svg")), chart(&format!("Tracking error ({name} control)"), "s [deg]", "error [mm]", &xs, &error))?;
+    Ok(())
+}
+
+/// A line chart with axes, ticks and a legend (data coordinates scaled independently on x and y).
+fn chart(title: &str, x_label: &str, y_label: &str, xs: &[f64], series: &[(String, Vec<f64>)]) -> String {
+    let (w, h, left, top, right, bottom) = (720.0, 420.0, 70.0, 40.0, 130.0, 50.0);
+    let (pw, ph) = (w - left - right, h - top - bottom);
+    let finite = |v: &f64| v.is_finite();
+    let (x0, x1) = bounds(xs.iter().copied().filter(finite));
+    let (y0, y1) = bounds(series.iter().flat_map(|s| s.1.iter().copied()).filter(finite));
+    let px = |x: f64| left + (x - x0) / (x1 - x0) * pw;
+    let py = |y: f64| top + (y1 - y) / (y1 - y0) * ph;
+    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n<title>{title}</title>\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{left}\" y=\"24\" font-size=\"14\">{title}</text>\n<rect x=\"{left}\" y=\"{top}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n"
+    );
+    for i in 0..=5 {
+        let (xv, yv) = (x0 + (x1 - x0) * i as f64 / 5.0, y0 + (y1 - y0) * i as f64 / 5.0);
+        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{xv:.4}</text>", px(xv), top + ph + 16.0);
+        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.4}</text>", left - 6.0, py(yv) + 4.0);
+        let _ = writeln!(out, "<line x1=\"{left}\" x2=\"{:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/>", left + pw, py(yv), py(yv));
+    }
+    let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{x_label}</text>", left + pw / 2.0, h - 12.0);
+    let _ = writeln!(out, "<text x=\"16\" y=\"{:.1}\" transform=\"rotate(-90 16 {:.1})\" text-anchor=\"middle\">{y_label}</text>", top + ph / 2.0, top + ph / 2.0);
+    for (j, (name, ys)) in series.iter().enumerate() {
+        let c = colours[j % colours.len()];
+        let mut pts = String::new();
+        for (x, y) in xs.iter().zip(ys) {
+            if x.is_finite() && y.is_finite() {
+                let _ = write!(pts, "{:.1},{:.1} ", px(*x), py(*y));
+            }
+        }
+        let _ = writeln!(out, "<polyline points=\"{pts}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>");
+        let ly = top + 14.0 + 18.0 * j as f64;
+        let _ = writeln!(out, "<line x1=\"{:.1}\" x2=\"{:.1}\" y1=\"{ly:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{name}</text>", left + pw + 10.0, left + pw + 30.0, left + pw + 36.0, ly + 4.0);
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Range of the values with a 5 % margin; a constant or empty series gets a unit range.
+fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
+    (lo - pad, hi + pad)
+}
