@@ -12,7 +12,7 @@
 //!   or at the control period ([`Sampler`]).
 //! - [`ScaledTrajectory`]: the faster alternative to the uniform slowdown, timed under the motors'
 //!   speed-limit curve by forward and backward acceleration passes (speed and acceleration limited,
-//!   not jerk-limited). Both implement [`Timed`].
+//!   not jerk-limited), slowing for curvature and for polyline corners. Both implement [`Timed`].
 //! - [`cable_peaks`]: each cable's length range, peak speed and peak acceleration over a timed
 //!   trajectory at the control period, for preflight checks.
 //! - [`JointMove`]: the seed's per-motor point-to-point move, synchronised; [`pose_move`] is the

@@ -3,7 +3,8 @@
 //! The arc length at each waypoint is kept in a cumulative table (filled once by
 //! [`cumulative_lengths`]), and a point is found by binary search, so sampling costs O(log n) and needs
 //! no mutable cursor. Corners are not blended: the tangent jumps at a waypoint, so a polyline should be
-//! fine (as a flattened curve is) or be driven slowly through its corners.
+//! fine (as a flattened curve is) or be driven slowly through its corners, which
+//! [`ScaledTrajectory`](super::ScaledTrajectory) does (junction speed from a corner deviation).
 
 use nalgebra::SVector;
 

@@ -13,11 +13,11 @@
 use nalgebra::SVector;
 
 use super::error::{positive, TrajectoryError};
-use super::path::Path;
+use super::path::{position_dims, position_norm, Path};
 use super::profile::{MotionLimits, ProfileState};
 use super::speed_cap::{point_cap, SpeedCap};
 use super::timed::{sample_path, Sample, Sampler, Timed};
-use crate::math::sqrt;
+use crate::math::{acos, cos, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 
@@ -38,16 +38,26 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
     /// `speeds.len()` equally spaced arc lengths, ends included. `speeds` and `times` must have the
     /// same length, at least 3; a step of 1 mm or finer keeps the cap's sampling error below 1e-5
     /// relative on the seed circle (see [`CAP_STEP`](super::CAP_STEP)).
+    ///
+    /// The acceleration limit also bounds the normal acceleration: `v^2 |x_ss| <= A` on curves, and
+    /// at corners (a turn of the tangent between grid points that the curvature does not explain, as
+    /// at polyline waypoints) the speed is at most `sqrt(A R)` with `R = delta c / (1 - c)`,
+    /// `c = cos(turn / 2)`: the arc that deviates `delta = corner_deviation` (m, > 0) from the corner
+    /// (the "junction deviation" of CNC planners such as grbl). A full reversal cannot stop between
+    /// grid points; it is crossed at `sqrt(A step) / 20` (1.6 mm/s for A = 1 m/s^2 and 1 mm steps), a
+    /// small velocity jump.
     pub fn new<P: MotionPattern<N>, const M: usize>(
         robot: &Robot<P, N, M>,
         path: Pa,
         limits: &MotionLimits,
         cable_speed_max: &SVector<f64, M>,
+        corner_deviation: f64,
         mut speeds: S,
         mut times: S,
     ) -> Result<Self, TrajectoryError> {
         let v_max = positive("speed", limits.speed)?;
         let a_max = positive("acceleration", limits.acceleration)?;
+        let delta = positive("corner deviation", corner_deviation)?;
         for &v in cable_speed_max.iter() {
             positive("cable speed limit", v)?;
         }
@@ -61,6 +71,7 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
         }
         let length = path.length();
         let step = length / (n - 1) as f64;
+        let dims = position_dims::<P, N>();
         // The speed limit at each grid point; `t` holds it for now.
         let mut slowest = SpeedCap { speed: f64::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
         for (k, slot) in t.iter_mut().enumerate() {
@@ -68,7 +79,15 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
             if here.speed < slowest.speed {
                 slowest = here;
             }
-            *slot = here.speed.min(v_max);
+            // Normal acceleration v^2 kappa <= A on the curved parts.
+            let kappa = position_norm(&path.d2(step * k as f64), dims);
+            let v_curve = if kappa > 0.0 { sqrt(a_max / kappa) } else { f64::INFINITY };
+            *slot = here.speed.min(v_max).min(v_curve);
+        }
+        for k in 0..n - 1 {
+            let v_corner = corner_speed(&path, dims, step * k as f64, step, a_max, delta);
+            t[k] = t[k].min(v_corner);
+            t[k + 1] = t[k + 1].min(v_corner);
         }
         // Within a segment the speed lies between its end speeds, and the cap between its end caps
         // (to second order at the cap's minima): hold each point to the caps on both sides.
@@ -152,6 +171,34 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
     }
 }
 
+/// The corner speed limit on the grid segment [s, s + step]: infinite unless the tangent turns there by
+/// more than twice what the curvature at its ends explains (plus 1e-6 rad of rounding).
+fn corner_speed<Pa: Path<N>, const N: usize>(
+    path: &Pa,
+    dims: usize,
+    s: f64,
+    step: f64,
+    a: f64,
+    delta: f64,
+) -> f64 {
+    let (t0, t1) = (path.tangent(s), path.tangent(s + step));
+    let (n0, n1) = (position_norm(&t0, dims), position_norm(&t1, dims));
+    // Turns in place have no position tangent; nothing to corner.
+    if !(n0 > 1e-9 && n1 > 1e-9) {
+        return f64::INFINITY;
+    }
+    let dot = t0.iter().zip(t1.iter()).take(dims).map(|(a, b)| a * b).sum::<f64>() / (n0 * n1);
+    let turn = acos(dot);
+    let kappa = position_norm(&path.d2(s), dims).max(position_norm(&path.d2(s + step), dims));
+    if turn <= 2.0 * kappa * step + 1e-6 {
+        return f64::INFINITY;
+    }
+    let c = cos(0.5 * turn);
+    let radius = delta * c / (1.0 - c);
+    // The floor only matters near a full reversal (c -> 0), which would otherwise stop the grid.
+    sqrt(a * radius).max(0.05 * sqrt(a * step))
+}
+
 impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> Timed<N> for ScaledTrajectory<Pa, S, N> {
     fn duration(&self) -> f64 {
         ScaledTrajectory::duration(self)
@@ -177,9 +224,16 @@ mod tests {
         let limits = MotionLimits::REFERENCE;
         let mut speeds = [0.0; 2200]; // about 1 mm steps on the 2.2 m circle
         let mut times = [0.0; 2200];
-        let scaled =
-            ScaledTrajectory::new(&robot, Circle::seed(), &limits, &vmax, &mut speeds[..], &mut times[..])
-                .unwrap();
+        let scaled = ScaledTrajectory::new(
+            &robot,
+            Circle::seed(),
+            &limits,
+            &vmax,
+            5e-5,
+            &mut speeds[..],
+            &mut times[..],
+        )
+        .unwrap();
         let uniform =
             Trajectory::with_motor_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &limits, &vmax)
                 .unwrap();
@@ -211,16 +265,55 @@ mod tests {
     }
 
     #[test]
+    fn corners_and_curves_are_taken_within_the_acceleration_limit() {
+        let robot = seed::robot();
+        let vmax = SVector::repeat(1.0); // cables fast enough not to matter
+        let lim = MotionLimits { speed: 0.5, acceleration: 1.0, jerk: 10.0 };
+        let delta = 5e-5;
+        // A 100 mm square: three 90 degree corners at s = 0.1, 0.2, 0.3 m.
+        let pts = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1], [0.0, 0.0]]
+            .map(|p| SVector::<f64, 3>::from([p[0] - 0.1, p[1] - 0.1, 0.0]));
+        let mut cum = [0.0; 5];
+        let square = crate::trajectory::Polyline::new::<PlanarPose>(&pts, &mut cum).unwrap();
+        let (mut v, mut t) = ([0.0; 401], [0.0; 401]); // 1 mm steps
+        let traj =
+            ScaledTrajectory::new(&robot, &square, &lim, &vmax, delta, &mut v[..], &mut t[..]).unwrap();
+        // grbl's junction speed for 90 degrees: c = cos 45, R = delta c / (1 - c).
+        let c = core::f64::consts::FRAC_1_SQRT_2;
+        let v_j = sqrt(lim.acceleration * delta * c / (1.0 - c));
+        for corner in [0.1, 0.2, 0.3] {
+            let k = (corner / 1e-3) as usize;
+            // The grid points around the corner are held to the junction speed (rounding only).
+            for j in k - 1..=k + 1 {
+                assert!(traj.speeds()[j] <= v_j * (1.0 + 1e-12), "corner {corner}: {} m/s", traj.speeds()[j]);
+            }
+        }
+        assert!(traj.speeds()[50] > 10.0 * v_j); // but it does not crawl along the sides
+
+        // The seed circle at 1 m/s: the normal acceleration v^2 / R holds the speed to sqrt(A R).
+        let lim = MotionLimits { speed: 1.0, ..lim };
+        let (mut v, mut t) = ([0.0; 2200], [0.0; 2200]);
+        let traj = ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, delta, &mut v[..], &mut t[..])
+            .unwrap();
+        let v_curve = sqrt(lim.acceleration * seed::CIRCLE_RADIUS);
+        // Rounding only: the curvature of the circle is exact.
+        assert!(traj.speeds().iter().all(|&s| s <= v_curve * (1.0 + 1e-12)));
+        assert!(traj.speeds()[1100] > 0.99 * v_curve);
+    }
+
+    #[test]
     fn bad_grids_are_errors() {
         let robot = seed::robot();
         let vmax = SVector::repeat(0.05);
         let lim = MotionLimits::REFERENCE;
         let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
         assert!(matches!(
-            ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, &mut a[..], &mut b[..]),
+            ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, 5e-5, &mut a[..], &mut b[..]),
             Err(TrajectoryError::BufferLength { expected: 3, actual: 2 })
         ));
         let (mut a, mut b) = ([0.0; 10], [0.0; 9]);
-        assert!(ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, &mut a[..], &mut b[..]).is_err());
+        assert!(
+            ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, 5e-5, &mut a[..], &mut b[..]).is_err()
+        );
     }
 }
