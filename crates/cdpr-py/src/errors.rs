@@ -8,7 +8,8 @@
 //!   - `DescriptionError`: a description file or text that cannot be read, parsed or built, or that
 //!     describes a robot type the bindings do not support;
 //! - `InputError`: an argument the algorithms cannot use: wrong shape or dtype, NaN, a pose outside
-//!   the frame, a length beyond the winch's range, an unknown method name;
+//!   the frame, a length beyond the winch's range, an unknown method name, a path or profile the
+//!   trajectory module refuses;
 //! - `SingularError`: a matrix that must be invertible is singular at this pose.
 //!
 //! Messages are the core's, prefixed with the argument and row they concern (`poses[17]: ...`).
@@ -46,6 +47,8 @@ pub enum Error {
     Core { context: String, error: CoreError },
     /// An argument of the wrong shape, dtype or value, detected by the bindings themselves.
     Input(String),
+    /// A path, profile or sampling period the trajectory module refused.
+    Trajectory(cdpr_core::trajectory::TrajectoryError),
 }
 
 impl Error {
@@ -87,6 +90,7 @@ impl From<Error> for PyErr {
             Error::Description(d) => DescriptionError::new_err(d.to_string()),
             Error::Core { context, error } => core_class(&error, format!("{context}: {error}")),
             Error::Input(message) => InputError::new_err(message),
+            Error::Trajectory(t) => InputError::new_err(t.to_string()),
         }
     }
 }

@@ -17,6 +17,7 @@ mod errors;
 mod parallel;
 mod results;
 mod robot;
+mod trajectory;
 
 /// Poses on the seed paper's circle (eq. 7) at angles `s` (rad, any shape): shape s.shape + (3,),
 /// (x, y, phi) with phi = 0.
@@ -40,6 +41,8 @@ fn cdpr_core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<results::Feasibility>()?;
     m.add_class::<results::WorkspaceMap>()?;
     m.add_class::<results::StiffnessResult>()?;
+    m.add_class::<results::TrajectorySamples>()?;
+    m.add_class::<trajectory::PyPath>()?;
     m.add_function(wrap_pyfunction!(seed_circle, m)?)?;
     m.add("STATUS_NAMES", batch::STATUS_NAMES.to_vec())?;
     m.add("REASON_NAMES", batch::REASON_NAMES.to_vec())?;

@@ -179,3 +179,48 @@ impl StiffnessResult {
         format!("StiffnessResult(poses={})", self.count)
     }
 }
+
+/// A sampled trajectory (see `Robot.sample_trajectory`): one row per control period.
+#[pyclass(frozen, module = "cdpr", name = "TrajectorySamples")]
+pub struct TrajectorySamples {
+    /// Sample times, s, shape (K,): 0, T, 2T, ... and the duration exactly.
+    #[pyo3(get)]
+    pub t: Py<PyAny>,
+    /// Arc length along the path, m, shape (K,).
+    #[pyo3(get)]
+    pub s: Py<PyAny>,
+    /// Path speed ds/dt, m/s, shape (K,).
+    #[pyo3(get)]
+    pub s_dot: Py<PyAny>,
+    /// Set-point poses, shape (K, dof).
+    #[pyo3(get)]
+    pub poses: Py<PyAny>,
+    /// Pose rates, shape (K, dof) (m/s, rad/s).
+    #[pyo3(get)]
+    pub velocities: Py<PyAny>,
+    /// Pose accelerations, shape (K, dof).
+    #[pyo3(get)]
+    pub accelerations: Py<PyAny>,
+    /// Total time, s.
+    #[pyo3(get)]
+    pub duration: f64,
+    /// The path speed the motors' limits allow (m/s), when `cable_speed_max` was given.
+    #[pyo3(get)]
+    pub speed_cap: Option<f64>,
+    pub count: usize,
+}
+
+#[pymethods]
+impl TrajectorySamples {
+    fn __repr__(&self) -> String {
+        format!("TrajectorySamples(samples={}, duration={:.4} s)", self.count, self.duration)
+    }
+
+    /// `(t, poses)`.
+    fn __iter__(slf: &Bound<'_, Self>) -> PyResult<Py<PyAny>> {
+        let py = slf.py();
+        let me = slf.get();
+        let pair = (me.t.clone_ref(py), me.poses.clone_ref(py)).into_pyobject(py)?;
+        Ok(pair.try_iter()?.into_any().unbind())
+    }
+}

@@ -18,7 +18,8 @@ use pyo3::types::{PyDict, PyList, PyString};
 use crate::arrays::{Rows, Shared, field, float_array, output, shape_str};
 use crate::batch::{self, BoxSpec, Reference, Solver};
 use crate::errors::Error;
-use crate::results::{Feasibility, FkResult, StiffnessResult, TensionResult, WorkspaceMap};
+use crate::results::{Feasibility, FkResult, StiffnessResult, TensionResult, TrajectorySamples, WorkspaceMap};
+use crate::trajectory::{self, PyPath, Timing};
 
 /// The robot types the bindings support.
 #[derive(Debug, Clone, PartialEq)]
@@ -629,6 +630,70 @@ impl PyRobot {
                 tensions: field(py, &out, &b, &[m], |x| x.tensions)?,
                 count: out.len(),
             })
+        })
+    }
+
+    /// Times `path` (a `cdpr.Path`) with a rest-to-rest `profile` ('s_curve' or 'trapezoid') under
+    /// the path limits `speed` (m/s), `acceleration` (m/s^2) and `jerk` (m/s^3, s_curve only) on
+    /// the arc length, slowed further so that no cable exceeds `cable_speed_max` (m/s; a number or
+    /// one per cable) when given, and samples it every `period` seconds (plus the end exactly).
+    #[pyo3(signature = (path, period, speed, acceleration, jerk = None, profile = "s_curve", cable_speed_max = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn sample_trajectory(
+        &self,
+        py: Python<'_>,
+        path: PyPath,
+        period: f64,
+        speed: f64,
+        acceleration: f64,
+        jerk: Option<f64>,
+        profile: &str,
+        cable_speed_max: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<TrajectorySamples> {
+        let (_, n, m) = self.inner.kind();
+        let kind = trajectory::parse_profile(profile)?;
+        if !(period > 0.0 && period.is_finite()) {
+            return Err(Error::input(format!("period {period} s must be positive and finite")).into());
+        }
+        let jerk = match (kind, jerk) {
+            (_, Some(j)) => j,
+            (cdpr_core::trajectory::ProfileKind::Trapezoid, None) => f64::INFINITY,
+            (_, None) => {
+                return Err(Error::input("the s_curve profile needs jerk (m/s^3); or use profile='trapezoid'").into());
+            }
+        };
+        let caps = match cable_speed_max.filter(|c| !c.is_none()) {
+            None => None,
+            Some(c) => {
+                let a = float_array(c, "cable_speed_max")?;
+                let v = a.as_slice().unwrap_or(&[]).to_vec();
+                match v.len() {
+                    1 if a.ndim() == 0 => Some(vec![v[0]; m]),
+                    k if k == m && a.ndim() == 1 => Some(v),
+                    _ => {
+                        return Err(Error::input(format!(
+                            "cable_speed_max must be a number or have shape ({m},), got {}",
+                            shape_str(a.shape())
+                        ))
+                        .into());
+                    }
+                }
+            }
+        };
+        let timing = Timing { kind, limits: cdpr_core::trajectory::MotionLimits { speed, acceleration, jerk }, period, cable_speed_max: caps };
+        let spec = path.spec.clone();
+        let out = with_robot!(&self.inner, r => py.allow_threads(|| trajectory::sample(r, &spec, &timing)))?;
+        let k = out.t.len();
+        Ok(TrajectorySamples {
+            t: output(py, out.t, &[], &[k])?,
+            s: output(py, out.s, &[], &[k])?,
+            s_dot: output(py, out.s_dot, &[], &[k])?,
+            poses: output(py, out.poses, &[k], &[n])?,
+            velocities: output(py, out.velocities, &[k], &[n])?,
+            accelerations: output(py, out.accelerations, &[k], &[n])?,
+            duration: out.duration,
+            speed_cap: out.speed_cap,
+            count: k,
         })
     }
 

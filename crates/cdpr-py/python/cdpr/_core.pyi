@@ -8,7 +8,7 @@ Units: m, N, N m, rad, s.
 from __future__ import annotations
 
 import os
-from typing import Any, Iterator, Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Iterator, Literal, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -125,6 +125,45 @@ class StiffnessResult:
     tensions: F64
     """The tensions used, N, shape (..., m)."""
 
+class Path:
+    """A geometric path: a pose as a function of arc length s (m); time it with Robot.sample_trajectory."""
+
+    @staticmethod
+    def circle(
+        centre: Tuple[float, float], radius: float, start: float = 0.0, direction: int = 1, laps: float = 1.0, phi: float = 0.0
+    ) -> Path:
+        """A circle (m) from angle ``start`` (rad), counter-clockwise for direction +1, ``laps`` turns, at orientation phi."""
+    @staticmethod
+    def seed_circle() -> Path:
+        """The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one lap, phi = 0."""
+    @staticmethod
+    def line(start: ArrayLike, end: ArrayLike, rotation_length: float = 0.0) -> Path:
+        """A straight line between two poses; ``rotation_length`` (m/rad) > 0 counts rotation in s."""
+    @staticmethod
+    def polyline(points: ArrayLike) -> Path:
+        """A polyline through waypoints (K, dof), K >= 2."""
+
+class TrajectorySamples:
+    """A sampled trajectory, one row per control period. Iterating gives ``(t, poses)``."""
+
+    t: F64
+    """Sample times, s, shape (K,): 0, T, 2T, ... then the duration exactly."""
+    s: F64
+    """Arc length, m, shape (K,)."""
+    s_dot: F64
+    """Path speed ds/dt, m/s, shape (K,)."""
+    poses: F64
+    """Set-point poses, shape (K, n)."""
+    velocities: F64
+    """Pose rates, shape (K, n)."""
+    accelerations: F64
+    """Pose accelerations, shape (K, n)."""
+    duration: float
+    """Total time, s."""
+    speed_cap: Optional[float]
+    """The path speed (m/s) the cables' speed limits allow, when ``cable_speed_max`` was given."""
+    def __iter__(self) -> Iterator[Any]: ...
+
 class Robot:
     """A cable robot: immutable geometry, limits and winches, validated once. Today the bindings
     support the seed's type, a planar pose (x, y, phi) with 4 cables."""
@@ -237,6 +276,19 @@ class Robot:
     ) -> StiffnessResult:
         """Cartesian stiffness at poses under ``tensions`` ((m,) or (..., m)), or under the tensions
         ``method`` gives for ``wrench``."""
+    def sample_trajectory(
+        self,
+        path: Path,
+        period: float,
+        speed: float,
+        acceleration: float,
+        jerk: Optional[float] = None,
+        profile: Literal["s_curve", "trapezoid"] = "s_curve",
+        cable_speed_max: Union[None, float, ArrayLike] = None,
+    ) -> TrajectorySamples:
+        """Time ``path`` rest to rest under path limits (m/s, m/s^2, m/s^3 on the arc length; the
+        jerk is needed by the s_curve only), slowed so that no cable exceeds ``cable_speed_max``
+        (m/s) when given, and sample it every ``period`` s."""
     def length_to_steps(self, lengths: ArrayLike, exact: bool = False) -> npt.NDArray[Any]:
         """Winch steps for lengths (..., m): int32 whole steps (InputError beyond the multi-turn
         range), or float64 unrounded with ``exact``."""
