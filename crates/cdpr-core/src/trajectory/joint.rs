@@ -10,6 +10,10 @@ use nalgebra::SVector;
 
 use super::error::{finite, TrajectoryError};
 use super::profile::{MotionLimits, Profile, ProfileKind};
+use super::timed::SampleTimes;
+use crate::kinematics::inverse;
+use crate::pattern::MotionPattern;
+use crate::robot::Robot;
 
 /// A synchronised per-motor move between two sets of cable lengths (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,6 +63,26 @@ impl<const M: usize> JointMove<M> {
         Ok(JointMove { from, to, profile })
     }
 
+    /// The per-motor move between two poses of `robot`: the lengths come from inverse kinematics at
+    /// the ends only (see the module docs for what happens in between).
+    pub fn between_poses<P: MotionPattern<N>, const N: usize>(
+        robot: &Robot<P, N, M>,
+        from: &SVector<f64, N>,
+        to: &SVector<f64, N>,
+        kind: ProfileKind,
+        limits: &[MotionLimits; M],
+    ) -> Result<Self, TrajectoryError> {
+        let ik = |x: &SVector<f64, N>, s: f64| {
+            inverse(robot, x).map(|k| k.lengths).map_err(|error| TrajectoryError::Kinematics { s, error })
+        };
+        Self::new(ik(from, 0.0)?, ik(to, 1.0)?, kind, limits)
+    }
+
+    /// Times for [`JointMove::lengths`] every `period` (s), the last exactly at the end.
+    pub fn sample_times(&self, period: f64) -> Result<SampleTimes, TrajectoryError> {
+        SampleTimes::new(self.duration(), period)
+    }
+
     /// Total time, s (the same for every motor).
     pub fn duration(&self) -> f64 {
         self.profile.duration()
@@ -102,7 +126,6 @@ impl<const M: usize> JointMove<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::inverse;
     use crate::seed;
 
     /// Largest |L_joint(t) - L_IK(x(t))| (mm) over a move between two circle angles, where x(t) is
@@ -113,11 +136,12 @@ mod tests {
         let (x0, x1) = (seed::circle_pose(deg0.to_radians()), seed::circle_pose(deg1.to_radians()));
         let l0 = inverse(&robot, &x0).unwrap().lengths;
         let l1 = inverse(&robot, &x1).unwrap().lengths;
-        let mv = JointMove::new(l0, l1, kind, &[MotionLimits::REFERENCE; 4]).unwrap();
-        let n = 20_000;
+        let mv = JointMove::between_poses(&robot, &x0, &x1, kind, &[MotionLimits::REFERENCE; 4]).unwrap();
+        assert_eq!(mv.lengths(0.0), l0);
+        assert_eq!(mv.lengths(mv.duration()), l1);
+        // 20 000 samples of the move.
         let mut worst = (0.0, 0);
-        for k in 0..=n {
-            let t = mv.duration() * k as f64 / n as f64;
+        for t in mv.sample_times(mv.duration() / 20_000.0).unwrap() {
             let u = mv.fraction(t);
             let ik = inverse(&robot, &(x0 * (1.0 - u) + x1 * u)).unwrap().lengths;
             let d = mv.lengths(t) - ik;

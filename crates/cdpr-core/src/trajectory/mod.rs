@@ -65,4 +65,4 @@ pub use polyline::{cumulative_lengths, cumulative_lengths_with_rotation, Polylin
 pub use profile::{MotionLimits, Profile, ProfileKind, ProfileState, SCurve, Trapezoid};
 pub use scaled::ScaledTrajectory;
 pub use speed_cap::{cable_speed_from_servo, motor_speed_cap, SpeedCap, CAP_STEP, MAX_SAMPLES, MIN_SAMPLES};
-pub use timed::{pose_move, Sample, Sampler, Timed, Trajectory};
+pub use timed::{pose_move, Sample, SampleTimes, Sampler, Timed, Trajectory};

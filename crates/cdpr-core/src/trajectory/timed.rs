@@ -135,22 +135,58 @@ pub trait Timed<const N: usize> {
     fn sample(&self, t: f64) -> Sample<N>;
 }
 
-/// Iterator over set-points at the control period ([`Trajectory::sampler`], [`Sampler::new`]):
-/// `t = k * period` for k = 0, 1, ... while before the end, then one final sample exactly at the
-/// duration. Allocates nothing.
-#[derive(Debug, Clone)]
-pub struct Sampler<'a, T: ?Sized, const N: usize> {
-    trajectory: &'a T,
+/// Times `t = k * period` for k = 0, 1, ... while before `end`, then `end` itself exactly (a regular
+/// time within 1e-9 periods of the end is replaced by it, so the last interval is in
+/// (1e-9 period, period]). For moves that are not [`Timed`], e.g. [`JointMove`](super::JointMove).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleTimes {
+    end: f64,
     period: f64,
     k: u64,
     done: bool,
 }
 
+impl SampleTimes {
+    /// Times from 0 to `end` (s, >= 0) every `period` (s, positive).
+    pub fn new(end: f64, period: f64) -> Result<Self, TrajectoryError> {
+        let period = positive("sampling period", period)?;
+        if !(end.is_finite() && end >= 0.0) {
+            return Err(TrajectoryError::NotPositive { what: "duration", value: end });
+        }
+        Ok(SampleTimes { end, period, k: 0, done: false })
+    }
+}
+
+impl Iterator for SampleTimes {
+    type Item = f64;
+
+    fn next(&mut self) -> Option<f64> {
+        if self.done {
+            return None;
+        }
+        // k * period rather than a running sum, so that the times do not drift.
+        let t = self.k as f64 * self.period;
+        if t >= self.end - 1e-9 * self.period {
+            self.done = true;
+            return Some(self.end);
+        }
+        self.k += 1;
+        Some(t)
+    }
+}
+
+/// Iterator over set-points at the control period ([`Trajectory::sampler`], [`Sampler::new`]) at the
+/// times of [`SampleTimes`]: the first at t = 0, the last exactly at the end. Allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Sampler<'a, T: ?Sized, const N: usize> {
+    trajectory: &'a T,
+    times: SampleTimes,
+}
+
 impl<'a, T: Timed<N> + ?Sized, const N: usize> Sampler<'a, T, N> {
     /// Samples `trajectory` every `period` (s, positive).
     pub fn new(trajectory: &'a T, period: f64) -> Result<Self, TrajectoryError> {
-        let period = positive("sampling period", period)?;
-        Ok(Sampler { trajectory, period, k: 0, done: false })
+        Ok(Sampler { trajectory, times: SampleTimes::new(trajectory.duration(), period)? })
     }
 }
 
@@ -158,18 +194,7 @@ impl<T: Timed<N> + ?Sized, const N: usize> Iterator for Sampler<'_, T, N> {
     type Item = Sample<N>;
 
     fn next(&mut self) -> Option<Sample<N>> {
-        if self.done {
-            return None;
-        }
-        let end = self.trajectory.duration();
-        // k * period rather than a running sum, so that the times do not drift.
-        let t = self.k as f64 * self.period;
-        if t >= end - 1e-9 * self.period {
-            self.done = true;
-            return Some(self.trajectory.sample(end));
-        }
-        self.k += 1;
-        Some(self.trajectory.sample(t))
+        self.times.next().map(|t| self.trajectory.sample(t))
     }
 }
 
