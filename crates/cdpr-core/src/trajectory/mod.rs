@@ -2,8 +2,8 @@
 //!
 //! The pieces (cdpr-math.md section 9):
 //! - [`Path`]: a pose as a function of arc length s (m): the seed's [`Circle`] (eq. 7), a [`Line`],
-//!   a [`Polyline`] over caller-owned waypoints, and with `std` an [`OwnedPolyline`] read from SVG path
-//!   data ([`svg`]) or CSV ([`csv`]).
+//!   a [`Polyline`] over caller-owned waypoints, and with `std` an `OwnedPolyline` read from SVG path
+//!   data (module `svg`) or CSV (module `csv`).
 //! - [`Profile`]: rest-to-rest timing of s(t), [`Trapezoid`] or jerk-limited [`SCurve`], under
 //!   [`MotionLimits`].
 //! - [`motor_speed_cap`]: the path speed at which the fastest cable reaches its speed limit;
