@@ -9,7 +9,9 @@ use cdpr_core::nalgebra::SVector;
 use cdpr_core::tension::{Choice, DykstraSettings, closed_form, dykstra, exact, improved_closed_form, qp};
 use cdpr_core::workspace::{WrenchBox, planar_grid};
 use cdpr_core::{PlanarPose, seed};
-use criterion::{Criterion, criterion_group, criterion_main};
+use cdpr_core::control::{ControlConfig, ControlInput, ControlKind, Controller};
+use cdpr_core::sim::{Plant, PlantConfig};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 fn benches(c: &mut Criterion) {
     let robot = seed::robot();
@@ -43,6 +45,34 @@ fn benches(c: &mut Criterion) {
     let guess = pose + SVector::from([0.001, -0.001, 0.01]);
     let fk = FkSettings::default();
     c.bench_function("fk_warm_start", |b| b.iter(|| forward(&robot, black_box(&kin.lengths), black_box(&guess), &fk)));
+
+    // One full hybrid step: IK, structure matrix, tension distribution, stiffness and compliance,
+    // force loop, IK at the corrected pose, winch steps.
+    let mut controller = Controller::<4>::new(ControlConfig::new(ControlKind::Hybrid, 1e-3)).unwrap();
+    let measured = exact(&a, &SVector::zeros(), &limits, Choice::ClampedClosedForm).unwrap().tensions
+        + SVector::from([0.3, -0.2, 0.1, -0.4]);
+    let input = ControlInput { pose_set: pose, wrench_set: SVector::from([0.5, -0.5, 0.0]), tensions: Some(measured) };
+    c.bench_function("hybrid_step", |b| b.iter(|| controller.step(&robot, black_box(&input))));
+
+    // The simulator: one second of the seed plant at a 1 kHz control rate (1000 control periods of
+    // 10 integration steps, readings each period), position control commands held fixed.
+    let mut sim = c.benchmark_group("simulator");
+    sim.sample_size(20);
+    let plant0 = Plant::new(&robot, PlantConfig::seed(), pose).unwrap();
+    sim.bench_function("plant_1s_at_1khz", |b| {
+        b.iter_batched(
+            || plant0.clone(),
+            |mut p| {
+                for _ in 0..1000 {
+                    black_box(p.readings());
+                    p.advance(1e-3).unwrap();
+                }
+                p
+            },
+            BatchSize::SmallInput,
+        )
+    });
+    sim.finish();
 
     let mut slow = c.benchmark_group("grid");
     slow.sample_size(10).measurement_time(Duration::from_secs(10));

@@ -47,6 +47,10 @@ pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
     let k = cable_stiffness(robot, kin);
     let a = &kin.structure;
     let elastic = a * SMatrix::<f64, M, M>::from_diagonal(&k) * a.transpose();
+    let planar = P::AXES.len() == 3 && P::AXES[0] == 0 && P::AXES[1] == 1 && P::AXES[2] == 5;
+    if planar && kin.units.iter().chain(kin.arms.iter()).all(|v| v.z == 0.0) {
+        return Stiffness { elastic, geometric: planar_geometric(kin, tensions) };
+    }
     let mut g6 = SMatrix::<f64, 6, 6>::zeros();
     for i in 0..M {
         let (t, r, l, f) = (kin.units[i], kin.arms[i], kin.free_lengths[i], tensions[i]);
@@ -65,6 +69,33 @@ pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
     }
     let geometric = SMatrix::from_fn(|r, c| g6[(P::AXES[r], P::AXES[c])]);
     Stiffness { elastic, geometric }
+}
+
+/// The planar form of K_g (cdpr-math.md section 6), for (x, y, phi) with every vector in the plane:
+/// `sum_i (f_i / L_i) [[P, P E r], [r^T E^T P, r^T E^T P E r]] + f_i [[0, 0], [0, r^T t]]` with
+/// `P = I - t t^T` and `E` the rotation by +90 degrees. Equal to the general form, at a fraction of
+/// its cost (the hybrid loop evaluates it every cycle).
+fn planar_geometric<const N: usize, const M: usize>(kin: &Kinematics<N, M>, f: &SVector<f64, M>) -> SMatrix<f64, N, N> {
+    let mut g = SMatrix::<f64, N, N>::zeros();
+    for i in 0..M {
+        let (t, r) = (kin.units[i], kin.arms[i]);
+        let c = f[i] / kin.free_lengths[i];
+        let (p00, p01, p11) = (1.0 - t.x * t.x, -t.x * t.y, 1.0 - t.y * t.y);
+        // E r = (-r_y, r_x); P E r:
+        let er = (-r.y, r.x);
+        let per = (p00 * er.0 + p01 * er.1, p01 * er.0 + p11 * er.1);
+        let rr = er.0 * per.0 + er.1 * per.1;
+        g[(0, 0)] += c * p00;
+        g[(0, 1)] += c * p01;
+        g[(1, 0)] += c * p01;
+        g[(1, 1)] += c * p11;
+        g[(0, 2)] += c * per.0;
+        g[(1, 2)] += c * per.1;
+        g[(2, 0)] += c * per.0;
+        g[(2, 1)] += c * per.1;
+        g[(2, 2)] += c * rr + f[i] * (r.x * t.x + r.y * t.y);
+    }
+    g
 }
 
 /// Compliance solve `dX = (K + eps I)^-1 dW`, with `eps` a small regularisation (0 for none).
@@ -147,6 +178,29 @@ mod tests {
                 assert!((g - kg[r][c]).abs() < 1e-4 + 1e-5 * kg[r][c].abs(), "K_g[{r},{c}] = {g}");
             }
         }
+    }
+
+    #[test]
+    fn planar_fast_path_equals_the_general_form() {
+        // The general 6 x 6 form, restricted to (x, y, phi), must give the same K_g.
+        let robot = seed::robot();
+        let kin = inverse(&robot, &SVector::from([-0.1, 0.2, 0.4])).unwrap();
+        let f = SVector::from([3.0, 7.0, 11.0, 5.0]);
+        let fast = planar_geometric(&kin, &f);
+        let mut g6 = SMatrix::<f64, 6, 6>::zeros();
+        for i in 0..4 {
+            let (t, r, l) = (kin.units[i], kin.arms[i], kin.free_lengths[i]);
+            let p = Matrix3::identity() - t * t.transpose();
+            let (sr, st) = (skew(&r), skew(&t));
+            let blocks = [(0, 0, p / l), (0, 3, -(p * sr) / l), (3, 0, (sr * p) / l), (3, 3, -(st * sr) - (sr * p * sr) / l)];
+            for (a, b, m) in blocks {
+                let mut v = g6.fixed_view_mut::<3, 3>(a, b);
+                v += m * f[i];
+            }
+        }
+        let general = SMatrix::<f64, 3, 3>::from_fn(|r, c| g6[([0, 1, 5][r], [0, 1, 5][c])]);
+        // Same arithmetic in another order: agreement to rounding.
+        assert!((fast - general).abs().max() < 1e-12 * general.abs().max());
     }
 
     #[test]
