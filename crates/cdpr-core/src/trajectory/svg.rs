@@ -369,6 +369,36 @@ pub fn parse_path(data: &str, options: &SvgOptions) -> Result<Vec<[f64; 2]>, Par
         .collect())
 }
 
+/// The path data (`d` attribute) of the first `<path>` element of an SVG document, or `None` if it has
+/// none. Text that does not look like a document (no `<`) is returned as it is, taken to be path data.
+pub fn path_data(document: &str) -> Option<&str> {
+    if !document.contains('<') {
+        return Some(document);
+    }
+    let mut rest = document;
+    while let Some(i) = rest.find("<path") {
+        let tag = &rest[i + 5..];
+        let end = tag.find('>').unwrap_or(tag.len());
+        let attrs = &tag[..end];
+        // `d=` preceded by whitespace (so that `id=` does not match), then a quoted value.
+        let mut search = 0;
+        while let Some(j) = attrs[search..].find("d=") {
+            let at = search + j;
+            let before = attrs[..at].chars().next_back();
+            let value = &attrs[at + 2..];
+            if before.is_some_and(char::is_whitespace) {
+                if let Some(q) = value.chars().next().filter(|c| *c == '"' || *c == '\'') {
+                    let body = &value[1..];
+                    return body.find(q).map(|k| &body[..k]);
+                }
+            }
+            search = at + 2;
+        }
+        rest = &tag[end..];
+    }
+    None
+}
+
 /// Reads a planar-pose polyline (N = 3) at constant orientation `phi` (rad) from SVG path data.
 pub fn read_planar_pose(data: &str, options: &SvgOptions, phi: f64) -> Result<OwnedPolyline<3>, ParseError> {
     Ok(OwnedPolyline::planar_pose(&parse_path(data, options)?, phi)?)
@@ -453,6 +483,15 @@ mod tests {
         .unwrap();
         // Half circumference 50 pi mm, chords shorten it by O(tolerance).
         assert!((pl.length() - 0.05 * PI).abs() < 1e-5);
+    }
+
+    #[test]
+    fn path_data_is_found_in_a_document() {
+        let doc = r#"<svg xmlns="http://www.w3.org/2000/svg"><g id="layer"><path id="p1" style="x"
+            d='M 0 0 L 10 0'/><path d="M 5 5"/></g></svg>"#;
+        assert_eq!(path_data(doc), Some("M 0 0 L 10 0"));
+        assert_eq!(path_data("M 1 1 L 2 2"), Some("M 1 1 L 2 2"));
+        assert_eq!(path_data("<svg><rect/></svg>"), None);
     }
 
     #[test]
