@@ -1,1 +1,179 @@
-//! Shared helpers for the end-to-end tests that cross crates (the tests live in `tests/tests/`).
+//! Helpers for the end-to-end tests: spawning `cdpr-cli mock-bus` on a real pseudo-terminal, running
+//! the CLI binary, and reading MCAP logs (also truncated ones) into per-topic message counts.
+//!
+//! The tests that run the built binary live in `crates/cdpr-cli/tests/` (there Cargo builds the binary
+//! and tells its path through `CARGO_BIN_EXE_cdpr-cli`) and use this crate as a dev-dependency; the
+//! tests in `tests/tests/` exercise these helpers and cross-crate paths without the binary.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::process::{Child, ChildStdout, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use mcap::read::Options;
+
+/// What an MCAP file holds.
+#[derive(Debug, Default, Clone)]
+pub struct McapContents {
+    /// Messages per topic.
+    pub counts: BTreeMap<String, u64>,
+    /// Schema name per topic.
+    pub schemas: BTreeMap<String, String>,
+    /// The first message of each topic, parsed as JSON.
+    pub first: BTreeMap<String, serde_json::Value>,
+    /// False when the file ended early (no summary / end magic) and reading stopped at the damage.
+    pub complete: bool,
+}
+
+/// Reads an MCAP file with the mcap crate's reader. A file without its end (a killed writer) is read
+/// up to the last complete record; `complete` tells which case it was. Fails if nothing can be read.
+pub fn read_mcap(path: &Path) -> Result<McapContents, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = McapContents { complete: true, ..McapContents::default() };
+    if let Err(e) = collect(&bytes, Default::default(), &mut out) {
+        out = McapContents::default();
+        collect(&bytes, Options::IgnoreEndMagic.into(), &mut out).map_err(|e2| format!("{}: {e}; lenient: {e2}", path.display()))?;
+        out.complete = false;
+    }
+    Ok(out)
+}
+
+fn collect(bytes: &[u8], opts: enumset::EnumSet<Options>, out: &mut McapContents) -> Result<(), String> {
+    let stream = mcap::MessageStream::new_with_options(bytes, opts).map_err(|e| e.to_string())?;
+    for m in stream {
+        match m {
+            Ok(m) => {
+                let topic = m.channel.topic.clone();
+                *out.counts.entry(topic.clone()).or_insert(0) += 1;
+                if let Some(s) = &m.channel.schema {
+                    out.schemas.entry(topic.clone()).or_insert_with(|| s.name.clone());
+                }
+                if !out.first.contains_key(&topic) {
+                    let v = serde_json::from_slice(&m.data).map_err(|e| format!("{topic}: message is not JSON: {e}"))?;
+                    out.first.insert(topic, v);
+                }
+            }
+            // Damage at the end of a killed file: keep what was read, unless it was nothing.
+            Err(e) if opts.contains(Options::IgnoreEndMagic) && !out.counts.is_empty() => {
+                let _ = e;
+                return Ok(());
+            }
+            Err(e) => return Err(e.to_string()),
+        }
+    }
+    Ok(())
+}
+
+/// A `cdpr-cli mock-bus` child process and its pty path.
+pub struct MockBus {
+    child: Child,
+    stdout: BufReader<ChildStdout>,
+    /// The pty the mock serves.
+    pub path: String,
+}
+
+impl MockBus {
+    /// Starts `bin mock-bus ARGS` and waits for the pty path on its first stdout line.
+    pub fn spawn(bin: &str, args: &[&str]) -> MockBus {
+        let mut child = Command::new(bin)
+            .arg("mock-bus")
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawning cdpr-cli mock-bus");
+        let mut stdout = BufReader::new(child.stdout.take().expect("piped stdout"));
+        let mut line = String::new();
+        stdout.read_line(&mut line).expect("reading the pty path");
+        let path = line.trim().to_string();
+        assert!(path.starts_with('/'), "mock-bus printed `{path}` instead of a pty path");
+        MockBus { child, stdout, path }
+    }
+
+    /// The process id (to send signals).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// SIGTERM, then the instruction counts the mock prints as its last line.
+    pub fn stop(mut self) -> serde_json::Value {
+        signal(self.child.id(), "TERM");
+        let mut rest = String::new();
+        let _ = self.stdout.read_to_string(&mut rest);
+        let status = self.child.wait().expect("waiting for mock-bus");
+        assert!(status.success(), "mock-bus exited with {status}");
+        serde_json::from_str(rest.trim()).unwrap_or_else(|e| panic!("mock-bus stats `{rest}`: {e}"))
+    }
+
+    /// SIGKILL (the mock dies as if the adapter were unplugged).
+    pub fn kill(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for MockBus {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Sends a signal (`TERM`, `INT`, `KILL`) with kill(1).
+pub fn signal(pid: u32, name: &str) {
+    let _ = Command::new("kill").arg(format!("-{name}")).arg(pid.to_string()).status();
+}
+
+/// Runs `bin ARGS` to completion with a time limit; stdin is closed, stdout and stderr are collected
+/// by reader threads (so a chatty child never blocks on a full pipe).
+pub fn run(bin: &str, args: &[&str], limit: Duration) -> Output {
+    let mut child = Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawning cdpr-cli");
+    let mut out = child.stdout.take().expect("piped stdout");
+    let mut err = child.stderr.take().expect("piped stderr");
+    let t_out = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = out.read_to_end(&mut v);
+        v
+    });
+    let t_err = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = err.read_to_end(&mut v);
+        v
+    });
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("polling the child") {
+            break s;
+        }
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("cdpr-cli {args:?} did not finish within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Output { status, stdout: t_out.join().unwrap_or_default(), stderr: t_err.join().unwrap_or_default() }
+}
+
+/// Stdout parsed as JSON (the `--json` summary).
+pub fn json_stdout(out: &Output) -> serde_json::Value {
+    let s = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(&s).unwrap_or_else(|e| {
+        panic!("stdout is not JSON ({e}):\n{s}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr))
+    })
+}
+
+/// A fresh scratch directory under the target dir.
+pub fn scratch(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("cdpr-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("creating a scratch dir");
+    d
+}

@@ -156,6 +156,8 @@ pub struct LoopStats {
     pub faults: Vec<String>,
     /// Bus retries during the run.
     pub bus_retries: u64,
+    /// Servo reads that fell back from SYNC_READ to READ (late or missing SYNC_READ replies).
+    pub fallback_reads: u64,
 }
 
 fn cpu_ns() -> Option<u64> {
@@ -218,6 +220,7 @@ pub fn run(
     let sensor = sensing::Sensor::new(robot);
     let last = plan.samples.len().saturating_sub(1) as f64;
     let retries0 = rig.bus.stats().cycle.retries;
+    let fallback0 = rig.bus.stats().fallback_reads;
 
     let mut fb = [Feedback::default(); 4];
     let mut goals: [(ServoId, Goal); 4] = ids.map(|id| (id, Goal::default()));
@@ -342,6 +345,11 @@ pub fn run(
         };
         bus_total += bus_time;
         bus_times.push(bus_time);
+        // A late SYNC_READ reply makes the bus read that servo with READ from then on (ref §2); every
+        // second, try SYNC_READ again, so one hiccup does not cost four round trips per cycle for good.
+        if k % (1.0 / period).ceil().max(1.0) as u64 == 0 && ids.iter().any(|&id| rig.bus.uses_read_fallback(id)) {
+            rig.bus.reset_read_fallback();
+        }
         let c1 = Instant::now();
 
         // Feedback: encoder lengths, tension estimate, FK (warm start from the last estimate).
@@ -515,6 +523,7 @@ pub fn run(
         over_tension_samples: over_samples,
         faults,
         bus_retries: rig.bus.stats().cycle.retries - retries0,
+        fallback_reads: rig.bus.stats().fallback_reads - fallback0,
     };
     Ok((outcome, stats))
 }

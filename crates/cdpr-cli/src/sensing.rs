@@ -1,25 +1,27 @@
-//! Cable tensions from the servos' own feedback (load, current, speed), for the hybrid controller and
-//! the slack / over-tension supervision. The one place to switch to `cdpr_core::sensing` when it lands;
-//! until then no estimate is made (`None`): the hybrid controller then runs as tension optimisation
-//! without feedback, and tension supervision is off (the summary reports `tension_estimated_n: null`).
+//! Cable tensions from the servos' own feedback (load and speed), for the hybrid controller and the
+//! slack / over-tension supervision: `cdpr_core::sensing::TensionSensor` with the nominal calibration
+//! from the robot's winches (no per-servo calibration yet; the simulator's servos carry +-3 % gain and
+//! +-0.2 N offset errors that this does not know).
 
 use cdpr_core::SeedRobot;
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::sensing::TensionSensor;
 use cdpr_servo::Feedback;
 
 /// Tension estimator for the four cables.
-pub struct Sensor {
-    _private: (),
-}
+pub struct Sensor(TensionSensor<4>);
 
 impl Sensor {
     /// The nominal estimator for `robot`.
-    pub fn new(_robot: &SeedRobot) -> Sensor {
-        Sensor { _private: () }
+    pub fn new(robot: &SeedRobot) -> Sensor {
+        Sensor(TensionSensor::nominal(robot))
     }
 
     /// Tensions, N, from one cycle's feedback, or `None` when no estimate is available.
-    pub fn estimate(&self, _feedback: &[Feedback; 4]) -> Option<SVector<f64, 4>> {
-        None
+    pub fn estimate(&self, feedback: &[Feedback; 4]) -> Option<SVector<f64, 4>> {
+        let loads = feedback.each_ref().map(|f| f.load);
+        let speeds = feedback.each_ref().map(|f| f.speed);
+        let t = self.0.tensions(&loads, &speeds);
+        t.iter().all(|x| x.is_finite()).then_some(t)
     }
 }

@@ -1,0 +1,192 @@
+//! End-to-end tests of the `cdpr-cli` binary over real pseudo-terminals (issue 5, item 7). Each test
+//! starts `cdpr-cli mock-bus` (the virtual servo bus and the physical simulator behind a pty) and
+//! drives it with the same binary, or runs the in-process `--mock`. Helpers: the `cdpr-e2e` crate.
+//!
+//! Bounds of the first test come from the simulator (`cdpr_core::sim::PlantConfig::seed()`): at
+//! 60 mm/s the servos' lag and compliance, the 2 mm anchor errors and the 2 N disturbance keep the
+//! FK-on-encoder tracking error near 1 mm (seen: 0.5-1.5 mm); the bound is 5 mm. Planned tensions stay
+//! in [f_min, f_max] = [1, 20] N; estimated tensions (nominal calibration, +-3 % gain and +-0.2 N
+//! offset errors in the plant, load noise) stay within [0.2, 30] N, i.e. never slack, never 1.5 f_max.
+
+use std::time::Duration;
+
+use cdpr_e2e::{MockBus, json_stdout, read_mcap, run, scratch, signal};
+
+const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
+/// Near the circle's start (0.225, -0.110), so the ramp is short.
+const START: &str = "--start=0.20,-0.10";
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn run_circle_over_the_pty_mock_completes_with_bounded_errors_and_a_full_log() {
+    let dir = scratch("circle");
+    let log = dir.join("x.mcap");
+    let mock = MockBus::spawn(BIN, &[START]);
+    let out = run(
+        BIN,
+        &["run", "circle", "--port", &mock.path, "--laps", "0.1", "--speed", "0.06", "--log", log.to_str().unwrap(), "--json"],
+        Duration::from_secs(120),
+    );
+    let stats = mock.stop();
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "completed");
+    let samples = s["samples"].as_u64().unwrap();
+    assert_eq!(samples, s["plan_samples"].as_u64().unwrap());
+    assert!(samples > 100);
+    assert!(s["max_tracking_error_m"].as_f64().unwrap() < 0.005, "{s}");
+    assert!(s["rms_tracking_error_m"].as_f64().unwrap() < 0.003, "{s}");
+    let (dmin, dmax) = (s["tension_desired_n"]["min"].as_f64().unwrap(), s["tension_desired_n"]["max"].as_f64().unwrap());
+    assert!(dmin >= 1.0 && dmax <= 20.0, "{s}");
+    let (emin, emax) = (s["tension_estimated_n"]["min"].as_f64().unwrap(), s["tension_estimated_n"]["max"].as_f64().unwrap());
+    assert!(emin > 0.2 && emax < 30.0, "{s}");
+    assert_eq!(s["slack_samples"], 0);
+    assert_eq!(s["faults"].as_array().unwrap().len(), 0, "{s}");
+    assert!(s["achieved_rate_hz"].as_f64().unwrap() > 150.0, "{s}");
+    // Every cycle wrote its goals once (plus the arming write) and nothing else wrote goals.
+    assert_eq!(stats["goal_position_writes"].as_u64().unwrap(), 4 * (samples + 1), "{stats}");
+
+    let m = read_mcap(&log).expect("the log parses");
+    assert!(m.complete);
+    let scene_every = s["log"]["scene_every"].as_u64().unwrap();
+    for topic in ["/cdpr/cables/length", "/cdpr/cables/tension", "/cdpr/pose/set", "/cdpr/pose/estimated", "/cdpr/timing", "/cdpr/servo/status"] {
+        assert_eq!(m.counts.get(topic).copied(), Some(samples), "{topic}: {:?}", m.counts);
+    }
+    assert_eq!(m.counts["/cdpr/scene"], 1 + samples.div_ceil(scene_every), "{:?}", m.counts);
+    assert!(m.counts["/cdpr/events"] >= 1);
+    assert_eq!(m.schemas["/cdpr/scene"], "foxglove.SceneUpdate");
+    assert_eq!(m.schemas["/cdpr/pose/set"], "foxglove.PoseInFrame");
+    assert_eq!(m.first["/cdpr/cables/length"]["commanded"].as_array().unwrap().len(), 4);
+    assert!(m.first["/cdpr/scene"]["entities"][0]["lines"].is_array());
+}
+
+#[test]
+fn a_mock_killed_mid_run_stops_the_run_with_a_clear_message_and_a_readable_log() {
+    let dir = scratch("killed");
+    let log = dir.join("killed.mcap");
+    let mock = MockBus::spawn(BIN, &[START]);
+    let path = mock.path.clone();
+    let killer = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_secs(3));
+        mock.kill();
+    });
+    let out = run(BIN, &["run", "circle", "--port", &path, "--laps", "1", "--log", log.to_str().unwrap(), "--json"], Duration::from_secs(60));
+    killer.join().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(4), "stderr:\n{err}");
+    assert!(err.contains("lost the port") || err.contains("bus error"), "stderr:\n{err}");
+    assert!(err.contains(&path), "the message names the port:\n{err}");
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "port_lost");
+    let m = read_mcap(&log).expect("the log of a failed run still reads");
+    let n = m.counts.get("/cdpr/timing").copied().unwrap_or(0);
+    assert!(n > 50, "{:?}", m.counts);
+    assert_eq!(n, s["samples"].as_u64().unwrap());
+}
+
+#[test]
+fn an_infeasible_trajectory_is_refused_before_any_goal_reaches_the_bus() {
+    // Table 3 taken literally loses wrench closure on the seed circle for s in about 131-316 degrees.
+    let mock = MockBus::spawn(BIN, &["--robot", "seed-literal", "--start=0.225,-0.11"]);
+    let out = run(BIN, &["run", "circle", "--robot", "seed-literal", "--port", &mock.path, "--json"], Duration::from_secs(60));
+    let stats = mock.stop();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(3), "stderr:\n{err}");
+    assert!(err.contains("refused by the pre-flight check") && err.contains("sample") && err.contains("wrench-feasible"), "{err}");
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "refused");
+    assert!(s["first_violation"]["t"].as_f64().unwrap() > 0.0);
+    assert_eq!(stats["goal_position_writes"], 0, "{stats}");
+    assert_eq!(stats["sync_write"], 0, "{stats}");
+    assert_eq!(stats["write"], 0, "{stats}");
+}
+
+#[test]
+fn a_bad_robot_file_is_refused_with_the_field_named() {
+    let dir = scratch("badrobot");
+    let good = run(BIN, &["config"], Duration::from_secs(30));
+    assert!(good.status.success());
+    let text = String::from_utf8(good.stdout).unwrap();
+    let file = dir.join("robot.toml");
+    std::fs::write(&file, &text).unwrap();
+    let ok = run(BIN, &["check", "circle", "--robot", file.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(ok.status.code(), Some(0), "the printed config loads back:\n{}", stderr(&ok));
+
+    // A missing key.
+    std::fs::write(&file, text.replace("f_max_n = 20.0\n", "")).unwrap();
+    let out = run(BIN, &["run", "circle", "--mock", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("f_max") && err.contains("robot.toml"), "{err}");
+    // A wrong type.
+    std::fs::write(&file, text.replace("ea_n = 10000.0", "ea_n = \"stiff\"")).unwrap();
+    let out = run(BIN, &["run", "circle", "--mock", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("ea_n"), "{err}");
+}
+
+#[test]
+fn mock_runs_in_process_on_simulated_time_and_report_the_true_error() {
+    let out = run(BIN, &["run", "circle", "--mock", START, "--laps", "0.2", "--speed", "0.06", "--control", "position", "--json"], Duration::from_secs(120));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!(s["clock"], "simulated");
+    assert!(s["max_true_error_m"].as_f64().unwrap() < 0.03, "{s}");
+    assert!(s["tension_true_n"]["max"].as_f64().unwrap() < 30.0, "{s}");
+}
+
+#[test]
+fn ctrl_c_decelerates_to_a_stop_and_exits_130() {
+    let dir = scratch("ctrlc");
+    let log = dir.join("c.mcap");
+    let child = std::process::Command::new(BIN)
+        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--quiet", "--json", "--log", log.to_str().unwrap()])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    signal(child.id(), "INT");
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("decelerating"), "{err}");
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "interrupted");
+    assert!(s["samples"].as_u64().unwrap() < s["plan_samples"].as_u64().unwrap());
+    assert!(read_mcap(&log).unwrap().complete);
+}
+
+#[test]
+fn check_and_workspace_report_without_a_bus() {
+    let dir = scratch("check");
+    let svg = dir.join("c.svg");
+    let out = run(BIN, &["check", "circle", "--robot", "seed-literal", "--json", "--svg", svg.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(3));
+    let r = json_stdout(&out);
+    assert_eq!(r["ok"], false);
+    let first = r["first_violation"]["pose"].as_array().unwrap();
+    assert_eq!(first.len(), 3);
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+    let csv = dir.join("w.csv");
+    let out = run(BIN, &["workspace", "--nx", "20", "--ny", "20", "--csv", csv.to_str().unwrap(), "--svg", dir.join("w.svg").to_str().unwrap()], Duration::from_secs(60));
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 401);
+}
+
+#[test]
+fn scan_finds_the_four_servos_of_the_mock_in_multi_turn_mode() {
+    let mock = MockBus::spawn(BIN, &[]);
+    let out = run(BIN, &["scan", "--port", &mock.path, "--ids", "0-10", "--json"], Duration::from_secs(60));
+    let _ = mock.stop();
+    assert!(out.status.success(), "{}", stderr(&out));
+    let found = json_stdout(&out);
+    let ids: Vec<u64> = found.as_array().unwrap().iter().map(|f| f["id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, vec![1, 2, 3, 4]);
+    assert!(found.as_array().unwrap().iter().all(|f| f["multi_turn"] == true));
+}
