@@ -87,6 +87,8 @@ fn sampler_starts_at_zero_spaces_by_the_period_and_ends_exactly() {
     }
     let expect = libm::ceil(traj.duration() / period) as usize + 1;
     assert!(samples.len() == expect || samples.len() == expect - 1 || samples.len() == expect + 1);
+    let (lo, hi) = traj.sampler(period).unwrap().size_hint();
+    assert!(lo <= samples.len() && samples.len() <= hi.unwrap());
     assert!(traj.sampler(0.0).is_err() && traj.sampler(f64::NAN).is_err());
 }
 
@@ -182,4 +184,12 @@ fn boxed_paths_let_callers_choose_the_shape_at_run_time() {
         let traj = Trajectory::new(shape, ProfileKind::SCurve, &MotionLimits::REFERENCE).unwrap();
         assert_eq!(traj.sample(traj.duration()).pose, end);
     }
+}
+
+#[test]
+fn cable_speed_from_the_servo_speed() {
+    // One servo turn per second (4096 steps/s) winds one helix length per second (winch.rs).
+    let w = seed::WINCH;
+    assert!((cable_speed_from_servo(&w, 4096.0).unwrap() - w.length_per_rev()).abs() < 1e-15);
+    assert!(cable_speed_from_servo(&w, -1.0).is_err());
 }

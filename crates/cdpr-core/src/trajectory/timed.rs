@@ -173,6 +173,19 @@ impl Iterator for SampleTimes {
         self.k += 1;
         Some(t)
     }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        if self.done {
+            return (0, Some(0));
+        }
+        // Regular times left plus the end; rounding of k * period can move the count by one.
+        let total = libm::ceil(self.end / self.period).max(0.0) + 1.0;
+        let left = (total - self.k as f64).max(1.0);
+        if left > usize::MAX as f64 / 2.0 {
+            return (usize::MAX / 2, None);
+        }
+        ((left as usize).saturating_sub(1).max(1), Some(left as usize + 1))
+    }
 }
 
 /// Iterator over set-points at the control period ([`Trajectory::sampler`], [`Sampler::new`]) at the
@@ -195,6 +208,10 @@ impl<T: Timed<N> + ?Sized, const N: usize> Iterator for Sampler<'_, T, N> {
 
     fn next(&mut self) -> Option<Sample<N>> {
         self.times.next().map(|t| self.trajectory.sample(t))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.times.size_hint()
     }
 }
 
