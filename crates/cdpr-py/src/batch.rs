@@ -11,7 +11,7 @@ use cdpr_core::workspace::{self, WrenchBox};
 use cdpr_core::{CoreError, MotionPattern, Robot};
 use nalgebra::SVector;
 
-use crate::parallel::{MIN_ROWS_PER_THREAD, map_rows};
+use crate::parallel::{MIN_ROWS_PER_THREAD, Rows, map_chunks, map_rows};
 
 /// A failed row: its flat index and the core's error.
 pub type RowError = (usize, CoreError);
@@ -176,27 +176,84 @@ fn reference_vector<const M: usize>(r: &Reference, default: SVector<f64, M>, mea
     }
 }
 
-/// One tension result, as small numbers for numpy: see [`status_code`].
-#[derive(Debug, Clone, Copy)]
-pub struct TensionRow<const M: usize> {
-    pub tensions: [f64; M],
-    pub status: i8,
-    pub reason: i8,
-    pub cable: i8,
-    pub residual: f64,
-    pub margin: f64,
-    pub iterations: u32,
+/// Tension results as columns, one entry (or row of M) per pose: see [`status_code`].
+#[derive(Debug, Default)]
+pub struct TensionColumns<const M: usize> {
+    pub tensions: Vec<[f64; M]>,
+    pub status: Vec<i8>,
+    pub reason: Vec<i8>,
+    pub cable: Vec<i8>,
+    pub residual: Vec<f64>,
+    pub margin: Vec<f64>,
+    pub iterations: Vec<u32>,
 }
 
-impl<const M: usize> TensionRow<M> {
-    const EMPTY: Self =
-        TensionRow { tensions: [0.0; M], status: 0, reason: 0, cable: -1, residual: 0.0, margin: 0.0, iterations: 0 };
+/// Disjoint row ranges of [`TensionColumns`], for the threads.
+struct TensionChunk<'a, const M: usize> {
+    tensions: &'a mut [[f64; M]],
+    status: &'a mut [i8],
+    reason: &'a mut [i8],
+    cable: &'a mut [i8],
+    residual: &'a mut [f64],
+    margin: &'a mut [f64],
+    iterations: &'a mut [u32],
+}
 
-    fn from_result(r: &TensionResult<M>) -> Self {
+impl<const M: usize> Rows for TensionChunk<'_, M> {
+    fn rows(&self) -> usize {
+        self.status.len()
+    }
+    fn split(self, at: usize) -> (Self, Self) {
+        let (t0, t1) = self.tensions.split_at_mut(at);
+        let (s0, s1) = self.status.split_at_mut(at);
+        let (r0, r1) = self.reason.split_at_mut(at);
+        let (c0, c1) = self.cable.split_at_mut(at);
+        let (e0, e1) = self.residual.split_at_mut(at);
+        let (m0, m1) = self.margin.split_at_mut(at);
+        let (i0, i1) = self.iterations.split_at_mut(at);
+        (
+            TensionChunk { tensions: t0, status: s0, reason: r0, cable: c0, residual: e0, margin: m0, iterations: i0 },
+            TensionChunk { tensions: t1, status: s1, reason: r1, cable: c1, residual: e1, margin: m1, iterations: i1 },
+        )
+    }
+}
+
+impl<const M: usize> TensionColumns<M> {
+    fn zeros(n: usize) -> Self {
+        TensionColumns {
+            tensions: vec![[0.0; M]; n],
+            status: vec![0; n],
+            reason: vec![0; n],
+            cable: vec![0; n],
+            residual: vec![0.0; n],
+            margin: vec![0.0; n],
+            iterations: vec![0; n],
+        }
+    }
+
+    fn chunk(&mut self) -> TensionChunk<'_, M> {
+        TensionChunk {
+            tensions: &mut self.tensions,
+            status: &mut self.status,
+            reason: &mut self.reason,
+            cable: &mut self.cable,
+            residual: &mut self.residual,
+            margin: &mut self.margin,
+            iterations: &mut self.iterations,
+        }
+    }
+}
+
+impl<const M: usize> TensionChunk<'_, M> {
+    fn set(&mut self, k: usize, r: &TensionResult<M>) {
         let (status, reason, cable) = status_code(&r.status);
-        let mut tensions = [0.0; M];
-        tensions.copy_from_slice(r.tensions.as_slice());
-        TensionRow { tensions, status, reason, cable, residual: r.residual, margin: r.margin, iterations: r.iterations }
+        self.tensions[k].copy_from_slice(r.tensions.as_slice());
+        self.status[k] = status;
+        self.reason[k] = reason;
+        self.cable[k] = cable;
+        self.residual[k] = r.residual;
+        self.margin[k] = r.margin;
+        self.iterations[k] = r.iterations;
     }
 }
 
@@ -272,13 +329,16 @@ pub fn tensions<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     poses: &[f64],
     wrench: PerPose<'_>,
     solver: &Solver,
-) -> Result<Vec<TensionRow<M>>, RowError> {
+) -> Result<TensionColumns<M>, RowError> {
     let reference = resolved_reference(robot, solver);
-    let mut out = vec![TensionRow::EMPTY; poses.len() / N];
-    map_rows(&mut out, solver.min_rows(), |i, r| {
-        let kin = kinematics::inverse(robot, &row::<N>(poses, i))?;
-        let w = wrench.get::<N>(i).unwrap_or_else(SVector::zeros);
-        *r = TensionRow::from_result(&solve_one(robot, &kin, &w, solver, &reference));
+    let mut out = TensionColumns::zeros(poses.len() / N);
+    map_chunks(out.chunk(), solver.min_rows(), |start, mut chunk| {
+        for k in 0..chunk.rows() {
+            let i = start + k;
+            let kin = kinematics::inverse(robot, &row::<N>(poses, i)).map_err(|e| (i, e))?;
+            let w = wrench.get::<N>(i).unwrap_or_else(SVector::zeros);
+            chunk.set(k, &solve_one(robot, &kin, &w, solver, &reference));
+        }
         Ok(())
     })?;
     Ok(out)

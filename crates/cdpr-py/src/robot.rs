@@ -518,18 +518,20 @@ impl PyRobot {
         let b = rows.batch.clone();
         with_robot!(&self.inner, r => {
             let out = py.allow_threads(|| batch::tensions(r, data, w, &solver)).map_err(|e| rows.row_error(e))?;
-            let feasible_count = out.iter().filter(|x| x.status == 0).count();
+            let count = out.status.len();
+            let feasible: Vec<bool> = out.status.iter().map(|&s| s == 0).collect();
+            let feasible_count = feasible.iter().filter(|&&f| f).count();
             Ok(TensionResult {
-                tensions: field(py, &out, &b, &[m], |x| x.tensions)?,
-                status: field(py, &out, &b, &[], |x| [x.status])?,
-                reason: field(py, &out, &b, &[], |x| [x.reason])?,
-                cable: field(py, &out, &b, &[], |x| [x.cable])?,
-                feasible: field(py, &out, &b, &[], |x| [x.status == 0])?,
-                residual: field(py, &out, &b, &[], |x| [x.residual])?,
-                margin: field(py, &out, &b, &[], |x| [x.margin])?,
-                iterations: field(py, &out, &b, &[], |x| [x.iterations])?,
+                tensions: output(py, out.tensions.into_flattened(), &b, &[m])?,
+                status: output(py, out.status, &b, &[])?,
+                reason: output(py, out.reason, &b, &[])?,
+                cable: output(py, out.cable, &b, &[])?,
+                feasible: output(py, feasible, &b, &[])?,
+                residual: output(py, out.residual, &b, &[])?,
+                margin: output(py, out.margin, &b, &[])?,
+                iterations: output(py, out.iterations, &b, &[])?,
                 method: method.to_string(),
-                count: out.len(),
+                count,
                 feasible_count,
             })
         })
