@@ -7,7 +7,8 @@
 //! - [`Profile`]: rest-to-rest timing of s(t), [`Trapezoid`] or jerk-limited [`SCurve`], under
 //!   [`MotionLimits`].
 //! - [`motor_speed_cap`]: the path speed at which the fastest cable reaches its speed limit;
-//!   [`Trajectory::with_motor_limits`] plans below it.
+//!   [`Trajectory::with_motor_limits`] plans below it; [`motor_accel_cap`] and
+//!   [`Trajectory::with_cable_limits`] add the cables' acceleration limits.
 //! - [`Trajectory`]: path plus profile, sampled at any time ([`Sample`]: pose, velocity, acceleration)
 //!   or at the control period ([`Sampler`]).
 //! - [`ScaledTrajectory`]: the faster alternative to the uniform slowdown, timed under the motors'
@@ -35,6 +36,7 @@
 //! # Ok::<(), cdpr_core::trajectory::TrajectoryError>(())
 //! ```
 
+mod accel_cap;
 mod check;
 mod error;
 mod joint;
@@ -53,6 +55,7 @@ pub mod svg;
 #[cfg(test)]
 mod tests;
 
+pub use accel_cap::{motor_accel_cap, AccelCap};
 pub use check::{cable_peaks, CablePeaks};
 #[cfg(feature = "std")]
 pub use error::ParseError;

@@ -193,3 +193,37 @@ fn cable_speed_from_the_servo_speed() {
     assert!((cable_speed_from_servo(&w, 4096.0).unwrap() - w.length_per_rev()).abs() < 1e-15);
     assert!(cable_speed_from_servo(&w, -1.0).is_err());
 }
+
+#[test]
+fn cable_acceleration_limits_hold_on_the_sampled_trajectory() {
+    // A slow-accelerating winch (0.05 m/s^2) on the seed circle at up to 0.1 m/s of cable.
+    let robot = seed::robot();
+    let (v_cable, a_cable) = (0.1, 0.05);
+    for kind in [ProfileKind::Trapezoid, ProfileKind::SCurve] {
+        let traj = Trajectory::with_cable_limits(
+            &robot,
+            Circle::seed(),
+            kind,
+            &MotionLimits::REFERENCE,
+            &SVector::repeat(v_cable),
+            &SVector::repeat(a_cable),
+        )
+        .unwrap();
+        let acc = *traj.accel_cap().unwrap();
+        assert!(acc.acceleration < 1.0 && acc.speed <= 0.1); // both limits bind before the path's own
+        let peaks = check::cable_peaks(&robot, &traj, 0.005).unwrap();
+        for i in 0..4 {
+            // The bound |L'| A + |L''| V^2 is conservative; its inputs are sampled every 1 mm (1e-5
+            // relative, as for the speed cap) and L'' is a central difference over 1 mm on a 350 mm
+            // circle ((h/R)^2 ~ 1e-5). The peaks' own differences over 0.1 ms add ~J h^2 ~ 1e-7.
+            assert!(
+                peaks.acceleration[i] <= a_cable * (1.0 + 1e-4),
+                "{kind:?} cable {i}: {}",
+                peaks.acceleration[i]
+            );
+            assert!(peaks.speed[i] <= v_cable * (1.0 + 1e-5));
+        }
+        // And the bound is not far off: some cable uses more than half of its acceleration limit.
+        assert!(peaks.acceleration.max() > 0.5 * a_cable, "{kind:?}: {}", peaks.acceleration.max());
+    }
+}

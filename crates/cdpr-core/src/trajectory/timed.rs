@@ -3,6 +3,7 @@
 
 use nalgebra::SVector;
 
+use super::accel_cap::{motor_accel_cap, AccelCap};
 use super::error::{positive, TrajectoryError};
 use super::path::{Line, Path};
 use super::profile::{MotionLimits, Profile, ProfileKind};
@@ -34,6 +35,7 @@ pub struct Trajectory<Pa, const N: usize> {
     path: Pa,
     profile: Profile,
     cap: Option<SpeedCap>,
+    accel_cap: Option<AccelCap>,
 }
 
 impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
@@ -41,7 +43,7 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     /// the arc length). No motor limits: see [`Trajectory::with_motor_limits`].
     pub fn new(path: Pa, kind: ProfileKind, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
         let profile = Profile::new(kind, path.length(), limits)?;
-        Ok(Trajectory { path, profile, cap: None })
+        Ok(Trajectory { path, profile, cap: None, accel_cap: None })
     }
 
     /// Times `path` with a profile planned elsewhere; its distance must equal the path length (to
@@ -51,7 +53,7 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
         if !l.is_finite() || (l - d).abs() > 1e-9 * l {
             return Err(TrajectoryError::DistanceMismatch { path: l, profile: d });
         }
-        Ok(Trajectory { path, profile, cap: None })
+        Ok(Trajectory { path, profile, cap: None, accel_cap: None })
     }
 
     /// Times `path` for `robot` as [`Trajectory::new`] does, with the path speed lowered to the
@@ -66,7 +68,35 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     ) -> Result<Self, TrajectoryError> {
         let cap = motor_speed_cap(robot, &path, cable_speed_max)?;
         let profile = Profile::new(kind, path.length(), &limits.with_speed_at_most(cap.speed))?;
-        Ok(Trajectory { path, profile, cap: Some(cap) })
+        Ok(Trajectory { path, profile, cap: Some(cap), accel_cap: None })
+    }
+
+    /// As [`Trajectory::with_motor_limits`], and also within the cables' acceleration limits
+    /// `cable_accel_max` (m/s^2, one per cable): the path speed and acceleration are lowered as
+    /// [`motor_accel_cap`] finds (kept in [`Trajectory::accel_cap`]). The jerk limit stays as given.
+    pub fn with_cable_limits<P: MotionPattern<N>, const M: usize>(
+        robot: &Robot<P, N, M>,
+        path: Pa,
+        kind: ProfileKind,
+        limits: &MotionLimits,
+        cable_speed_max: &SVector<f64, M>,
+        cable_accel_max: &SVector<f64, M>,
+    ) -> Result<Self, TrajectoryError> {
+        let cap = motor_speed_cap(robot, &path, cable_speed_max)?;
+        let speed = positive("speed", limits.speed)?.min(cap.speed);
+        let accel = motor_accel_cap(robot, &path, speed, cable_accel_max)?;
+        let lowered = MotionLimits {
+            speed: accel.speed,
+            acceleration: limits.acceleration.min(accel.acceleration),
+            jerk: limits.jerk,
+        };
+        let profile = Profile::new(kind, path.length(), &lowered)?;
+        Ok(Trajectory { path, profile, cap: Some(cap), accel_cap: Some(accel) })
+    }
+
+    /// The motors' acceleration cap, if planned with [`Trajectory::with_cable_limits`].
+    pub fn accel_cap(&self) -> Option<&AccelCap> {
+        self.accel_cap.as_ref()
     }
 
     /// The path.
