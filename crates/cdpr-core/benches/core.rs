@@ -4,7 +4,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use cdpr_core::fk::{FkSettings, forward};
-use cdpr_core::kinematics::inverse;
+use cdpr_core::kinematics::{inverse, inverse_into};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::tension::{Choice, DykstraSettings, closed_form, dykstra, exact, improved_closed_form, qp};
 use cdpr_core::workspace::{WrenchBox, planar_grid};
@@ -22,7 +22,10 @@ fn benches(c: &mut Criterion) {
     // A disturbance-sized wrench (2 N, 1 N, 0.05 N m): the control loop's typical case.
     let w = SVector::from([2.0, -1.0, 0.05]);
 
-    c.bench_function("ik_structure_matrix", |b| b.iter(|| inverse(&robot, black_box(&pose))));
+    // Into caller-owned storage, as a control loop runs it (`inverse` adds one copy of the result).
+    let mut out = cdpr_core::Kinematics::zeros();
+    c.bench_function("ik_structure_matrix", |b| b.iter(|| inverse_into(&robot, black_box(&pose), &mut out)));
+    c.bench_function("ik_structure_matrix_by_value", |b| b.iter(|| inverse(&robot, black_box(&pose))));
     c.bench_function("closed_form", |b| b.iter(|| closed_form(black_box(&a), black_box(&w), &limits)));
     c.bench_function("improved_closed_form", |b| {
         b.iter(|| improved_closed_form(black_box(&a), black_box(&w), &limits))

@@ -33,6 +33,19 @@ pub struct Kinematics<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> Kinematics<N, M> {
+    /// All zeros: storage for [`inverse_into`], which fills it.
+    pub fn zeros() -> Self {
+        Kinematics {
+            pose: SVector::zeros(),
+            lengths: SVector::zeros(),
+            units: [Vector3::zeros(); M],
+            arms: [Vector3::zeros(); M],
+            exits: [Vector3::zeros(); M],
+            free_lengths: SVector::zeros(),
+            structure: SMatrix::zeros(),
+        }
+    }
+
     /// Cable speeds dL/dt, m/s, for a pose-coordinate rate `pose_rate` (`-A^T T(x) x'`).
     pub fn cable_speeds<P: MotionPattern<N>>(&self, pose_rate: &SVector<f64, N>) -> SVector<f64, M> {
         -(self.structure.transpose() * (P::rate_map(&self.pose) * pose_rate))
@@ -74,10 +87,23 @@ pub fn inverse<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     pose: &SVector<f64, N>,
 ) -> Result<Kinematics<N, M>, CoreError> {
+    let mut k = Kinematics::zeros();
+    inverse_into(robot, pose, &mut k)?;
+    Ok(k)
+}
+
+/// [`inverse`] into caller-owned storage (the Model/Data split): no copy of the result, which is what
+/// a control loop that runs it every cycle wants. On error `out` holds partial values.
+#[inline]
+pub fn inverse_into<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+    out: &mut Kinematics<N, M>,
+) -> Result<(), CoreError> {
     check_finite(pose)?;
     let (p, rot) = P::placement(pose);
     check_frame(robot, &p)?;
-    fill(robot, pose, &p, &rot)
+    fill(robot, pose, &p, &rot, out)
 }
 
 /// Inverse kinematics without the frame check (the pose must still be finite). Forward kinematics
@@ -88,7 +114,9 @@ pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
 ) -> Result<Kinematics<N, M>, CoreError> {
     check_finite(pose)?;
     let (p, rot) = P::placement(pose);
-    fill(robot, pose, &p, &rot)
+    let mut k = Kinematics::zeros();
+    fill(robot, pose, &p, &rot, &mut k)?;
+    Ok(k)
 }
 
 #[inline(always)]
@@ -97,16 +125,9 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
     pose: &SVector<f64, N>,
     p: &Vector3<f64>,
     rot: &nalgebra::Matrix3<f64>,
-) -> Result<Kinematics<N, M>, CoreError> {
-    let mut k = Kinematics {
-        pose: *pose,
-        lengths: SVector::zeros(),
-        units: [Vector3::zeros(); M],
-        arms: [Vector3::zeros(); M],
-        exits: [Vector3::zeros(); M],
-        free_lengths: SVector::zeros(),
-        structure: SMatrix::zeros(),
-    };
+    k: &mut Kinematics<N, M>,
+) -> Result<(), CoreError> {
+    k.pose = *pose;
     for (i, c) in robot.cables().iter().enumerate() {
         let r = rot * c.attachment;
         let b = p + r;
@@ -131,7 +152,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
     // numerical noise, and such a pose is a collision with the anchor.
     match k.free_lengths.iter().position(|&f| !(f > 1e-6)) {
         Some(cable) => Err(CoreError::ZeroLength { cable }),
-        None => Ok(k),
+        None => Ok(()),
     }
 }
 

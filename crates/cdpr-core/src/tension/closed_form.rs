@@ -16,9 +16,11 @@ pub fn closed_form<const N: usize, const M: usize>(
         return bad;
     }
     let fm = limits.mean();
-    let Some((f, _)) = masked_projection(a, w, &[true; M], &fm, &fm) else {
+    // The all-free case of `masked_projection`, written out: it runs every control cycle.
+    let Some(chol) = crate::math::spd_factor(&(a * a.transpose())) else {
         return TensionResult::rank_deficient(a, w, limits);
     };
+    let f = fm - a.transpose() * chol.solve(&(w + a * fm));
     finish(a, w, limits, f, 1)
 }
 

@@ -28,13 +28,24 @@ pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> Op
         return None;
     }
     let mut h = SVector::<f64, M>::zeros();
-    let mut sub = SMatrix::<f64, N, N>::zeros();
-    for i in 0..M {
-        for (k, j) in (0..M).filter(|&j| j != i).enumerate() {
-            sub.set_column(k, &a.column(j));
+    if N == 3 {
+        // The planar pose (and spatial point) with four cables: cofactors as triple products.
+        let c = |j: usize| nalgebra::Vector3::new(a[(0, j)], a[(1, j)], a[(2, j)]);
+        let (c0, c1, c2, c3) = (c(0), c(1), c(2), c(3));
+        let (x23, x13, x12) = (c2.cross(&c3), c1.cross(&c3), c1.cross(&c2));
+        h[0] = c1.dot(&x23);
+        h[1] = -c0.dot(&x23);
+        h[2] = c0.dot(&x13);
+        h[3] = -c0.dot(&x12);
+    } else {
+        let mut sub = SMatrix::<f64, N, N>::zeros();
+        for i in 0..M {
+            for (k, j) in (0..M).filter(|&j| j != i).enumerate() {
+                sub.set_column(k, &a.column(j));
+            }
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            h[i] = sign * crate::math::det(&sub);
         }
-        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
-        h[i] = sign * crate::math::det(&sub);
     }
     let norm = h.norm();
     // Relative to the size of A's entries: below this, the cofactors are rounding noise.

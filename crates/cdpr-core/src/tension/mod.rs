@@ -188,8 +188,12 @@ impl<const M: usize> TensionResult<M> {
         w: &SVector<f64, N>,
         limits: &Limits<M>,
     ) -> Option<Self> {
-        let finite = a.iter().chain(w.iter()).chain(limits.f_min.iter()).chain(limits.f_max.iter());
-        if finite.clone().all(|x| x.is_finite()) { None } else { Some(Self::invalid(limits)) }
+        // x * 0 is 0 for finite x and NaN for NaN or infinities: one sum tests them all, branch-free.
+        fn probe<'a>(it: impl Iterator<Item = &'a f64>) -> f64 {
+            it.fold(0.0, |acc, x| acc + x * 0.0)
+        }
+        let sum = probe(a.iter()) + probe(w.iter()) + probe(limits.f_min.iter()) + probe(limits.f_max.iter());
+        if sum == 0.0 { None } else { Some(Self::invalid(limits)) }
     }
 
     /// The InvalidInput result: f_min (or zeros if even that is not finite) as the set-point.
