@@ -47,6 +47,9 @@ pub struct CheckCommon {
     /// Path acceleration limit, m/s^2.
     #[arg(long, default_value_t = 0.5)]
     pub accel: f64,
+    /// Path jerk limit, m/s^3.
+    #[arg(long, default_value_t = 5.0)]
+    pub jerk: f64,
     /// Ramp speed, m/s.
     #[arg(long, default_value_t = 0.05)]
     pub ramp_speed: f64,
@@ -70,15 +73,21 @@ pub struct CheckCommon {
     pub svg: Option<PathBuf>,
 }
 
+impl CheckCommon {
+    fn limits(&self) -> Timing {
+        Timing { speed: self.ramp_speed, accel: self.accel, jerk: self.jerk, max_motor_speed: self.max_motor_speed }
+    }
+}
+
 /// Runs `check`.
 pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     let (shape, timing, c) = match cmd {
         CheckCommand::Circle { shape, common } => {
-            let (s, t) = shape.build(common.accel)?;
+            let (s, t) = shape.build(common.limits())?;
             (s, t, common)
         }
         CheckCommand::Path { shape, common } => {
-            let (s, t) = shape.build(common.accel)?;
+            let (s, t) = shape.build(common.limits())?;
             (s, t, common)
         }
     };
@@ -88,7 +97,7 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
     let period = 1.0 / c.rate;
-    let plan = build_plan(c.from.as_ref(), &shape, timing, Timing { speed: c.ramp_speed, accel: c.accel }, period);
+    let plan = build_plan(robot, c.from.as_ref(), &shape, timing, c.limits(), period)?;
     let limits = preflight::Limits { disturbance: c.disturbance, mass: c.mass, max_motor_speed: c.max_motor_speed };
     let keep = (c.json || c.svg.is_some()).then_some(if c.json { c.every.max(1) } else { 1 });
     let report = preflight::check(robot, &plan, &limits, keep);

@@ -5,7 +5,9 @@ use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
+use cdpr_core::SeedRobot;
 use cdpr_core::control::{ControlConfig, ControlKind};
+use cdpr_core::trajectory::Circle;
 use cdpr_core::fk::{FkSettings, forward};
 use cdpr_core::nalgebra::{SVector, Vector3};
 use cdpr_servo::{Feedback, Goal};
@@ -72,6 +74,9 @@ pub struct Common {
     /// Path acceleration limit, m/s^2.
     #[arg(long, default_value_t = 0.5)]
     pub accel: f64,
+    /// Path jerk limit, m/s^3 (S-curve timing).
+    #[arg(long, default_value_t = 5.0)]
+    pub jerk: f64,
     /// Speed of the ramp from the current pose to the start, m/s.
     #[arg(long, default_value_t = 0.05)]
     pub ramp_speed: f64,
@@ -113,20 +118,22 @@ pub struct CircleShape {
 }
 
 impl CircleShape {
-    /// The shape and its timing under acceleration limit `accel`.
-    pub fn build(&self, accel: f64) -> anyhow::Result<(Shape, Timing)> {
-        if !(self.radius > 0.0 && self.laps > 0.0 && self.speed > 0.0) {
-            return Err(exit::coded(exit::USAGE, "--radius, --laps and --speed must be positive"));
+    /// The shape and its timing under the limits `lim` (whose speed this circle's `--speed` replaces).
+    pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape, Timing)> {
+        if !(self.speed > 0.0) {
+            return Err(exit::coded(exit::USAGE, "--speed must be positive"));
         }
-        let shape = Shape::Circle {
-            centre: self.center,
-            radius: self.radius,
-            laps: self.laps,
-            start: self.start_angle.to_radians(),
-            clockwise: self.clockwise,
-            phi: 0.0,
-        };
-        Ok((shape, Timing { speed: self.speed, accel }))
+        let dir = if self.clockwise { -1 } else { 1 };
+        let circle = Circle::new(self.center, self.radius, self.start_angle.to_radians(), dir, self.laps, 0.0)
+            .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
+        Ok((Shape::Circle(circle), Timing { speed: self.speed, ..lim }))
+    }
+}
+
+impl Common {
+    /// Path limits at `speed` (m/s).
+    pub fn limits(&self, speed: f64) -> Timing {
+        Timing { speed, accel: self.accel, jerk: self.jerk, max_motor_speed: self.max_motor_speed }
     }
 }
 
@@ -144,25 +151,25 @@ pub struct CircleArgs {
 pub struct PathShape {
     /// CSV (`.csv`: x,y[,phi] in m per row) or SVG path data / an SVG file (first `d` attribute).
     pub file: PathBuf,
-    /// Metres per SVG unit (0.001: SVG in mm).
+    /// Metres per SVG user unit (0.001: the drawing is in mm). SVG's y axis is flipped.
     #[arg(long, default_value_t = 0.001)]
     pub svg_scale: f64,
-    /// Move the SVG path's first point here, X,Y in m (default: SVG coordinates as they are, y flipped).
-    #[arg(long, value_name = "X,Y", value_parser = traj::parse_xy, allow_hyphen_values = true)]
-    pub origin: Option<[f64; 2]>,
+    /// Offset added to the scaled SVG coordinates, X,Y in m.
+    #[arg(long, value_name = "X,Y", value_parser = traj::parse_xy, default_value = "0,0", allow_hyphen_values = true)]
+    pub svg_offset: [f64; 2],
     /// Path speed, m/s.
     #[arg(long, default_value_t = 0.05)]
     pub speed: f64,
 }
 
 impl PathShape {
-    /// The shape and its timing under acceleration limit `accel`.
-    pub fn build(&self, accel: f64) -> anyhow::Result<(Shape, Timing)> {
+    /// The shape and its timing under the limits `lim` (whose speed this path's `--speed` replaces).
+    pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape, Timing)> {
         if !(self.speed > 0.0) {
             return Err(exit::coded(exit::USAGE, "--speed must be positive"));
         }
-        let pts = traj::read_path(&self.file, self.svg_scale, self.origin)?;
-        Ok((Shape::Polyline(pts), Timing { speed: self.speed, accel }))
+        let pts = traj::read_path(&self.file, self.svg_scale, self.svg_offset)?;
+        Ok((Shape::Polyline(pts), Timing { speed: self.speed, ..lim }))
     }
 }
 
@@ -225,21 +232,21 @@ enum Goal2 {
 pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
     let (common, goal) = match cmd {
         RunCommand::Circle(a) => {
-            let (shape, timing) = a.shape.build(a.common.accel)?;
+            let (shape, timing) = a.shape.build(a.common.limits(a.common.ramp_speed))?;
             (&a.common, Goal2::Shape(shape, timing))
         }
         RunCommand::Path(a) => {
-            let (shape, timing) = a.shape.build(a.common.accel)?;
+            let (shape, timing) = a.shape.build(a.common.limits(a.common.ramp_speed))?;
             (&a.common, Goal2::Shape(shape, timing))
         }
-        RunCommand::Goto(a) => (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), Timing { speed: a.speed, accel: a.common.accel })),
+        RunCommand::Goto(a) => (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), a.common.limits(a.speed))),
     };
     execute(common, goal)
 }
 
 fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
-    if !(c.rate > 0.0 && c.rate.is_finite() && c.accel > 0.0 && c.ramp_speed > 0.0 && c.stop_decel > 0.0) {
-        return Err(exit::coded(exit::USAGE, "--rate, --accel, --ramp-speed and --stop-decel must be positive"));
+    if !(c.rate > 0.0 && c.rate.is_finite() && c.accel > 0.0 && c.jerk > 0.0 && c.ramp_speed > 0.0 && c.stop_decel > 0.0 && c.max_motor_speed > 0.0) {
+        return Err(exit::coded(exit::USAGE, "--rate, --accel, --jerk, --ramp-speed, --stop-decel and --max-motor-speed must be positive"));
     }
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
@@ -269,12 +276,12 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let current = fk.pose;
 
     // The plan: a ramp from here to the start, then the trajectory.
-    let ramp_timing = Timing { speed: c.ramp_speed, accel: c.accel };
+    let ramp_timing = c.limits(c.ramp_speed);
     let (name, plan) = match &goal {
-        Goal2::Shape(shape, timing) => (shape.name(), build_plan(Some(&current), shape, *timing, ramp_timing, period)),
+        Goal2::Shape(shape, timing) => (shape.name(), build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?),
         Goal2::Pose(p, timing) => {
             let mut plan = Plan::new(period);
-            plan.push("goto", traj::ramp(&current, p, *timing, period));
+            plan.push("goto", traj::ramp(robot, &current, p, *timing, period)?);
             if plan.samples.is_empty() {
                 plan.push("hold", vec![traj::Sample { t: 0.0, pose: current, vel: Vector3::zeros(), acc: Vector3::zeros() }]);
             }
@@ -411,11 +418,11 @@ fn print_human(s: &Summary) {
 }
 
 /// A ramp from `from` (if given) to the shape's start, then the shape.
-pub fn build_plan(from: Option<&Vector3<f64>>, shape: &Shape, timing: Timing, ramp_timing: Timing, period: f64) -> Plan {
+pub fn build_plan(robot: &SeedRobot, from: Option<&Vector3<f64>>, shape: &Shape, timing: Timing, ramp_timing: Timing, period: f64) -> anyhow::Result<Plan> {
     let mut plan = Plan::new(period);
     if let Some(f) = from {
-        plan.push("ramp", traj::ramp(f, &shape.start(), ramp_timing, period));
+        plan.push("ramp", traj::ramp(robot, f, &shape.start(), ramp_timing, period)?);
     }
-    plan.push(shape.name(), traj::shape_samples(shape, timing, period));
-    plan
+    plan.push(shape.name(), traj::shape_samples(robot, shape, timing, period)?);
+    Ok(plan)
 }

@@ -1,20 +1,16 @@
-//! Trajectories sampled at the control period: the seed circle (eq. 7), polylines from CSV or SVG path
-//! data, and the straight ramp from the current pose to a start. Kept behind [`shape_samples`] and
-//! [`ramp`] so that switching to `cdpr_core::trajectory` (being written) is one edit here.
-//!
-//! Timing is a rest-to-rest trapezoid along the path's arc length (speed and acceleration limits, m/s
-//! and m/s^2); velocities and accelerations of the samples are finite differences of the sampled poses.
-//! Rotations count in the arc length as `phi * ROTATION_LENGTH`.
+//! Trajectories sampled at the control period, on `cdpr_core::trajectory`: the seed circle (eq. 7),
+//! polylines from CSV or SVG path data, and the straight pose-space move from the current pose to a
+//! start (the ramp, and `goto`). Timing is the core's jerk-limited S-curve along the arc length under
+//! `--speed`, `--accel` and `--jerk`, with the path speed lowered to the motors' cap so that no cable
+//! exceeds `--max-motor-speed` (the pre-flight check still verifies every sample).
 
 use std::path::Path;
 
-use anyhow::{Context as _, bail};
 use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_core::trajectory::{self as core_traj, Circle, MotionLimits, OwnedPolyline, ProfileKind, Trajectory};
+use cdpr_core::SeedRobot;
 
 use crate::exit;
-
-/// Length, m, that turns a rotation into an arc length for timing (the platform's half-diagonal scale).
-pub const ROTATION_LENGTH: f64 = 0.1;
 
 /// A pose-space sample: time from the plan's start, pose (x, y, phi), its rate and second rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,147 +26,83 @@ pub struct Sample {
 }
 
 /// A geometric shape to follow.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Shape {
-    /// A circle (seed eq. 7): `X = R cos(s) + x'`, `Y = R sin(s) + y'`, starting at `start` rad, turning
-    /// counter-clockwise unless `clockwise`, for `laps` turns, at orientation `phi`.
-    Circle { centre: [f64; 2], radius: f64, laps: f64, start: f64, clockwise: bool, phi: f64 },
+    /// The circle of eq. 7 (any centre, radius, start, direction, laps).
+    Circle(Circle),
     /// Straight segments through poses (x, y, phi).
-    Polyline(Vec<Vector3<f64>>),
+    Polyline(OwnedPolyline<3>),
 }
 
 impl Shape {
     /// Name for logs.
     pub fn name(&self) -> &'static str {
         match self {
-            Shape::Circle { .. } => "circle",
+            Shape::Circle(_) => "circle",
             Shape::Polyline(_) => "path",
         }
     }
 
     /// The first pose.
     pub fn start(&self) -> Vector3<f64> {
-        self.at(0.0)
-    }
-
-    /// Arc length, m (rotations weighted by [`ROTATION_LENGTH`]).
-    pub fn length(&self) -> f64 {
         match self {
-            Shape::Circle { radius, laps, .. } => 2.0 * std::f64::consts::PI * radius * laps,
-            Shape::Polyline(p) => p.windows(2).map(|w| metric(&(w[1] - w[0]))).sum(),
-        }
-    }
-
-    /// Pose at arc length `s` (clamped to the shape).
-    pub fn at(&self, s: f64) -> Vector3<f64> {
-        match self {
-            Shape::Circle { centre, radius, start, clockwise, phi, .. } => {
-                let sign = if *clockwise { -1.0 } else { 1.0 };
-                let a = start + sign * s / radius;
-                Vector3::new(radius * a.cos() + centre[0], radius * a.sin() + centre[1], *phi)
-            }
-            Shape::Polyline(p) => {
-                let mut left = s.max(0.0);
-                for w in p.windows(2) {
-                    let d = metric(&(w[1] - w[0]));
-                    if left <= d && d > 0.0 {
-                        return w[0] + (w[1] - w[0]) * (left / d);
-                    }
-                    left -= d;
-                }
-                *p.last().expect("a polyline has points")
-            }
+            Shape::Circle(c) => core_traj::Path::pose(c, 0.0),
+            Shape::Polyline(p) => core_traj::Path::pose(p, 0.0),
         }
     }
 }
 
-fn metric(d: &Vector3<f64>) -> f64 {
-    (d[0] * d[0] + d[1] * d[1] + (d[2] * ROTATION_LENGTH).powi(2)).sqrt()
-}
-
-/// Speed and acceleration limits along the path.
+/// Path limits and the motors' speed limit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timing {
-    /// m/s.
+    /// Path speed, m/s.
     pub speed: f64,
-    /// m/s^2.
+    /// Path acceleration, m/s^2.
     pub accel: f64,
+    /// Path jerk, m/s^3.
+    pub jerk: f64,
+    /// Servo speed limit, steps/s.
+    pub max_motor_speed: f64,
 }
 
-/// Rest-to-rest trapezoid over `distance`: arc length at time `t`, and the duration.
-#[derive(Clone, Copy, Debug)]
-struct Trapezoid {
-    v: f64,
-    a: f64,
-    ta: f64,
-    tc: f64,
-    d: f64,
+impl Timing {
+    fn limits(&self) -> MotionLimits {
+        MotionLimits { speed: self.speed, acceleration: self.accel, jerk: self.jerk }
+    }
+    fn cable_speeds(&self, robot: &SeedRobot) -> anyhow::Result<SVector<f64, 4>> {
+        let mut v = SVector::<f64, 4>::zeros();
+        for i in 0..4 {
+            v[i] = core_traj::cable_speed_from_servo(&robot.cable(i).winch, self.max_motor_speed).map_err(|e| exit::coded(exit::USAGE, format!("--max-motor-speed: {e}")))?;
+        }
+        Ok(v)
+    }
 }
 
-impl Trapezoid {
-    fn new(d: f64, timing: Timing) -> Trapezoid {
-        let (mut v, a) = (timing.speed, timing.accel);
-        if d < v * v / a {
-            v = (d * a).sqrt();
-        }
-        let ta = if a > 0.0 { v / a } else { 0.0 };
-        let tc = if v > 0.0 { (d - v * ta) / v } else { 0.0 };
-        Trapezoid { v, a, ta, tc: tc.max(0.0), d }
-    }
-    fn duration(&self) -> f64 {
-        2.0 * self.ta + self.tc
-    }
-    fn s(&self, t: f64) -> f64 {
-        let t = t.clamp(0.0, self.duration());
-        if t < self.ta {
-            0.5 * self.a * t * t
-        } else if t < self.ta + self.tc {
-            0.5 * self.a * self.ta * self.ta + self.v * (t - self.ta)
-        } else {
-            let r = self.duration() - t;
-            self.d - 0.5 * self.a * r * r
-        }
-    }
+fn collect<T: core_traj::Timed<3>>(t: &T, period: f64) -> anyhow::Result<Vec<Sample>> {
+    let sampler = core_traj::Sampler::new(t, period).map_err(|e| exit::coded(exit::USAGE, format!("sampling: {e}")))?;
+    Ok(sampler.map(|s| Sample { t: s.t, pose: s.pose, vel: s.velocity, acc: s.acceleration }).collect())
 }
 
 /// Samples of `shape` under `timing` every `period` s, from rest to rest (t from 0).
-pub fn shape_samples(shape: &Shape, timing: Timing, period: f64) -> Vec<Sample> {
-    let tr = Trapezoid::new(shape.length(), timing);
-    let n = (tr.duration() / period).ceil() as usize + 1;
-    let poses: Vec<Vector3<f64>> = (0..n).map(|k| shape.at(tr.s(k as f64 * period))).collect();
-    differentiate(&poses, period)
-}
-
-/// A straight move from `from` to `to` (the ramp to a trajectory's start, and `goto`).
-pub fn ramp(from: &Vector3<f64>, to: &Vector3<f64>, timing: Timing, period: f64) -> Vec<Sample> {
-    if metric(&(to - from)) < 1e-6 {
-        return Vec::new();
+pub fn shape_samples(robot: &SeedRobot, shape: &Shape, timing: Timing, period: f64) -> anyhow::Result<Vec<Sample>> {
+    let caps = timing.cable_speeds(robot)?;
+    let plan = |e: core_traj::TrajectoryError| exit::coded(exit::REFUSED, format!("cannot plan the {}: {e}", shape.name()));
+    match shape {
+        Shape::Circle(c) => collect(&Trajectory::with_motor_limits(robot, *c, ProfileKind::SCurve, &timing.limits(), &caps).map_err(plan)?, period),
+        Shape::Polyline(p) => collect(&Trajectory::with_motor_limits(robot, p.clone(), ProfileKind::SCurve, &timing.limits(), &caps).map_err(plan)?, period),
     }
-    shape_samples(&Shape::Polyline(vec![*from, *to]), timing, period)
 }
 
-/// Velocities and accelerations by central differences (one-sided at the ends, where the plan is at rest).
-fn differentiate(poses: &[Vector3<f64>], period: f64) -> Vec<Sample> {
-    let n = poses.len();
-    let vel: Vec<Vector3<f64>> = (0..n)
-        .map(|k| {
-            if n < 2 || k == 0 || k == n - 1 {
-                Vector3::zeros()
-            } else {
-                (poses[k + 1] - poses[k - 1]) / (2.0 * period)
-            }
-        })
-        .collect();
-    (0..n)
-        .map(|k| {
-            let acc = if n < 3 || k == 0 || k == n - 1 {
-                Vector3::zeros()
-            } else {
-                (poses[k + 1] - 2.0 * poses[k] + poses[k - 1]) / (period * period)
-            };
-            Sample { t: k as f64 * period, pose: poses[k], vel: vel[k], acc }
-        })
-        .collect()
+/// A straight pose-space move from `from` to `to` (the ramp to a trajectory's start, and `goto`);
+/// empty when the two poses are within 1 µm and 1 µrad.
+pub fn ramp(robot: &SeedRobot, from: &Vector3<f64>, to: &Vector3<f64>, timing: Timing, period: f64) -> anyhow::Result<Vec<Sample>> {
+    if (to - from).abs().max() < 1e-6 {
+        return Ok(Vec::new());
+    }
+    let caps = timing.cable_speeds(robot)?;
+    let t = core_traj::pose_move(robot, *from, *to, ProfileKind::SCurve, &timing.limits(), &caps)
+        .map_err(|e| exit::coded(exit::REFUSED, format!("cannot plan the move from {:?} to {:?}: {e}", from.as_slice(), to.as_slice())))?;
+    collect(&t, period)
 }
 
 /// One named part of a plan (e.g. `ramp`, `circle`).
@@ -236,184 +168,21 @@ impl Plan {
     }
 }
 
-/// Reads a path file: CSV (`.csv`, rows `x,y[,phi]` in m, `#` comments and a header line allowed) or SVG
-/// path data (anything else: the `d` attribute's text, or an SVG file whose first `d="..."` is taken),
-/// scaled by `svg_scale` (m per SVG unit) with the SVG y axis flipped and the first point moved to
-/// `origin`. Errors name the file and the line or command. Bad files exit with [`exit::USAGE`].
-pub fn read_path(path: &Path, svg_scale: f64, origin: Option<[f64; 2]>) -> anyhow::Result<Vec<Vector3<f64>>> {
+/// Reads a path file: CSV (`.csv`, a header naming the columns with units, `x_mm`/`x_m`, `y_mm`/`y_m`,
+/// optional `phi_deg`/`phi_rad`) or SVG path data (anything else: the `d` attribute's text, or an SVG
+/// document whose first path is taken), `svg_scale` m per SVG unit, y flipped, `svg_offset` added.
+/// Errors name the file and the line and column, or the SVG command. Bad files exit with [`exit::USAGE`].
+pub fn read_path(path: &Path, svg_scale: f64, svg_offset: [f64; 2]) -> anyhow::Result<OwnedPolyline<3>> {
     let text = std::fs::read_to_string(path).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))?;
     let is_csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let r = if is_csv { parse_csv(&text) } else { parse_svg(&text, svg_scale, origin) };
-    let pts = r.map_err(|e| exit::coded(exit::USAGE, format!("{}: {e:#}", path.display())))?;
-    if pts.len() < 2 {
-        return Err(exit::coded(exit::USAGE, format!("{}: a path needs at least two points", path.display())));
-    }
-    Ok(pts)
-}
-
-fn parse_csv(text: &str) -> anyhow::Result<Vec<Vector3<f64>>> {
-    let mut pts = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
-        let fields: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
-        let nums: Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
-        match nums {
-            Ok(v) if (2..=3).contains(&v.len()) && v.iter().all(|x| x.is_finite()) => {
-                pts.push(Vector3::new(v[0], v[1], v.get(2).copied().unwrap_or(0.0)))
-            }
-            // A header line before any data.
-            Err(_) if pts.is_empty() && fields.iter().any(|f| f.parse::<f64>().is_err()) && i == first_line(text) => {}
-            _ => bail!("line {}: expected `x,y` or `x,y,phi` (m, rad), found `{line}`", i + 1),
-        }
-    }
-    Ok(pts)
-}
-
-fn first_line(text: &str) -> usize {
-    text.lines().position(|l| !l.trim().is_empty() && !l.trim().starts_with('#')).unwrap_or(0)
-}
-
-/// SVG path data: M, L, H, V, Z (absolute and relative); curves C, S, Q, T are flattened into 16
-/// straight pieces each; A (arcs) is refused.
-fn parse_svg(text: &str, scale: f64, origin: Option<[f64; 2]>) -> anyhow::Result<Vec<Vector3<f64>>> {
-    let d = match text.find(" d=\"").or_else(|| text.find("\nd=\"")).or_else(|| text.find("\td=\"")) {
-        Some(i) => {
-            let rest = &text[i + 4..];
-            &rest[..rest.find('"').context("unterminated d attribute")?]
-        }
-        None => text,
+    let r = if is_csv {
+        core_traj::csv::read_planar_pose(&text)
+    } else {
+        let data = core_traj::svg::path_data(&text).unwrap_or(&text);
+        let options = core_traj::svg::SvgOptions { scale: svg_scale, offset: svg_offset, ..Default::default() };
+        core_traj::svg::read_planar_pose(data, &options, 0.0)
     };
-    let tokens = tokenize(d)?;
-    let mut pts: Vec<[f64; 2]> = Vec::new();
-    let (mut cur, mut start) = ([0.0f64, 0.0], [0.0f64, 0.0]);
-    let mut last_ctrl: Option<[f64; 2]> = None;
-    let mut i = 0;
-    let mut cmd = ' ';
-    let num = |i: &mut usize, c: char| -> anyhow::Result<f64> {
-        match tokens.get(*i) {
-            Some(Tok::Num(x)) => {
-                *i += 1;
-                Ok(*x)
-            }
-            _ => bail!("command `{c}`: expected a number at token {}", *i + 1),
-        }
-    };
-    while i < tokens.len() {
-        if let Tok::Cmd(c) = tokens[i] {
-            cmd = c;
-            i += 1;
-            if c == 'Z' || c == 'z' {
-                cur = start;
-                pts.push(cur);
-                continue;
-            }
-        } else if cmd == ' ' {
-            bail!("path data must start with a command (M)");
-        }
-        let rel = cmd.is_ascii_lowercase();
-        let base = if rel { cur } else { [0.0, 0.0] };
-        match cmd.to_ascii_uppercase() {
-            'M' | 'L' => {
-                let p = [base[0] + num(&mut i, cmd)?, base[1] + num(&mut i, cmd)?];
-                if cmd.eq_ignore_ascii_case(&'M') {
-                    start = p;
-                    // Later pairs after M are line-tos.
-                    cmd = if rel { 'l' } else { 'L' };
-                }
-                cur = p;
-                pts.push(cur);
-                last_ctrl = None;
-            }
-            'H' => {
-                cur = [if rel { cur[0] } else { 0.0 } + num(&mut i, cmd)?, cur[1]];
-                pts.push(cur);
-                last_ctrl = None;
-            }
-            'V' => {
-                cur = [cur[0], if rel { cur[1] } else { 0.0 } + num(&mut i, cmd)?];
-                pts.push(cur);
-                last_ctrl = None;
-            }
-            c @ ('C' | 'S' | 'Q' | 'T') => {
-                let reflect = |lc: Option<[f64; 2]>| lc.map_or(cur, |q| [2.0 * cur[0] - q[0], 2.0 * cur[1] - q[1]]);
-                let read = |i: &mut usize| -> anyhow::Result<[f64; 2]> { Ok([base[0] + num(i, cmd)?, base[1] + num(i, cmd)?]) };
-                let (c1, c2, end, quad) = match c {
-                    'C' => (read(&mut i)?, read(&mut i)?, read(&mut i)?, false),
-                    'S' => {
-                        let c1 = reflect(last_ctrl);
-                        let c2 = read(&mut i)?;
-                        (c1, c2, read(&mut i)?, false)
-                    }
-                    'Q' => {
-                        let q = read(&mut i)?;
-                        (q, q, read(&mut i)?, true)
-                    }
-                    _ => {
-                        let q = reflect(last_ctrl);
-                        (q, q, read(&mut i)?, true)
-                    }
-                };
-                for k in 1..=16 {
-                    let t = k as f64 / 16.0;
-                    let u = 1.0 - t;
-                    let p = if quad {
-                        [u * u * cur[0] + 2.0 * u * t * c1[0] + t * t * end[0], u * u * cur[1] + 2.0 * u * t * c1[1] + t * t * end[1]]
-                    } else {
-                        let (a, b, cc, dd) = (u * u * u, 3.0 * u * u * t, 3.0 * u * t * t, t * t * t);
-                        [a * cur[0] + b * c1[0] + cc * c2[0] + dd * end[0], a * cur[1] + b * c1[1] + cc * c2[1] + dd * end[1]]
-                    };
-                    pts.push(p);
-                }
-                last_ctrl = Some(c2);
-                cur = end;
-            }
-            other => bail!("SVG command `{other}` is not supported (use M, L, H, V, C, S, Q, T, Z)"),
-        }
-    }
-    pts.dedup();
-    let first = *pts.first().context("no points in the path data")?;
-    let o = origin.unwrap_or([0.0, 0.0]);
-    let offset = if origin.is_some() { first } else { [0.0, 0.0] };
-    Ok(pts.iter().map(|p| Vector3::new(o[0] + (p[0] - offset[0]) * scale, o[1] - (p[1] - offset[1]) * scale, 0.0)).collect())
-}
-
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Tok {
-    Cmd(char),
-    Num(f64),
-}
-
-fn tokenize(d: &str) -> anyhow::Result<Vec<Tok>> {
-    let mut out = Vec::new();
-    let b = d.as_bytes();
-    let mut i = 0;
-    while i < b.len() {
-        let c = b[i] as char;
-        if c.is_ascii_whitespace() || c == ',' {
-            i += 1;
-        } else if c.is_ascii_alphabetic() && c != 'e' && c != 'E' {
-            out.push(Tok::Cmd(c));
-            i += 1;
-        } else {
-            let s = i;
-            i += 1;
-            while i < b.len() {
-                let ch = b[i] as char;
-                let prev = b[i - 1] as char;
-                if ch.is_ascii_digit() || ch == '.' && !d[s..i].contains('.') || ch == 'e' || ch == 'E' || (ch == '-' || ch == '+') && (prev == 'e' || prev == 'E') {
-                    i += 1;
-                } else {
-                    break;
-                }
-            }
-            let x: f64 = d[s..i].parse().with_context(|| format!("bad number `{}` in path data", &d[s..i]))?;
-            out.push(Tok::Num(x));
-        }
-    }
-    Ok(out)
+    r.map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))
 }
 
 /// Parses `X,Y` (m).
@@ -440,25 +209,25 @@ pub fn parse_pose(s: &str) -> Result<SVector<f64, 3>, String> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn circle_is_timed_rest_to_rest_within_limits() {
-        let shape = Shape::Circle { centre: [-0.125, -0.11], radius: 0.35, laps: 1.0, start: 0.0, clockwise: false, phi: 0.0 };
-        let s = shape_samples(&shape, Timing { speed: 0.1, accel: 0.5 }, 0.01);
-        let last = s.last().unwrap();
-        assert!((last.pose - shape.start()).norm() < 1e-9);
-        assert!(s.iter().all(|x| x.vel.norm() <= 0.1 + 1e-6));
-        assert!((s[0].pose - Vector3::new(0.225, -0.11, 0.0)).norm() < 1e-12);
+    fn timing() -> Timing {
+        Timing { speed: 0.06, accel: 0.5, jerk: 5.0, max_motor_speed: 3400.0 }
     }
 
     #[test]
-    fn svg_and_csv_paths_parse() {
-        let p = parse_svg("M 0 0 L 100 0 l 0 100 H 0 Z", 0.001, Some([0.1, 0.2])).unwrap();
-        assert_eq!(p.len(), 5);
-        assert!((p[1] - Vector3::new(0.2, 0.2, 0.0)).norm() < 1e-12);
-        assert!((p[2] - Vector3::new(0.2, 0.1, 0.0)).norm() < 1e-12); // y flipped
-        let c = parse_csv("x,y\n0,0\n0.1,0.0,0.05\n").unwrap();
-        assert_eq!(c.len(), 2);
-        assert!(parse_csv("0,0\n1,x\n").unwrap_err().to_string().contains("line 2"));
-        assert!(parse_svg("M 0 0 A 1 1 0 0 0 1 1", 1.0, None).is_err());
+    fn a_plan_is_a_ramp_then_the_circle_at_one_period() {
+        let robot = cdpr_core::seed::robot();
+        let circle = Circle::new([-0.125, -0.11], 0.35, 0.0, 1, 0.25, 0.0).unwrap();
+        let shape = Shape::Circle(circle);
+        let mut plan = Plan::new(0.01);
+        plan.push("ramp", ramp(&robot, &Vector3::new(0.0, 0.0, 0.0), &shape.start(), timing(), 0.01).unwrap());
+        plan.push("circle", shape_samples(&robot, &shape, timing(), 0.01).unwrap());
+        assert_eq!(plan.segments.len(), 2);
+        let first = plan.segments[1].first;
+        assert!((plan.samples[first].pose - Vector3::new(0.225, -0.11, 0.0)).norm() < 1e-9);
+        assert!((plan.samples[first - 1].pose - plan.samples[first].pose).norm() < 1e-9);
+        assert!(plan.samples.windows(2).all(|w| (w[1].t - w[0].t - 0.01).abs() < 1e-12));
+        assert!(plan.samples.iter().all(|s| s.vel.xy().norm() <= 0.06 + 1e-9));
+        let mid = plan.at(first as f64 + 0.5);
+        assert!((mid.t - (first as f64 + 0.5) * 0.01).abs() < 1e-12);
     }
 }

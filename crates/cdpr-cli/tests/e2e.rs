@@ -190,3 +190,24 @@ fn scan_finds_the_four_servos_of_the_mock_in_multi_turn_mode() {
     assert_eq!(ids, vec![1, 2, 3, 4]);
     assert!(found.as_array().unwrap().iter().all(|f| f["multi_turn"] == true));
 }
+
+#[test]
+fn a_killed_run_keeps_its_log_up_to_the_last_flush() {
+    let dir = scratch("sigkill");
+    let log = dir.join("k.mcap");
+    let mut child = std::process::Command::new(BIN)
+        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--quiet", "--log", log.to_str().unwrap()])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(2500));
+    child.kill().unwrap(); // SIGKILL: no handler runs, the writer never finishes the file.
+    let _ = child.wait();
+    let m = read_mcap(&log).expect("a killed run's log still reads");
+    assert!(!m.complete);
+    // At 200 Hz and a flush at least every 0.5 s, well over a second of cycles is on disk.
+    let n = m.counts.get("/cdpr/timing").copied().unwrap_or(0);
+    assert!(n >= 200, "{:?}", m.counts);
+}
