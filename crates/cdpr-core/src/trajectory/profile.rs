@@ -25,7 +25,8 @@ impl MotionLimits {
 
     /// The same limits with the speed lowered to at most `speed` (m/s).
     pub fn with_speed_at_most(self, speed: f64) -> Self {
-        MotionLimits { speed: self.speed.min(speed), ..self }
+        // Not f64::min, which would replace a NaN limit by `speed` and hide it from validation.
+        MotionLimits { speed: if speed < self.speed { speed } else { self.speed }, ..self }
     }
 }
 

@@ -154,6 +154,17 @@ fn paths_outside_the_frame_name_the_arc_length() {
     let err = motor_speed_cap(&robot, &big, &SVector::repeat(0.1)).unwrap_err();
     assert!(matches!(err, TrajectoryError::Kinematics { s, .. } if s == 0.0));
     assert!(motor_speed_cap(&robot, &Circle::seed(), &SVector::repeat(-0.1)).is_err());
+    // A NaN path limit is an error, not replaced by the motors' cap.
+    let nan = MotionLimits { speed: f64::NAN, ..MotionLimits::REFERENCE };
+    let v = SVector::repeat(0.1);
+    assert!(matches!(
+        Trajectory::with_motor_limits(&robot, Circle::seed(), ProfileKind::SCurve, &nan, &v),
+        Err(TrajectoryError::NotFinite { what: "speed" })
+    ));
+    let nan = MotionLimits { acceleration: f64::NAN, ..MotionLimits::REFERENCE };
+    assert!(
+        Trajectory::with_cable_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &nan, &v, &v).is_err()
+    );
 }
 
 #[test]

@@ -84,10 +84,11 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     ) -> Result<Self, TrajectoryError> {
         let cap = motor_speed_cap(robot, &path, cable_speed_max)?;
         let speed = positive("speed", limits.speed)?.min(cap.speed);
+        let acceleration = positive("acceleration", limits.acceleration)?;
         let accel = motor_accel_cap(robot, &path, speed, cable_accel_max)?;
         let lowered = MotionLimits {
             speed: accel.speed,
-            acceleration: limits.acceleration.min(accel.acceleration),
+            acceleration: acceleration.min(accel.acceleration),
             jerk: limits.jerk,
         };
         let profile = Profile::new(kind, path.length(), &lowered)?;
