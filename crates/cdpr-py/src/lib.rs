@@ -4,7 +4,8 @@
 //! numpy arrays in and out; batches of poses are processed with the GIL released and split over the
 //! machine's cores. SI units everywhere: m, N, N m, rad; a planar pose is (x, y, phi).
 //!
-//! Layout: [`robot`] (the `Robot` handle and its methods), [`batch`] (the generic batch algorithms,
+//! Layout: [`robot`] (the `Robot` handle and its methods), [`trajectory`] (paths and sampling),
+//! [`control`] (`Controller` and `simulate`), [`batch`] (the generic batch algorithms,
 //! no Python), [`parallel`] (threads), [`arrays`] (dtype and shape checks, conversions), [`results`]
 //! (result objects), [`errors`] (the exception classes and the one mapping to them).
 
@@ -12,6 +13,7 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 
 mod arrays;
+mod control;
 mod batch;
 mod errors;
 mod parallel;
@@ -44,6 +46,8 @@ fn cdpr_core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<results::TrajectorySamples>()?;
     m.add_class::<trajectory::PyPath>()?;
     m.add_function(wrap_pyfunction!(seed_circle, m)?)?;
+    m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
+    m.add_class::<control::PyController>()?;
     m.add("STATUS_NAMES", batch::STATUS_NAMES.to_vec())?;
     m.add("REASON_NAMES", batch::REASON_NAMES.to_vec())?;
     m.add("SEED_CIRCLE_RADIUS", cdpr_core::seed::CIRCLE_RADIUS)?;

@@ -226,6 +226,13 @@ fn vec_field<P: MotionPattern<N>, const N: usize, const M: usize>(
     r.cables().iter().map(f).collect()
 }
 
+impl PyRobot {
+    /// The robot inside.
+    pub fn inner(&self) -> &AnyRobot {
+        &self.inner
+    }
+}
+
 #[pymethods]
 impl PyRobot {
     /// The seed paper's robot with the crossed wiring that keeps its circle wrench-closure.

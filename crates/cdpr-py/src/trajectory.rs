@@ -37,6 +37,14 @@ fn vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
     Ok(a.as_slice().unwrap_or(&[]).to_vec())
 }
 
+impl PyPath {
+    /// The seed circle as a value (the default trajectory of `simulate`).
+    pub fn seed_circle_spec() -> Self {
+        let (c, r) = (cdpr_core::seed::CIRCLE_CENTRE, cdpr_core::seed::CIRCLE_RADIUS);
+        PyPath { spec: PathSpec::Circle { centre: c, radius: r, start: 0.0, direction: 1, laps: 1.0, phi: 0.0 } }
+    }
+}
+
 #[pymethods]
 impl PyPath {
     /// A circle of `centre` (x, y) and `radius` (m) from angle `start` (rad), counter-clockwise for
@@ -52,8 +60,7 @@ impl PyPath {
     /// The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one lap from s = 0, phi = 0.
     #[staticmethod]
     fn seed_circle() -> Self {
-        let (c, r) = (cdpr_core::seed::CIRCLE_CENTRE, cdpr_core::seed::CIRCLE_RADIUS);
-        PyPath { spec: PathSpec::Circle { centre: c, radius: r, start: 0.0, direction: 1, laps: 1.0, phi: 0.0 } }
+        Self::seed_circle_spec()
     }
 
     /// A straight line between two poses; orientations are interpolated along the position's arc

@@ -24,6 +24,7 @@ from ._core import (
     SEED_CIRCLE_RADIUS,
     STATUS_NAMES,
     CdprError,
+    Controller,
     DescriptionError,
     Feasibility,
     FkResult,
@@ -38,6 +39,7 @@ from ._core import (
     WorkspaceMap,
     WrenchBox,
     seed_circle,
+    simulate,
 )
 
 __version__: str = _core.__version__
@@ -94,6 +96,7 @@ def reason_names(reason: object) -> object:
 
 __all__ = [
     "CdprError",
+    "Controller",
     "DescriptionError",
     "Feasibility",
     "FkResult",
@@ -116,5 +119,6 @@ __all__ = [
     "__version__",
     "reason_names",
     "seed_circle",
+    "simulate",
     "status_names",
 ]

@@ -8,7 +8,7 @@ Units: m, N, N m, rad, s.
 from __future__ import annotations
 
 import os
-from typing import Any, Iterator, Literal, Optional, Tuple, Union
+from typing import Any, Iterator, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -163,6 +163,56 @@ class TrajectorySamples:
     speed_cap: Optional[float]
     """The path speed (m/s) the cables' speed limits allow, when ``cable_speed_max`` was given."""
     def __iter__(self) -> Iterator[Any]: ...
+
+class Controller:
+    """A position, tension or hybrid controller (the seed's Fig. 4) for closing the loop around any
+    plant; call ``step`` once per control period."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        kind: Literal["position", "tension", "hybrid"] = "hybrid",
+        period: float = 1e-3,
+        **gains: Union[float, bool],
+    ) -> None:
+        """Gains (SI): tension_margin, force_gain, pose_gain, project_null_space, max_length_correction,
+        max_length_rate, max_pose_correction, tension_filter, slack_tension."""
+    def step(
+        self, pose_set: ArrayLike, measured_tensions: Optional[ArrayLike] = None, wrench_set: Optional[ArrayLike] = None
+    ) -> dict[str, Any]:
+        """One cycle: lengths (m), steps (int32), pose_command, tensions_set, tensions_used, status,
+        reason, slack, over_tension, saturated (bool per cable), infeasible."""
+    def reset(self) -> None:
+        """Forget the force-loop corrections, the tension filter and the homing pretension."""
+    @property
+    def length_correction(self) -> F64:
+        """Accumulated force-loop length correction per cable, m."""
+    @property
+    def kind(self) -> str: ...
+    @property
+    def period(self) -> float: ...
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The gains and limits in force."""
+
+def simulate(
+    robot: Robot,
+    trajectory: Optional[Path] = None,
+    control: Union[None, str, Sequence[str]] = None,
+    disturbance: float = 2.0,
+    seed: int = 0,
+    period: float = 1e-3,
+    speed: float = 0.06,
+    acceleration: float = 0.2,
+    jerk: float = 2.0,
+    ideal: bool = False,
+    calibrate: bool = True,
+    **gains: Union[float, bool],
+) -> dict[str, Any]:
+    """Closed-loop simulation on the core's physical plant along ``trajectory`` (default the seed
+    circle), for one controller (a dict of arrays: time, progress, pose_set, pose, error, tensions,
+    tensions_measured, tensions_set, lengths, slack, over_tension, infeasible, summary) or several
+    ('all' or a list; default all three: a dict of such dicts by name)."""
 
 class Robot:
     """A cable robot: immutable geometry, limits and winches, validated once. Today the bindings
