@@ -8,8 +8,11 @@ in about 131..316 degrees) and the wrench-feasible workspace for a +-2 N disturb
     pip install ./crates/cdpr-py matplotlib
     python crates/cdpr-py/examples/seed_circle.py --out figures/
 
-Writes fig5_lengths.png, fig6_tensions.png and workspace.png. (Table 4, the position-control and
-hybrid-control errors, needs the simulator, which the bindings do not expose yet.)
+Then runs the three controllers on the core's simulated plant (2 N random disturbance, model
+errors, elastic cables, servo lag) along the circle and prints Table 4 (trajectory errors in cm at
+s = 0, 72, 144, 216, 288 degrees), plotting the error along the circle.
+
+Writes fig5_lengths.png, fig6_tensions.png, workspace.png and table4_errors.png.
 """
 
 from __future__ import annotations
@@ -88,6 +91,35 @@ def main() -> None:
     fig.suptitle("Wrench-feasible workspace for a +-2 N disturbance (phi = 0)")
     fig.tight_layout()
     fig.savefig(args.out / "workspace.png", dpi=120)
+
+    # Table 4: trajectory errors (true - set) of the controllers in the simulator, cm.
+    runs = cdpr.simulate(robot, cdpr.Path.seed_circle(), control="all", disturbance=2.0, seed=0)
+    table_s = np.array([0.0, 72.0, 144.0, 216.0, 288.0])
+    print("Table 4 (simulated): trajectory error, cm")
+    print("| s (deg) | " + " | ".join(f"{k} dX | {k} dY" for k in runs) + " |")
+    print("|---" * (1 + 2 * len(runs)) + "|")
+    rows = {}
+    for name, run in runs.items():
+        angle = np.degrees(run["progress"] / cdpr.SEED_CIRCLE_RADIUS)
+        rows[name] = [run["error"][np.argmin(np.abs(angle - a))] * 100 for a in table_s]
+    for i, a in enumerate(table_s):
+        cells = " | ".join(f"{rows[k][i][0]:.3e} | {rows[k][i][1]:.3e}" for k in runs)
+        print(f"| {a:.0f} | {cells} |")
+    for name, run in runs.items():
+        s_ = run["summary"]
+        print(f"{name:8s}: max error {s_['max_error'] * 1e3:.3f} mm, rms {s_['rms_error'] * 1e3:.3f} mm, "
+              f"tensions {s_['tension_min']:.2f}..{s_['tension_max']:.2f} N, slack samples {s_['slack_samples']}")
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, run in runs.items():
+        angle = np.degrees(run["progress"] / cdpr.SEED_CIRCLE_RADIUS)
+        ax.plot(angle, np.hypot(run["error"][:, 0], run["error"][:, 1]) * 1e3, label=name, lw=0.8)
+    ax.set(xlabel="s (degrees)", ylabel="|position error| (mm)", xlim=(0, 360),
+           title="Table 4 in simulation: position error along the seed circle")
+    ax.set_xticks(np.arange(0, 361, 72))
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(args.out / "table4_errors.png", dpi=120)
 
     print(f"wrote {', '.join(p.name for p in sorted(args.out.glob('*.png')))} to {args.out.resolve()}")
     print(f"lengths {lengths.min():.1f}..{lengths.max():.1f} mm; CF tensions {crossed.tensions.min():.2f}..{crossed.tensions.max():.2f} N")
