@@ -21,7 +21,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
-use crate::kinematics::{Kinematics, inverse};
+use crate::kinematics::{Kinematics, inverse_into};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 use crate::stiffness::{cartesian, compliance_solve};
@@ -222,7 +222,9 @@ impl<const M: usize> Controller<M> {
         if !input.wrench_set.iter().all(|x| x.is_finite()) {
             return Err(CoreError::NotFinite { what: "planned wrench" });
         }
-        let kin_set = inverse(robot, &input.pose_set)?;
+        // IK into local storage: `inverse` would copy the result out once more (the hot path).
+        let mut kin_set = Kinematics::zeros();
+        inverse_into(robot, &input.pose_set, &mut kin_set)?;
         let limits = robot.limits().narrowed(self.config.tension_margin);
         let td = plan_tensions(&kin_set, &input.wrench_set, &limits);
         let f_set = td.0;
@@ -260,8 +262,12 @@ impl<const M: usize> Controller<M> {
                     pose += self.pose_correction(robot, &kin_set, &f_set, &f_real, &input.wrench_set)?;
                     flags.saturated = self.force_loop(&kin_set, &f_set, &f_real, &ea);
                 }
-                let kin_new = if pose == input.pose_set { kin_set } else { inverse(robot, &pose)? };
-                let l = kin_new.lengths;
+                let l = if pose == input.pose_set {
+                    kin_set.lengths
+                } else {
+                    inverse_into(robot, &pose, &mut kin_set)?;
+                    kin_set.lengths
+                };
                 (pose, l - stretch(&l, &f_set, &ea) + self.correction)
             }
         };
@@ -383,6 +389,7 @@ fn project_null<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, df: &SVe
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::inverse;
     use crate::seed;
     use crate::stiffness::cable_stiffness;
 
