@@ -128,6 +128,8 @@ pub struct LoopStats {
     pub period_us: Percentiles,
     /// Bus transaction time per cycle, µs.
     pub bus_time_us: Percentiles,
+    /// Controller step, FK, tension estimate, supervision and log hand-off per cycle, µs (wall time).
+    pub compute_us: Percentiles,
     /// Fraction of the loop time the bus transaction took (host view, includes USB latency).
     pub bus_utilisation: f64,
     /// Fraction of the loop time the bytes need on the wire (116 bytes per cycle, ref §7).
@@ -232,7 +234,7 @@ pub fn run(
     let mut stop_reason: Option<(Outcome, String)> = None;
     let mut seen_ints = 0usize;
 
-    let (mut jitters, mut periods, mut bus_times) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut jitters, mut periods, mut bus_times, mut computes) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut err_max, mut err_sq, mut true_max, mut true_sq, mut n_true) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0u64);
     let (mut t_est, mut t_set, mut t_true) = (Acc::new(), Acc::new(), Acc::new());
     let (mut slack_samples, mut over_samples, mut slack_run) = (0u64, 0u64, 0u64);
@@ -430,6 +432,7 @@ pub fn run(
         }
         jitters.push(jitter);
         let compute_time = compute_a + c1.elapsed().as_secs_f64();
+        computes.push(compute_time);
         if let Some(l) = logger.as_deref_mut() {
             l.cycle(CycleRecord {
                 cycle: k,
@@ -509,6 +512,7 @@ pub fn run(
         jitter_us: percentiles_us(&mut jitters),
         period_us: percentiles_us(&mut periods),
         bus_time_us: percentiles_us(&mut bus_times),
+        compute_us: percentiles_us(&mut computes),
         bus_utilisation: if elapsed > 0.0 { bus_total / elapsed } else { 0.0 },
         wire_utilisation: if elapsed > 0.0 { wire * k as f64 / elapsed } else { 0.0 },
         cpu_us_per_cycle: cpu,

@@ -397,8 +397,9 @@ fn print_human(s: &Summary) {
     println!("rate              {:.1} Hz achieved of {:.1} Hz", l.achieved_rate_hz, l.rate_hz);
     println!("jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us", l.jitter_us.p50, l.jitter_us.p99, l.jitter_us.max);
     println!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries);
+    println!("compute           p50 {:.0} us, p99 {:.0} us per cycle (controller, FK, supervision)", l.compute_us.p50, l.compute_us.p99);
     if let Some(c) = l.cpu_us_per_cycle {
-        println!("cpu               {c:.1} us per cycle");
+        println!("cpu               {c:.1} us per cycle (control thread, including waiting spins)");
     }
     println!("tracking error    max {:.3} mm, rms {:.3} mm (FK on encoders)", l.max_tracking_error_m * 1e3, l.rms_tracking_error_m * 1e3);
     if let (Some(m), Some(r)) = (l.max_true_error_m, l.rms_true_error_m) {
