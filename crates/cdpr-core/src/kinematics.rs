@@ -128,6 +128,23 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
     k: &mut Kinematics<N, M>,
 ) -> Result<(), CoreError> {
     k.pose = *pose;
+    if !robot.has_pulleys() {
+        // The common case, on packed arrays and without the pulley branch.
+        let (anchors, attachments) = (robot.anchors(), robot.attachments());
+        for i in 0..M {
+            let r = rot * attachments[i];
+            let l = anchors[i] - p - r;
+            let free = l.norm();
+            let t = l * (1.0 / free);
+            k.units[i] = t;
+            k.arms[i] = r;
+            k.exits[i] = anchors[i];
+            k.free_lengths[i] = free;
+            k.lengths[i] = free;
+            k.structure.set_column(i, &P::column(&t, &r));
+        }
+        return check_lengths(k);
+    }
     for (i, c) in robot.cables().iter().enumerate() {
         let r = rot * c.attachment;
         let b = p + r;
@@ -148,8 +165,12 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
         k.lengths[i] = length.unwrap_or(free);
         k.structure.set_column(i, &P::column(&t, &r));
     }
-    // Checked after the loop so that the loop has no early exit; below 1 um a cable's direction is
-    // numerical noise, and such a pose is a collision with the anchor.
+    check_lengths(k)
+}
+
+/// Checked after the loop so that the loop has no early exit; below 1 um a cable's direction is
+/// numerical noise, and such a pose is a collision with the anchor.
+fn check_lengths<const N: usize, const M: usize>(k: &Kinematics<N, M>) -> Result<(), CoreError> {
     match k.free_lengths.iter().position(|&f| !(f > 1e-6)) {
         Some(cable) => Err(CoreError::ZeroLength { cable }),
         None => Ok(()),

@@ -45,6 +45,10 @@ pub struct Robot<P: MotionPattern<N>, const N: usize, const M: usize> {
     frame_min: Vector3<f64>,
     frame_max: Vector3<f64>,
     characteristic_length: f64,
+    /// Anchors and attachments packed for the IK loop, and whether any cable has a pulley.
+    anchors: [Vector3<f64>; M],
+    attachments: [Vector3<f64>; M],
+    pulleys: bool,
     _pattern: PhantomData<P>,
 }
 
@@ -75,12 +79,37 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
         // The characteristic length turns moments into forces where margins mix the two (section 1 of
         // cdpr-math.md); the platform's reach is the natural one, with a floor for point platforms.
         let characteristic_length = if reach > 1e-6 { reach } else { 1.0 };
-        Ok(Robot { cables, limits, frame_min, frame_max, characteristic_length, _pattern: PhantomData })
+        Ok(Robot {
+            anchors: core::array::from_fn(|i| cables[i].anchor),
+            attachments: core::array::from_fn(|i| cables[i].attachment),
+            pulleys: cables.iter().any(|c| c.pulley.is_some()),
+            cables,
+            limits,
+            frame_min,
+            frame_max,
+            characteristic_length,
+            _pattern: PhantomData,
+        })
     }
 
     /// The cables, in order.
     pub fn cables(&self) -> &[Cable; M] {
         &self.cables
+    }
+
+    /// All anchors, world frame, m.
+    pub fn anchors(&self) -> &[Vector3<f64>; M] {
+        &self.anchors
+    }
+
+    /// All attachments, platform frame, m.
+    pub fn attachments(&self) -> &[Vector3<f64>; M] {
+        &self.attachments
+    }
+
+    /// True if any cable leaves its anchor over a pulley.
+    pub fn has_pulleys(&self) -> bool {
+        self.pulleys
     }
 
     /// Cable i.
