@@ -60,23 +60,69 @@ pub fn norm_inf<const R: usize>(v: &SVector<f64, R>) -> f64 {
     v.iter().fold(0.0, |acc, x| acc.max(x.abs()))
 }
 
+/// The Cholesky factor L (S = L L^T) of a small symmetric positive definite matrix, written out for
+/// fixed sizes: nalgebra's generic factorisation costs several times more at n = 3, and this one runs in
+/// every tension distribution.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpdFactor<const N: usize> {
+    l: SMatrix<f64, N, N>,
+    inv_diag: SVector<f64, N>,
+}
+
+impl<const N: usize> SpdFactor<N> {
+    /// Solves `S x = b` by forward and back substitution.
+    #[inline]
+    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+        let mut y = *b;
+        for i in 0..N {
+            let mut v = y[i];
+            for k in 0..i {
+                v -= self.l[(i, k)] * y[k];
+            }
+            y[i] = v * self.inv_diag[i];
+        }
+        for i in (0..N).rev() {
+            let mut v = y[i];
+            for k in i + 1..N {
+                v -= self.l[(k, i)] * y[k];
+            }
+            y[i] = v * self.inv_diag[i];
+        }
+        y
+    }
+}
+
 /// Cholesky factor of a symmetric positive definite matrix, `None` if it is not (numerically) positive
 /// definite. Used for `A A^T`, whose failure means the structure matrix lost rank.
 #[inline]
-pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<nalgebra::Cholesky<f64, nalgebra::Const<N>>> {
+pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<SpdFactor<N>> {
     // A relative pivot floor keeps near-singular matrices from passing as positive definite.
     let scale = s.diagonal().iter().fold(0.0f64, |a, d| a.max(d.abs()));
     if !(scale > 0.0) || !scale.is_finite() {
         return None;
     }
-    let chol = s.cholesky()?;
-    let l = chol.l_dirty();
-    for i in 0..N {
-        if l[(i, i)] * l[(i, i)] < 1e-12 * scale {
+    let mut l = SMatrix::<f64, N, N>::zeros();
+    let mut inv_diag = SVector::<f64, N>::zeros();
+    for j in 0..N {
+        let mut d = s[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if !(d > 1e-12 * scale) {
             return None;
         }
+        let ljj = sqrt(d);
+        l[(j, j)] = ljj;
+        inv_diag[j] = 1.0 / ljj;
+        for i in j + 1..N {
+            let mut v = s[(i, j)];
+            for k in 0..j {
+                v -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = v * inv_diag[j];
+        }
     }
-    Some(chol)
+    Some(SpdFactor { l, inv_diag })
 }
 
 /// Solves `S x = b` for symmetric positive definite `S`; `None` if `S` is not positive definite.

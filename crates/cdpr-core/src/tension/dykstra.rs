@@ -96,7 +96,7 @@ fn polish<const N: usize, const M: usize>(
     w: &SVector<f64, N>,
     limits: &Limits<M>,
     reference: &SVector<f64, M>,
-    chol: &nalgebra::Cholesky<f64, nalgebra::Const<N>>,
+    chol: &crate::math::SpdFactor<N>,
     x: &SVector<f64, M>,
 ) -> Option<SVector<f64, M>> {
     let f_of = |nu: &SVector<f64, N>| limits.clamp(&(reference - a.transpose() * nu));
