@@ -1,8 +1,9 @@
 //! `home`: declares where the platform is now. Each cable's winch zero becomes its present encoder
-//! reading at the inverse-kinematics length of the declared pose; the homed robot is written as a
-//! TOML description (`--out`, else stdout) for `run --robot`. Then the cables are wound in, over
-//! `--ramp-s`, by the stretch of the planned pretension (`L F / EA`), so the platform ends up held
-//! at the declared pose under tension. `--no-pretension` only computes and writes the file.
+//! reading at the rest length of the declared pose: the inverse-kinematics length minus the stretch
+//! `L F / EA` of the tension the servo's load reports now (about zero for cables just taut). The homed
+//! robot is written as a TOML description (`--out`, else stdout) for `run --robot`. Then the cables
+//! are wound in, over `--ramp-s`, to the rest lengths of the planned pretension, so the platform ends
+//! up held at the declared pose under tension. `--no-pretension` only computes and writes the file.
 //!
 //! The SMS multi-turn turn count is lost on power-off (ref §4): home again after a power cycle.
 
@@ -50,13 +51,33 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     let ids = servo_ids();
     let mut fb = [Feedback::default(); 4];
     rig.bus.sync_read_feedback(&ids, &mut fb).map_err(|e| exit::coded(exit::BUS, format!("reading the servos: {e}")))?;
-    let mut homed = loaded.robot.clone();
-    for i in 0..4 {
-        let mut w = homed.cable(i).winch;
-        w.zero_offset = fb[i].position;
-        w.reference_length = kin.lengths[i];
-        homed = homed.with_winch(i, w).with_context(|| format!("cable {}: the homed winch is out of range", i + 1))?;
+    // The cables' present tensions from the servo loads (about zero for cables just taut): the
+    // encoder reading then stands for the rest length L - L F / EA, not for the geometric length.
+    let f_now: [f64; 4] = match crate::sensing::Sensor::new(&loaded.robot).estimate(&fb) {
+        Some(f) => std::array::from_fn(|i| f[i].max(0.0)),
+        None => [0.0; 4],
+    };
+    // The servo's multi-turn register spans +-32767 steps (about 1.6 m of cable on the seed's drum);
+    // where the homed zero shifts a cable's length range beyond it, the range is narrowed to fit.
+    let mut cables = *loaded.robot.cables();
+    for (i, c) in cables.iter_mut().enumerate() {
+        c.winch.zero_offset = fb[i].position;
+        c.winch.reference_length = kin.lengths[i] * (1.0 - f_now[i] / c.ea);
+        let margin = 100.0;
+        let a = c.winch.length_exact(-(cdpr_core::winch::MAX_STEPS as f64) + margin);
+        let b = c.winch.length_exact(cdpr_core::winch::MAX_STEPS as f64 - margin);
+        let (lo, hi) = (a.min(b), a.max(b));
+        if c.length_min < lo || c.length_max > hi {
+            let (new_min, new_max) = (c.length_min.max(lo), c.length_max.min(hi));
+            eprintln!(
+                "cdpr-cli: cable {}: length range narrowed from [{:.3}, {:.3}] m to [{:.3}, {:.3}] m to fit the servo's multi-turn range from this zero (reset the turn count with `setup` and home again to recentre it)",
+                i + 1, c.length_min, c.length_max, new_min, new_max
+            );
+            c.length_min = new_min;
+            c.length_max = new_max;
+        }
     }
+    let homed = cdpr_core::SeedRobot::new(cables).context("the homed robot")?;
     let name = format!("{} homed at ({:.4}, {:.4}, {:.4})", loaded.name, a.pose[0], a.pose[1], a.pose[2]);
     let text = Description::of(&homed, &name).to_toml();
     match &a.out {

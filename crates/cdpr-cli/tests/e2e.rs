@@ -211,3 +211,20 @@ fn a_killed_run_keeps_its_log_up_to_the_last_flush() {
     let n = m.counts.get("/cdpr/timing").copied().unwrap_or(0);
     assert!(n >= 200, "{:?}", m.counts);
 }
+
+#[test]
+fn home_writes_a_homed_robot_that_run_accepts() {
+    let dir = scratch("home");
+    let homed = dir.join("homed.toml");
+    let mock = MockBus::spawn(BIN, &[START]);
+    let out = run(BIN, &["home", "--port", &mock.path, "--pose=0.20,-0.10,0", "--out", homed.to_str().unwrap(), "--no-pretension"], Duration::from_secs(60));
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&homed).unwrap();
+    assert!(text.contains("zero_offset_steps"));
+    let out = run(BIN, &["run", "goto", "0.15", "-0.05", "--port", &mock.path, "--robot", homed.to_str().unwrap(), "--json", "-q"], Duration::from_secs(60));
+    let _ = mock.stop();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    let p = s["start_pose"].as_array().unwrap();
+    assert!((p[0].as_f64().unwrap() - 0.20).abs() < 0.003 && (p[1].as_f64().unwrap() + 0.10).abs() < 0.003, "{s}");
+}
