@@ -17,7 +17,8 @@ fi
 
 pip=("$py" -m pip install --quiet --disable-pip-version-check)
 echo "== cdpr-py: building and installing the wheel (pip install ./crates/cdpr-py)"
-"${pip[@]}" numpy pytest
+# mypy: its stubtest checks the type stubs against the built module (tests/test_package.py).
+"${pip[@]}" numpy pytest mypy
 # --force-reinstall: the version does not change between commits, the code does.
 "${pip[@]}" --force-reinstall --no-deps ./crates/cdpr-py
 

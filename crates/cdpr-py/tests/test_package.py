@@ -4,6 +4,8 @@ import ast
 import inspect
 import pathlib
 
+import pytest
+
 import cdpr
 from cdpr import _core
 
@@ -56,3 +58,9 @@ def test_public_items_have_docstrings():
     for name, member in inspect.getmembers(cdpr.Robot):
         if not name.startswith("_"):
             assert member.__doc__ if not isinstance(member, property) else True, name
+
+
+def test_stubtest_finds_the_stubs_consistent():
+    # mypy's stubtest compares every signature of the stub with the runtime module.
+    stubtest = pytest.importorskip("mypy.stubtest")
+    assert stubtest.test_stubs(stubtest.parse_options(["cdpr._core"])) == 0

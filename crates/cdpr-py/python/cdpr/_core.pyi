@@ -8,15 +8,40 @@ Units: m, N, N m, rad, s.
 from __future__ import annotations
 
 import os
-from typing import Any, Iterator, Literal, Optional, Sequence, Tuple, Union
+from typing import Any, Iterator, Literal, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
 
-ArrayLike = npt.ArrayLike
-F64 = npt.NDArray[np.float64]
-Method = Literal["closed_form", "improved_closed_form", "exact", "dykstra", "qp"]
-Choice = Literal["clamped_closed_form", "min_norm", "midpoint"]
+_ArrayLike = npt.ArrayLike
+_F64 = npt.NDArray[np.float64]
+_Method = Literal["closed_form", "improved_closed_form", "exact", "dykstra", "qp"]
+_Choice = Literal["clamped_closed_form", "min_norm", "midpoint"]
+
+__all__ = [
+    "CdprError",
+    "ModelError",
+    "DescriptionError",
+    "InputError",
+    "SingularError",
+    "Robot",
+    "WrenchBox",
+    "TensionResult",
+    "FkResult",
+    "Feasibility",
+    "WorkspaceMap",
+    "StiffnessResult",
+    "TrajectorySamples",
+    "Path",
+    "seed_circle",
+    "simulate",
+    "Controller",
+    "STATUS_NAMES",
+    "REASON_NAMES",
+    "SEED_CIRCLE_RADIUS",
+    "SEED_CIRCLE_CENTRE",
+    "__version__",
+]
 
 STATUS_NAMES: list[str]
 REASON_NAMES: list[str]
@@ -39,25 +64,27 @@ class InputError(CdprError):
 class SingularError(CdprError):
     """A matrix that must be invertible is singular at this pose."""
 
-def seed_circle(s: ArrayLike) -> F64:
+def seed_circle(s: _ArrayLike) -> _F64:
     """Poses (x, y, 0) on the seed paper's circle (eq. 7) at angles ``s`` (rad): shape s.shape + (3,)."""
 
+@final
 class WrenchBox:
     """A required set of wrenches: an axis-aligned box (N on force axes, N m on moment axes)."""
 
-    def __init__(self, lower: ArrayLike, upper: ArrayLike) -> None:
+    def __new__(cls, lower: _ArrayLike, upper: _ArrayLike) -> WrenchBox:
         """A box with corners ``lower`` and ``upper``, one value per degree of freedom."""
     @staticmethod
     def symmetric(force: float, moment: float = 0.0) -> WrenchBox:
         """+-``force`` (N) on every force axis and +-``moment`` (N m) on every moment axis."""
     @staticmethod
-    def point(wrench: ArrayLike) -> WrenchBox:
+    def point(wrench: _ArrayLike) -> WrenchBox:
         """A single wrench."""
 
+@final
 class TensionResult:
     """Tensions of a batch of poses. Iterating gives ``(tensions, status)``."""
 
-    tensions: F64
+    tensions: _F64
     """Tensions, N, shape (..., m); within the limits in every case (see ``status``)."""
     status: npt.NDArray[np.int8]
     """Status per pose, shape (...): codes of :class:`cdpr.Status` (0 feasible, 1 infeasible, 2 rank
@@ -68,63 +95,68 @@ class TensionResult:
     """The cable (0-based) that ``reason`` names (below_min, above_max, empty_interval), else -1."""
     feasible: npt.NDArray[np.bool_]
     """``status == 0``."""
-    residual: F64
+    residual: _F64
     """Equilibrium residual |A f + w| (N and N m mixed, as in A)."""
-    margin: F64
+    margin: _F64
     """Smallest distance to the tension limits, N."""
     iterations: npt.NDArray[np.uint32]
     """Iterations (sweeps, clamps or solver iterations)."""
     method: str
     def __iter__(self) -> Iterator[Any]: ...
 
+@final
 class FkResult:
     """Forward kinematics of a batch of length sets. Iterating gives ``(poses, residual, converged)``."""
 
-    poses: F64
+    poses: _F64
     """Pose estimates, shape (..., n)."""
-    residual: F64
+    residual: _F64
     """Norm of the length residual, m, shape (...)."""
     iterations: npt.NDArray[np.uint32]
     converged: npt.NDArray[np.bool_]
     def __iter__(self) -> Iterator[Any]: ...
 
+@final
 class Feasibility:
     """Wrench feasibility of a batch of poses."""
 
     feasible: npt.NDArray[np.bool_]
     """Every wrench of the required box can be balanced within the limits."""
-    margin: F64
+    margin: _F64
     """Capacity margin, N (moments divided by the characteristic length); >= 0 iff feasible."""
     closure: npt.NDArray[np.bool_]
     """The pose is wrench-closure."""
-    tension_factor: F64
+    tension_factor: _F64
     """min h / max h of the null vector (redundancy one); 0 where not wrench-closure."""
 
+@final
 class WorkspaceMap:
     """A planar workspace map; every map has shape (ny, nx) (y then x, as numpy.meshgrid(x, y))."""
 
-    x: F64
-    y: F64
+    x: _F64
+    y: _F64
     phi: float
     feasible: npt.NDArray[np.bool_]
-    margin: F64
+    margin: _F64
     """Capacity margin, N; -inf where the robot cannot be (outside the frame, on an anchor)."""
     closure: npt.NDArray[np.bool_]
-    tension_factor: F64
+    tension_factor: _F64
     feasible_fraction: float
 
+@final
 class StiffnessResult:
     """Cartesian stiffness K = K_e + K_g, defined by dW_ext = K dX (N/m, N, N m per rad)."""
 
-    elastic: F64
+    elastic: _F64
     """A diag(EA / L) A^T, shape (..., n, n)."""
-    geometric: F64
+    geometric: _F64
     """The tension-dependent geometric part, shape (..., n, n)."""
-    total: F64
+    total: _F64
     """elastic + geometric."""
-    tensions: F64
+    tensions: _F64
     """The tensions used, N, shape (..., m)."""
 
+@final
 class Path:
     """A geometric path: a pose as a function of arc length s (m); time it with Robot.sample_trajectory."""
 
@@ -137,26 +169,27 @@ class Path:
     def seed_circle() -> Path:
         """The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one lap, phi = 0."""
     @staticmethod
-    def line(start: ArrayLike, end: ArrayLike, rotation_length: float = 0.0) -> Path:
+    def line(start: _ArrayLike, end: _ArrayLike, rotation_length: float = 0.0) -> Path:
         """A straight line between two poses; ``rotation_length`` (m/rad) > 0 counts rotation in s."""
     @staticmethod
-    def polyline(points: ArrayLike) -> Path:
+    def polyline(points: _ArrayLike) -> Path:
         """A polyline through waypoints (K, dof), K >= 2."""
 
+@final
 class TrajectorySamples:
     """A sampled trajectory, one row per control period. Iterating gives ``(t, poses)``."""
 
-    t: F64
+    t: _F64
     """Sample times, s, shape (K,): 0, T, 2T, ... then the duration exactly."""
-    s: F64
+    s: _F64
     """Arc length, m, shape (K,)."""
-    s_dot: F64
+    s_dot: _F64
     """Path speed ds/dt, m/s, shape (K,)."""
-    poses: F64
+    poses: _F64
     """Set-point poses, shape (K, n)."""
-    velocities: F64
+    velocities: _F64
     """Pose rates, shape (K, n)."""
-    accelerations: F64
+    accelerations: _F64
     """Pose accelerations, shape (K, n)."""
     duration: float
     """Total time, s."""
@@ -164,28 +197,29 @@ class TrajectorySamples:
     """The path speed (m/s) the cables' speed limits allow, when ``cable_speed_max`` was given."""
     def __iter__(self) -> Iterator[Any]: ...
 
+@final
 class Controller:
     """A position, tension or hybrid controller (the seed's Fig. 4) for closing the loop around any
     plant; call ``step`` once per control period."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         robot: Robot,
         kind: Literal["position", "tension", "hybrid"] = "hybrid",
         period: float = 1e-3,
         **gains: Union[float, bool],
-    ) -> None:
+    ) -> Controller:
         """Gains (SI): tension_margin, force_gain, pose_gain, project_null_space, max_length_correction,
         max_length_rate, max_pose_correction, tension_filter, slack_tension."""
     def step(
-        self, pose_set: ArrayLike, measured_tensions: Optional[ArrayLike] = None, wrench_set: Optional[ArrayLike] = None
+        self, pose_set: _ArrayLike, measured_tensions: Optional[_ArrayLike] = None, wrench_set: Optional[_ArrayLike] = None
     ) -> dict[str, Any]:
         """One cycle: lengths (m), steps (int32), pose_command, tensions_set, tensions_used, status,
         reason, slack, over_tension, saturated (bool per cable), infeasible."""
     def reset(self) -> None:
         """Forget the force-loop corrections, the tension filter and the homing pretension."""
     @property
-    def length_correction(self) -> F64:
+    def length_correction(self) -> _F64:
         """Accumulated force-loop length correction per cable, m."""
     @property
     def kind(self) -> str: ...
@@ -214,6 +248,7 @@ def simulate(
     tensions_measured, tensions_set, lengths, slack, over_tension, infeasible, summary) or several
     ('all' or a list; default all three: a dict of such dicts by name)."""
 
+@final
 class Robot:
     """A cable robot: immutable geometry, limits and winches, validated once. Today the bindings
     support the seed's type, a planar pose (x, y, phi) with 4 cables."""
@@ -245,34 +280,34 @@ class Robot:
     def redundancy(self) -> int:
         """m - n."""
     @property
-    def anchors(self) -> F64:
+    def anchors(self) -> _F64:
         """Cable exit points a_i, world frame, m, shape (m, 3)."""
     @property
-    def attachments(self) -> F64:
+    def attachments(self) -> _F64:
         """Attachment points b_i, platform frame, m, shape (m, 3)."""
     @property
-    def f_min(self) -> F64:
+    def f_min(self) -> _F64:
         """Smallest allowed tension, N, shape (m,)."""
     @property
-    def f_max(self) -> F64:
+    def f_max(self) -> _F64:
         """Largest allowed tension, N, shape (m,)."""
     @property
-    def length_min(self) -> F64:
+    def length_min(self) -> _F64:
         """Shortest allowed cable length, m, shape (m,)."""
     @property
-    def length_max(self) -> F64:
+    def length_max(self) -> _F64:
         """Longest allowed cable length, m, shape (m,)."""
     @property
-    def axial_stiffness(self) -> F64:
+    def axial_stiffness(self) -> _F64:
         """EA per cable, N (a cable's stiffness is EA / L), shape (m,)."""
     @property
-    def length_per_step(self) -> F64:
+    def length_per_step(self) -> _F64:
         """Cable length per winch step, m, shape (m,)."""
     @property
-    def frame_min(self) -> F64:
+    def frame_min(self) -> _F64:
         """Lower corner of the anchors' bounding box, m, shape (3,)."""
     @property
-    def frame_max(self) -> F64:
+    def frame_max(self) -> _F64:
         """Upper corner of the anchors' bounding box, m, shape (3,)."""
     @property
     def characteristic_length(self) -> float:
@@ -282,18 +317,18 @@ class Robot:
         """Each cable's winch: drum_diameter, cable_diameter, pitch (m), steps_per_rev, gear_ratio,
         direction (+1 pays out with increasing steps), zero_offset (steps), reference_length (m)."""
     @property
-    def centre_pose(self) -> F64:
+    def centre_pose(self) -> _F64:
         """Frame centre with zero orientation (the default FK guess), shape (n,)."""
-    def inverse_kinematics(self, poses: ArrayLike) -> F64:
+    def inverse_kinematics(self, poses: _ArrayLike) -> _F64:
         """Cable lengths, m: poses (..., n) -> (..., m). Raises InputError for poses outside the frame."""
-    def structure_matrix(self, poses: ArrayLike) -> F64:
+    def structure_matrix(self, poses: _ArrayLike) -> _F64:
         """A = C^T, column i = [t_i ; (R b_i) x t_i]: poses (..., n) -> (..., n, m). Statics A f + w = 0."""
-    def cable_speeds(self, poses: ArrayLike, pose_rates: ArrayLike) -> F64:
+    def cable_speeds(self, poses: _ArrayLike, pose_rates: _ArrayLike) -> _F64:
         """dL/dt = -A^T x', m/s: poses (..., n) and rates (n,) or (..., n) -> (..., m)."""
     def forward_kinematics(
         self,
-        lengths: ArrayLike,
-        guess: Optional[ArrayLike] = None,
+        lengths: _ArrayLike,
+        guess: Optional[_ArrayLike] = None,
         warm_start: bool = False,
         max_iterations: int = 60,
     ) -> FkResult:
@@ -301,28 +336,28 @@ class Robot:
         frame centre; ``warm_start`` chains each set from the previous answer."""
     def tensions(
         self,
-        poses: ArrayLike,
-        wrench: Optional[ArrayLike] = None,
-        method: Method = "closed_form",
-        choice: Choice = "clamped_closed_form",
-        reference: Union[None, Literal["mean", "zero"], ArrayLike] = None,
+        poses: _ArrayLike,
+        wrench: Optional[_ArrayLike] = None,
+        method: _Method = "closed_form",
+        choice: _Choice = "clamped_closed_form",
+        reference: Union[None, Literal["mean", "zero"], _ArrayLike] = None,
         tolerance: float = 1e-7,
         max_iterations: int = 2000,
     ) -> TensionResult:
         """Tensions balancing the external ``wrench`` ((n,) or (..., n), N and N m; default zero):
         A f + w = 0 within [f_min, f_max]. Infeasible poses are reported in ``status``, not raised."""
-    def wrench_feasible(self, poses: ArrayLike, wrench_box: Optional[WrenchBox] = None) -> Feasibility:
+    def wrench_feasible(self, poses: _ArrayLike, wrench_box: Optional[WrenchBox] = None) -> Feasibility:
         """Whether every wrench of ``wrench_box`` (default: zero only) can be balanced at each pose."""
     def workspace(
-        self, x: ArrayLike, y: ArrayLike, phi: float = 0.0, wrench_box: Optional[WrenchBox] = None
+        self, x: _ArrayLike, y: _ArrayLike, phi: float = 0.0, wrench_box: Optional[WrenchBox] = None
     ) -> WorkspaceMap:
         """Wrench-feasibility map over the grid x (nx,) by y (ny,) at orientation phi; maps (ny, nx)."""
     def stiffness(
         self,
-        poses: ArrayLike,
-        tensions: Optional[ArrayLike] = None,
-        wrench: Optional[ArrayLike] = None,
-        method: Method = "closed_form",
+        poses: _ArrayLike,
+        tensions: Optional[_ArrayLike] = None,
+        wrench: Optional[_ArrayLike] = None,
+        method: _Method = "closed_form",
     ) -> StiffnessResult:
         """Cartesian stiffness at poses under ``tensions`` ((m,) or (..., m)), or under the tensions
         ``method`` gives for ``wrench``."""
@@ -334,15 +369,15 @@ class Robot:
         acceleration: float,
         jerk: Optional[float] = None,
         profile: Literal["s_curve", "trapezoid"] = "s_curve",
-        cable_speed_max: Union[None, float, ArrayLike] = None,
+        cable_speed_max: Union[None, float, _ArrayLike] = None,
     ) -> TrajectorySamples:
         """Time ``path`` rest to rest under path limits (m/s, m/s^2, m/s^3 on the arc length; the
         jerk is needed by the s_curve only), slowed so that no cable exceeds ``cable_speed_max``
         (m/s) when given, and sample it every ``period`` s."""
-    def length_to_steps(self, lengths: ArrayLike, exact: bool = False) -> npt.NDArray[Any]:
+    def length_to_steps(self, lengths: _ArrayLike, exact: bool = False) -> npt.NDArray[Any]:
         """Winch steps for lengths (..., m): int32 whole steps (InputError beyond the multi-turn
         range), or float64 unrounded with ``exact``."""
-    def steps_to_length(self, steps: ArrayLike) -> F64:
+    def steps_to_length(self, steps: _ArrayLike) -> _F64:
         """Cable lengths, m, for winch steps (..., m)."""
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, other: object, /) -> bool: ...
     def __reduce__(self) -> Tuple[Any, Tuple[str]]: ...
