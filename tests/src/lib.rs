@@ -49,9 +49,9 @@ fn collect(bytes: &[u8], opts: enumset::EnumSet<Options>, out: &mut McapContents
                 if let Some(s) = &m.channel.schema {
                     out.schemas.entry(topic.clone()).or_insert_with(|| s.name.clone());
                 }
-                if !out.first.contains_key(&topic) {
-                    let v = serde_json::from_slice(&m.data).map_err(|e| format!("{topic}: message is not JSON: {e}"))?;
-                    out.first.insert(topic, v);
+                if let std::collections::btree_map::Entry::Vacant(e) = out.first.entry(topic.clone()) {
+                    let v = serde_json::from_slice(&m.data).map_err(|err| format!("{topic}: message is not JSON: {err}"))?;
+                    e.insert(v);
                 }
             }
             // Damage at the end of a killed file: keep what was read, unless it was nothing.

@@ -59,7 +59,9 @@ pub fn mock_bus(robot: &SeedRobot, start: &SVector<f64, 3>, baud: u32) -> anyhow
 }
 
 /// The plant of the mock: the one function that decides what stands behind the virtual servos.
-fn mock_physics(robot: &SeedRobot, start: &SVector<f64, 3>) -> anyhow::Result<(Box<dyn ServoPhysics>, Option<Box<dyn Probe>>)> {
+type PlantHandles = (Box<dyn ServoPhysics>, Option<Box<dyn Probe>>);
+
+fn mock_physics(robot: &SeedRobot, start: &SVector<f64, 3>) -> anyhow::Result<PlantHandles> {
     let plant = Plant::new(robot, PlantConfig::seed(), *start).context("the start pose of the simulated robot")?;
     let shared = Arc::new(Mutex::new(plant));
     Ok((Box::new(shared.clone()), Some(Box::new(PlantProbe(shared)))))

@@ -120,7 +120,7 @@ pub struct CircleShape {
 impl CircleShape {
     /// The shape and its timing under the limits `lim` (whose speed this circle's `--speed` replaces).
     pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape, Timing)> {
-        if !(self.speed > 0.0) {
+        if self.speed.is_nan() || self.speed <= 0.0 {
             return Err(exit::coded(exit::USAGE, "--speed must be positive"));
         }
         let dir = if self.clockwise { -1 } else { 1 };
@@ -165,7 +165,7 @@ pub struct PathShape {
 impl PathShape {
     /// The shape and its timing under the limits `lim` (whose speed this path's `--speed` replaces).
     pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape, Timing)> {
-        if !(self.speed > 0.0) {
+        if self.speed.is_nan() || self.speed <= 0.0 {
             return Err(exit::coded(exit::USAGE, "--speed must be positive"));
         }
         let pts = traj::read_path(&self.file, self.svg_scale, self.svg_offset)?;
