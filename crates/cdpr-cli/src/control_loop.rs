@@ -246,6 +246,7 @@ pub fn run(
     let cpu0 = cpu_ns();
     let t0 = rig.clock.now();
     let mut prev_start: Option<f64> = None;
+    let mut mean_period = period;
     let mut first_start = t0;
     let mut last_start;
     let mut k: u64 = 0;
@@ -461,7 +462,9 @@ pub fn run(
                 }),
             });
         }
-        let live_rate = if period_now > 0.0 { 1.0 / period_now } else { 0.0 };
+        // Live loop rate for the progress display: periods averaged over about 50 cycles.
+        mean_period = if k == 0 { period } else { mean_period + (period_now - mean_period) * 0.02 };
+        let live_rate = if mean_period > 0.0 { 1.0 / mean_period } else { 0.0 };
         progress.update(u as usize, plan.segment_of(u as usize), live_rate, err);
         k += 1;
 
