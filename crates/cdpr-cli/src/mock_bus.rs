@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use cdpr_core::nalgebra::SVector;
-use cdpr_servo::{PtyOptions, PtyServer};
+use cdpr_servo::fault::Fault;
+use cdpr_servo::{PtyOptions, PtyServer, ServoId, StatusFlags};
 use clap::Args;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use signal_hook::iterator::Signals;
@@ -31,6 +32,26 @@ pub struct MockBusArgs {
     /// Answer at once instead of pacing replies at the baud rate and return delay.
     #[arg(long)]
     pub no_wire: bool,
+    /// Fault injection (tests, demos): servo ID and alarm, e.g. `2:overload` (also `overheat`,
+    /// `voltage`, `overcurrent`), raised `--alarm-after` seconds after start and kept.
+    #[arg(long, value_name = "ID:ALARM", value_parser = parse_alarm)]
+    pub alarm: Option<(ServoId, StatusFlags)>,
+    /// When the `--alarm` is raised, s after start.
+    #[arg(long, default_value_t = 0.0, requires = "alarm")]
+    pub alarm_after: f64,
+}
+
+fn parse_alarm(s: &str) -> Result<(ServoId, StatusFlags), String> {
+    let (id, kind) = s.split_once(':').ok_or_else(|| format!("expected ID:ALARM, found `{s}`"))?;
+    let id = id.trim().parse::<u8>().ok().and_then(ServoId::unicast).ok_or_else(|| format!("bad servo ID `{id}`"))?;
+    let flags = match kind.trim() {
+        "overload" => StatusFlags::OVERLOAD,
+        "overheat" => StatusFlags::OVERHEAT,
+        "voltage" => StatusFlags::VOLTAGE,
+        "overcurrent" => StatusFlags::OVERCURRENT,
+        other => return Err(format!("unknown alarm `{other}` (overload, overheat, voltage, overcurrent)")),
+    };
+    Ok((id, flags))
 }
 
 /// Runs `mock-bus`.
@@ -50,7 +71,21 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
         server.path().display(),
         if a.no_wire { "no wire emulation" } else { "wire-time emulation" }
     );
-    let sig = signals.forever().next();
+    let started = std::time::Instant::now();
+    let mut armed = a.alarm;
+    let sig = loop {
+        if let Some(sig) = signals.pending().next() {
+            break Some(sig);
+        }
+        if let Some((id, flags)) = armed {
+            if started.elapsed().as_secs_f64() >= a.alarm_after {
+                server.with_bus(|b| b.inject(id, Fault::ErrorBits(flags), None));
+                eprintln!("cdpr-cli mock-bus: servo {id} now reports {flags}");
+                armed = None;
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
     let s = server.stats();
     server.stop().context("stopping the pty server")?;
     let j = serde_json::json!({

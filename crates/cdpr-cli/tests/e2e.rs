@@ -228,3 +228,33 @@ fn home_writes_a_homed_robot_that_run_accepts() {
     let p = s["start_pose"].as_array().unwrap();
     assert!((p[0].as_f64().unwrap() - 0.20).abs() < 0.003 && (p[1].as_f64().unwrap() + 0.10).abs() < 0.003, "{s}");
 }
+
+#[test]
+fn a_servo_alarm_leads_to_a_controlled_stop_with_exit_5() {
+    let mock = MockBus::spawn(BIN, &[START, "--alarm", "2:overload", "--alarm-after", "2.0"]);
+    let out = run(BIN, &["run", "circle", "--port", &mock.path, "--laps", "1", "--json", "-q"], Duration::from_secs(60));
+    let _ = mock.stop();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(5), "{err}");
+    assert!(err.contains("safety stop") && err.contains("servo 2") && err.contains("overload"), "{err}");
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "safety_stop");
+    assert!(s["faults"][0].as_str().unwrap().contains("overload"));
+    assert!(s["samples"].as_u64().unwrap() < s["plan_samples"].as_u64().unwrap());
+}
+
+#[test]
+fn run_path_follows_a_csv_file_on_the_in_process_mock() {
+    let dir = scratch("path");
+    let csv = dir.join("square.csv");
+    std::fs::write(&csv, "x_mm,y_mm\n200,-100\n250,-100\n250,-50\n200,-50\n200,-100\n").unwrap();
+    let out = run(BIN, &["run", "path", csv.to_str().unwrap(), "--mock", START, "--json", "-q"], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!(s["trajectory"], "path");
+    assert!(s["max_true_error_m"].as_f64().unwrap() < 0.01, "{s}");
+    std::fs::write(&csv, "x_mm,y_mm\n200,-100\n2x0,-100\n").unwrap();
+    let out = run(BIN, &["run", "path", csv.to_str().unwrap(), "--mock"], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("line 3, column x_mm"), "{}", stderr(&out));
+}
