@@ -42,6 +42,8 @@ from ._core import (
     simulate,
 )
 
+from ._log import Log, read_log
+
 __version__: str = _core.__version__
 
 
@@ -101,6 +103,7 @@ __all__ = [
     "Feasibility",
     "FkResult",
     "InputError",
+    "Log",
     "ModelError",
     "Path",
     "REASON_NAMES",
@@ -117,6 +120,7 @@ __all__ = [
     "WorkspaceMap",
     "WrenchBox",
     "__version__",
+    "read_log",
     "reason_names",
     "seed_circle",
     "simulate",
