@@ -396,7 +396,11 @@ fn print_human(s: &Summary) {
     println!("samples           {} of {} planned, {:.2} s (wall {:.2} s)", l.samples, l.plan_samples, l.duration_s, l.wall_time_s);
     println!("rate              {:.1} Hz achieved of {:.1} Hz", l.achieved_rate_hz, l.rate_hz);
     println!("jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us", l.jitter_us.p50, l.jitter_us.p99, l.jitter_us.max);
-    println!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries);
+    if l.clock == "simulated" {
+        println!("bus               simulated (no wire time; the wire would be {:.1} % busy), host time per cycle p50 {:.0} us, p99 {:.0} us", l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99);
+    } else {
+        println!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries, {} fallback reads", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries, l.fallback_reads);
+    }
     println!("compute           p50 {:.0} us, p99 {:.0} us per cycle (controller, FK, supervision)", l.compute_us.p50, l.compute_us.p99);
     if let Some(c) = l.cpu_us_per_cycle {
         println!("cpu               {c:.1} us per cycle (control thread, including waiting spins)");
