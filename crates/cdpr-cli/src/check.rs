@@ -124,18 +124,18 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
         std::fs::write(path, svg.finish(&title)).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", path.display())))?;
     }
     if c.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        println!("{} on {}: {} samples, {:.2} s", shape.name(), loaded.name, report.samples, report.duration_s);
+        outln!("{} on {}: {} samples, {:.2} s", shape.name(), loaded.name, report.samples, report.duration_s);
         for (i, r) in report.lengths_m.iter().enumerate() {
-            println!("cable {} length   {:.4} .. {:.4} m", i + 1, r.min, r.max);
+            outln!("cable {} length   {:.4} .. {:.4} m", i + 1, r.min, r.max);
         }
-        println!("planned tension  {:.2} .. {:.2} N", report.tensions_n.min, report.tensions_n.max);
-        println!("capacity margin  {:.3} N minimum (+-{} N disturbance)", report.min_margin_n, c.disturbance);
-        println!("motor speed      {:.0} steps/s maximum (limit {:.0})", report.max_motor_speed, report.motor_speed_limit);
+        outln!("planned tension  {:.2} .. {:.2} N", report.tensions_n.min, report.tensions_n.max);
+        outln!("capacity margin  {:.3} N minimum (+-{} N disturbance)", report.min_margin_n, c.disturbance);
+        outln!("motor speed      {:.0} steps/s maximum (limit {:.0})", report.max_motor_speed, report.motor_speed_limit);
         match &report.first_violation {
-            None => println!("result           ok"),
-            Some(v) => println!("result           refused: {} of {} samples fail; first: {v}", report.violations, report.samples),
+            None => outln!("result           ok"),
+            Some(v) => outln!("result           refused: {} of {} samples fail; first: {v}", report.violations, report.samples),
         }
     }
     Ok(if report.ok { exit::OK } else { exit::REFUSED })

@@ -16,6 +16,6 @@ pub struct ConfigArgs {
 /// Runs `config`.
 pub fn run(a: &ConfigArgs) -> anyhow::Result<u8> {
     let loaded = robot_arg::load(a.robot.as_deref())?;
-    print!("{}", Description::of(&loaded.robot, &loaded.name).to_toml());
+    out!("{}", Description::of(&loaded.robot, &loaded.name).to_toml());
     Ok(exit::OK)
 }

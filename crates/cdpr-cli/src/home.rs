@@ -82,7 +82,7 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     let text = Description::of(&homed, &name).to_toml();
     match &a.out {
         Some(p) => std::fs::write(p, &text).with_context(|| format!("writing {}", p.display()))?,
-        None => print!("{text}"),
+        None => out!("{text}"),
     }
     if a.no_pretension {
         return Ok(exit::OK);

@@ -63,7 +63,7 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     let opts = PtyOptions { link: a.link.clone(), emulate_wire: !a.no_wire, baud: Some(a.baud) };
     let server = PtyServer::start(m.bus, opts).context("starting the pty server")?;
     let shown = server.link().unwrap_or(server.path()).display().to_string();
-    println!("{shown}");
+    outln!("{shown}");
     eprintln!(
         "cdpr-cli mock-bus: servos 1-4 of {} at {} bit/s on {} ({}); Ctrl-C or SIGTERM stops",
         loaded.name,
@@ -92,6 +92,6 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
         "signal": sig, "goal_position_writes": s.goal_position_writes, "sync_write": s.sync_write, "sync_read": s.sync_read,
         "ping": s.ping, "read": s.read, "write": s.write, "decode_errors": s.decode_errors, "bytes_in": s.bytes_in, "replies": s.replies,
     });
-    println!("{j}");
+    outln!("{j}");
     Ok(crate::exit::OK)
 }

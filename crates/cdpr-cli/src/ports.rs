@@ -20,7 +20,7 @@ pub fn run(a: &PortsArgs) -> anyhow::Result<u8> {
     if !std::path::Path::new("/sys/class/tty").is_dir() {
         eprintln!("cdpr-cli: /sys/class/tty is missing (a container?): cannot list serial ports; pass --port PATH directly");
         if a.json {
-            println!("[]");
+            outln!("[]");
         }
         return Ok(exit::OK);
     }
@@ -43,7 +43,7 @@ pub fn run(a: &PortsArgs) -> anyhow::Result<u8> {
         })
         .collect();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        outln!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(exit::OK);
     }
     if rows.is_empty() {
@@ -52,9 +52,9 @@ pub fn run(a: &PortsArgs) -> anyhow::Result<u8> {
     for r in &rows {
         let s = |k: &str| r[k].as_str().unwrap_or("").to_string();
         if s("type") == "usb" {
-            println!("{}\tusb {}:{}\t{} {}\t{}", s("path"), s("vid"), s("pid"), s("manufacturer"), s("product"), s("adapter"));
+            outln!("{}\tusb {}:{}\t{} {}\t{}", s("path"), s("vid"), s("pid"), s("manufacturer"), s("product"), s("adapter"));
         } else {
-            println!("{}\t{}", s("path"), s("type"));
+            outln!("{}\t{}", s("path"), s("type"));
         }
     }
     Ok(exit::OK)

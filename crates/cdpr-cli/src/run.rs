@@ -295,7 +295,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     if let Some(v) = &report.first_violation {
         if c.json {
             let j = serde_json::json!({ "outcome": "refused", "message": v.to_string(), "first_violation": v, "violations": report.violations, "samples": report.samples });
-            println!("{}", serde_json::to_string_pretty(&j)?);
+            outln!("{}", serde_json::to_string_pretty(&j)?);
         }
         return Err(exit::coded(exit::REFUSED, format!("refused by the pre-flight check ({} of {} samples fail); first: {v}", report.violations, report.samples)));
     }
@@ -370,7 +370,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         log: log_stats,
     };
     if c.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        outln!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print_human(&summary);
     }
@@ -391,34 +391,34 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
 
 fn print_human(s: &Summary) {
     let l = &s.stats;
-    println!("outcome           {}{}", l.outcome, l.message.as_ref().map_or(String::new(), |m| format!(" ({m})")));
-    println!("trajectory        {} on {} ({}, {} control, {} clock)", s.trajectory, s.port, s.robot, s.control, l.clock);
-    println!("samples           {} of {} planned, {:.2} s (wall {:.2} s)", l.samples, l.plan_samples, l.duration_s, l.wall_time_s);
-    println!("rate              {:.1} Hz achieved of {:.1} Hz", l.achieved_rate_hz, l.rate_hz);
-    println!("jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us", l.jitter_us.p50, l.jitter_us.p99, l.jitter_us.max);
+    outln!("outcome           {}{}", l.outcome, l.message.as_ref().map_or(String::new(), |m| format!(" ({m})")));
+    outln!("trajectory        {} on {} ({}, {} control, {} clock)", s.trajectory, s.port, s.robot, s.control, l.clock);
+    outln!("samples           {} of {} planned, {:.2} s (wall {:.2} s)", l.samples, l.plan_samples, l.duration_s, l.wall_time_s);
+    outln!("rate              {:.1} Hz achieved of {:.1} Hz", l.achieved_rate_hz, l.rate_hz);
+    outln!("jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us", l.jitter_us.p50, l.jitter_us.p99, l.jitter_us.max);
     if l.clock == "simulated" {
-        println!("bus               simulated (no wire time; the wire would be {:.1} % busy), host time per cycle p50 {:.0} us, p99 {:.0} us", l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99);
+        outln!("bus               simulated (no wire time; the wire would be {:.1} % busy), host time per cycle p50 {:.0} us, p99 {:.0} us", l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99);
     } else {
-        println!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries, {} fallback reads", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries, l.fallback_reads);
+        outln!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries, {} fallback reads", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries, l.fallback_reads);
     }
-    println!("compute           p50 {:.0} us, p99 {:.0} us per cycle (controller, FK, supervision)", l.compute_us.p50, l.compute_us.p99);
+    outln!("compute           p50 {:.0} us, p99 {:.0} us per cycle (controller, FK, supervision)", l.compute_us.p50, l.compute_us.p99);
     if let Some(c) = l.cpu_us_per_cycle {
-        println!("cpu               {c:.1} us per cycle (control thread, including waiting spins)");
+        outln!("cpu               {c:.1} us per cycle (control thread, including waiting spins)");
     }
-    println!("tracking error    max {:.3} mm, rms {:.3} mm (FK on encoders)", l.max_tracking_error_m * 1e3, l.rms_tracking_error_m * 1e3);
+    outln!("tracking error    max {:.3} mm, rms {:.3} mm (FK on encoders)", l.max_tracking_error_m * 1e3, l.rms_tracking_error_m * 1e3);
     if let (Some(m), Some(r)) = (l.max_true_error_m, l.rms_true_error_m) {
-        println!("true error        max {:.3} mm, rms {:.3} mm (simulator)", m * 1e3, r * 1e3);
+        outln!("true error        max {:.3} mm, rms {:.3} mm (simulator)", m * 1e3, r * 1e3);
     }
-    println!("tension desired   {:.2} .. {:.2} N", l.tension_desired_n.min, l.tension_desired_n.max);
+    outln!("tension desired   {:.2} .. {:.2} N", l.tension_desired_n.min, l.tension_desired_n.max);
     match &l.tension_estimated_n {
-        Some(t) => println!("tension estimated {:.2} .. {:.2} N", t.min, t.max),
-        None => println!("tension estimated not sensed"),
+        Some(t) => outln!("tension estimated {:.2} .. {:.2} N", t.min, t.max),
+        None => outln!("tension estimated not sensed"),
     }
-    println!("slack samples     {}", l.slack_samples);
-    println!("faults            {}", if l.faults.is_empty() { "none".to_string() } else { l.faults.join("; ") });
+    outln!("slack samples     {}", l.slack_samples);
+    outln!("faults            {}", if l.faults.is_empty() { "none".to_string() } else { l.faults.join("; ") });
     if let Some(log) = &s.log {
         let total: u64 = log.messages.values().sum();
-        println!("log               {} ({} messages, {} dropped)", log.path, total, log.dropped);
+        outln!("log               {} ({} messages, {} dropped)", log.path, total, log.dropped);
     }
 }
 

@@ -116,14 +116,14 @@ pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
         }
     }
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&found)?);
+        outln!("{}", serde_json::to_string_pretty(&found)?);
     } else {
         if found.is_empty() {
             eprintln!("cdpr-cli: no servo answered on {} at {} bit/s (wiring, power, baud?)", rig.label, a.bus.baud);
         }
-        println!("id  model  fw     volt  temp  mode  multi-turn  ret.delay  baud  position  torque  alarms");
+        outln!("id  model  fw     volt  temp  mode  multi-turn  ret.delay  baud  position  torque  alarms");
         for f in &found {
-            println!(
+            outln!(
                 "{:<3} {:<6} {:<6} {:<5.1} {:<5} {:<5} {:<11} {:<10} {:<5} {:<9} {:<7} {}",
                 f.id, f.model, f.firmware, f.voltage_v, f.temperature_c, f.mode, if f.multi_turn { "yes" } else { "no" },
                 format!("{} us", f.return_delay_us), f.baud_code, f.position, if f.torque_enabled { "on" } else { "off" }, f.alarms

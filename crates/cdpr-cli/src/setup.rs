@@ -101,6 +101,6 @@ pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
         }
         eprintln!("cdpr-cli: servo {now} set up");
     }
-    println!("{}", serde_json::json!({ "servos": list, "written": plan }));
+    outln!("{}", serde_json::json!({ "servos": list, "written": plan }));
     Ok(exit::OK)
 }

@@ -56,7 +56,7 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
     }
     match (&a.csv, &a.svg) {
         (Some(p), _) => std::fs::write(p, &csv).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", p.display())))?,
-        (None, None) => print!("{csv}"),
+        (None, None) => out!("{csv}"),
         (None, Some(_)) => {}
     }
     if let Some(p) = &a.svg {
