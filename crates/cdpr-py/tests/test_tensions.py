@@ -168,10 +168,14 @@ def test_all_methods_keep_tensions_within_limits_on_random_cases(robot):
 
 
 def test_dykstra_respects_its_iteration_cap(robot, circle):
-    # The active-set polish after the sweeps makes even one sweep exact on these well-posed cases.
     r = robot.tensions(circle, method="dykstra", reference="zero", max_iterations=1)
-    assert (r.iterations <= 1).all() and r.feasible.all()
-    assert np.abs(r.tensions - MIN_NORM).max() < TABLE
+    assert (r.iterations <= 1).all()
+    # After one sweep (and the core's active-set polish) a pose is either solved or says so.
+    assert np.isin(r.status, [cdpr.Status.FEASIBLE, cdpr.Status.NOT_CONVERGED]).all()
+    assert np.abs(r.tensions[r.feasible] - MIN_NORM[r.feasible]).max(initial=0.0) < TABLE
+    assert (r.tensions >= robot.f_min).all() and (r.tensions <= robot.f_max).all()
+    full = robot.tensions(circle, method="dykstra", reference="zero")
+    assert full.feasible.all() and np.abs(full.tensions - MIN_NORM).max() < TABLE
     with pytest.raises(cdpr.InputError, match="max_iterations >= 1"):
         robot.tensions(circle, method="dykstra", max_iterations=0)
     given = robot.tensions(circle, method="qp", reference=[5.0, 5.0, 5.0, 5.0])
