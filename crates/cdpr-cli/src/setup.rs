@@ -92,7 +92,15 @@ pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
         let rd = (a.return_delay_us / 2) as u8;
         rig.bus.write_eeprom(id, register::RETURN_DELAY.address, &[rd]).map_err(bus_err)?;
         if let Some(n) = new_id {
-            rig.bus.write_eeprom(id, register::ID.address, &[n.get()]).map_err(bus_err)?;
+            // The servo answers that write under its new ID already (or not at all), so the lock is
+            // opened under the old ID and closed under the new one; a ping under the new ID confirms.
+            rig.bus.write(id, register::LOCK.address, &[0]).map_err(bus_err)?;
+            let _ = rig.bus.write(id, register::ID.address, &[n.get()]);
+            std::thread::sleep(rig.bus.config().eeprom_settle);
+            rig.bus
+                .ping(n)
+                .map_err(|e| exit::coded(exit::BUS, format!("servo {id} does not answer as {n} after the ID change: {e}")))?;
+            rig.bus.write(n, register::LOCK.address, &[1]).map_err(bus_err)?;
         }
         let now = new_id.unwrap_or(id);
         if let Some(code) = baud_code {
