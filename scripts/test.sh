@@ -17,5 +17,8 @@ export CDPR_PYTHON="$venv/bin/python"
 echo "== cargo test (workspace)"
 cargo test --workspace --exclude cdpr-py
 
-echo "== embedded build of cdpr-core (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
-RUSTFLAGS="-D warnings" cargo build -p cdpr-core --no-default-features --target thumbv7em-none-eabihf
+echo "== embedded builds of cdpr-core and the cdpr-servo codec (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
+RUSTFLAGS="-D warnings" cargo build -p cdpr-core -p cdpr-servo --no-default-features --target thumbv7em-none-eabihf
+
+echo "== Python bindings: pip install ./crates/cdpr-py and pytest"
+bash scripts/test-python.sh
