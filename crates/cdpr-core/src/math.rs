@@ -60,17 +60,17 @@ pub fn norm_inf<const R: usize>(v: &SVector<f64, R>) -> f64 {
     v.iter().fold(0.0, |acc, x| acc.max(x.abs()))
 }
 
-/// The Cholesky factor L (S = L L^T) of a small symmetric positive definite matrix, written out for
-/// fixed sizes: nalgebra's generic factorisation costs several times more at n = 3, and this one runs in
-/// every tension distribution.
+/// The factorisation S = L D L^T (L unit lower triangular) of a small symmetric positive definite
+/// matrix, written out for fixed sizes: without square roots, and several times cheaper than nalgebra's
+/// generic Cholesky at n = 3; it runs in every tension distribution.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpdFactor<const N: usize> {
     l: SMatrix<f64, N, N>,
-    inv_diag: SVector<f64, N>,
+    inv_d: SVector<f64, N>,
 }
 
 impl<const N: usize> SpdFactor<N> {
-    /// Solves `S x = b` by forward and back substitution.
+    /// Solves `S x = b` by forward substitution, scaling and back substitution.
     #[inline]
     pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
         let mut y = *b;
@@ -79,20 +79,23 @@ impl<const N: usize> SpdFactor<N> {
             for k in 0..i {
                 v -= self.l[(i, k)] * y[k];
             }
-            y[i] = v * self.inv_diag[i];
+            y[i] = v;
+        }
+        for i in 0..N {
+            y[i] *= self.inv_d[i];
         }
         for i in (0..N).rev() {
             let mut v = y[i];
             for k in i + 1..N {
                 v -= self.l[(k, i)] * y[k];
             }
-            y[i] = v * self.inv_diag[i];
+            y[i] = v;
         }
         y
     }
 }
 
-/// Cholesky factor of a symmetric positive definite matrix, `None` if it is not (numerically) positive
+/// L D L^T factor of a symmetric positive definite matrix, `None` if it is not (numerically) positive
 /// definite. Used for `A A^T`, whose failure means the structure matrix lost rank.
 #[inline]
 pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<SpdFactor<N>> {
@@ -101,28 +104,28 @@ pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<SpdFactor<N>
     if !(scale > 0.0) || !scale.is_finite() {
         return None;
     }
-    let mut l = SMatrix::<f64, N, N>::zeros();
-    let mut inv_diag = SVector::<f64, N>::zeros();
+    let mut l = SMatrix::<f64, N, N>::identity();
+    let mut d = SVector::<f64, N>::zeros();
+    let mut inv_d = SVector::<f64, N>::zeros();
     for j in 0..N {
-        let mut d = s[(j, j)];
+        let mut dj = s[(j, j)];
         for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+            dj -= l[(j, k)] * l[(j, k)] * d[k];
         }
-        if !(d > 1e-12 * scale) {
+        if !(dj > 1e-12 * scale) {
             return None;
         }
-        let ljj = sqrt(d);
-        l[(j, j)] = ljj;
-        inv_diag[j] = 1.0 / ljj;
+        d[j] = dj;
+        inv_d[j] = 1.0 / dj;
         for i in j + 1..N {
             let mut v = s[(i, j)];
             for k in 0..j {
-                v -= l[(i, k)] * l[(j, k)];
+                v -= l[(i, k)] * l[(j, k)] * d[k];
             }
-            l[(i, j)] = v * inv_diag[j];
+            l[(i, j)] = v * inv_d[j];
         }
     }
-    Some(SpdFactor { l, inv_diag })
+    Some(SpdFactor { l, inv_d })
 }
 
 /// Solves `S x = b` for symmetric positive definite `S`; `None` if `S` is not positive definite.
