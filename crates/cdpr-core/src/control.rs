@@ -25,7 +25,7 @@ use crate::kinematics::{Kinematics, inverse_into};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 use crate::stiffness::{cartesian, compliance_solve};
-use crate::tension::{Choice, Limits, TensionStatus, closed_form, dykstra, exact, null_vector};
+use crate::tension::{Choice, Limits, TensionStatus, closed_form, dykstra, exact_with_null, null_vector};
 
 /// Which controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -228,6 +228,7 @@ impl<const M: usize> Controller<M> {
         let limits = robot.limits().narrowed(self.config.tension_margin);
         let td = plan_tensions(&kin_set, &input.wrench_set, &limits);
         let f_set = td.0;
+        let null = td.2;
         let mut flags = Flags { infeasible: td.1 != TensionStatus::Feasible, ..Flags::default() };
         let ea = robot.axial_stiffness();
 
@@ -260,7 +261,7 @@ impl<const M: usize> Controller<M> {
                 let mut pose = input.pose_set;
                 if let Some(f_real) = measured {
                     pose += self.pose_correction(robot, &kin_set, &f_set, &f_real, &input.wrench_set)?;
-                    flags.saturated = self.force_loop(&kin_set, &f_set, &f_real, &ea);
+                    flags.saturated = self.force_loop(&kin_set, &f_set, &f_real, &ea, null.as_ref());
                 }
                 let l = if pose == input.pose_set {
                     kin_set.lengths
@@ -331,10 +332,14 @@ impl<const M: usize> Controller<M> {
         f_set: &SVector<f64, M>,
         f_real: &SVector<f64, M>,
         ea: &SVector<f64, M>,
+        null: Option<&SVector<f64, M>>,
     ) -> u32 {
         let mut df = f_set - f_real;
         if self.config.project_null_space {
-            df = project_null(&kin.structure, &df);
+            df = match null {
+                Some(h) => h * h.dot(&df),
+                None => project_null(&kin.structure, &df),
+            };
         }
         let max_step = self.config.max_length_rate * self.config.period;
         let mut saturated = 0;
@@ -352,21 +357,22 @@ impl<const M: usize> Controller<M> {
 }
 
 /// Planned tensions for the set pose: the clamped closed form for redundancy one (equal to the paper's
-/// closed form wherever that is feasible), Dykstra towards the mean otherwise.
+/// closed form wherever that is feasible), Dykstra towards the mean otherwise; with the null vector
+/// when redundancy one gave one.
 fn plan_tensions<const N: usize, const M: usize>(
     kin: &Kinematics<N, M>,
     w: &SVector<f64, N>,
     limits: &Limits<M>,
-) -> (SVector<f64, M>, TensionStatus) {
-    let r = match exact(&kin.structure, w, limits, Choice::ClampedClosedForm) {
-        Ok(r) => r,
-        Err(_) => dykstra(&kin.structure, w, limits, &limits.mean(), &Default::default()),
+) -> (SVector<f64, M>, TensionStatus, Option<SVector<f64, M>>) {
+    let (r, h) = match exact_with_null(&kin.structure, w, limits, Choice::ClampedClosedForm) {
+        Ok(rh) => rh,
+        Err(_) => (dykstra(&kin.structure, w, limits, &limits.mean(), &Default::default()), None),
     };
     if r.status == TensionStatus::RankDeficient {
         let cf = closed_form(&kin.structure, w, limits);
-        return (cf.tensions, cf.status);
+        return (cf.tensions, cf.status, None);
     }
-    (r.tensions, r.status)
+    (r.tensions, r.status, h)
 }
 
 /// The stretch `L F / EA` each cable takes under tension F (cdpr-math.md section 6).
@@ -391,6 +397,7 @@ mod tests {
     use super::*;
     use crate::kinematics::inverse;
     use crate::seed;
+    use crate::tension::exact;
     use crate::stiffness::cable_stiffness;
 
     fn input(pose: SVector<f64, 3>, tensions: Option<SVector<f64, 4>>) -> ControlInput<3, 4> {

@@ -24,13 +24,16 @@ pub struct FkSettings {
     pub max_iterations: u32,
     /// Initial damping.
     pub mu: f64,
+    /// A stationary point whose length residual exceeds this (m) is a local minimum, not the pose:
+    /// reported as not converged. Length noise of a real robot stays far below it.
+    pub max_residual: f64,
 }
 
 impl Default for FkSettings {
     fn default() -> Self {
         // The reference's settings (section 5): mu0 = 1e-6 and 1e-10 on the step; the residual floor
         // sits near f64 rounding of metre-scale lengths.
-        FkSettings { step_tolerance: 1e-10, residual_tolerance: 1e-13, max_iterations: 60, mu: 1e-6 }
+        FkSettings { step_tolerance: 1e-10, residual_tolerance: 1e-13, max_iterations: 60, mu: 1e-6, max_residual: 1e-3 }
     }
 }
 
@@ -43,7 +46,8 @@ pub struct FkResult<const N: usize> {
     pub residual: f64,
     /// Iterations used.
     pub iterations: u32,
-    /// False when the cap was reached or the damping blew up (a singular or unreachable set of lengths).
+    /// False when the cap was reached, the damping blew up (a singular or unreachable set of lengths),
+    /// or the iteration stalled in a local minimum with a residual above `max_residual`.
     pub converged: bool,
 }
 
@@ -97,13 +101,17 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
                 cost = rho.norm_squared();
                 mu = (mu * 0.3).max(1e-15);
                 if norm_inf(&step) < settings.step_tolerance {
-                    return Ok(FkResult { pose: x, residual: sqrt(cost), iterations: iteration, converged: true });
+                    let residual = sqrt(cost);
+                    let converged = residual <= settings.max_residual;
+                    return Ok(FkResult { pose: x, residual, iterations: iteration, converged });
                 }
             }
             _ => {
                 // A step that does not lower the residual is rounding-level once it is this short.
                 if norm_inf(&step) < settings.step_tolerance {
-                    return Ok(FkResult { pose: x, residual: sqrt(cost), iterations: iteration, converged: true });
+                    let residual = sqrt(cost);
+                    let converged = residual <= settings.max_residual;
+                    return Ok(FkResult { pose: x, residual, iterations: iteration, converged });
                 }
                 mu *= 10.0;
                 if mu > 1e12 {
@@ -169,8 +177,20 @@ mod tests {
         // Negative lengths cannot be met at all, and NaN is refused.
         let bad = SVector::from([-1.0, -1.0, -1.0, -1.0]);
         let r = forward(&robot, &bad, &pose, &FkSettings::default()).unwrap();
-        assert!(r.residual > 1.0);
+        assert!(r.residual > 1.0 && !r.converged);
         assert!(forward(&robot, &SVector::repeat(f64::NAN), &pose, &FkSettings::default()).is_err());
+    }
+
+    #[test]
+    fn a_local_minimum_is_not_reported_as_converged() {
+        // Seen from the frame centre, this pose near the edge has a local minimum 27-87 mm off.
+        let robot = seed::robot();
+        let pose = SVector::from([-0.596, -0.332, 0.103]);
+        let k = inverse(&robot, &pose).unwrap();
+        let r = forward(&robot, &k.lengths, &robot.centre_pose(), &FkSettings::default()).unwrap();
+        // Either it finds the pose, or it says it did not.
+        assert!(!r.converged || (r.pose - pose).abs().max() < 1e-9, "{r:?}");
+        assert!(r.converged == (r.residual <= 1e-3));
     }
 
     #[test]

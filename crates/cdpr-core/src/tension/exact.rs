@@ -67,14 +67,24 @@ pub fn exact<const N: usize, const M: usize>(
     limits: &Limits<M>,
     choice: Choice,
 ) -> Result<TensionResult<M>, CoreError> {
+    exact_with_null(a, w, limits, choice).map(|(r, _)| r)
+}
+
+/// [`exact`], also handing back the unit null vector it used (the hybrid loop projects on it).
+pub(crate) fn exact_with_null<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, M>,
+    w: &SVector<f64, N>,
+    limits: &Limits<M>,
+    choice: Choice,
+) -> Result<(TensionResult<M>, Option<SVector<f64, M>>), CoreError> {
     if M != N + 1 {
         return Err(CoreError::Redundancy { needed: 1, actual: M - N });
     }
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
-        return Ok(bad);
+        return Ok((bad, None));
     }
     let (Some(h), Some(y)) = (null_vector(a), spd_solve(&(a * a.transpose()), w)) else {
-        return Ok(TensionResult::rank_deficient(a, w, limits));
+        return Ok((TensionResult::rank_deficient(a, w, limits), None));
     };
     let f0 = -(a.transpose() * y);
     let Interval { lo, hi, lo_cable, hi_cable, fixed_violation } = interval(&h, &f0, limits);
@@ -92,7 +102,7 @@ pub fn exact<const N: usize, const M: usize>(
         // A safe set-point: the middle of the crossed bounds, clamped into the box.
         let mid = if lo.is_finite() && hi.is_finite() { 0.5 * (lo + hi) } else { 0.0 };
         let f = limits.clamp(&(f0 + h * mid));
-        return Ok(TensionResult::new(a, w, limits, f, TensionStatus::Infeasible(why), 1));
+        return Ok((TensionResult::new(a, w, limits, f, TensionStatus::Infeasible(why), 1), Some(h)));
     }
     let lambda = match choice {
         Choice::MinNorm => 0.0f64.clamp(lo, hi.max(lo)),
@@ -100,7 +110,7 @@ pub fn exact<const N: usize, const M: usize>(
         Choice::Midpoint => 0.5 * (lo + hi),
     };
     let f = f0 + h * lambda;
-    Ok(TensionResult::new(a, w, limits, f, TensionStatus::Feasible, 1))
+    Ok((TensionResult::new(a, w, limits, f, TensionStatus::Feasible, 1), Some(h)))
 }
 
 /// Entries of h this small (relative to |h| = 1) fix the cable's tension at f0: the pose is on the

@@ -23,6 +23,7 @@ mod qp;
 pub use closed_form::{closed_form, improved_closed_form};
 pub use dykstra::{DykstraSettings, dykstra};
 pub use exact::{Choice, exact, lambda_interval, null_vector};
+pub(crate) use exact::exact_with_null;
 #[cfg(feature = "std")]
 pub use qp::qp;
 
