@@ -21,7 +21,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
-use crate::kinematics::{Kinematics, inverse_into};
+use crate::kinematics::{Kinematics, inverse_into, lengths};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 use crate::stiffness::{cartesian, compliance_solve};
@@ -263,12 +263,7 @@ impl<const M: usize> Controller<M> {
                     pose += self.pose_correction(robot, &kin_set, &f_set, &f_real, &input.wrench_set)?;
                     flags.saturated = self.force_loop(&kin_set, &f_set, &f_real, &ea, null.as_ref());
                 }
-                let l = if pose == input.pose_set {
-                    kin_set.lengths
-                } else {
-                    inverse_into(robot, &pose, &mut kin_set)?;
-                    kin_set.lengths
-                };
+                let l = if pose == input.pose_set { kin_set.lengths } else { lengths(robot, &pose)? };
                 (pose, l - stretch(&l, &f_set, &ea) + self.correction)
             }
         };

@@ -106,6 +106,29 @@ pub fn inverse_into<P: MotionPattern<N>, const N: usize, const M: usize>(
     fill(robot, pose, &p, &rot, out)
 }
 
+/// Cable lengths only (m), without unit vectors or the structure matrix: for callers that need just
+/// the lengths (the hybrid loop's second IK, batch IK in the bindings). Pulleys take the full path.
+#[inline]
+pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+) -> Result<SVector<f64, M>, CoreError> {
+    check_finite(pose)?;
+    let (p, rot) = P::placement(pose);
+    check_frame(robot, &p)?;
+    if robot.has_pulleys() {
+        let mut k = Kinematics::zeros();
+        fill(robot, pose, &p, &rot, &mut k)?;
+        return Ok(k.lengths);
+    }
+    let (anchors, attachments) = (robot.anchors(), robot.attachments());
+    let l = SVector::<f64, M>::from_fn(|i, _| (anchors[i] - p - rot * attachments[i]).norm());
+    match l.iter().position(|&f| !(f > 1e-6)) {
+        Some(cable) => Err(CoreError::ZeroLength { cable }),
+        None => Ok(l),
+    }
+}
+
 /// Inverse kinematics without the frame check (the pose must still be finite). Forward kinematics
 /// and the simulator use it on intermediate poses that may stray outside the frame.
 pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
@@ -250,6 +273,15 @@ mod tests {
             // and it is close to the point-anchor length (within a few pulley radii).
             assert!((k.lengths[i] - plain.lengths[i]).abs() < 0.05);
         }
+    }
+
+    #[test]
+    fn lengths_only_equals_the_full_inverse() {
+        let robot = seed::robot();
+        let x = pose(-0.2, 0.3, -0.4);
+        // The same arithmetic on the same values: equal to the last bit.
+        assert_eq!(lengths(&robot, &x).unwrap(), inverse(&robot, &x).unwrap().lengths);
+        assert!(lengths(&robot, &pose(9.0, 0.0, 0.0)).is_err());
     }
 
     #[test]

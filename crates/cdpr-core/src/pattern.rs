@@ -29,11 +29,13 @@ pub trait MotionPattern<const N: usize>: Copy + Default + core::fmt::Debug + 'st
     }
 
     /// Selects this pattern's components from a spatial 6-vector.
+    #[inline]
     fn select(v6: &SVector<f64, 6>) -> SVector<f64, N> {
         SVector::from_fn(|i, _| v6[Self::AXES[i]])
     }
 
     /// Structure-matrix column for a cable of unit vector `t` and world arm `r`.
+    #[inline]
     fn column(t: &Vector3<f64>, r: &Vector3<f64>) -> SVector<f64, N> {
         let m = r.cross(t);
         Self::select(&SVector::<f64, 6>::new(t.x, t.y, t.z, m.x, m.y, m.z))
@@ -48,6 +50,7 @@ impl MotionPattern<3> for PlanarPose {
     const NAME: &'static str = "planar-pose";
     const AXES: [usize; 3] = [0, 1, 5];
     const PLANAR: bool = true;
+    #[inline]
     fn placement(pose: &SVector<f64, 3>) -> (Vector3<f64>, Matrix3<f64>) {
         let (s, c) = (sin(pose[2]), cos(pose[2]));
         (Vector3::new(pose[0], pose[1], 0.0), Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0))
