@@ -123,10 +123,7 @@ pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
     }
     let (anchors, attachments) = (robot.anchors(), robot.attachments());
     let l = SVector::<f64, M>::from_fn(|i, _| (anchors[i] - p - rot * attachments[i]).norm());
-    match l.iter().position(|&f| !(f > 1e-6)) {
-        Some(cable) => Err(CoreError::ZeroLength { cable }),
-        None => Ok(l),
-    }
+    check_lengths(&l).map(|()| l)
 }
 
 /// Inverse kinematics without the frame check (the pose must still be finite). Forward kinematics
@@ -166,7 +163,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
             k.lengths[i] = free;
             k.structure.set_column(i, &P::column(&t, &r));
         }
-        return check_lengths(k);
+        return check_lengths(&k.free_lengths);
     }
     for (i, c) in robot.cables().iter().enumerate() {
         let r = rot * c.attachment;
@@ -188,13 +185,13 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
         k.lengths[i] = length.unwrap_or(free);
         k.structure.set_column(i, &P::column(&t, &r));
     }
-    check_lengths(k)
+    check_lengths(&k.free_lengths)
 }
 
 /// Checked after the loop so that the loop has no early exit; below 1 um a cable's direction is
 /// numerical noise, and such a pose is a collision with the anchor.
-fn check_lengths<const N: usize, const M: usize>(k: &Kinematics<N, M>) -> Result<(), CoreError> {
-    match k.free_lengths.iter().position(|&f| !(f > 1e-6)) {
+fn check_lengths<const M: usize>(free_lengths: &SVector<f64, M>) -> Result<(), CoreError> {
+    match free_lengths.iter().position(|&f| !(f > 1e-6)) {
         Some(cable) => Err(CoreError::ZeroLength { cable }),
         None => Ok(()),
     }
