@@ -25,7 +25,9 @@ pub struct FkSettings {
     /// Initial damping.
     pub mu: f64,
     /// A stationary point whose length residual exceeds this (m) is a local minimum, not the pose:
-    /// reported as not converged. Length noise of a real robot stays far below it.
+    /// reported as not converged. The default, 10 mm, sits above what model errors of a real build give
+    /// (anchors a few mm off leave ~2 mm of residual) and below the local minima seen on the seed robot
+    /// from a cold start (27-87 mm).
     pub max_residual: f64,
 }
 
@@ -33,7 +35,7 @@ impl Default for FkSettings {
     fn default() -> Self {
         // The reference's settings (section 5): mu0 = 1e-6 and 1e-10 on the step; the residual floor
         // sits near f64 rounding of metre-scale lengths.
-        FkSettings { step_tolerance: 1e-10, residual_tolerance: 1e-13, max_iterations: 60, mu: 1e-6, max_residual: 1e-3 }
+        FkSettings { step_tolerance: 1e-10, residual_tolerance: 1e-13, max_iterations: 60, mu: 1e-6, max_residual: 1e-2 }
     }
 }
 
@@ -190,7 +192,7 @@ mod tests {
         let r = forward(&robot, &k.lengths, &robot.centre_pose(), &FkSettings::default()).unwrap();
         // Either it finds the pose, or it says it did not.
         assert!(!r.converged || (r.pose - pose).abs().max() < 1e-9, "{r:?}");
-        assert!(r.converged == (r.residual <= 1e-3));
+        assert!(r.converged == (r.residual <= 1e-2));
     }
 
     #[test]
