@@ -7,10 +7,11 @@ use std::path::PathBuf;
 use cdpr_core::nalgebra::SVector;
 use clap::{Args, Subcommand};
 
-use crate::preflight::{self, DEFAULT_MAX_MOTOR_SPEED};
+use crate::plan_limits::PlanLimits;
+use crate::preflight;
 use crate::run::{CircleShape, PathShape, build_plan};
 use crate::svg::Svg;
-use crate::traj::{self, Timing};
+use crate::traj;
 use crate::{exit, robot_arg};
 
 /// `check`'s trajectories.
@@ -44,24 +45,8 @@ pub struct CheckCommon {
     /// Control rate, Hz (the sampling of the check).
     #[arg(long, default_value_t = 200.0)]
     pub rate: f64,
-    /// Path acceleration limit, m/s^2.
-    #[arg(long, default_value_t = 0.5)]
-    pub accel: f64,
-    /// Path jerk limit, m/s^3.
-    #[arg(long, default_value_t = 5.0)]
-    pub jerk: f64,
-    /// Ramp speed, m/s.
-    #[arg(long, default_value_t = 0.05)]
-    pub ramp_speed: f64,
-    /// Platform mass, kg.
-    #[arg(long, default_value_t = 0.1)]
-    pub mass: f64,
-    /// Disturbance force to balance, N.
-    #[arg(long, default_value_t = 2.0)]
-    pub disturbance: f64,
-    /// Motor speed limit, steps/s.
-    #[arg(long, default_value_t = DEFAULT_MAX_MOTOR_SPEED)]
-    pub max_motor_speed: f64,
+    #[command(flatten)]
+    pub plan: PlanLimits,
     /// Print the report as JSON, with every n-th sample's values (see --every).
     #[arg(long)]
     pub json: bool,
@@ -73,32 +58,27 @@ pub struct CheckCommon {
     pub svg: Option<PathBuf>,
 }
 
-impl CheckCommon {
-    fn limits(&self) -> Timing {
-        Timing { speed: self.ramp_speed, accel: self.accel, jerk: self.jerk, max_motor_speed: self.max_motor_speed }
-    }
-}
-
 /// Runs `check`.
 pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     let (shape, timing, c) = match cmd {
         CheckCommand::Circle { shape, common } => {
-            let (s, t) = shape.build(common.limits())?;
+            let (s, t) = shape.build(common.plan.ramp())?;
             (s, t, common)
         }
         CheckCommand::Path { shape, common } => {
-            let (s, t) = shape.build(common.limits())?;
+            let (s, t) = shape.build(common.plan.ramp())?;
             (s, t, common)
         }
     };
-    if !(c.rate > 0.0 && c.accel > 0.0) {
-        return Err(exit::coded(exit::USAGE, "--rate and --accel must be positive"));
+    if !(c.rate > 0.0 && c.rate.is_finite()) {
+        return Err(exit::coded(exit::USAGE, "--rate must be positive"));
     }
+    c.plan.validate()?;
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
     let period = 1.0 / c.rate;
-    let plan = build_plan(robot, c.from.as_ref(), &shape, timing, c.limits(), period)?;
-    let limits = preflight::Limits { disturbance: c.disturbance, mass: c.mass, max_motor_speed: c.max_motor_speed };
+    let plan = build_plan(robot, c.from.as_ref(), &shape, timing, c.plan.ramp(), period)?;
+    let limits = c.plan.preflight();
     let keep = (c.json || c.svg.is_some()).then_some(if c.json { c.every.max(1) } else { 1 });
     let report = preflight::check(robot, &plan, &limits, keep);
     if let Some(path) = &c.svg {
@@ -131,7 +111,7 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
             outln!("cable {} length   {:.4} .. {:.4} m", i + 1, r.min, r.max);
         }
         outln!("planned tension  {:.2} .. {:.2} N", report.tensions_n.min, report.tensions_n.max);
-        outln!("capacity margin  {:.3} N minimum (+-{} N disturbance)", report.min_margin_n, c.disturbance);
+        outln!("capacity margin  {:.3} N minimum (+-{} N disturbance)", report.min_margin_n, c.plan.disturbance);
         outln!("motor speed      {:.0} steps/s maximum (limit {:.0})", report.max_motor_speed, report.motor_speed_limit);
         match &report.first_violation {
             None => outln!("result           ok"),

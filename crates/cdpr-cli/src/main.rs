@@ -32,6 +32,7 @@ mod home;
 mod mcap_log;
 mod mock;
 mod mock_bus;
+mod plan_limits;
 mod ports;
 mod preflight;
 mod progress;

@@ -17,7 +17,8 @@ use serde::Serialize;
 use crate::control_loop::{self, LoopConfig, LoopStats, Outcome};
 use crate::exit;
 use crate::mcap_log::{LogInfo, LogStats, Logger};
-use crate::preflight::{self, DEFAULT_MAX_MOTOR_SPEED};
+use crate::plan_limits::PlanLimits;
+use crate::preflight;
 use crate::progress::Progress;
 use crate::rig::{Rig, Target, servo_ids};
 use crate::robot_arg;
@@ -71,24 +72,8 @@ pub struct Common {
     /// No progress output on stderr.
     #[arg(long, short)]
     pub quiet: bool,
-    /// Path acceleration limit, m/s^2.
-    #[arg(long, default_value_t = 0.5)]
-    pub accel: f64,
-    /// Path jerk limit, m/s^3 (S-curve timing).
-    #[arg(long, default_value_t = 5.0)]
-    pub jerk: f64,
-    /// Speed of the ramp from the current pose to the start, m/s.
-    #[arg(long, default_value_t = 0.05)]
-    pub ramp_speed: f64,
-    /// Platform mass for the planned inertial wrench, kg.
-    #[arg(long, default_value_t = 0.1)]
-    pub mass: f64,
-    /// Disturbance force every sample must balance (pre-flight check), N.
-    #[arg(long, default_value_t = 2.0)]
-    pub disturbance: f64,
-    /// Motor speed limit, steps/s.
-    #[arg(long, default_value_t = DEFAULT_MAX_MOTOR_SPEED)]
-    pub max_motor_speed: f64,
+    #[command(flatten)]
+    pub plan: PlanLimits,
     /// Deceleration of a controlled stop (Ctrl-C, safety), m/s^2.
     #[arg(long, default_value_t = 0.5)]
     pub stop_decel: f64,
@@ -127,13 +112,6 @@ impl CircleShape {
         let circle = Circle::new(self.center, self.radius, self.start_angle.to_radians(), dir, self.laps, 0.0)
             .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
         Ok((Shape::Circle(circle), Timing { speed: self.speed, ..lim }))
-    }
-}
-
-impl Common {
-    /// Path limits at `speed` (m/s).
-    pub fn limits(&self, speed: f64) -> Timing {
-        Timing { speed, accel: self.accel, jerk: self.jerk, max_motor_speed: self.max_motor_speed }
     }
 }
 
@@ -232,22 +210,23 @@ enum Goal2 {
 pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
     let (common, goal) = match cmd {
         RunCommand::Circle(a) => {
-            let (shape, timing) = a.shape.build(a.common.limits(a.common.ramp_speed))?;
+            let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
             (&a.common, Goal2::Shape(shape, timing))
         }
         RunCommand::Path(a) => {
-            let (shape, timing) = a.shape.build(a.common.limits(a.common.ramp_speed))?;
+            let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
             (&a.common, Goal2::Shape(shape, timing))
         }
-        RunCommand::Goto(a) => (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), a.common.limits(a.speed))),
+        RunCommand::Goto(a) => (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), a.common.plan.timing(a.speed))),
     };
     execute(common, goal)
 }
 
 fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
-    if !(c.rate > 0.0 && c.rate.is_finite() && c.accel > 0.0 && c.jerk > 0.0 && c.ramp_speed > 0.0 && c.stop_decel > 0.0 && c.max_motor_speed > 0.0) {
-        return Err(exit::coded(exit::USAGE, "--rate, --accel, --jerk, --ramp-speed, --stop-decel and --max-motor-speed must be positive"));
+    if !(c.rate > 0.0 && c.rate.is_finite() && c.stop_decel > 0.0) {
+        return Err(exit::coded(exit::USAGE, "--rate and --stop-decel must be positive"));
     }
+    c.plan.validate()?;
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
     let kind = ControlKind::parse(&c.control).context("unknown controller")?;
@@ -276,7 +255,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let current = fk.pose;
 
     // The plan: a ramp from here to the start, then the trajectory.
-    let ramp_timing = c.limits(c.ramp_speed);
+    let ramp_timing = c.plan.ramp();
     let (name, plan) = match &goal {
         Goal2::Shape(shape, timing) => (shape.name(), build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?),
         Goal2::Pose(p, timing) => {
@@ -290,7 +269,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     };
 
     // Pre-flight: refuse before anything reaches the bus.
-    let limits = preflight::Limits { disturbance: c.disturbance, mass: c.mass, max_motor_speed: c.max_motor_speed };
+    let limits = c.plan.preflight();
     let report = preflight::check(robot, &plan, &limits, None);
     if let Some(v) = &report.first_violation {
         if c.json {
@@ -341,7 +320,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     control.slack_tension = 0.2;
     let cfg = LoopConfig {
         control,
-        mass: c.mass,
+        mass: c.plan.mass,
         stop_decel: c.stop_decel,
         slack_tension: robot.cable(0).f_min * 0.2,
         slack_grace: 0.1,
