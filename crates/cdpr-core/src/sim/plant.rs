@@ -329,6 +329,12 @@ impl<const M: usize> Plant<M> {
 
     /// What servo i reports now. Draws the load noise, so each call is one reading.
     pub fn reading(&mut self, i: usize) -> ServoReading {
+        let noise = self.rng.normal() * self.config.servo.load_noise;
+        self.read(i, noise)
+    }
+
+    /// Servo i's reading with a given load noise (counts).
+    fn read(&self, i: usize, noise: f64) -> ServoReading {
         let s = self.servos[i];
         let cal = &self.sensor_truth.servos[i];
         let speed = s.speed.round() as i32;
@@ -336,7 +342,6 @@ impl<const M: usize> Plant<M> {
         let moving_in = s.speed * cal.winding;
         let friction = if moving_in.abs() < cal.still_speed { 0.0 } else { cal.friction * moving_in.signum() };
         let effort = (self.tensions[i] - cal.offset + friction) / cal.newton_per_count;
-        let noise = self.rng.normal() * self.config.servo.load_noise;
         let load = if s.torque_on { (effort + cal.back_emf * s.speed + noise).round().clamp(-1000.0, 1000.0) } else { 0.0 };
         // Phase current from the torque the effort produces (k_t), in 6.5 mA units.
         let torque = effort * cal.newton_per_count.abs() * self.radius(i);
@@ -475,9 +480,7 @@ impl<const M: usize> cdpr_servo::ServoPhysics for Plant<M> {
             return None;
         }
         // `state` takes &self, so the reading here is noise-free; `reading` adds the noise.
-        let mut copy = self.clone();
-        copy.config.servo.load_noise = 0.0;
-        let r = copy.reading(i - 1);
+        let r = self.read(i - 1, 0.0);
         let mut faults = cdpr_servo::StatusFlags::default();
         if r.overload {
             faults = cdpr_servo::StatusFlags::OVERLOAD;
