@@ -33,7 +33,8 @@ pub fn read_mcap(path: &Path) -> Result<McapContents, String> {
     let mut out = McapContents { complete: true, ..McapContents::default() };
     if let Err(e) = collect(&bytes, Default::default(), &mut out) {
         out = McapContents::default();
-        collect(&bytes, Options::IgnoreEndMagic.into(), &mut out).map_err(|e2| format!("{}: {e}; lenient: {e2}", path.display()))?;
+        collect(&bytes, Options::IgnoreEndMagic.into(), &mut out)
+            .map_err(|e2| format!("{}: {e}; lenient: {e2}", path.display()))?;
         out.complete = false;
     }
     Ok(out)
@@ -50,7 +51,8 @@ fn collect(bytes: &[u8], opts: enumset::EnumSet<Options>, out: &mut McapContents
                     out.schemas.entry(topic.clone()).or_insert_with(|| s.name.clone());
                 }
                 if let std::collections::btree_map::Entry::Vacant(e) = out.first.entry(topic.clone()) {
-                    let v = serde_json::from_slice(&m.data).map_err(|err| format!("{topic}: message is not JSON: {err}"))?;
+                    let v = serde_json::from_slice(&m.data)
+                        .map_err(|err| format!("{topic}: message is not JSON: {err}"))?;
                     e.insert(v);
                 }
             }
@@ -165,9 +167,8 @@ pub fn run(bin: &str, args: &[&str], limit: Duration) -> Output {
 /// Stdout parsed as JSON (the `--json` summary).
 pub fn json_stdout(out: &Output) -> serde_json::Value {
     let s = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(&s).unwrap_or_else(|e| {
-        panic!("stdout is not JSON ({e}):\n{s}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr))
-    })
+    serde_json::from_str(&s)
+        .unwrap_or_else(|e| panic!("stdout is not JSON ({e}):\n{s}\nstderr:\n{}", String::from_utf8_lossy(&out.stderr)))
 }
 
 /// A fresh scratch directory under the target dir.

@@ -17,7 +17,12 @@ fn write(chunks: usize, per_chunk: usize) -> Vec<u8> {
         for _ in 0..chunks {
             for _ in 0..per_chunk {
                 seq += 1;
-                let header = mcap::records::MessageHeader { channel_id: ch, sequence: seq, log_time: seq as u64, publish_time: seq as u64 };
+                let header = mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: seq,
+                    log_time: seq as u64,
+                    publish_time: seq as u64,
+                };
                 w.write_to_known_channel(&header, format!("{{\"cycle\":{seq}}}").as_bytes()).unwrap();
             }
             w.flush().unwrap();

@@ -84,7 +84,8 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     if let Some(path) = &c.svg {
         let (lo, hi) = (robot.frame_min(), robot.frame_max());
         let mut svg = Svg::new((lo.x - 0.05, hi.x + 0.05), (lo.y - 0.05, hi.y + 0.05), 600.0);
-        let anchors: Vec<[f64; 2]> = (0..=4).map(|i| [robot.cable(i % 4).anchor.x, robot.cable(i % 4).anchor.y]).collect();
+        let anchors: Vec<[f64; 2]> =
+            (0..=4).map(|i| [robot.cable(i % 4).anchor.x, robot.cable(i % 4).anchor.y]).collect();
         svg.polyline(&anchors, "#999", 1.0);
         for (i, a) in anchors.iter().take(4).enumerate() {
             svg.dot(a[0], a[1], 4.0, "#333");
@@ -99,9 +100,16 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
             svg.dot(v.pose[0], v.pose[1], 5.0, "#d62728");
             svg.text(v.pose[0] + 0.01, v.pose[1], &format!("first failure: sample {}", v.sample));
         }
-        let title = format!("{}: {} on {} (min margin {:.2} N)", if report.ok { "ok" } else { "refused" }, shape.name(), loaded.name, report.min_margin_n);
+        let title = format!(
+            "{}: {} on {} (min margin {:.2} N)",
+            if report.ok { "ok" } else { "refused" },
+            shape.name(),
+            loaded.name,
+            report.min_margin_n
+        );
         svg.text(lo.x - 0.04, hi.y + 0.03, &title);
-        std::fs::write(path, svg.finish(&title)).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", path.display())))?;
+        std::fs::write(path, svg.finish(&title))
+            .map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", path.display())))?;
     }
     if c.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
@@ -112,10 +120,16 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
         }
         outln!("planned tension  {:.2} .. {:.2} N", report.tensions_n.min, report.tensions_n.max);
         outln!("capacity margin  {:.3} N minimum (+-{} N disturbance)", report.min_margin_n, c.plan.disturbance);
-        outln!("motor speed      {:.0} steps/s maximum (limit {:.0})", report.max_motor_speed, report.motor_speed_limit);
+        outln!(
+            "motor speed      {:.0} steps/s maximum (limit {:.0})",
+            report.max_motor_speed,
+            report.motor_speed_limit
+        );
         match &report.first_violation {
             None => outln!("result           ok"),
-            Some(v) => outln!("result           refused: {} of {} samples fail; first: {v}", report.violations, report.samples),
+            Some(v) => {
+                outln!("result           refused: {} of {} samples fail; first: {v}", report.violations, report.samples)
+            }
         }
     }
     Ok(if report.ok { exit::OK } else { exit::REFUSED })

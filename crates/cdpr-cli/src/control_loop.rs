@@ -11,10 +11,10 @@
 
 use std::time::Instant;
 
+use cdpr_core::SeedRobot;
 use cdpr_core::control::{ControlConfig, ControlInput, Controller};
 use cdpr_core::fk::{FkSettings, forward};
 use cdpr_core::nalgebra::SVector;
-use cdpr_core::SeedRobot;
 use cdpr_servo::{Feedback, Goal, ServoId, StatusFlags};
 use serde::Serialize;
 
@@ -197,7 +197,10 @@ impl Acc {
 }
 
 const ALARMS: StatusFlags = StatusFlags::from_bits(
-    StatusFlags::OVERLOAD.bits() | StatusFlags::OVERHEAT.bits() | StatusFlags::VOLTAGE.bits() | StatusFlags::OVERCURRENT.bits(),
+    StatusFlags::OVERLOAD.bits()
+        | StatusFlags::OVERHEAT.bits()
+        | StatusFlags::VOLTAGE.bits()
+        | StatusFlags::OVERCURRENT.bits(),
 );
 
 fn and(a: StatusFlags, b: StatusFlags) -> StatusFlags {
@@ -218,7 +221,8 @@ pub fn run(
 ) -> anyhow::Result<(Outcome, LoopStats)> {
     let ids = servo_ids();
     let period = cfg.control.period;
-    let mut controller = Controller::<4>::new(cfg.control).map_err(|f| anyhow::anyhow!("invalid controller setting `{f}`"))?;
+    let mut controller =
+        Controller::<4>::new(cfg.control).map_err(|f| anyhow::anyhow!("invalid controller setting `{f}`"))?;
     let sensor = sensing::Sensor::new(robot);
     let last = plan.samples.len().saturating_sub(1) as f64;
     let retries0 = rig.bus.stats().cycle.retries;
@@ -404,15 +408,28 @@ pub fn run(
                 slack_samples += 1;
                 slack_run += 1;
                 if slack_run >= slack_limit && stop_reason.is_none() && phase == Phase::Follow {
-                    let msg = format!("cable {} slack ({:.2} N) for {:.0} ms", slack[0] + 1, f[slack[0]], slack_run as f64 * period * 1e3);
+                    let msg = format!(
+                        "cable {} slack ({:.2} N) for {:.0} ms",
+                        slack[0] + 1,
+                        f[slack[0]],
+                        slack_run as f64 * period * 1e3
+                    );
                     faults.push(msg.clone());
                     stop_reason = Some((Outcome::SafetyStop(msg.clone()), msg));
                 }
             }
             if let Some(i) = (0..4).find(|&i| f[i] > robot.cable(i).f_max) {
                 over_samples += 1;
-                if f[i] > robot.cable(i).f_max * cfg.over_tension_factor && stop_reason.is_none() && phase == Phase::Follow {
-                    let msg = format!("cable {} over-tension ({:.1} N > {:.1} N)", i + 1, f[i], robot.cable(i).f_max * cfg.over_tension_factor);
+                if f[i] > robot.cable(i).f_max * cfg.over_tension_factor
+                    && stop_reason.is_none()
+                    && phase == Phase::Follow
+                {
+                    let msg = format!(
+                        "cable {} over-tension ({:.1} N > {:.1} N)",
+                        i + 1,
+                        f[i],
+                        robot.cable(i).f_max * cfg.over_tension_factor
+                    );
                     faults.push(msg.clone());
                     stop_reason = Some((Outcome::SafetyStop(msg.clone()), msg));
                 }
@@ -458,7 +475,14 @@ pub fn run(
                 compute_time,
                 servo: std::array::from_fn(|i| {
                     let f = &fb[i];
-                    [f.speed, f.load, f.current, i32::from(f.voltage), i32::from(f.temperature), i32::from(f.status.bits())]
+                    [
+                        f.speed,
+                        f.load,
+                        f.current,
+                        i32::from(f.voltage),
+                        i32::from(f.temperature),
+                        i32::from(f.status.bits()),
+                    ]
                 }),
             });
         }
@@ -497,9 +521,11 @@ pub fn run(
     let n = k.max(1) as f64;
     let message = match &outcome {
         Outcome::Completed => None,
-        Outcome::Interrupted { released } => {
-            Some(if *released { "interrupted: torque released".into() } else { "interrupted: stopped and holding".into() })
-        }
+        Outcome::Interrupted { released } => Some(if *released {
+            "interrupted: torque released".into()
+        } else {
+            "interrupted: stopped and holding".into()
+        }),
         Outcome::SafetyStop(m) | Outcome::BusLost(m) => Some(m.clone()),
     };
     let stats = LoopStats {

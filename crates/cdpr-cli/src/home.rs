@@ -50,7 +50,9 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     let mut rig = a.bus.open(&loaded)?;
     let ids = servo_ids();
     let mut fb = [Feedback::default(); 4];
-    rig.bus.sync_read_feedback(&ids, &mut fb).map_err(|e| exit::coded(exit::BUS, format!("reading the servos: {e}")))?;
+    rig.bus
+        .sync_read_feedback(&ids, &mut fb)
+        .map_err(|e| exit::coded(exit::BUS, format!("reading the servos: {e}")))?;
     // The cables' present tensions from the servo loads (about zero for cables just taut): the
     // encoder reading then stands for the rest length L - L F / EA, not for the geometric length.
     let f_now: [f64; 4] = match crate::sensing::Sensor::new(&loaded.robot).estimate(&fb) {
@@ -71,7 +73,11 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
             let (new_min, new_max) = (c.length_min.max(lo), c.length_max.min(hi));
             eprintln!(
                 "cdpr-cli: cable {}: length range narrowed from [{:.3}, {:.3}] m to [{:.3}, {:.3}] m to fit the servo's multi-turn range from this zero (reset the turn count with `setup` and home again to recentre it)",
-                i + 1, c.length_min, c.length_max, new_min, new_max
+                i + 1,
+                c.length_min,
+                c.length_max,
+                new_min,
+                new_max
             );
             c.length_min = new_min;
             c.length_max = new_max;

@@ -23,8 +23,8 @@ macro_rules! out {
     }};
 }
 
-mod check;
 mod bus_args;
+mod check;
 mod config;
 mod control_loop;
 mod exit;

@@ -113,7 +113,8 @@ impl Logger {
         let file = File::create(path).with_context(|| format!("cannot create log file {}", path.display()))?;
         let (tx, rx) = sync_channel(QUEUE);
         let anchors: Vec<[f64; 2]> = (0..4).map(|i| [robot.cable(i).anchor.x, robot.cable(i).anchor.y]).collect();
-        let attach: Vec<[f64; 2]> = (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
+        let attach: Vec<[f64; 2]> =
+            (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
         let f_max = robot.cable(0).f_max;
         let p = path.display().to_string();
         let thread = std::thread::Builder::new()
@@ -266,11 +267,19 @@ fn writer(
         (ch.scene, "/cdpr/scene"),
         (ch.events, "/cdpr/events"),
     ];
-    let mut put = |w: &mut mcap::Writer<BufWriter<File>>, stats: &mut LogStats, channel: u16, ns: u64, v: &Value| -> anyhow::Result<()> {
+    let mut put = |w: &mut mcap::Writer<BufWriter<File>>,
+                   stats: &mut LogStats,
+                   channel: u16,
+                   ns: u64,
+                   v: &Value|
+     -> anyhow::Result<()> {
         let s = seq.entry(channel).or_insert(0);
         *s += 1;
         let data = serde_json::to_vec(v)?;
-        w.write_to_known_channel(&MessageHeader { channel_id: channel, sequence: *s, log_time: ns, publish_time: ns }, &data)?;
+        w.write_to_known_channel(
+            &MessageHeader { channel_id: channel, sequence: *s, log_time: ns, publish_time: ns },
+            &data,
+        )?;
         let name = topics.iter().find(|(c, _)| *c == channel).map_or("?", |(_, n)| n);
         *stats.messages.entry(name.to_string()).or_insert(0) += 1;
         Ok(())
@@ -303,30 +312,78 @@ fn writer(
                     "error" => 4,
                     _ => 2,
                 };
-                put(&mut w, &mut stats, ch.events, ns, &json!({ "timestamp": stamp(ns), "level": lv, "message": text, "name": "cdpr-cli", "file": "", "line": 0 }))?;
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.events,
+                    ns,
+                    &json!({ "timestamp": stamp(ns), "level": lv, "message": text, "name": "cdpr-cli", "file": "", "line": 0 }),
+                )?;
             }
             Some(Msg::Cycle(r)) => {
                 let ns = epoch_ns + (r.t.max(0.0) * 1e9) as u64;
-                put(&mut w, &mut stats, ch.lengths, ns, &json!({
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.lengths,
+                    ns,
+                    &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "phase": r.phase,
                     "commanded": r.commanded, "measured": r.measured,
-                    "commanded_steps": r.commanded_steps, "measured_steps": r.measured_steps }))?;
-                put(&mut w, &mut stats, ch.tensions, ns, &json!({
-                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est }))?;
-                put(&mut w, &mut stats, ch.pose_set, ns, &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_set) }))?;
-                put(&mut w, &mut stats, ch.pose_est, ns, &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_est) }))?;
+                    "commanded_steps": r.commanded_steps, "measured_steps": r.measured_steps }),
+                )?;
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.tensions,
+                    ns,
+                    &json!({
+                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est }),
+                )?;
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.pose_set,
+                    ns,
+                    &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_set) }),
+                )?;
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.pose_est,
+                    ns,
+                    &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_est) }),
+                )?;
                 if let Some(p) = r.pose_true {
-                    put(&mut w, &mut stats, ch.pose_true, ns, &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&p) }))?;
+                    put(
+                        &mut w,
+                        &mut stats,
+                        ch.pose_true,
+                        ns,
+                        &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&p) }),
+                    )?;
                 }
-                put(&mut w, &mut stats, ch.timing, ns, &json!({
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.timing,
+                    ns,
+                    &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "t": r.t, "period": r.period, "jitter": r.jitter,
-                    "bus_time": r.bus_time, "compute_time": r.compute_time }))?;
+                    "bus_time": r.bus_time, "compute_time": r.compute_time }),
+                )?;
                 let servos: Vec<Value> = (0..4).map(|i| {
                     let s = r.servo[i];
                     json!({ "id": i + 1, "position": r.measured_steps[i], "speed": s[0], "load": s[1], "current": s[2],
                             "voltage": s[3] as f64 / 10.0, "temperature": s[4], "status": s[5] })
                 }).collect();
-                put(&mut w, &mut stats, ch.servo, ns, &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "servos": servos }))?;
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.servo,
+                    ns,
+                    &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "servos": servos }),
+                )?;
                 if r.cycle % scene_every == 0 {
                     let p = r.pose_est;
                     let (c, s) = (p[2].cos(), p[2].sin());
@@ -368,7 +425,8 @@ mod schemas {
     pub const LOOP_TIMING: &str = r#"{"title":"cdpr.LoopTiming","description":"Control-loop timing, s","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"t":{"type":"number"},"period":{"type":"number"},"jitter":{"type":"number"},"bus_time":{"type":"number"},"compute_time":{"type":"number"}}}"#;
     pub const SERVO_STATUS: &str = r#"{"title":"cdpr.ServoStatus","description":"Feedback of servos 1-4: position (steps), speed (steps/s), load (0.1 % duty), current (6.5 mA counts), voltage (V), temperature (degC), status (alarm bits of register 65)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"servos":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"position":{"type":"integer"},"speed":{"type":"integer"},"load":{"type":"integer"},"current":{"type":"integer"},"voltage":{"type":"number"},"temperature":{"type":"integer"},"status":{"type":"integer"}}}}}}"#;
     const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#;
-    const VEC3: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
+    const VEC3: &str =
+        r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
     const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#;
     const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}"#;
     macro_rules! pose {
@@ -402,7 +460,15 @@ mod schemas {
     mod tests {
         #[test]
         fn schemas_are_json() {
-            for s in [super::CABLE_LENGTHS, super::CABLE_TENSIONS, super::LOOP_TIMING, super::SERVO_STATUS, super::POSE_IN_FRAME, super::LOG, super::SCENE_UPDATE] {
+            for s in [
+                super::CABLE_LENGTHS,
+                super::CABLE_TENSIONS,
+                super::LOOP_TIMING,
+                super::SERVO_STATUS,
+                super::POSE_IN_FRAME,
+                super::LOG,
+                super::SCENE_UPDATE,
+            ] {
                 serde_json::from_str::<serde_json::Value>(s).unwrap_or_else(|e| panic!("{e}: {s}"));
             }
         }

@@ -28,12 +28,19 @@ pub struct MockBus {
 
 /// The Feetech baud-rate code (register 6) of a rate, if it is one of the eight the servos support.
 pub fn baud_code(baud: u32) -> Option<i32> {
-    [1_000_000, 500_000, 250_000, 128_000, 115_200, 76_800, 57_600, 38_400].iter().position(|&b| b == baud).map(|i| i as i32)
+    [1_000_000, 500_000, 250_000, 128_000, 115_200, 76_800, 57_600, 38_400]
+        .iter()
+        .position(|&b| b == baud)
+        .map(|i| i as i32)
 }
 
 /// Builds the simulated robot at `start` (x, y, phi) on a bus at `baud`.
 pub fn mock_bus(robot: &SeedRobot, start: &SVector<f64, 3>, baud: u32) -> anyhow::Result<MockBus> {
-    let code = baud_code(baud).with_context(|| format!("{baud} bit/s is not a Feetech baud rate (1000000, 500000, 250000, 128000, 115200, 76800, 57600, 38400)"))?;
+    let code = baud_code(baud).with_context(|| {
+        format!(
+            "{baud} bit/s is not a Feetech baud rate (1000000, 500000, 250000, 128000, 115200, 76800, 57600, 38400)"
+        )
+    })?;
     let (physics, probe) = mock_physics(robot, start)?;
     let servos = servo_ids()
         .iter()

@@ -48,7 +48,10 @@ impl PlanLimits {
     /// Refuses non-positive limits, naming the flags.
     pub fn validate(&self) -> anyhow::Result<()> {
         if !(self.accel > 0.0 && self.jerk > 0.0 && self.ramp_speed > 0.0 && self.max_motor_speed > 0.0) {
-            return Err(exit::coded(exit::USAGE, "--accel, --jerk, --ramp-speed and --max-motor-speed must be positive"));
+            return Err(exit::coded(
+                exit::USAGE,
+                "--accel, --jerk, --ramp-speed and --max-motor-speed must be positive",
+            ));
         }
         Ok(())
     }

@@ -18,7 +18,9 @@ pub struct PortsArgs {
 /// Runs `ports`.
 pub fn run(a: &PortsArgs) -> anyhow::Result<u8> {
     if !std::path::Path::new("/sys/class/tty").is_dir() {
-        eprintln!("cdpr-cli: /sys/class/tty is missing (a container?): cannot list serial ports; pass --port PATH directly");
+        eprintln!(
+            "cdpr-cli: /sys/class/tty is missing (a container?): cannot list serial ports; pass --port PATH directly"
+        );
         if a.json {
             outln!("[]");
         }
@@ -27,7 +29,12 @@ pub fn run(a: &PortsArgs) -> anyhow::Result<u8> {
     let ports = match std::panic::catch_unwind(serialport::available_ports) {
         Ok(Ok(p)) => p,
         Ok(Err(e)) => return Err(exit::coded(exit::ERROR, format!("cannot list serial ports: {e}"))),
-        Err(_) => return Err(exit::coded(exit::ERROR, "listing serial ports failed (serialport panicked); pass --port PATH directly")),
+        Err(_) => {
+            return Err(exit::coded(
+                exit::ERROR,
+                "listing serial ports failed (serialport panicked); pass --port PATH directly",
+            ));
+        }
     };
     let rows: Vec<serde_json::Value> = ports
         .iter()
@@ -52,7 +59,15 @@ pub fn run(a: &PortsArgs) -> anyhow::Result<u8> {
     for r in &rows {
         let s = |k: &str| r[k].as_str().unwrap_or("").to_string();
         if s("type") == "usb" {
-            outln!("{}\tusb {}:{}\t{} {}\t{}", s("path"), s("vid"), s("pid"), s("manufacturer"), s("product"), s("adapter"));
+            outln!(
+                "{}\tusb {}:{}\t{} {}\t{}",
+                s("path"),
+                s("vid"),
+                s("pid"),
+                s("manufacturer"),
+                s("product"),
+                s("adapter")
+            );
         } else {
             outln!("{}\t{}", s("path"), s("type"));
         }

@@ -136,7 +136,13 @@ pub fn check(robot: &SeedRobot, plan: &Plan, limits: &Limits, keep: Option<usize
     };
     for (k, s) in plan.samples.iter().enumerate() {
         let pose = s.pose;
-        let fail = |reason: String| Violation { sample: k, t: s.t, segment: plan.segment_of(k), pose: [pose[0], pose[1], pose[2]], reason };
+        let fail = |reason: String| Violation {
+            sample: k,
+            t: s.t,
+            segment: plan.segment_of(k),
+            pose: [pose[0], pose[1], pose[2]],
+            reason,
+        };
         let violation = match inverse(robot, &pose) {
             Err(e) => Some(fail(format!("no inverse kinematics ({e})"))),
             Ok(kin) => {

@@ -24,8 +24,10 @@ impl Progress {
         }
         if std::io::stderr().is_terminal() {
             let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr_with_hz(5));
-            let style = ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} samples  ETA {eta}  {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar());
+            let style = ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} samples  ETA {eta}  {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar());
             bar.set_style(style);
             Progress::Bar(bar)
         } else {
@@ -46,7 +48,10 @@ impl Progress {
             Progress::Lines { last, total } => {
                 if last.elapsed() >= Duration::from_secs(2) {
                     *last = Instant::now();
-                    eprintln!("cdpr-cli: {phase}: sample {k}/{total}, loop {rate_hz:.0} Hz, tracking error {:.2} mm", error_m * 1e3);
+                    eprintln!(
+                        "cdpr-cli: {phase}: sample {k}/{total}, loop {rate_hz:.0} Hz, tracking error {:.2} mm",
+                        error_m * 1e3
+                    );
                 }
             }
         }

@@ -178,7 +178,12 @@ pub struct Rig {
 
 /// Bus settings for a real port: deadlines from the wire time plus a USB margin (ref §6).
 fn bus_config(baud: u32) -> BusConfig {
-    BusConfig { baud, latency_margin: Duration::from_millis(20), return_delay: Duration::from_micros(500), ..BusConfig::default() }
+    BusConfig {
+        baud,
+        latency_margin: Duration::from_millis(20),
+        return_delay: Duration::from_micros(500),
+        ..BusConfig::default()
+    }
 }
 
 impl Rig {

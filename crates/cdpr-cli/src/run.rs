@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use cdpr_core::SeedRobot;
 use cdpr_core::control::{ControlConfig, ControlKind};
-use cdpr_core::trajectory::Circle;
 use cdpr_core::fk::{FkSettings, forward};
 use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_core::trajectory::Circle;
 use cdpr_servo::{Feedback, Goal};
 use clap::{Args, Subcommand};
 use serde::Serialize;
@@ -217,7 +217,9 @@ pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
             let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
             (&a.common, Goal2::Shape(shape, timing))
         }
-        RunCommand::Goto(a) => (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), a.common.plan.timing(a.speed))),
+        RunCommand::Goto(a) => {
+            (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), a.common.plan.timing(a.speed)))
+        }
     };
     execute(common, goal)
 }
@@ -244,12 +246,17 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         .sync_read_feedback(&ids, &mut fb)
         .map_err(|e| exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)))?;
     let lengths = SVector::<f64, 4>::from_fn(|i, _| robot.cable(i).winch.length(fb[i].position));
-    let fk = forward(robot, &lengths, &robot.centre_pose(), &FkSettings::default())
-        .map_err(|e| exit::coded(exit::REFUSED, format!("cannot locate the platform from the encoder lengths {lengths:?}: {e}")))?;
+    let fk = forward(robot, &lengths, &robot.centre_pose(), &FkSettings::default()).map_err(|e| {
+        exit::coded(exit::REFUSED, format!("cannot locate the platform from the encoder lengths {lengths:?}: {e}"))
+    })?;
     if !fk.converged {
         return Err(exit::coded(
             exit::REFUSED,
-            format!("the encoder lengths {:?} m do not fit any pose (FK residual {:.2} mm); run `home` first", lengths.as_slice(), fk.residual * 1e3),
+            format!(
+                "the encoder lengths {:?} m do not fit any pose (FK residual {:.2} mm); run `home` first",
+                lengths.as_slice(),
+                fk.residual * 1e3
+            ),
         ));
     }
     let current = fk.pose;
@@ -257,12 +264,17 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     // The plan: a ramp from here to the start, then the trajectory.
     let ramp_timing = c.plan.ramp();
     let (name, plan) = match &goal {
-        Goal2::Shape(shape, timing) => (shape.name(), build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?),
+        Goal2::Shape(shape, timing) => {
+            (shape.name(), build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?)
+        }
         Goal2::Pose(p, timing) => {
             let mut plan = Plan::new(period);
             plan.push("goto", traj::ramp(robot, &current, p, *timing, period)?);
             if plan.samples.is_empty() {
-                plan.push("hold", vec![traj::Sample { t: 0.0, pose: current, vel: Vector3::zeros(), acc: Vector3::zeros() }]);
+                plan.push(
+                    "hold",
+                    vec![traj::Sample { t: 0.0, pose: current, vel: Vector3::zeros(), acc: Vector3::zeros() }],
+                );
             }
             ("goto", plan)
         }
@@ -276,13 +288,24 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
             let j = serde_json::json!({ "outcome": "refused", "message": v.to_string(), "first_violation": v, "violations": report.violations, "samples": report.samples });
             outln!("{}", serde_json::to_string_pretty(&j)?);
         }
-        return Err(exit::coded(exit::REFUSED, format!("refused by the pre-flight check ({} of {} samples fail); first: {v}", report.violations, report.samples)));
+        return Err(exit::coded(
+            exit::REFUSED,
+            format!(
+                "refused by the pre-flight check ({} of {} samples fail); first: {v}",
+                report.violations, report.samples
+            ),
+        ));
     }
 
     // Log, signals, progress.
     let mut logger = match &c.log {
         Some(p) => {
-            let path_xy = plan.samples.iter().step_by((plan.samples.len() / 2000).max(1)).map(|s| [s.pose[0], s.pose[1]]).collect();
+            let path_xy = plan
+                .samples
+                .iter()
+                .step_by((plan.samples.len() / 2000).max(1))
+                .map(|s| [s.pose[0], s.pose[1]])
+                .collect();
             let info = LogInfo { robot: loaded.name.clone(), control: c.control.clone(), rate_hz: c.rate, path_xy };
             Some(Logger::start(p, robot, info)?)
         }
@@ -291,7 +314,18 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let interrupts = crate::signals::install()?;
     let mut progress = Progress::new(plan.samples.len(), c.quiet);
     if let Some(l) = logger.as_mut() {
-        l.event(0.0, "info", format!("{} on {} at {} Hz, {} control, {} samples", name, rig.label, c.rate, c.control, plan.samples.len()));
+        l.event(
+            0.0,
+            "info",
+            format!(
+                "{} on {} at {} Hz, {} control, {} samples",
+                name,
+                rig.label,
+                c.rate,
+                c.control,
+                plan.samples.len()
+            ),
+        );
     }
     progress.note(&format!(
         "{} on {}: {} samples ({:.1} s at {} Hz), platform at x = {:.4} m, y = {:.4} m, phi = {:.4} rad",
@@ -306,8 +340,12 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     ));
 
     // Arm: hold the present positions, then torque on.
-    let hold: [(cdpr_servo::ServoId, Goal); 4] = std::array::from_fn(|i| (ids[i], Goal { position: fb[i].position, ..Goal::default() }));
-    let armed = rig.bus.sync_write_goals(&hold).and_then(|_| ids.iter().try_for_each(|&id| rig.bus.set_torque(id, true).map(|_| ())));
+    let hold: [(cdpr_servo::ServoId, Goal); 4] =
+        std::array::from_fn(|i| (ids[i], Goal { position: fb[i].position, ..Goal::default() }));
+    let armed = rig
+        .bus
+        .sync_write_goals(&hold)
+        .and_then(|_| ids.iter().try_for_each(|&id| rig.bus.set_torque(id, true).map(|_| ())));
     if let Err(e) = armed {
         let msg = format!("cannot enable the servos on {}: {e}", rig.label);
         if let Some(l) = logger.take() {
@@ -372,19 +410,51 @@ fn print_human(s: &Summary) {
     let l = &s.stats;
     outln!("outcome           {}{}", l.outcome, l.message.as_ref().map_or(String::new(), |m| format!(" ({m})")));
     outln!("trajectory        {} on {} ({}, {} control, {} clock)", s.trajectory, s.port, s.robot, s.control, l.clock);
-    outln!("samples           {} of {} planned, {:.2} s (wall {:.2} s)", l.samples, l.plan_samples, l.duration_s, l.wall_time_s);
+    outln!(
+        "samples           {} of {} planned, {:.2} s (wall {:.2} s)",
+        l.samples,
+        l.plan_samples,
+        l.duration_s,
+        l.wall_time_s
+    );
     outln!("rate              {:.1} Hz achieved of {:.1} Hz", l.achieved_rate_hz, l.rate_hz);
-    outln!("jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us", l.jitter_us.p50, l.jitter_us.p99, l.jitter_us.max);
+    outln!(
+        "jitter            p50 {:.0} us, p99 {:.0} us, max {:.0} us",
+        l.jitter_us.p50,
+        l.jitter_us.p99,
+        l.jitter_us.max
+    );
     if l.clock == "simulated" {
-        outln!("bus               simulated (no wire time; the wire would be {:.1} % busy), host time per cycle p50 {:.0} us, p99 {:.0} us", l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99);
+        outln!(
+            "bus               simulated (no wire time; the wire would be {:.1} % busy), host time per cycle p50 {:.0} us, p99 {:.0} us",
+            l.wire_utilisation * 100.0,
+            l.bus_time_us.p50,
+            l.bus_time_us.p99
+        );
     } else {
-        outln!("bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries, {} fallback reads", l.bus_utilisation * 100.0, l.wire_utilisation * 100.0, l.bus_time_us.p50, l.bus_time_us.p99, l.bus_retries, l.fallback_reads);
+        outln!(
+            "bus               {:.1} % busy (wire {:.1} %), cycle p50 {:.0} us, p99 {:.0} us, {} retries, {} fallback reads",
+            l.bus_utilisation * 100.0,
+            l.wire_utilisation * 100.0,
+            l.bus_time_us.p50,
+            l.bus_time_us.p99,
+            l.bus_retries,
+            l.fallback_reads
+        );
     }
-    outln!("compute           p50 {:.0} us, p99 {:.0} us per cycle (controller, FK, supervision)", l.compute_us.p50, l.compute_us.p99);
+    outln!(
+        "compute           p50 {:.0} us, p99 {:.0} us per cycle (controller, FK, supervision)",
+        l.compute_us.p50,
+        l.compute_us.p99
+    );
     if let Some(c) = l.cpu_us_per_cycle {
         outln!("cpu               {c:.1} us per cycle (control thread, including waiting spins)");
     }
-    outln!("tracking error    max {:.3} mm, rms {:.3} mm (FK on encoders)", l.max_tracking_error_m * 1e3, l.rms_tracking_error_m * 1e3);
+    outln!(
+        "tracking error    max {:.3} mm, rms {:.3} mm (FK on encoders)",
+        l.max_tracking_error_m * 1e3,
+        l.rms_tracking_error_m * 1e3
+    );
     if let (Some(m), Some(r)) = (l.max_true_error_m, l.rms_true_error_m) {
         outln!("true error        max {:.3} mm, rms {:.3} mm (simulator)", m * 1e3, r * 1e3);
     }
@@ -402,7 +472,14 @@ fn print_human(s: &Summary) {
 }
 
 /// A ramp from `from` (if given) to the shape's start, then the shape.
-pub fn build_plan(robot: &SeedRobot, from: Option<&Vector3<f64>>, shape: &Shape, timing: Timing, ramp_timing: Timing, period: f64) -> anyhow::Result<Plan> {
+pub fn build_plan(
+    robot: &SeedRobot,
+    from: Option<&Vector3<f64>>,
+    shape: &Shape,
+    timing: Timing,
+    ramp_timing: Timing,
+    period: f64,
+) -> anyhow::Result<Plan> {
     let mut plan = Plan::new(period);
     if let Some(f) = from {
         plan.push("ramp", traj::ramp(robot, f, &shape.start(), ramp_timing, period)?);

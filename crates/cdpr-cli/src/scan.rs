@@ -108,7 +108,11 @@ pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
                     Ok(f) => found.push(f),
                     Err(e) => eprintln!("cdpr-cli: servo {id} answers a ping but not a read: {e:#}"),
                 }
-                rig.bus.set_config(BusConfig { latency_margin: Duration::from_millis(a.timeout_ms), retries: 0, ..normal });
+                rig.bus.set_config(BusConfig {
+                    latency_margin: Duration::from_millis(a.timeout_ms),
+                    retries: 0,
+                    ..normal
+                });
             }
             Err(e) if e.is_timeout() => {}
             Err(e) if e.is_closed() => return Err(exit::coded(exit::BUS, format!("lost the port {}: {e}", rig.label))),
@@ -125,8 +129,18 @@ pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
         for f in &found {
             outln!(
                 "{:<3} {:<6} {:<6} {:<5.1} {:<5} {:<5} {:<11} {:<10} {:<5} {:<9} {:<7} {}",
-                f.id, f.model, f.firmware, f.voltage_v, f.temperature_c, f.mode, if f.multi_turn { "yes" } else { "no" },
-                format!("{} us", f.return_delay_us), f.baud_code, f.position, if f.torque_enabled { "on" } else { "off" }, f.alarms
+                f.id,
+                f.model,
+                f.firmware,
+                f.voltage_v,
+                f.temperature_c,
+                f.mode,
+                if f.multi_turn { "yes" } else { "no" },
+                format!("{} us", f.return_delay_us),
+                f.baud_code,
+                f.position,
+                if f.torque_enabled { "on" } else { "off" },
+                f.alarms
             );
         }
     }

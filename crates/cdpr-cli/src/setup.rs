@@ -41,14 +41,22 @@ pub struct SetupArgs {
 pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
     let ids = parse_ids(&a.ids)?;
     if a.new_id.is_some() && ids.len() != 1 {
-        return Err(exit::coded(exit::USAGE, "--new-id needs exactly one servo in --ids (and only that servo on the bus)"));
+        return Err(exit::coded(
+            exit::USAGE,
+            "--new-id needs exactly one servo in --ids (and only that servo on the bus)",
+        ));
     }
     let new_id = match a.new_id {
-        Some(n) => Some(ServoId::unicast(n).ok_or_else(|| exit::coded(exit::USAGE, format!("--new-id {n}: IDs are 0-253")))?),
+        Some(n) => {
+            Some(ServoId::unicast(n).ok_or_else(|| exit::coded(exit::USAGE, format!("--new-id {n}: IDs are 0-253")))?)
+        }
         None => None,
     };
     let baud_code = match a.new_baud {
-        Some(b) => Some(mock::baud_code(b).ok_or_else(|| exit::coded(exit::USAGE, format!("--new-baud {b} is not a Feetech baud rate")))?),
+        Some(b) => Some(
+            mock::baud_code(b)
+                .ok_or_else(|| exit::coded(exit::USAGE, format!("--new-baud {b} is not a Feetech baud rate")))?,
+        ),
         None => None,
     };
     if a.return_delay_us > 508 {
@@ -97,9 +105,9 @@ pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
             rig.bus.write(id, register::LOCK.address, &[0]).map_err(bus_err)?;
             let _ = rig.bus.write(id, register::ID.address, &[n.get()]);
             std::thread::sleep(rig.bus.config().eeprom_settle);
-            rig.bus
-                .ping(n)
-                .map_err(|e| exit::coded(exit::BUS, format!("servo {id} does not answer as {n} after the ID change: {e}")))?;
+            rig.bus.ping(n).map_err(|e| {
+                exit::coded(exit::BUS, format!("servo {id} does not answer as {n} after the ID change: {e}"))
+            })?;
             rig.bus.write(n, register::LOCK.address, &[1]).map_err(bus_err)?;
         }
         let now = new_id.unwrap_or(id);

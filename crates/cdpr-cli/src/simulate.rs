@@ -164,7 +164,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         reports.push(report);
     }
     if args.json {
-        let text = if reports.len() == 1 { serde_json::to_string_pretty(&reports[0])? } else { serde_json::to_string_pretty(&reports)? };
+        let text = if reports.len() == 1 {
+            serde_json::to_string_pretty(&reports[0])?
+        } else {
+            serde_json::to_string_pretty(&reports)?
+        };
         println!("{text}");
     }
     Ok(ExitCode::SUCCESS)
@@ -177,7 +181,13 @@ fn arc_at(circle: &Circle, deg: f64) -> f64 {
     if deg == 0.0 { full } else { full * deg / 360.0 }
 }
 
-fn report(args: &SimulateArgs, sc: &Scenario, robot: &cdpr_core::SeedRobot, kind: ControlKind, rec: &Record<4>) -> Report {
+fn report(
+    args: &SimulateArgs,
+    sc: &Scenario,
+    robot: &cdpr_core::SeedRobot,
+    kind: ControlKind,
+    rec: &Record<4>,
+) -> Report {
     let s = rec.summary();
     let circle = sc.curve.circle();
     let table = TABLE_ANGLES
@@ -218,8 +228,16 @@ fn report(args: &SimulateArgs, sc: &Scenario, robot: &cdpr_core::SeedRobot, kind
 fn print_table(r: &Report) {
     println!(
         "{} / {} control / {} plant: {} samples, error max {:.3} mm rms {:.3} mm, tensions [{:.2}, {:.2}] N, slack samples {}, outside [f_min, f_max] {}",
-        r.curve, r.control, r.plant, r.samples, r.max_error_mm, r.rms_error_mm, r.tension_min_n, r.tension_max_n,
-        r.slack_samples, r.over_limit_samples
+        r.curve,
+        r.control,
+        r.plant,
+        r.samples,
+        r.max_error_mm,
+        r.rms_error_mm,
+        r.tension_min_n,
+        r.tension_max_n,
+        r.slack_samples,
+        r.over_limit_samples
     );
     println!("  s [deg]   dX [mm]   dY [mm]");
     for row in &r.table {
@@ -241,7 +259,17 @@ fn write_outputs(dir: &Path, kind: ControlKind, circle: &Circle, rec: &Record<4>
     );
     for k in 0..rec.t.len() {
         let (ps, pt) = (rec.pose_set[k], rec.pose_true[k]);
-        let _ = write!(csv, "{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5}", rec.t[k], s[k], ps[0] * 1e3, ps[1] * 1e3, pt[0] * 1e3, pt[1] * 1e3, rec.error(k).norm() * 1e3);
+        let _ = write!(
+            csv,
+            "{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{:.5}",
+            rec.t[k],
+            s[k],
+            ps[0] * 1e3,
+            ps[1] * 1e3,
+            pt[0] * 1e3,
+            pt[1] * 1e3,
+            rec.error(k).norm() * 1e3
+        );
         for v in rec.lengths[k].iter() {
             let _ = write!(csv, ",{:.4}", v * 1e3);
         }
@@ -261,14 +289,23 @@ fn write_outputs(dir: &Path, kind: ControlKind, circle: &Circle, rec: &Record<4>
         (0..4).map(|i| (format!("cable {}", i + 1), pick(&|k| get(k, i)))).collect()
     };
     let lengths = cable(&|k, i| rec.lengths[k][i] * 1e3);
-    std::fs::write(dir.join(format!("{name}-lengths.svg")), chart(&format!("Fig. 5: commanded cable lengths ({name} control)"), "s [deg]", "L [mm]", &xs, &lengths))?;
+    std::fs::write(
+        dir.join(format!("{name}-lengths.svg")),
+        chart(&format!("Fig. 5: commanded cable lengths ({name} control)"), "s [deg]", "L [mm]", &xs, &lengths),
+    )?;
     let tensions = cable(&|k, i| rec.tensions[k][i]);
-    std::fs::write(dir.join(format!("{name}-tensions.svg")), chart(&format!("Fig. 6: cable tensions ({name} control)"), "s [deg]", "F [N]", &xs, &tensions))?;
+    std::fs::write(
+        dir.join(format!("{name}-tensions.svg")),
+        chart(&format!("Fig. 6: cable tensions ({name} control)"), "s [deg]", "F [N]", &xs, &tensions),
+    )?;
     let error = vec![
         ("dX".to_string(), pick(&|k| rec.error(k)[0] * 1e3)),
         ("dY".to_string(), pick(&|k| rec.error(k)[1] * 1e3)),
     ];
-    std::fs::write(dir.join(format!("{name}-error.svg")), chart(&format!("Tracking error ({name} control)"), "s [deg]", "error [mm]", &xs, &error))?;
+    std::fs::write(
+        dir.join(format!("{name}-error.svg")),
+        chart(&format!("Tracking error ({name} control)"), "s [deg]", "error [mm]", &xs, &error),
+    )?;
     Ok(())
 }
 
@@ -287,12 +324,34 @@ fn chart(title: &str, x_label: &str, y_label: &str, xs: &[f64], series: &[(Strin
     );
     for i in 0..=5 {
         let (xv, yv) = (x0 + (x1 - x0) * i as f64 / 5.0, y0 + (y1 - y0) * i as f64 / 5.0);
-        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{xv:.4}</text>", px(xv), top + ph + 16.0);
-        let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.4}</text>", left - 6.0, py(yv) + 4.0);
-        let _ = writeln!(out, "<line x1=\"{left}\" x2=\"{:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/>", left + pw, py(yv), py(yv));
+        let _ = writeln!(
+            out,
+            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{xv:.4}</text>",
+            px(xv),
+            top + ph + 16.0
+        );
+        let _ =
+            writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.4}</text>", left - 6.0, py(yv) + 4.0);
+        let _ = writeln!(
+            out,
+            "<line x1=\"{left}\" x2=\"{:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/>",
+            left + pw,
+            py(yv),
+            py(yv)
+        );
     }
-    let _ = writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{x_label}</text>", left + pw / 2.0, h - 12.0);
-    let _ = writeln!(out, "<text x=\"16\" y=\"{:.1}\" transform=\"rotate(-90 16 {:.1})\" text-anchor=\"middle\">{y_label}</text>", top + ph / 2.0, top + ph / 2.0);
+    let _ = writeln!(
+        out,
+        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{x_label}</text>",
+        left + pw / 2.0,
+        h - 12.0
+    );
+    let _ = writeln!(
+        out,
+        "<text x=\"16\" y=\"{:.1}\" transform=\"rotate(-90 16 {:.1})\" text-anchor=\"middle\">{y_label}</text>",
+        top + ph / 2.0,
+        top + ph / 2.0
+    );
     for (j, (name, ys)) in series.iter().enumerate() {
         let c = colours[j % colours.len()];
         let mut pts = String::new();
@@ -303,7 +362,14 @@ fn chart(title: &str, x_label: &str, y_label: &str, xs: &[f64], series: &[(Strin
         }
         let _ = writeln!(out, "<polyline points=\"{pts}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>");
         let ly = top + 14.0 + 18.0 * j as f64;
-        let _ = writeln!(out, "<line x1=\"{:.1}\" x2=\"{:.1}\" y1=\"{ly:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{name}</text>", left + pw + 10.0, left + pw + 30.0, left + pw + 36.0, ly + 4.0);
+        let _ = writeln!(
+            out,
+            "<line x1=\"{:.1}\" x2=\"{:.1}\" y1=\"{ly:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{name}</text>",
+            left + pw + 10.0,
+            left + pw + 30.0,
+            left + pw + 36.0,
+            ly + 4.0
+        );
     }
     out.push_str("</svg>\n");
     out

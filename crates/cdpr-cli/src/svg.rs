@@ -28,7 +28,12 @@ impl Svg {
     /// A filled cell of world size (dx, dy) centred on (x, y).
     pub fn cell(&mut self, x: f64, y: f64, dx: f64, dy: f64, fill: &str) {
         let (px, py) = self.px(x - dx / 2.0, y + dy / 2.0);
-        let _ = writeln!(self.body, r#"<rect x="{px:.2}" y="{py:.2}" width="{:.2}" height="{:.2}" fill="{fill}"/>"#, dx * self.scale + 0.5, dy * self.scale + 0.5);
+        let _ = writeln!(
+            self.body,
+            r#"<rect x="{px:.2}" y="{py:.2}" width="{:.2}" height="{:.2}" fill="{fill}"/>"#,
+            dx * self.scale + 0.5,
+            dy * self.scale + 0.5
+        );
     }
 
     /// A polyline through world points.
@@ -50,7 +55,8 @@ impl Svg {
     /// A label.
     pub fn text(&mut self, x: f64, y: f64, s: &str) {
         let (px, py) = self.px(x, y);
-        let _ = writeln!(self.body, r#"<text x="{px:.2}" y="{py:.2}" font-family="sans-serif" font-size="12">{s}</text>"#);
+        let _ =
+            writeln!(self.body, r#"<text x="{px:.2}" y="{py:.2}" font-family="sans-serif" font-size="12">{s}</text>"#);
     }
 
     /// The document.

@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
+use cdpr_core::SeedRobot;
 use cdpr_core::nalgebra::{SVector, Vector3};
 use cdpr_core::trajectory::{self as core_traj, Circle, MotionLimits, OwnedPolyline, ProfileKind, Trajectory};
-use cdpr_core::SeedRobot;
 
 use crate::exit;
 
@@ -72,7 +72,8 @@ impl Timing {
     fn cable_speeds(&self, robot: &SeedRobot) -> anyhow::Result<SVector<f64, 4>> {
         let mut v = SVector::<f64, 4>::zeros();
         for i in 0..4 {
-            v[i] = core_traj::cable_speed_from_servo(&robot.cable(i).winch, self.max_motor_speed).map_err(|e| exit::coded(exit::USAGE, format!("--max-motor-speed: {e}")))?;
+            v[i] = core_traj::cable_speed_from_servo(&robot.cable(i).winch, self.max_motor_speed)
+                .map_err(|e| exit::coded(exit::USAGE, format!("--max-motor-speed: {e}")))?;
         }
         Ok(v)
     }
@@ -86,22 +87,40 @@ fn collect<T: core_traj::Timed<3>>(t: &T, period: f64) -> anyhow::Result<Vec<Sam
 /// Samples of `shape` under `timing` every `period` s, from rest to rest (t from 0).
 pub fn shape_samples(robot: &SeedRobot, shape: &Shape, timing: Timing, period: f64) -> anyhow::Result<Vec<Sample>> {
     let caps = timing.cable_speeds(robot)?;
-    let plan = |e: core_traj::TrajectoryError| exit::coded(exit::REFUSED, format!("cannot plan the {}: {e}", shape.name()));
+    let plan =
+        |e: core_traj::TrajectoryError| exit::coded(exit::REFUSED, format!("cannot plan the {}: {e}", shape.name()));
     match shape {
-        Shape::Circle(c) => collect(&Trajectory::with_motor_limits(robot, *c, ProfileKind::SCurve, &timing.limits(), &caps).map_err(plan)?, period),
-        Shape::Polyline(p) => collect(&Trajectory::with_motor_limits(robot, p.clone(), ProfileKind::SCurve, &timing.limits(), &caps).map_err(plan)?, period),
+        Shape::Circle(c) => collect(
+            &Trajectory::with_motor_limits(robot, *c, ProfileKind::SCurve, &timing.limits(), &caps).map_err(plan)?,
+            period,
+        ),
+        Shape::Polyline(p) => collect(
+            &Trajectory::with_motor_limits(robot, p.clone(), ProfileKind::SCurve, &timing.limits(), &caps)
+                .map_err(plan)?,
+            period,
+        ),
     }
 }
 
 /// A straight pose-space move from `from` to `to` (the ramp to a trajectory's start, and `goto`);
 /// empty when the two poses are within 1 µm and 1 µrad.
-pub fn ramp(robot: &SeedRobot, from: &Vector3<f64>, to: &Vector3<f64>, timing: Timing, period: f64) -> anyhow::Result<Vec<Sample>> {
+pub fn ramp(
+    robot: &SeedRobot,
+    from: &Vector3<f64>,
+    to: &Vector3<f64>,
+    timing: Timing,
+    period: f64,
+) -> anyhow::Result<Vec<Sample>> {
     if (to - from).abs().max() < 1e-6 {
         return Ok(Vec::new());
     }
     let caps = timing.cable_speeds(robot)?;
-    let t = core_traj::pose_move(robot, *from, *to, ProfileKind::SCurve, &timing.limits(), &caps)
-        .map_err(|e| exit::coded(exit::REFUSED, format!("cannot plan the move from {:?} to {:?}: {e}", from.as_slice(), to.as_slice())))?;
+    let t = core_traj::pose_move(robot, *from, *to, ProfileKind::SCurve, &timing.limits(), &caps).map_err(|e| {
+        exit::coded(
+            exit::REFUSED,
+            format!("cannot plan the move from {:?} to {:?}: {e}", from.as_slice(), to.as_slice()),
+        )
+    })?;
     collect(&t, period)
 }
 
@@ -164,7 +183,12 @@ impl Plan {
             return self.samples[k];
         }
         let (a, b) = (&self.samples[k], &self.samples[k + 1]);
-        Sample { t: a.t + f * (b.t - a.t), pose: a.pose.lerp(&b.pose, f), vel: a.vel.lerp(&b.vel, f), acc: a.acc.lerp(&b.acc, f) }
+        Sample {
+            t: a.t + f * (b.t - a.t),
+            pose: a.pose.lerp(&b.pose, f),
+            vel: a.vel.lerp(&b.vel, f),
+            acc: a.acc.lerp(&b.acc, f),
+        }
     }
 }
 
@@ -173,7 +197,8 @@ impl Plan {
 /// document whose first path is taken), `svg_scale` m per SVG unit, y flipped, `svg_offset` added.
 /// Errors name the file and the line and column, or the SVG command. Bad files exit with [`exit::USAGE`].
 pub fn read_path(path: &Path, svg_scale: f64, svg_offset: [f64; 2]) -> anyhow::Result<OwnedPolyline<3>> {
-    let text = std::fs::read_to_string(path).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))?;
     let is_csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
     let r = if is_csv {
         core_traj::csv::read_planar_pose(&text)

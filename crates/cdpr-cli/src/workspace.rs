@@ -51,11 +51,18 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
     for (iy, y) in grid.ys.iter().enumerate() {
         for (ix, x) in grid.xs.iter().enumerate() {
             let m = grid.margin[iy * a.nx + ix];
-            let _ = writeln!(csv, "{x:.5},{y:.5},{},{}", if m.is_finite() { format!("{m:.4}") } else { "nan".into() }, u8::from(m >= 0.0));
+            let _ = writeln!(
+                csv,
+                "{x:.5},{y:.5},{},{}",
+                if m.is_finite() { format!("{m:.4}") } else { "nan".into() },
+                u8::from(m >= 0.0)
+            );
         }
     }
     match (&a.csv, &a.svg) {
-        (Some(p), _) => std::fs::write(p, &csv).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", p.display())))?,
+        (Some(p), _) => {
+            std::fs::write(p, &csv).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", p.display())))?
+        }
         (None, None) => out!("{csv}"),
         (None, Some(_)) => {}
     }
@@ -68,7 +75,12 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
                 let m = grid.margin[iy * a.nx + ix];
                 let fill = if m >= 0.0 {
                     let u = (m / best).clamp(0.0, 1.0);
-                    format!("rgb({},{},{})", (200.0 - 160.0 * u) as u8, (230.0 - 60.0 * u) as u8, (200.0 - 160.0 * u) as u8)
+                    format!(
+                        "rgb({},{},{})",
+                        (200.0 - 160.0 * u) as u8,
+                        (230.0 - 60.0 * u) as u8,
+                        (200.0 - 160.0 * u) as u8
+                    )
                 } else {
                     "rgb(235,235,235)".to_string()
                 };
@@ -80,7 +92,13 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
             svg.dot(c.anchor.x, c.anchor.y, 4.0, "#333");
             svg.text(c.anchor.x, c.anchor.y, &format!("A{}", i + 1));
         }
-        let title = format!("{}: wrench-feasible workspace at phi = {} rad, +-{} N ({:.0} % of the frame)", loaded.name, a.phi, a.disturbance, grid.feasible_fraction() * 100.0);
+        let title = format!(
+            "{}: wrench-feasible workspace at phi = {} rad, +-{} N ({:.0} % of the frame)",
+            loaded.name,
+            a.phi,
+            a.disturbance,
+            grid.feasible_fraction() * 100.0
+        );
         std::fs::write(p, svg.finish(&title)).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", p.display())))?;
     }
     eprintln!("cdpr-cli: {:.1} % of the {}x{} grid is wrench-feasible", grid.feasible_fraction() * 100.0, a.nx, a.ny);

@@ -27,7 +27,19 @@ fn run_circle_over_the_pty_mock_completes_with_bounded_errors_and_a_full_log() {
     let mock = MockBus::spawn(BIN, &[START]);
     let out = run(
         BIN,
-        &["run", "circle", "--port", &mock.path, "--laps", "0.1", "--speed", "0.06", "--log", log.to_str().unwrap(), "--json"],
+        &[
+            "run",
+            "circle",
+            "--port",
+            &mock.path,
+            "--laps",
+            "0.1",
+            "--speed",
+            "0.06",
+            "--log",
+            log.to_str().unwrap(),
+            "--json",
+        ],
         Duration::from_secs(120),
     );
     let stats = mock.stop();
@@ -39,9 +51,11 @@ fn run_circle_over_the_pty_mock_completes_with_bounded_errors_and_a_full_log() {
     assert!(samples > 100);
     assert!(s["max_tracking_error_m"].as_f64().unwrap() < 0.005, "{s}");
     assert!(s["rms_tracking_error_m"].as_f64().unwrap() < 0.003, "{s}");
-    let (dmin, dmax) = (s["tension_desired_n"]["min"].as_f64().unwrap(), s["tension_desired_n"]["max"].as_f64().unwrap());
+    let (dmin, dmax) =
+        (s["tension_desired_n"]["min"].as_f64().unwrap(), s["tension_desired_n"]["max"].as_f64().unwrap());
     assert!(dmin >= 1.0 && dmax <= 20.0, "{s}");
-    let (emin, emax) = (s["tension_estimated_n"]["min"].as_f64().unwrap(), s["tension_estimated_n"]["max"].as_f64().unwrap());
+    let (emin, emax) =
+        (s["tension_estimated_n"]["min"].as_f64().unwrap(), s["tension_estimated_n"]["max"].as_f64().unwrap());
     assert!(emin > 0.2 && emax < 30.0, "{s}");
     assert_eq!(s["slack_samples"], 0);
     assert_eq!(s["faults"].as_array().unwrap().len(), 0, "{s}");
@@ -52,7 +66,14 @@ fn run_circle_over_the_pty_mock_completes_with_bounded_errors_and_a_full_log() {
     let m = read_mcap(&log).expect("the log parses");
     assert!(m.complete);
     let scene_every = s["log"]["scene_every"].as_u64().unwrap();
-    for topic in ["/cdpr/cables/length", "/cdpr/cables/tension", "/cdpr/pose/set", "/cdpr/pose/estimated", "/cdpr/timing", "/cdpr/servo/status"] {
+    for topic in [
+        "/cdpr/cables/length",
+        "/cdpr/cables/tension",
+        "/cdpr/pose/set",
+        "/cdpr/pose/estimated",
+        "/cdpr/timing",
+        "/cdpr/servo/status",
+    ] {
         assert_eq!(m.counts.get(topic).copied(), Some(samples), "{topic}: {:?}", m.counts);
     }
     assert_eq!(m.counts["/cdpr/scene"], 1 + samples.div_ceil(scene_every), "{:?}", m.counts);
@@ -73,7 +94,11 @@ fn a_mock_killed_mid_run_stops_the_run_with_a_clear_message_and_a_readable_log()
         std::thread::sleep(Duration::from_secs(3));
         mock.kill();
     });
-    let out = run(BIN, &["run", "circle", "--port", &path, "--laps", "1", "--log", log.to_str().unwrap(), "--json"], Duration::from_secs(60));
+    let out = run(
+        BIN,
+        &["run", "circle", "--port", &path, "--laps", "1", "--log", log.to_str().unwrap(), "--json"],
+        Duration::from_secs(60),
+    );
     killer.join().unwrap();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(4), "stderr:\n{err}");
@@ -91,11 +116,18 @@ fn a_mock_killed_mid_run_stops_the_run_with_a_clear_message_and_a_readable_log()
 fn an_infeasible_trajectory_is_refused_before_any_goal_reaches_the_bus() {
     // Table 3 taken literally loses wrench closure on the seed circle for s in about 131-316 degrees.
     let mock = MockBus::spawn(BIN, &["--robot", "seed-literal", "--start=0.225,-0.11"]);
-    let out = run(BIN, &["run", "circle", "--robot", "seed-literal", "--port", &mock.path, "--json"], Duration::from_secs(60));
+    let out = run(
+        BIN,
+        &["run", "circle", "--robot", "seed-literal", "--port", &mock.path, "--json"],
+        Duration::from_secs(60),
+    );
     let stats = mock.stop();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(3), "stderr:\n{err}");
-    assert!(err.contains("refused by the pre-flight check") && err.contains("sample") && err.contains("wrench-feasible"), "{err}");
+    assert!(
+        err.contains("refused by the pre-flight check") && err.contains("sample") && err.contains("wrench-feasible"),
+        "{err}"
+    );
     let s = json_stdout(&out);
     assert_eq!(s["outcome"], "refused");
     assert!(s["first_violation"]["t"].as_f64().unwrap() > 0.0);
@@ -131,7 +163,11 @@ fn a_bad_robot_file_is_refused_with_the_field_named() {
 
 #[test]
 fn mock_runs_in_process_on_simulated_time_and_report_the_true_error() {
-    let out = run(BIN, &["run", "circle", "--mock", START, "--laps", "0.2", "--speed", "0.06", "--control", "position", "--json"], Duration::from_secs(120));
+    let out = run(
+        BIN,
+        &["run", "circle", "--mock", START, "--laps", "0.2", "--speed", "0.06", "--control", "position", "--json"],
+        Duration::from_secs(120),
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let s = json_stdout(&out);
     assert_eq!(s["clock"], "simulated");
@@ -144,7 +180,19 @@ fn ctrl_c_decelerates_to_a_stop_and_exits_130() {
     let dir = scratch("ctrlc");
     let log = dir.join("c.mcap");
     let child = std::process::Command::new(BIN)
-        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--quiet", "--json", "--log", log.to_str().unwrap()])
+        .args([
+            "run",
+            "circle",
+            "--mock",
+            "--realtime",
+            START,
+            "--laps",
+            "1",
+            "--quiet",
+            "--json",
+            "--log",
+            log.to_str().unwrap(),
+        ])
         .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -166,7 +214,11 @@ fn ctrl_c_decelerates_to_a_stop_and_exits_130() {
 fn check_and_workspace_report_without_a_bus() {
     let dir = scratch("check");
     let svg = dir.join("c.svg");
-    let out = run(BIN, &["check", "circle", "--robot", "seed-literal", "--json", "--svg", svg.to_str().unwrap()], Duration::from_secs(60));
+    let out = run(
+        BIN,
+        &["check", "circle", "--robot", "seed-literal", "--json", "--svg", svg.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
     assert_eq!(out.status.code(), Some(3));
     let r = json_stdout(&out);
     assert_eq!(r["ok"], false);
@@ -174,7 +226,21 @@ fn check_and_workspace_report_without_a_bus() {
     assert_eq!(first.len(), 3);
     assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
     let csv = dir.join("w.csv");
-    let out = run(BIN, &["workspace", "--nx", "20", "--ny", "20", "--csv", csv.to_str().unwrap(), "--svg", dir.join("w.svg").to_str().unwrap()], Duration::from_secs(60));
+    let out = run(
+        BIN,
+        &[
+            "workspace",
+            "--nx",
+            "20",
+            "--ny",
+            "20",
+            "--csv",
+            csv.to_str().unwrap(),
+            "--svg",
+            dir.join("w.svg").to_str().unwrap(),
+        ],
+        Duration::from_secs(60),
+    );
     assert!(out.status.success(), "{}", stderr(&out));
     assert_eq!(std::fs::read_to_string(&csv).unwrap().lines().count(), 401);
 }
@@ -196,7 +262,18 @@ fn a_killed_run_keeps_its_log_up_to_the_last_flush() {
     let dir = scratch("sigkill");
     let log = dir.join("k.mcap");
     let mut child = std::process::Command::new(BIN)
-        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--quiet", "--log", log.to_str().unwrap()])
+        .args([
+            "run",
+            "circle",
+            "--mock",
+            "--realtime",
+            START,
+            "--laps",
+            "1",
+            "--quiet",
+            "--log",
+            log.to_str().unwrap(),
+        ])
         .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
@@ -217,11 +294,19 @@ fn home_writes_a_homed_robot_that_run_accepts() {
     let dir = scratch("home");
     let homed = dir.join("homed.toml");
     let mock = MockBus::spawn(BIN, &[START]);
-    let out = run(BIN, &["home", "--port", &mock.path, "--pose=0.20,-0.10,0", "--out", homed.to_str().unwrap(), "--no-pretension"], Duration::from_secs(60));
+    let out = run(
+        BIN,
+        &["home", "--port", &mock.path, "--pose=0.20,-0.10,0", "--out", homed.to_str().unwrap(), "--no-pretension"],
+        Duration::from_secs(60),
+    );
     assert!(out.status.success(), "{}", stderr(&out));
     let text = std::fs::read_to_string(&homed).unwrap();
     assert!(text.contains("zero_offset_steps"));
-    let out = run(BIN, &["run", "goto", "0.15", "-0.05", "--port", &mock.path, "--robot", homed.to_str().unwrap(), "--json", "-q"], Duration::from_secs(60));
+    let out = run(
+        BIN,
+        &["run", "goto", "0.15", "-0.05", "--port", &mock.path, "--robot", homed.to_str().unwrap(), "--json", "-q"],
+        Duration::from_secs(60),
+    );
     let _ = mock.stop();
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let s = json_stdout(&out);
@@ -232,7 +317,8 @@ fn home_writes_a_homed_robot_that_run_accepts() {
 #[test]
 fn a_servo_alarm_leads_to_a_controlled_stop_with_exit_5() {
     let mock = MockBus::spawn(BIN, &[START, "--alarm", "2:overload", "--alarm-after", "2.0"]);
-    let out = run(BIN, &["run", "circle", "--port", &mock.path, "--laps", "1", "--json", "-q"], Duration::from_secs(60));
+    let out =
+        run(BIN, &["run", "circle", "--port", &mock.path, "--laps", "1", "--json", "-q"], Duration::from_secs(60));
     let _ = mock.stop();
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(5), "{err}");
@@ -248,7 +334,8 @@ fn run_path_follows_a_csv_file_on_the_in_process_mock() {
     let dir = scratch("path");
     let csv = dir.join("square.csv");
     std::fs::write(&csv, "x_mm,y_mm\n200,-100\n250,-100\n250,-50\n200,-50\n200,-100\n").unwrap();
-    let out = run(BIN, &["run", "path", csv.to_str().unwrap(), "--mock", START, "--json", "-q"], Duration::from_secs(60));
+    let out =
+        run(BIN, &["run", "path", csv.to_str().unwrap(), "--mock", START, "--json", "-q"], Duration::from_secs(60));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let s = json_stdout(&out);
     assert_eq!(s["trajectory"], "path");

@@ -24,7 +24,10 @@ fn python() -> PathBuf {
     let py = venv.join("bin").join("python");
     if !ok(Command::new(&py).args(["-c", "import scservo_sdk"])) {
         assert!(ok(Command::new("python3").args(["-m", "venv"]).arg(&venv)), "cannot create a venv at {venv:?}");
-        assert!(ok(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", SDK])), "cannot install {SDK}");
+        assert!(
+            ok(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", SDK])),
+            "cannot install {SDK}"
+        );
     }
     py
 }
@@ -53,7 +56,11 @@ fn feetech_python_sdk_reads_the_mock_bus() {
     let out = Command::new(&py).args(["-c", SCRIPT, &mock.path]).output().expect("running python");
     let stats = mock.stop();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success() && stdout.trim_end().ends_with("PASS"), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success() && stdout.trim_end().ends_with("PASS"),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // Multi-turn mode (angle limits 0/0) as after `setup`; positions are the simulator's winch steps.
     assert_eq!(stdout.matches("limits 0/0").count(), 4, "{stdout}");
     assert_eq!(stats["ping"], 4, "{stats}");

@@ -3,14 +3,14 @@
 use std::hint::black_box;
 use std::time::Duration;
 
+use cdpr_core::control::{ControlConfig, ControlInput, ControlKind, Controller};
 use cdpr_core::fk::{FkSettings, forward};
 use cdpr_core::kinematics::{inverse, inverse_into};
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::sim::{Plant, PlantConfig};
 use cdpr_core::tension::{Choice, DykstraSettings, closed_form, dykstra, exact, improved_closed_form, qp};
 use cdpr_core::workspace::{WrenchBox, planar_grid};
 use cdpr_core::{PlanarPose, seed};
-use cdpr_core::control::{ControlConfig, ControlInput, ControlKind, Controller};
-use cdpr_core::sim::{Plant, PlantConfig};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
 fn benches(c: &mut Criterion) {

@@ -7,9 +7,7 @@ use std::time::Duration;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::seed;
 use cdpr_core::trajectory::svg::{SvgOptions, parse_path};
-use cdpr_core::trajectory::{
-    Circle, MotionLimits, OwnedPolyline, Path, ProfileKind, Trajectory, motor_speed_cap,
-};
+use cdpr_core::trajectory::{Circle, MotionLimits, OwnedPolyline, Path, ProfileKind, Trajectory, motor_speed_cap};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn benches(c: &mut Criterion) {
@@ -26,8 +24,7 @@ fn benches(c: &mut Criterion) {
             [p[0], p[1]]
         })
         .collect();
-    let poly = Trajectory::new(OwnedPolyline::planar_pose(&xy, 0.0).unwrap(), ProfileKind::SCurve, &limits)
-        .unwrap();
+    let poly = Trajectory::new(OwnedPolyline::planar_pose(&xy, 0.0).unwrap(), ProfileKind::SCurve, &limits).unwrap();
     c.bench_function("traj_sample_polyline_1000", |b| b.iter(|| poly.sample(black_box(t_mid))));
     // The whole lap at 1 kHz (about 24 000 samples).
     c.bench_function("traj_sampler_circle_1khz", |b| {
@@ -42,9 +39,7 @@ fn benches(c: &mut Criterion) {
     });
     let svg = "M 225 -110 A 350 350 0 0 1 -475 -110 A 350 350 0 0 1 225 -110 \
                C 225 0 100 100 0 100 S -200 0 -200 -100 Q -100 -300 0 -200 T 225 -110 Z";
-    slow.bench_function("svg_parse_arcs_and_curves", |b| {
-        b.iter(|| parse_path(black_box(svg), &SvgOptions::default()))
-    });
+    slow.bench_function("svg_parse_arcs_and_curves", |b| b.iter(|| parse_path(black_box(svg), &SvgOptions::default())));
     slow.finish();
 }
 

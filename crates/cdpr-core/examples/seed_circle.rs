@@ -11,9 +11,13 @@ use cdpr_core::{PlanarPose, seed};
 
 fn main() {
     let required = WrenchBox::symmetric::<PlanarPose>(2.0, 0.0);
-    for (name, robot) in [("seed (crossed wiring)", seed::robot()), ("seed-literal (Table 3 as printed)", seed::literal())] {
+    for (name, robot) in
+        [("seed (crossed wiring)", seed::robot()), ("seed-literal (Table 3 as printed)", seed::literal())]
+    {
         println!("{name}: circle R = 350 mm about (-125, -110) mm, phi = 0, disturbance box +-2 N");
-        println!("  s[deg]   L1..L4 [mm]                         CF tensions [N]              steps (cable 1)  +-2 N feasible");
+        println!(
+            "  s[deg]   L1..L4 [mm]                         CF tensions [N]              steps (cable 1)  +-2 N feasible"
+        );
         for s in [0.0f64, 72.0, 144.0, 216.0, 288.0] {
             let pose = seed::circle_pose(s.to_radians());
             let k = match inverse(&robot, &pose) {
@@ -31,10 +35,20 @@ fn main() {
             let t = cf.tensions;
             println!(
                 "  {s:6.0}   {:8.3} {:8.3} {:8.3} {:8.3}   {:6.2} {:6.2} {:6.2} {:6.2} {:>12}  {:>6} {} (margin {:.2} N)",
-                l[0], l[1], l[2], l[3], t[0], t[1], t[2], t[3],
+                l[0],
+                l[1],
+                l[2],
+                l[3],
+                t[0],
+                t[1],
+                t[2],
+                t[3],
                 steps.map_or_else(|e| e.to_string(), |s| s.to_string()),
                 f.feasible,
-                match ex { Ok(r) => format!("{:?}", r.status), Err(e) => e.to_string() },
+                match ex {
+                    Ok(r) => format!("{:?}", r.status),
+                    Err(e) => e.to_string(),
+                },
                 f.margin,
             );
         }

@@ -251,9 +251,7 @@ impl<const M: usize> Controller<M> {
         let (pose_command, lengths) = match self.config.kind {
             ControlKind::Position => {
                 // Homing fixes the pretension stretch once, at the first cycle's pose.
-                let stretch = *self
-                    .pretension_stretch
-                    .get_or_insert_with(|| stretch(&kin_set.lengths, &f_set, &ea));
+                let stretch = *self.pretension_stretch.get_or_insert_with(|| stretch(&kin_set.lengths, &f_set, &ea));
                 (input.pose_set, kin_set.lengths - stretch)
             }
             ControlKind::Tension => (input.pose_set, kin_set.lengths - stretch(&kin_set.lengths, &f_set, &ea)),
@@ -309,9 +307,8 @@ impl<const M: usize> Controller<M> {
         let twist = compliance_solve(&k, &(w_set - w_real), eps)? * self.config.pose_gain;
         // Bound the correction: translations by max_pose_correction, rotations by it over the reach.
         let ell = robot.characteristic_length();
-        let size = (0..N).fold(0.0f64, |m, i| {
-            m.max(if P::AXES[i] < 3 { twist[i].abs() } else { twist[i].abs() * ell })
-        });
+        let size =
+            (0..N).fold(0.0f64, |m, i| m.max(if P::AXES[i] < 3 { twist[i].abs() } else { twist[i].abs() * ell }));
         let scale = if size > self.config.max_pose_correction { self.config.max_pose_correction / size } else { 1.0 };
         let twist = twist * scale;
         // The compliance gives a twist; pose coordinates differ from it only for Euler angles.
@@ -392,8 +389,8 @@ mod tests {
     use super::*;
     use crate::kinematics::inverse;
     use crate::seed;
-    use crate::tension::exact;
     use crate::stiffness::cable_stiffness;
+    use crate::tension::exact;
 
     fn input(pose: SVector<f64, 3>, tensions: Option<SVector<f64, 4>>) -> ControlInput<3, 4> {
         ControlInput { pose_set: pose, wrench_set: SVector::zeros(), tensions }

@@ -291,8 +291,7 @@ impl Description {
             gear_ratio: w.gear_ratio.or(dw.gear_ratio).unwrap_or(1.0),
             direction: w.direction.or(dw.direction).unwrap_or(1),
             zero_offset: w.zero_offset_steps.or(dw.zero_offset_steps).unwrap_or(0),
-            reference_length: num(w.reference_length_mm, dw.reference_length_mm, "winch.reference_length_mm")?
-                * 1e-3,
+            reference_length: num(w.reference_length_mm, dw.reference_length_mm, "winch.reference_length_mm")? * 1e-3,
         };
         let pulley = match c.pulley.as_ref().or(d.pulley.as_ref()) {
             None => None,
@@ -320,10 +319,7 @@ impl Description {
         let mut defaults = full[0].clone();
         defaults.anchor_mm = None;
         defaults.attachment_mm = None;
-        let cables = full
-            .into_iter()
-            .map(|c| strip_defaults(c, &defaults))
-            .collect();
+        let cables = full.into_iter().map(|c| strip_defaults(c, &defaults)).collect();
         Description { name: Some(name.to_string()), pattern: P::NAME.to_string(), defaults, cables }
     }
 }

@@ -85,20 +85,16 @@ impl fmt::Display for ModelError {
                 prefix(f, cable)?;
                 write!(f, "{field} {value} {unit} must be positive")
             }
-            ModelError::BoundsOrder { cable, lower, lower_value, upper, upper_value, unit } => write!(
-                f,
-                "cable {}: {lower} {lower_value} {unit} is not below {upper} {upper_value} {unit}",
-                cable + 1
-            ),
+            ModelError::BoundsOrder { cable, lower, lower_value, upper, upper_value, unit } => {
+                write!(f, "cable {}: {lower} {lower_value} {unit} is not below {upper} {upper_value} {unit}", cable + 1)
+            }
             ModelError::Direction { cable, value } => {
                 write!(f, "cable {}: winch direction {value} must be +1 or -1", cable + 1)
             }
             ModelError::CollinearAnchors => write!(f, "anchors are collinear"),
-            ModelError::TooFewCables { cables, dof } => write!(
-                f,
-                "{cables} cables cannot hold {dof} degrees of freedom; at least {} are needed",
-                dof + 1
-            ),
+            ModelError::TooFewCables { cables, dof } => {
+                write!(f, "{cables} cables cannot hold {dof} degrees of freedom; at least {} are needed", dof + 1)
+            }
             ModelError::StepRange { cable, needed, limit } => write!(
                 f,
                 "cable {}: the length range needs {needed:.0} servo steps, beyond the multi-turn limit of +-{limit}",
@@ -178,15 +174,12 @@ impl fmt::Display for CoreError {
                 write!(f, "cable {}: attachment lies inside the exit pulley", cable + 1)
             }
             CoreError::Singular { what } => write!(f, "{what} is singular"),
-            CoreError::Redundancy { needed, actual } => write!(
-                f,
-                "this method needs redundancy {needed} (m = n + {needed}); the robot has {actual}"
-            ),
-            CoreError::StepsOutOfRange { cable, steps } => write!(
-                f,
-                "cable {}: {steps:.0} steps is outside the servo's multi-turn range",
-                cable + 1
-            ),
+            CoreError::Redundancy { needed, actual } => {
+                write!(f, "this method needs redundancy {needed} (m = n + {needed}); the robot has {actual}")
+            }
+            CoreError::StepsOutOfRange { cable, steps } => {
+                write!(f, "cable {}: {steps:.0} steps is outside the servo's multi-turn range", cable + 1)
+            }
         }
     }
 }

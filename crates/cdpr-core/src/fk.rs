@@ -35,7 +35,13 @@ impl Default for FkSettings {
     fn default() -> Self {
         // The reference's settings (section 5): mu0 = 1e-6 and 1e-10 on the step; the residual floor
         // sits near f64 rounding of metre-scale lengths.
-        FkSettings { step_tolerance: 1e-10, residual_tolerance: 1e-13, max_iterations: 60, mu: 1e-6, max_residual: 1e-2 }
+        FkSettings {
+            step_tolerance: 1e-10,
+            residual_tolerance: 1e-13,
+            max_iterations: 60,
+            mu: 1e-6,
+            max_residual: 1e-2,
+        }
     }
 }
 

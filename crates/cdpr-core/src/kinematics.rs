@@ -233,8 +233,7 @@ mod tests {
         let v = pose(0.3, -0.2, 0.7);
         let h = 1e-6;
         let k = inverse(&robot, &x).unwrap();
-        let fd = (inverse(&robot, &(x + v * h)).unwrap().lengths
-            - inverse(&robot, &(x - v * h)).unwrap().lengths)
+        let fd = (inverse(&robot, &(x + v * h)).unwrap().lengths - inverse(&robot, &(x - v * h)).unwrap().lengths)
             / (2.0 * h);
         // Central differences: truncation ~h^2 * L''' ~ 1e-12, rounding ~1e-16 / 1e-6 = 1e-10.
         assert!((k.cable_speeds::<PlanarPose>(&v) - fd).abs().max() < 1e-8);
@@ -255,8 +254,7 @@ mod tests {
         for dir in 0..3 {
             let mut e = pose(0.0, 0.0, 0.0);
             e[dir] = 1.0;
-            let fd = (inverse(&robot, &(x + e * h)).unwrap().lengths
-                - inverse(&robot, &(x - e * h)).unwrap().lengths)
+            let fd = (inverse(&robot, &(x + e * h)).unwrap().lengths - inverse(&robot, &(x - e * h)).unwrap().lengths)
                 / (2.0 * h);
             let an = k.cable_speeds::<PlanarPose>(&e);
             // Same finite-difference budget as above.
@@ -284,17 +282,8 @@ mod tests {
     #[test]
     fn bad_poses_are_errors_not_panics() {
         let robot = seed::robot();
-        assert!(matches!(
-            inverse(&robot, &pose(f64::NAN, 0.0, 0.0)),
-            Err(CoreError::NotFinite { .. })
-        ));
-        assert!(matches!(
-            inverse(&robot, &pose(0.0, f64::INFINITY, 0.0)),
-            Err(CoreError::NotFinite { .. })
-        ));
-        assert!(matches!(
-            inverse(&robot, &pose(2.0, 0.0, 0.0)),
-            Err(CoreError::OutsideFrame { axis: 0, .. })
-        ));
+        assert!(matches!(inverse(&robot, &pose(f64::NAN, 0.0, 0.0)), Err(CoreError::NotFinite { .. })));
+        assert!(matches!(inverse(&robot, &pose(0.0, f64::INFINITY, 0.0)), Err(CoreError::NotFinite { .. })));
+        assert!(matches!(inverse(&robot, &pose(2.0, 0.0, 0.0)), Err(CoreError::OutsideFrame { axis: 0, .. })));
     }
 }

@@ -72,10 +72,8 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
             frame_max = frame_max.sup(&c.anchor);
             reach = reach.max(c.attachment.norm());
         }
-        let limits = Limits {
-            f_min: SVector::from_fn(|i, _| cables[i].f_min),
-            f_max: SVector::from_fn(|i, _| cables[i].f_max),
-        };
+        let limits =
+            Limits { f_min: SVector::from_fn(|i, _| cables[i].f_min), f_max: SVector::from_fn(|i, _| cables[i].f_max) };
         // The characteristic length turns moments into forces where margins mix the two (section 1 of
         // cdpr-math.md); the platform's reach is the natural one, with a floor for point platforms.
         let characteristic_length = if reach > 1e-6 { reach } else { 1.0 };
@@ -232,8 +230,7 @@ fn validate_cable<P: MotionPattern<N>, const N: usize>(i: usize, c: &Cable) -> R
 /// True when all anchors lie on one line (within 1 um over the frame's size).
 fn anchors_collinear<const M: usize>(cables: &[Cable; M]) -> bool {
     let a0 = cables[0].anchor;
-    let Some(far) = cables.iter().map(|c| c.anchor - a0).max_by(|u, v| u.norm().total_cmp(&v.norm()))
-    else {
+    let Some(far) = cables.iter().map(|c| c.anchor - a0).max_by(|u, v| u.norm().total_cmp(&v.norm())) else {
         return true;
     };
     let size = far.norm();

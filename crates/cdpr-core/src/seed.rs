@@ -23,9 +23,9 @@
 
 use nalgebra::{SVector, Vector3};
 
+use crate::SeedRobot;
 use crate::robot::Cable;
 use crate::winch::Winch;
-use crate::SeedRobot;
 
 /// Frame anchors A1..A4 of Table 3, m.
 pub const ANCHORS: [[f64; 2]; 4] = [[0.590, -0.670], [0.670, 0.850], [-0.590, 0.430], [-0.940, -0.580]];

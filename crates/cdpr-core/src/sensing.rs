@@ -147,7 +147,9 @@ mod fit {
                 CalibrationError::TooFewHolds { holds, needed } => {
                     write!(f, "calibration needs at least {needed} static holds, got {holds}")
                 }
-                CalibrationError::Degenerate => write!(f, "the holds do not determine the calibration (poses too alike)"),
+                CalibrationError::Degenerate => {
+                    write!(f, "the holds do not determine the calibration (poses too alike)")
+                }
             }
         }
     }

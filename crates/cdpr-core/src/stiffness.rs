@@ -114,7 +114,7 @@ mod tests {
     use super::*;
     use crate::kinematics::{inverse, inverse_unchecked};
     use crate::seed;
-    use crate::tension::{closed_form, Limits};
+    use crate::tension::{Limits, closed_form};
 
     /// K from finite differences of the net cable wrench -A f(x), with tensions from linear springs
     /// at fixed rest lengths: f(x) = f0 + EA/L0 (L(x) - L0).
@@ -192,7 +192,8 @@ mod tests {
             let (t, r, l) = (kin.units[i], kin.arms[i], kin.free_lengths[i]);
             let p = Matrix3::identity() - t * t.transpose();
             let (sr, st) = (skew(&r), skew(&t));
-            let blocks = [(0, 0, p / l), (0, 3, -(p * sr) / l), (3, 0, (sr * p) / l), (3, 3, -(st * sr) - (sr * p * sr) / l)];
+            let blocks =
+                [(0, 0, p / l), (0, 3, -(p * sr) / l), (3, 0, (sr * p) / l), (3, 3, -(st * sr) - (sr * p * sr) / l)];
             for (a, b, m) in blocks {
                 let mut v = g6.fixed_view_mut::<3, 3>(a, b);
                 v += m * f[i];

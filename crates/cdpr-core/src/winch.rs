@@ -48,8 +48,7 @@ impl Winch {
 
     /// Servo steps (not rounded) for a cable length `length` in m.
     pub fn steps_exact(&self, length: f64) -> f64 {
-        self.zero_offset as f64
-            + self.direction as f64 * (length - self.reference_length) / self.length_per_step()
+        self.zero_offset as f64 + self.direction as f64 * (length - self.reference_length) / self.length_per_step()
     }
 
     /// Servo goal in whole steps for a cable length, or an error if it leaves the multi-turn range.
@@ -72,8 +71,7 @@ impl Winch {
 
     /// Cable length, m, for a (possibly fractional) step count.
     pub fn length_exact(&self, steps: f64) -> f64 {
-        self.reference_length
-            + self.direction as f64 * (steps - self.zero_offset as f64) * self.length_per_step()
+        self.reference_length + self.direction as f64 * (steps - self.zero_offset as f64) * self.length_per_step()
     }
 
     /// Checks the winch parameters of cable `cable` and that lengths in `[l_min, l_max]` fit the

@@ -130,10 +130,7 @@ pub(crate) fn outside_wrench_set<const N: usize, const M: usize>(
 }
 
 /// Calls `f` with the unit normal of every hyperplane spanned by n - 1 linearly independent columns.
-fn for_each_facet_normal<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    mut f: impl FnMut(&SVector<f64, N>),
-) {
+fn for_each_facet_normal<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, mut f: impl FnMut(&SVector<f64, N>)) {
     let k = N - 1;
     let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let mut idx = [0usize; N];

@@ -363,10 +363,9 @@ impl BoxSpec {
     pub fn resolve<P: MotionPattern<N>, const N: usize>(&self) -> Option<WrenchBox<N>> {
         match self {
             BoxSpec::Symmetric { force, moment } => Some(WrenchBox::symmetric::<P>(*force, *moment)),
-            BoxSpec::Bounds { lower, upper } if lower.len() == N && upper.len() == N => Some(WrenchBox {
-                lower: SVector::from_column_slice(lower),
-                upper: SVector::from_column_slice(upper),
-            }),
+            BoxSpec::Bounds { lower, upper } if lower.len() == N && upper.len() == N => {
+                Some(WrenchBox { lower: SVector::from_column_slice(lower), upper: SVector::from_column_slice(upper) })
+            }
             BoxSpec::Bounds { .. } => None,
         }
     }
@@ -480,7 +479,9 @@ pub fn stiffness<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
         let kin = kinematics::inverse(robot, &row::<N>(poses, i))?;
         let f = match given.get::<M>(i) {
             Some(f) => f,
-            None => solve_one(robot, &kin, &wrench.get::<N>(i).unwrap_or_else(SVector::zeros), solver, &reference).tensions,
+            None => {
+                solve_one(robot, &kin, &wrench.get::<N>(i).unwrap_or_else(SVector::zeros), solver, &reference).tensions
+            }
         };
         let s = stiffness::cartesian(robot, &kin, &f);
         for a in 0..N {

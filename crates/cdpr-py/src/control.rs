@@ -16,8 +16,9 @@ use crate::robot::{AnyRobot, PyRobot};
 use crate::trajectory::{self, PyPath, Timing};
 
 fn parse_kind(kind: &str) -> Result<ControlKind, Error> {
-    ControlKind::parse(kind)
-        .ok_or_else(|| Error::input(format!("unknown controller kind '{kind}'; expected 'position', 'tension' or 'hybrid'")))
+    ControlKind::parse(kind).ok_or_else(|| {
+        Error::input(format!("unknown controller kind '{kind}'; expected 'position', 'tension' or 'hybrid'"))
+    })
 }
 
 /// The gains `Controller` and `simulate` accept as keywords, applied to the core's defaults.
@@ -158,7 +159,8 @@ impl PyController {
             AnyController::PlanarPose4(..) => (3, 4),
         };
         let pose = vector_arg(pose_set, "pose_set", n)?;
-        let f = measured_tensions.filter(|x| !x.is_none()).map(|x| vector_arg(x, "measured_tensions", m)).transpose()?;
+        let f =
+            measured_tensions.filter(|x| !x.is_none()).map(|x| vector_arg(x, "measured_tensions", m)).transpose()?;
         let w = wrench_set.filter(|x| !x.is_none()).map(|x| vector_arg(x, "wrench_set", n)).transpose()?;
         let c = match &mut self.inner {
             AnyController::PlanarPose4(r, ctl) => step_one(r, ctl, &pose, f.as_deref(), w.as_deref())?,
@@ -237,12 +239,20 @@ struct Run {
     summary: sim::Summary,
 }
 
-fn run_one(robot: &SeedRobot, setpoints: &[SetPoint], kind: ControlKind, config: &ControlConfig, plant: &PlantConfig, calibrate: bool) -> Result<Run, Error> {
+fn run_one(
+    robot: &SeedRobot,
+    setpoints: &[SetPoint],
+    kind: ControlKind,
+    config: &ControlConfig,
+    plant: &PlantConfig,
+    calibrate: bool,
+) -> Result<Run, Error> {
     let core = |error| Error::Core { context: "simulate".into(), error };
     let start = setpoints.first().map(|s| s.pose).ok_or_else(|| Error::input("the trajectory has no samples"))?;
     let mut options = SimOptions::new(robot, ControlConfig { kind, ..*config });
     if kind == ControlKind::Hybrid && calibrate {
-        options.sensor = sim::scenario::calibrate(robot, plant, config.period).map_err(|e| Error::input(format!("simulate: {e}")))?;
+        options.sensor = sim::scenario::calibrate(robot, plant, config.period)
+            .map_err(|e| Error::input(format!("simulate: {e}")))?;
     }
     let mut p = Plant::new(robot, *plant, start).map_err(core)?;
     let record = sim::run(robot, &mut p, setpoints.iter().copied(), &options).map_err(core)?;
@@ -253,21 +263,34 @@ fn run_one(robot: &SeedRobot, setpoints: &[SetPoint], kind: ControlKind, config:
 fn run_dict<'py>(py: Python<'py>, r: Run) -> PyResult<Bound<'py, PyDict>> {
     let k = r.record.t.len();
     let rec = &r.record;
-    let flat3 = |v: &[SVector<f64, 3>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect() };
-    let flat4 = |v: &[SVector<f64, 4>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect() };
+    let flat3 =
+        |v: &[SVector<f64, 3>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect() };
+    let flat4 =
+        |v: &[SVector<f64, 4>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect() };
     let d = PyDict::new(py);
     d.set_item("time", output(py, rec.t.clone(), &[], &[k])?)?;
     d.set_item("progress", output(py, rec.progress.clone(), &[], &[k])?)?;
     d.set_item("pose_set", output(py, flat3(&rec.pose_set), &[k], &[3])?)?;
     d.set_item("pose", output(py, flat3(&rec.pose_true), &[k], &[3])?)?;
-    let err: Vec<f64> = (0..k).flat_map(|i| { let e = rec.error(i); [e[0], e[1]] }).collect();
+    let err: Vec<f64> = (0..k)
+        .flat_map(|i| {
+            let e = rec.error(i);
+            [e[0], e[1]]
+        })
+        .collect();
     d.set_item("error", output(py, err, &[k], &[2])?)?;
     d.set_item("tensions", output(py, flat4(&rec.tensions), &[k], &[4])?)?;
     d.set_item("tensions_measured", output(py, flat4(&rec.tensions_measured), &[k], &[4])?)?;
     d.set_item("tensions_set", output(py, flat4(&rec.tensions_set), &[k], &[4])?)?;
     d.set_item("lengths", output(py, flat4(&rec.lengths), &[k], &[4])?)?;
     let mask = |f: fn(&cdpr_core::control::Flags) -> u32| -> Vec<bool> {
-        rec.flags.iter().flat_map(|x| { let b = f(x); (0..4).map(move |i| b >> i & 1 == 1) }).collect()
+        rec.flags
+            .iter()
+            .flat_map(|x| {
+                let b = f(x);
+                (0..4).map(move |i| b >> i & 1 == 1)
+            })
+            .collect()
     };
     d.set_item("slack", output(py, mask(|f| f.slack), &[k], &[4])?)?;
     d.set_item("over_tension", output(py, mask(|f| f.over_tension), &[k], &[4])?)?;
@@ -319,7 +342,9 @@ pub fn simulate<'py>(
             let s: String = c.extract()?;
             if s == "all" { vec!["position".into(), "tension".into(), "hybrid".into()] } else { vec![s] }
         }
-        Some(c) => c.extract::<Vec<String>>().map_err(|_| Error::input("control must be a controller name or a list of names"))?,
+        Some(c) => c
+            .extract::<Vec<String>>()
+            .map_err(|_| Error::input("control must be a controller name or a list of names"))?,
     };
     let kinds = names.iter().map(|n| parse_kind(n)).collect::<Result<Vec<_>, _>>()?;
     if !(period > 0.0 && period.is_finite()) {
@@ -358,7 +383,10 @@ pub fn simulate<'py>(
                             s.spawn(move || run_one(r, setpoints, k, config, plant, calibrate))
                         })
                         .collect();
-                    handles.into_iter().map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect::<Vec<_>>()
+                    handles
+                        .into_iter()
+                        .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                        .collect::<Vec<_>>()
                 })
             })
         }

@@ -16,12 +16,17 @@
 
 use cdpr_core::CoreError;
 use cdpr_core::description::DescriptionError as CoreDescriptionError;
+use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::create_exception;
 
 create_exception!(cdpr, CdprError, PyValueError, "Base class of every error raised by cdpr.");
-create_exception!(cdpr, ModelError, CdprError, "A robot model that cannot be built (a limit out of order, collinear anchors, ...).");
+create_exception!(
+    cdpr,
+    ModelError,
+    CdprError,
+    "A robot model that cannot be built (a limit out of order, collinear anchors, ...)."
+);
 create_exception!(
     cdpr,
     DescriptionError,

@@ -13,8 +13,8 @@ use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 
 mod arrays;
-mod control;
 mod batch;
+mod control;
 mod errors;
 mod parallel;
 mod results;
@@ -27,8 +27,12 @@ mod trajectory;
 fn seed_circle(py: Python<'_>, s: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
     let a = arrays::float_array(s, "s")?;
     let shape = a.shape().to_vec();
-    let v: Vec<f64> =
-        a.as_slice().unwrap_or(&[]).iter().flat_map(|&s| cdpr_core::seed::circle_pose(s).iter().copied().collect::<Vec<_>>()).collect();
+    let v: Vec<f64> = a
+        .as_slice()
+        .unwrap_or(&[])
+        .iter()
+        .flat_map(|&s| cdpr_core::seed::circle_pose(s).iter().copied().collect::<Vec<_>>())
+        .collect();
     arrays::output(py, v, &shape, &[3])
 }
 

@@ -39,10 +39,7 @@ pub struct TensionResult {
 #[pymethods]
 impl TensionResult {
     fn __repr__(&self) -> String {
-        format!(
-            "TensionResult(method='{}', poses={}, feasible={})",
-            self.method, self.count, self.feasible_count
-        )
+        format!("TensionResult(method='{}', poses={}, feasible={})", self.method, self.count, self.feasible_count)
     }
 
     /// `(tensions, status)`, so that `f, status = robot.tensions(poses)` works.

@@ -38,7 +38,9 @@ macro_rules! with_robot {
 }
 
 /// Facts about a robot type, independent of the instance.
-fn type_of<P: MotionPattern<N>, const N: usize, const M: usize>(_: &cdpr_core::Robot<P, N, M>) -> (&'static str, usize, usize) {
+fn type_of<P: MotionPattern<N>, const N: usize, const M: usize>(
+    _: &cdpr_core::Robot<P, N, M>,
+) -> (&'static str, usize, usize) {
     (P::NAME, N, M)
 }
 
@@ -61,10 +63,12 @@ impl AnyRobot {
 
     /// Builds the robot a description describes, if its type is supported.
     fn from_description(desc: &Description, path: Option<&std::path::Path>) -> Result<Self, Error> {
-        let with_path = |e: CoreDescriptionError| Error::Description(match path {
-            Some(p) => named(e, p),
-            None => e,
-        });
+        let with_path = |e: CoreDescriptionError| {
+            Error::Description(match path {
+                Some(p) => named(e, p),
+                None => e,
+            })
+        };
         match (desc.pattern.as_str(), desc.cables.len()) {
             (PlanarPose::NAME, 4) => desc.build::<PlanarPose, 3, 4>().map(AnyRobot::PlanarPose4).map_err(with_path),
             (pattern, m) => Err(Error::Description(CoreDescriptionError::Shape {
@@ -99,7 +103,10 @@ fn parse_reference(reference: Option<&Bound<'_, PyAny>>, m: usize) -> Result<Ref
         return match s.extract::<String>()?.as_str() {
             "mean" => Ok(Reference::Mean),
             "zero" => Ok(Reference::Zero),
-            other => Err(Error::input(format!("unknown reference '{other}'; expected 'mean', 'zero' or {m} tensions")).into()),
+            other => {
+                Err(Error::input(format!("unknown reference '{other}'; expected 'mean', 'zero' or {m} tensions"))
+                    .into())
+            }
         };
     }
     let a = float_array(r, "reference")?;
@@ -181,7 +188,9 @@ impl PyWrenchBox {
     #[pyo3(signature = (force, moment = 0.0))]
     fn symmetric(force: f64, moment: f64) -> PyResult<Self> {
         if !(force >= 0.0 && moment >= 0.0 && force.is_finite() && moment.is_finite()) {
-            return Err(Error::input(format!("force and moment must be finite and >= 0, got {force} and {moment}")).into());
+            return Err(
+                Error::input(format!("force and moment must be finite and >= 0, got {force} and {moment}")).into()
+            );
         }
         Ok(PyWrenchBox { spec: BoxSpec::Symmetric { force, moment } })
     }
@@ -411,7 +420,8 @@ impl PyRobot {
     #[getter]
     fn winches<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        let winches: Vec<cdpr_core::Winch> = with_robot!(&self.inner, r => r.cables().iter().map(|c| c.winch).collect());
+        let winches: Vec<cdpr_core::Winch> =
+            with_robot!(&self.inner, r => r.cables().iter().map(|c| c.winch).collect());
         for w in winches {
             let d = PyDict::new(py);
             d.set_item("drum_diameter", w.drum_diameter)?;
@@ -454,7 +464,12 @@ impl PyRobot {
     }
 
     /// Cable speeds dL/dt (m/s) for poses (N, dof) moving at pose rates (dof,) or (N, dof).
-    fn cable_speeds(&self, py: Python<'_>, poses: &Bound<'_, PyAny>, pose_rates: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn cable_speeds(
+        &self,
+        py: Python<'_>,
+        poses: &Bound<'_, PyAny>,
+        pose_rates: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
         let (_, n, m) = self.inner.kind();
         let rows = Rows::new(poses, "poses", n)?;
         let rates = Shared::new(Some(pose_rates), "pose_rates", n, &rows.batch)?;
@@ -547,7 +562,12 @@ impl PyRobot {
     /// Wrench feasibility at poses (N, dof) for a `cdpr.WrenchBox` of required wrenches (default:
     /// the zero wrench only), by the exact zonotope facet test.
     #[pyo3(signature = (poses, wrench_box = None))]
-    fn wrench_feasible(&self, py: Python<'_>, poses: &Bound<'_, PyAny>, wrench_box: Option<PyWrenchBox>) -> PyResult<Feasibility> {
+    fn wrench_feasible(
+        &self,
+        py: Python<'_>,
+        poses: &Bound<'_, PyAny>,
+        wrench_box: Option<PyWrenchBox>,
+    ) -> PyResult<Feasibility> {
         let (_, n, _) = self.inner.kind();
         let rows = Rows::new(poses, "poses", n)?;
         let data = rows.data();
@@ -581,7 +601,11 @@ impl PyRobot {
         let ya = float_array(y, "y")?;
         for (a, name) in [(&xa, "x"), (&ya, "y")] {
             if a.ndim() != 1 || !a.as_slice().unwrap_or(&[]).iter().all(|v| v.is_finite()) {
-                return Err(Error::input(format!("{name} must be a 1-d array of finite coordinates, got shape {}", shape_str(a.shape()))).into());
+                return Err(Error::input(format!(
+                    "{name} must be a 1-d array of finite coordinates, got shape {}",
+                    shape_str(a.shape())
+                ))
+                .into());
             }
         }
         if !phi.is_finite() {
@@ -689,7 +713,12 @@ impl PyRobot {
                 }
             }
         };
-        let timing = Timing { kind, limits: cdpr_core::trajectory::MotionLimits { speed, acceleration, jerk }, period, cable_speed_max: caps };
+        let timing = Timing {
+            kind,
+            limits: cdpr_core::trajectory::MotionLimits { speed, acceleration, jerk },
+            period,
+            cable_speed_max: caps,
+        };
         let spec = path.spec.clone();
         let out = with_robot!(&self.inner, r => py.allow_threads(|| trajectory::sample(r, &spec, &timing)))?;
         let k = out.t.len();

@@ -1,9 +1,7 @@
 //! `cdpr.Path` and trajectory sampling (`Robot.sample_trajectory`): the core's paths timed by a
 //! rest-to-rest profile along arc length and sampled at the control period (cdpr-math.md section 9).
 
-use cdpr_core::trajectory::{
-    Circle, Line, MotionLimits, OwnedPolyline, Path, ProfileKind, Sample, Trajectory,
-};
+use cdpr_core::trajectory::{Circle, Line, MotionLimits, OwnedPolyline, Path, ProfileKind, Sample, Trajectory};
 use cdpr_core::{MotionPattern, Robot};
 use nalgebra::SVector;
 use numpy::PyUntypedArrayMethods;
@@ -144,7 +142,8 @@ fn collect<Pa: Path<N>, P: MotionPattern<N>, const N: usize, const M: usize>(
             traj.duration()
         )));
     }
-    let mut out = Samples { duration: traj.duration(), speed_cap: traj.speed_cap().map(|c| c.speed), ..Samples::default() };
+    let mut out =
+        Samples { duration: traj.duration(), speed_cap: traj.speed_cap().map(|c| c.speed), ..Samples::default() };
     let push = |out: &mut Samples, x: Sample<N>| {
         out.t.push(x.t);
         out.s.push(x.s);
@@ -170,7 +169,11 @@ where
 {
     let pose = |v: &[f64], name: &str| -> Result<SVector<f64, N>, Error> {
         if v.len() != N {
-            return Err(Error::input(format!("{name} must have {N} coordinates for a {} robot, got {}", P::NAME, v.len())));
+            return Err(Error::input(format!(
+                "{name} must have {N} coordinates for a {} robot, got {}",
+                P::NAME,
+                v.len()
+            )));
         }
         Ok(SVector::from_column_slice(v))
     };

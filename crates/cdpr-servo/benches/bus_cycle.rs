@@ -18,7 +18,13 @@ fn ids() -> Vec<ServoId> {
     (1..=4).filter_map(ServoId::new).collect()
 }
 
-fn cycle<P: Port>(bus: &mut Bus<P>, goals: &mut [(ServoId, Goal)], ids: &[ServoId], fb: &mut [Feedback; 4], k: &mut i32) {
+fn cycle<P: Port>(
+    bus: &mut Bus<P>,
+    goals: &mut [(ServoId, Goal)],
+    ids: &[ServoId],
+    fb: &mut [Feedback; 4],
+    k: &mut i32,
+) {
     *k = (*k + 1) % 1000;
     for (_, g) in goals.iter_mut() {
         g.position = 1500 + *k;
@@ -33,7 +39,12 @@ fn bench(c: &mut Criterion) {
     let mut goals: Vec<_> = ids.iter().map(|&i| (i, Goal { position: 2048, ..Goal::default() })).collect();
     let mut fb = [Feedback::default(); 4];
     // Return delay 0 on the virtual servos (factory default, ref §2); the bus expects none either.
-    let config = BusConfig { baud: 1_000_000, return_delay: Duration::ZERO, latency_margin: Duration::from_millis(20), ..BusConfig::default() };
+    let config = BusConfig {
+        baud: 1_000_000,
+        return_delay: Duration::ZERO,
+        latency_margin: Duration::from_millis(20),
+        ..BusConfig::default()
+    };
     let mut g = c.benchmark_group("bus_cycle_4_servos_1mbaud");
     g.throughput(Throughput::Elements(1));
 
@@ -41,8 +52,11 @@ fn bench(c: &mut Criterion) {
     let mut k = 0;
     g.bench_function("in_process", |b| b.iter(|| cycle(&mut bus, &mut goals, &ids, &mut fb, &mut k)));
 
-    let server = PtyServer::start(VirtualBus::new(&ids), PtyOptions { emulate_wire: true, baud: Some(1_000_000), ..PtyOptions::default() })
-        .expect("pty server");
+    let server = PtyServer::start(
+        VirtualBus::new(&ids),
+        PtyOptions { emulate_wire: true, baud: Some(1_000_000), ..PtyOptions::default() },
+    )
+    .expect("pty server");
     let port = open_serial(server.path().to_str().expect("utf-8"), 1_000_000).expect("open pty");
     let mut bus = Bus::new(port, config);
     g.bench_function("pty", |b| b.iter(|| cycle(&mut bus, &mut goals, &ids, &mut fb, &mut k)));
@@ -52,7 +66,10 @@ fn bench(c: &mut Criterion) {
 }
 
 fn config() -> Criterion {
-    Criterion::default().sample_size(20).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(3))
+    Criterion::default()
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3))
 }
 
 criterion_group! { name = benches; config = config(); targets = bench }

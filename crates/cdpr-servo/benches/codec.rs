@@ -26,7 +26,15 @@ fn encode(c: &mut Criterion) {
         b.iter(|| encode_sync_write(&mut buf, 0x2A, 2, ids().iter().zip(goals.iter()).map(|(i, d)| (*i, &d[..]))))
     });
     g.bench_function("sync_read_4x15", |b| b.iter(|| encode_sync_read(&mut buf, 0x38, 15, black_box(&ids()))));
-    let fb = Feedback { position: -1234, speed: 50, load: -300, voltage: 121, temperature: 35, current: 20, ..Feedback::default() };
+    let fb = Feedback {
+        position: -1234,
+        speed: 50,
+        load: -300,
+        voltage: 121,
+        temperature: 35,
+        current: 20,
+        ..Feedback::default()
+    };
     g.bench_function("status_feedback_reply", |b| {
         b.iter(|| encode_status(&mut buf, id1, StatusFlags::NONE, &black_box(fb).encode()))
     });
@@ -37,7 +45,15 @@ fn decode(c: &mut Criterion) {
     let mut g = c.benchmark_group("decode");
     g.throughput(Throughput::Elements(1));
     let mut reply = [0u8; 32];
-    let fb = Feedback { position: 2048, speed: -100, load: -50, voltage: 121, temperature: 35, current: 20, ..Feedback::default() };
+    let fb = Feedback {
+        position: 2048,
+        speed: -100,
+        load: -50,
+        voltage: 121,
+        temperature: 35,
+        current: 20,
+        ..Feedback::default()
+    };
     let n = encode_status(&mut reply, ServoId::new(1).expect("id"), StatusFlags::NONE, &fb.encode()).expect("fits");
     let reply = &reply[..n];
     let mut d = StatusDecoder::new();
@@ -50,7 +66,8 @@ fn decode(c: &mut Criterion) {
     });
     let mut ins = [0u8; 64];
     let goals = [1000u16, 2000, 3000, 4000].map(u16::to_le_bytes);
-    let n = encode_sync_write(&mut ins, 0x2A, 2, ids().iter().zip(goals.iter()).map(|(i, d)| (*i, &d[..]))).expect("fits");
+    let n =
+        encode_sync_write(&mut ins, 0x2A, 2, ids().iter().zip(goals.iter()).map(|(i, d)| (*i, &d[..]))).expect("fits");
     let ins = &ins[..n];
     let mut di = InstructionDecoder::new();
     g.bench_function("instruction_sync_write_4x2", |b| {
@@ -64,7 +81,10 @@ fn decode(c: &mut Criterion) {
 }
 
 fn config() -> Criterion {
-    Criterion::default().sample_size(30).warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2))
+    Criterion::default()
+        .sample_size(30)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
 }
 
 criterion_group! { name = benches; config = config(); targets = encode, decode }

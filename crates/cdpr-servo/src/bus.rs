@@ -202,7 +202,10 @@ impl<P: Port> Bus<P> {
                     Err(e) => last_decode = Some(e),
                     Ok(p) if p.id != id => return Attempt::Failed(BusErrorKind::WrongId { actual: p.id }),
                     Ok(p) if p.params.len() != data.len() => {
-                        return Attempt::Failed(BusErrorKind::WrongLength { expected: data.len(), actual: p.params.len() });
+                        return Attempt::Failed(BusErrorKind::WrongLength {
+                            expected: data.len(),
+                            actual: p.params.len(),
+                        });
                     }
                     Ok(p) => {
                         data.copy_from_slice(p.params);
@@ -221,7 +224,11 @@ impl<P: Port> Bus<P> {
                 if self.decoder.abandon_partial() {
                     continue;
                 }
-                return Attempt::Failed(BusErrorKind::Timeout { waited: wait, retries: 0, last_decode_error: last_decode });
+                return Attempt::Failed(BusErrorKind::Timeout {
+                    waited: wait,
+                    retries: 0,
+                    last_decode_error: last_decode,
+                });
             }
             match self.port.read_timeout(&mut self.rx, end - now) {
                 Ok(n) => (off, len) = (0, n),
@@ -231,7 +238,13 @@ impl<P: Port> Bus<P> {
     }
 
     /// A unicast transaction with retries. `data` receives the reply's data (empty for writes).
-    fn transact(&mut self, id: ServoId, request: Request, ins: Instruction<'_>, data: &mut [u8]) -> Result<StatusFlags, BusError> {
+    fn transact(
+        &mut self,
+        id: ServoId,
+        request: Request,
+        ins: Instruction<'_>,
+        data: &mut [u8],
+    ) -> Result<StatusFlags, BusError> {
         let started = Instant::now();
         self.encode(id, request, &ins)?;
         let wait = self.deadline(self.tx.len() + OVERHEAD + data.len(), 1);
@@ -297,7 +310,11 @@ impl<P: Port> Bus<P> {
         let len = u8::try_from(out.len()).unwrap_or(u8::MAX);
         let request = Request::at(InstructionCode::Read, address, len);
         if out.len() > 200 {
-            return Err(BusError { servo: id, request, kind: BusErrorKind::InvalidArgument("read longer than 200 bytes") });
+            return Err(BusError {
+                servo: id,
+                request,
+                kind: BusErrorKind::InvalidArgument("read longer than 200 bytes"),
+            });
         }
         let alarms = self.transact(id, request, Instruction::Read { address, length: len }, out)?;
         Ok(Reply { servo: id, request, value: (), alarms })
@@ -337,7 +354,8 @@ impl<P: Port> Bus<P> {
     pub fn write_register(&mut self, id: ServoId, reg: &register::Register, value: i32) -> Result<Reply<()>, BusError> {
         let mut b = [0u8; 2];
         let request = Request::at(InstructionCode::Write, reg.address, reg.size);
-        let n = reg.encode(value, &mut b).map_err(|e| BusError { servo: id, request, kind: BusErrorKind::Encode(e) })?;
+        let n =
+            reg.encode(value, &mut b).map_err(|e| BusError { servo: id, request, kind: BusErrorKind::Encode(e) })?;
         self.write(id, reg.address, &b[..n])
     }
 
@@ -410,8 +428,11 @@ impl<P: Port> Bus<P> {
         let started = Instant::now();
         let request = Request::at(InstructionCode::SyncWrite, address, length);
         let mut buf = [0u8; MAX_FRAME];
-        let n = encode_sync_write(&mut buf, address, length, entries.iter().copied())
-            .map_err(|e| BusError { servo: ServoId::BROADCAST, request, kind: BusErrorKind::Encode(e) })?;
+        let n = encode_sync_write(&mut buf, address, length, entries.iter().copied()).map_err(|e| BusError {
+            servo: ServoId::BROADCAST,
+            request,
+            kind: BusErrorKind::Encode(e),
+        })?;
         self.tx.clear();
         self.tx.extend_from_slice(&buf[..n]);
         let r = self.send();
@@ -431,7 +452,11 @@ impl<P: Port> Bus<P> {
         let request = Request::at(InstructionCode::SyncWrite, address, length);
         let mut blocks = [[0u8; 7]; 32];
         if goals.len() > blocks.len() {
-            return Err(BusError { servo: ServoId::BROADCAST, request, kind: BusErrorKind::InvalidArgument("more than 32 goals") });
+            return Err(BusError {
+                servo: ServoId::BROADCAST,
+                request,
+                kind: BusErrorKind::InvalidArgument("more than 32 goals"),
+            });
         }
         for ((id, g), block) in goals.iter().zip(blocks.iter_mut()) {
             let enc = |reg: &register::Register, v: i32, out: &mut [u8]| {
@@ -450,8 +475,11 @@ impl<P: Port> Bus<P> {
         }
         let mut buf = [0u8; MAX_FRAME];
         let entries = goals.iter().zip(blocks.iter()).map(|((id, _), b)| (*id, &b[..length as usize]));
-        let n = encode_sync_write(&mut buf, address, length, entries)
-            .map_err(|e| BusError { servo: ServoId::BROADCAST, request, kind: BusErrorKind::Encode(e) })?;
+        let n = encode_sync_write(&mut buf, address, length, entries).map_err(|e| BusError {
+            servo: ServoId::BROADCAST,
+            request,
+            kind: BusErrorKind::Encode(e),
+        })?;
         self.tx.extend_from_slice(&buf[..n]);
         Ok(request)
     }
@@ -476,18 +504,32 @@ impl<P: Port> Bus<P> {
 
     /// One control cycle: SYNC_WRITE of `goals` and SYNC_READ of the feedback of `ids`, sent in one
     /// write so the cycle costs one host round trip (ref §7).
-    pub fn cycle(&mut self, goals: &[(ServoId, Goal)], ids: &[ServoId], out: &mut [Feedback]) -> Result<StatusFlags, BusError> {
+    pub fn cycle(
+        &mut self,
+        goals: &[(ServoId, Goal)],
+        ids: &[ServoId],
+        out: &mut [Feedback],
+    ) -> Result<StatusFlags, BusError> {
         self.tx.clear();
         self.encode_goals(goals)?;
         self.feedback_transaction(ids, out, true)
     }
 
     /// Sends whatever is in `self.tx` plus a SYNC_READ, collects the replies, falls back per servo.
-    fn feedback_transaction(&mut self, ids: &[ServoId], out: &mut [Feedback], cycle: bool) -> Result<StatusFlags, BusError> {
+    fn feedback_transaction(
+        &mut self,
+        ids: &[ServoId],
+        out: &mut [Feedback],
+        cycle: bool,
+    ) -> Result<StatusFlags, BusError> {
         let started = Instant::now();
         let request = Request::at(InstructionCode::SyncRead, FEEDBACK_ADDRESS, FEEDBACK_LEN);
         if out.len() < ids.len() || ids.len() > 64 {
-            return Err(BusError { servo: ServoId::BROADCAST, request, kind: BusErrorKind::InvalidArgument("output shorter than ID list, or more than 64 IDs") });
+            return Err(BusError {
+                servo: ServoId::BROADCAST,
+                request,
+                kind: BusErrorKind::InvalidArgument("output shorter than ID list, or more than 64 IDs"),
+            });
         }
         let mut got = [false; 64];
         let mut alarms = StatusFlags::NONE;
@@ -521,7 +563,11 @@ impl<P: Port> Bus<P> {
                     None => break,
                     Some(_) if retries < self.config.retries => retries += 1,
                     Some((id, last)) if !self.config.sync_read_fallback => {
-                        return Err(BusError { servo: id, request, kind: BusErrorKind::Timeout { waited: wait, retries, last_decode_error: last } });
+                        return Err(BusError {
+                            servo: id,
+                            request,
+                            kind: BusErrorKind::Timeout { waited: wait, retries, last_decode_error: last },
+                        });
                     }
                     Some(_) => {
                         // Remaining servos are read one by one from now on (ref §2 fallback).

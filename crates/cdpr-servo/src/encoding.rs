@@ -26,7 +26,13 @@ pub const fn sm_decode(raw: u16, sign_bit: u8) -> i32 {
 /// multi-turn position can outrun the register).
 pub const fn sm_encode_saturating(value: i32, sign_bit: u8) -> u16 {
     let max = (1i32 << sign_bit) - 1;
-    let v = if value > max { max } else if value < -max { -max } else { value };
+    let v = if value > max {
+        max
+    } else if value < -max {
+        -max
+    } else {
+        value
+    };
     match sm_encode(v, sign_bit) {
         Ok(w) => w,
         Err(_) => 0, // unreachable: v is clamped into range

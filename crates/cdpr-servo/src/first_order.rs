@@ -142,7 +142,14 @@ mod tests {
     use super::*;
 
     fn cmd(goal: i32, speed: i32) -> ServoCommand {
-        ServoCommand { id: ServoId::new(1).unwrap(), torque_enabled: true, goal_position: goal, goal_speed: speed, acceleration: 0, torque_limit: 1000 }
+        ServoCommand {
+            id: ServoId::new(1).unwrap(),
+            torque_enabled: true,
+            goal_position: goal,
+            goal_speed: speed,
+            acceleration: 0,
+            torque_limit: 1000,
+        }
     }
 
     #[test]

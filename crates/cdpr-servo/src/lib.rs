@@ -36,9 +36,9 @@ pub mod bus_stats;
 #[cfg(feature = "std")]
 pub mod fault;
 #[cfg(feature = "std")]
-pub mod link;
-#[cfg(feature = "std")]
 pub mod first_order;
+#[cfg(feature = "std")]
+pub mod link;
 #[cfg(feature = "std")]
 pub mod port;
 #[cfg(feature = "std")]
@@ -60,9 +60,9 @@ pub use status::StatusFlags;
 pub use bus::{Bus, BusConfig, Goal, Reply};
 #[cfg(feature = "std")]
 pub use error::{BusError, BusErrorKind, Request};
-pub use physics::{ServoCommand, ServoPhysics, ServoState};
 #[cfg(feature = "std")]
 pub use first_order::{FirstOrderParams, FirstOrderServos};
+pub use physics::{ServoCommand, ServoPhysics, ServoState};
 #[cfg(feature = "std")]
 pub use pty::{PtyOptions, PtyServer};
 #[cfg(feature = "std")]

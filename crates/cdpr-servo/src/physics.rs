@@ -54,7 +54,6 @@ pub trait ServoPhysics: Send {
     fn state(&self, id: ServoId) -> Option<ServoState>;
 }
 
-
 /// A plant shared with its owner: the virtual bus (or the pty thread) drives it while the owner keeps
 /// a handle, e.g. the simulator reading cable tensions. A poisoned lock still yields the plant.
 #[cfg(feature = "std")]

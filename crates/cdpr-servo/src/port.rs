@@ -33,7 +33,11 @@ fn map_read(r: io::Result<usize>) -> io::Result<usize> {
     }
 }
 
-fn serial_read<S: serialport::SerialPort + ?Sized>(port: &mut S, buf: &mut [u8], timeout: Duration) -> io::Result<usize> {
+fn serial_read<S: serialport::SerialPort + ?Sized>(
+    port: &mut S,
+    buf: &mut [u8],
+    timeout: Duration,
+) -> io::Result<usize> {
     port.set_timeout(timeout).map_err(io::Error::from)?;
     map_read(port.read(buf))
 }

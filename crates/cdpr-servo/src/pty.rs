@@ -108,7 +108,13 @@ impl Drop for PtyServer {
     }
 }
 
-fn serve(mut master: TTYPort, slave: TTYPort, bus: Arc<Mutex<VirtualBus>>, stop: Arc<AtomicBool>, mut wire: Wire) -> io::Result<()> {
+fn serve(
+    mut master: TTYPort,
+    slave: TTYPort,
+    bus: Arc<Mutex<VirtualBus>>,
+    stop: Arc<AtomicBool>,
+    mut wire: Wire,
+) -> io::Result<()> {
     let epoch = Instant::now();
     let mut buf = [0u8; 1024];
     let mut replies = Vec::new();
@@ -117,7 +123,14 @@ fn serve(mut master: TTYPort, slave: TTYPort, bus: Arc<Mutex<VirtualBus>>, stop:
         let n = match master.read(&mut buf) {
             Ok(0) => continue,
             Ok(n) => n,
-            Err(e) if matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted) => continue,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
+                ) =>
+            {
+                continue;
+            }
             Err(_) => {
                 // No client right now (we hold the slave, so this should not happen); do not spin.
                 std::thread::sleep(Duration::from_millis(5));

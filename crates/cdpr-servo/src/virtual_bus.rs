@@ -6,10 +6,10 @@ use std::time::Duration;
 
 use crate::decoder::InstructionDecoder;
 use crate::fault::{Fault, FaultPlan};
+use crate::first_order::FirstOrderServos;
 use crate::id::ServoId;
 use crate::instruction::{Instruction, InstructionCode};
 use crate::packet::{MAX_FRAME, encode_status};
-use crate::first_order::FirstOrderServos;
 use crate::physics::{ServoCommand, ServoPhysics};
 use crate::register;
 use crate::virtual_servo::{Response, VirtualServo};
@@ -222,7 +222,12 @@ impl VirtualBus {
             buf[n - 1] = !buf[n - 1];
         }
         self.stats.replies += 1;
-        self.out.push_back(Transmit { servo: id, bytes: buf[..n].to_vec(), return_delay: servo.return_delay(), late: f.late });
+        self.out.push_back(Transmit {
+            servo: id,
+            bytes: buf[..n].to_vec(),
+            return_delay: servo.return_delay(),
+            late: f.late,
+        });
     }
 
     fn execute(&mut self, target: ServoId, ins: &Instruction<'_>) {

@@ -238,7 +238,8 @@ impl VirtualServo {
             }
         }
         let end = address as usize + data.len();
-        let touches = |r: &register::Register| (address as usize) < (r.address + r.size) as usize && end > r.address as usize;
+        let touches =
+            |r: &register::Register| (address as usize) < (r.address + r.size) as usize && end > r.address as usize;
         if touches(&register::GOAL_POSITION) && self.regs[40] == 0 {
             self.regs[40] = 1;
         }
@@ -267,7 +268,11 @@ impl VirtualServo {
             // Broadcast PING is answered (ref §1).
             Instruction::Ping => Response::Status(Vec::new()),
             Instruction::Read { address, length } => {
-                if unicast { Response::Status(self.read_bytes(address, length)) } else { Response::Silent }
+                if unicast {
+                    Response::Status(self.read_bytes(address, length))
+                } else {
+                    Response::Silent
+                }
             }
             Instruction::Write { address, data } => {
                 self.write_bytes(address, data);

@@ -2,8 +2,8 @@
 //! yields a frame whose checksum is wrong.
 
 use cdpr_servo::checksum::checksum;
-use cdpr_servo::packet::{MAX_PARAMS, encode_frame, encode_status};
 use cdpr_servo::encoding::{sm_decode, sm_encode};
+use cdpr_servo::packet::{MAX_PARAMS, encode_frame, encode_status};
 use cdpr_servo::{Feedback, InstructionDecoder, ServoId, StatusDecoder, StatusFlags};
 use proptest::prelude::*;
 

@@ -98,7 +98,11 @@ fn v7_v8_write_pos_time_speed_and_acc() {
     let d7 = [0x00, 0x08, 0x00, 0x00, 0xE8, 0x03];
     check_instruction("FF FF 01 09 03 2A 00 08 00 00 E8 03 D5", id(1), Instruction::Write { address: 0x2A, data: &d7 });
     let d8 = [0x32, 0x00, 0x08, 0x00, 0x00, 0xE8, 0x03];
-    check_instruction("FF FF 01 0A 03 29 32 00 08 00 00 E8 03 A3", id(1), Instruction::Write { address: 0x29, data: &d8 });
+    check_instruction(
+        "FF FF 01 0A 03 29 32 00 08 00 00 E8 03 A3",
+        id(1),
+        Instruction::Write { address: 0x29, data: &d8 },
+    );
 }
 
 #[test]
@@ -111,7 +115,11 @@ fn v9_v10_v11_single_byte_writes() {
 #[test]
 fn v12_v13_reg_write_and_action() {
     let d = [0x00, 0x08, 0x00, 0x00, 0xE8, 0x03];
-    check_instruction("FF FF 01 09 04 2A 00 08 00 00 E8 03 D4", id(1), Instruction::RegWrite { address: 0x2A, data: &d });
+    check_instruction(
+        "FF FF 01 09 04 2A 00 08 00 00 E8 03 D4",
+        id(1),
+        Instruction::RegWrite { address: 0x2A, data: &d },
+    );
     check_instruction("FF FF FE 02 05 FA", ServoId::BROADCAST, Instruction::Action);
 }
 
@@ -136,7 +144,11 @@ fn v17_v18_sync_write_positions() {
     let n = encode_sync_write(&mut buf, 0x2A, 2, entries).expect("encodes");
     let v17 = hex("FF FF FE 10 83 2A 02 01 E8 03 02 D0 07 03 B8 0B 04 A0 0F 04");
     assert_eq!(&buf[..n], &v17[..]);
-    check_instruction_decodes(&v17, ServoId::BROADCAST, Instruction::SyncWrite { address: 0x2A, length: 2, blocks: &v17[7..19] });
+    check_instruction_decodes(
+        &v17,
+        ServoId::BROADCAST,
+        Instruction::SyncWrite { address: 0x2A, length: 2, blocks: &v17[7..19] },
+    );
 
     let mid = 2048u16.to_le_bytes();
     let n = encode_sync_write(&mut buf, 0x2A, 2, (1..=4).map(|i| (id(i), &mid[..]))).expect("encodes");
@@ -145,13 +157,19 @@ fn v17_v18_sync_write_positions() {
 
 #[test]
 fn v19_sync_write_pos_time_speed() {
-    let v19 = hex("FF FF FE 20 83 2A 06 01 00 08 00 00 E8 03 02 00 08 00 00 E8 03 03 00 08 00 00 E8 03 04 00 08 00 00 E8 03 58");
+    let v19 = hex(
+        "FF FF FE 20 83 2A 06 01 00 08 00 00 E8 03 02 00 08 00 00 E8 03 03 00 08 00 00 E8 03 04 00 08 00 00 E8 03 58",
+    );
     let block = [0x00, 0x08, 0x00, 0x00, 0xE8, 0x03];
     let mut buf = [0u8; 64];
     let n = encode_sync_write(&mut buf, 0x2A, 6, (1..=4).map(|i| (id(i), &block[..]))).expect("encodes");
     assert_eq!(&buf[..n], &v19[..]);
     let ins = Instruction::SyncWrite { address: 0x2A, length: 6, blocks: &v19[7..35] };
-    check_instruction("FF FF FE 20 83 2A 06 01 00 08 00 00 E8 03 02 00 08 00 00 E8 03 03 00 08 00 00 E8 03 04 00 08 00 00 E8 03 58", ServoId::BROADCAST, ins);
+    check_instruction(
+        "FF FF FE 20 83 2A 06 01 00 08 00 00 E8 03 02 00 08 00 00 E8 03 03 00 08 00 00 E8 03 04 00 08 00 00 E8 03 58",
+        ServoId::BROADCAST,
+        ins,
+    );
     let ids: Vec<u8> = ins.sync_blocks().map(|(i, _)| i).collect();
     assert_eq!(ids, [1, 2, 3, 4]);
 }
@@ -162,11 +180,33 @@ fn v20_v21_v22_sync_read_and_replies() {
     let ids = [id(1), id(2), id(3), id(4)];
     let n = encode_sync_read(&mut buf, 0x38, 15, &ids).expect("encodes");
     assert_eq!(&buf[..n], &hex("FF FF FE 08 82 38 0F 01 02 03 04 26")[..]);
-    check_instruction("FF FF FE 08 82 38 0F 01 02 03 04 26", ServoId::BROADCAST, Instruction::SyncRead { address: 0x38, length: 15, ids: &[1, 2, 3, 4] });
-    check_instruction("FF FF FE 08 82 38 04 01 02 03 04 31", ServoId::BROADCAST, Instruction::SyncRead { address: 0x38, length: 4, ids: &[1, 2, 3, 4] });
-    check_instruction("FF FF FE 06 82 38 08 01 02 36", ServoId::BROADCAST, Instruction::SyncRead { address: 0x38, length: 8, ids: &[1, 2] });
-    check_status("FF FF 01 0A 00 00 08 00 00 00 00 79 1E 55", id(1), StatusFlags::NONE, &[0x00, 0x08, 0, 0, 0, 0, 0x79, 0x1E]);
-    check_status("FF FF 02 0A 00 FF 07 00 00 00 00 77 23 53", id(2), StatusFlags::NONE, &[0xFF, 0x07, 0, 0, 0, 0, 0x77, 0x23]);
+    check_instruction(
+        "FF FF FE 08 82 38 0F 01 02 03 04 26",
+        ServoId::BROADCAST,
+        Instruction::SyncRead { address: 0x38, length: 15, ids: &[1, 2, 3, 4] },
+    );
+    check_instruction(
+        "FF FF FE 08 82 38 04 01 02 03 04 31",
+        ServoId::BROADCAST,
+        Instruction::SyncRead { address: 0x38, length: 4, ids: &[1, 2, 3, 4] },
+    );
+    check_instruction(
+        "FF FF FE 06 82 38 08 01 02 36",
+        ServoId::BROADCAST,
+        Instruction::SyncRead { address: 0x38, length: 8, ids: &[1, 2] },
+    );
+    check_status(
+        "FF FF 01 0A 00 00 08 00 00 00 00 79 1E 55",
+        id(1),
+        StatusFlags::NONE,
+        &[0x00, 0x08, 0, 0, 0, 0, 0x79, 0x1E],
+    );
+    check_status(
+        "FF FF 02 0A 00 FF 07 00 00 00 00 77 23 53",
+        id(2),
+        StatusFlags::NONE,
+        &[0xFF, 0x07, 0, 0, 0, 0, 0x77, 0x23],
+    );
 }
 
 #[test]

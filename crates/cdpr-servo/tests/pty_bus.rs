@@ -3,9 +3,9 @@
 
 use std::time::Duration;
 
+use cdpr_servo::FirstOrderServos;
 use cdpr_servo::bus::{BusConfig, Goal};
 use cdpr_servo::fault::Fault;
-use cdpr_servo::FirstOrderServos;
 use cdpr_servo::port::open_serial;
 use cdpr_servo::register;
 use cdpr_servo::{Bus, BusErrorKind, Feedback, PtyOptions, PtyServer, ServoId, StatusFlags, VirtualBus, VirtualServo};
@@ -21,7 +21,8 @@ fn server() -> PtyServer {
         plant.set_position(id(i), i32::from(i) * 1000);
     }
     let servos = (1..=4).map(|i| VirtualServo::new(id(i))).collect();
-    PtyServer::start(VirtualBus::with_physics(servos, Box::new(plant)), PtyOptions::default()).expect("pty server starts")
+    PtyServer::start(VirtualBus::with_physics(servos, Box::new(plant)), PtyOptions::default())
+        .expect("pty server starts")
 }
 
 fn config() -> BusConfig {
@@ -73,7 +74,9 @@ fn write_then_read_back_registers() {
 fn sync_write_goals_reach_every_servo() {
     let s = server();
     let mut bus = client(&s);
-    let goals: Vec<_> = (1..=4).map(|i| (id(i), Goal { position: -(i32::from(i) * 100), speed: Some(500), acceleration: None })).collect();
+    let goals: Vec<_> = (1..=4)
+        .map(|i| (id(i), Goal { position: -(i32::from(i) * 100), speed: Some(500), acceleration: None }))
+        .collect();
     bus.sync_write_goals(&goals).expect("sync write");
     // SYNC_WRITE has no reply; a READ afterwards also orders us behind the server's processing.
     for i in 1..=4u8 {
@@ -242,14 +245,20 @@ fn multi_turn_setup_and_turn_reset() {
     let p = bus.read_register(id(4), &register::PRESENT_POSITION).expect("read").value;
     assert_eq!(p, 2048);
     bus.reset_turns(id(4)).expect("RESET");
-    assert_eq!(bus.read_register(id(4), &register::PRESENT_POSITION).expect("read").value, 2048, "within one turn RESET keeps the angle");
+    assert_eq!(
+        bus.read_register(id(4), &register::PRESENT_POSITION).expect("read").value,
+        2048,
+        "within one turn RESET keeps the angle"
+    );
     assert_eq!(s.stats().reset, 1);
 }
 
 #[test]
 fn symlink_option_points_at_the_pty() {
     let dir = std::env::temp_dir().join(format!("cdpr-servo-link-{}", std::process::id()));
-    let s = PtyServer::start(VirtualBus::new(&[id(1)]), PtyOptions { link: Some(dir.clone()), ..PtyOptions::default() }).expect("start");
+    let s =
+        PtyServer::start(VirtualBus::new(&[id(1)]), PtyOptions { link: Some(dir.clone()), ..PtyOptions::default() })
+            .expect("start");
     assert_eq!(std::fs::read_link(&dir).expect("symlink"), s.path());
     let port = open_serial(dir.to_str().expect("utf-8"), 115_200).expect("open through the link");
     let mut bus = Bus::new(port, config());
@@ -261,7 +270,11 @@ fn symlink_option_points_at_the_pty() {
 
 #[test]
 fn wire_emulation_still_answers_correctly_at_115200() {
-    let s = PtyServer::start(VirtualBus::new(&[id(1), id(2)]), PtyOptions { emulate_wire: true, baud: Some(115_200), ..PtyOptions::default() }).expect("start");
+    let s = PtyServer::start(
+        VirtualBus::new(&[id(1), id(2)]),
+        PtyOptions { emulate_wire: true, baud: Some(115_200), ..PtyOptions::default() },
+    )
+    .expect("start");
     let mut bus = client(&s);
     bus.set_config(BusConfig { baud: 115_200, ..config() });
     let mut fb = [Feedback::default(); 2];

@@ -18,7 +18,11 @@ fn run(cmd: &mut Command) -> Result<(), String> {
     if out.status.success() {
         Ok(())
     } else {
-        Err(format!("{cmd:?} failed: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr)))
+        Err(format!(
+            "{cmd:?} failed: {}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ))
     }
 }
 
@@ -31,7 +35,8 @@ fn python() -> PathBuf {
     let venv = tmp.parent().unwrap_or(tmp).join("feetech-venv");
     let py = venv.join("bin").join("python");
     if run(Command::new(&py).args(["-c", "import scservo_sdk"])).is_err() {
-        run(Command::new("python3").args(["-m", "venv"]).arg(&venv)).unwrap_or_else(|e| panic!("cannot create venv: {e}"));
+        run(Command::new("python3").args(["-m", "venv"]).arg(&venv))
+            .unwrap_or_else(|e| panic!("cannot create venv: {e}"));
         run(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", SDK]))
             .unwrap_or_else(|e| panic!("cannot install {SDK}: {e}"));
     }
@@ -41,13 +46,19 @@ fn python() -> PathBuf {
 #[test]
 fn feetech_python_sdk_talks_to_the_virtual_bus() {
     let py = python();
-    run(Command::new(&py).args(["-c", "import scservo_sdk"])).unwrap_or_else(|e| panic!("scservo_sdk not importable with {py:?}: {e}"));
+    run(Command::new(&py).args(["-c", "import scservo_sdk"]))
+        .unwrap_or_else(|e| panic!("scservo_sdk not importable with {py:?}: {e}"));
     let ids: Vec<ServoId> = (1..=4).filter_map(ServoId::new).collect();
     let server = PtyServer::start(VirtualBus::new(&ids), PtyOptions::default()).expect("pty server");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/sdk_interop.py");
-    let out = Command::new(&py).arg(&script).arg(server.path()).args(["1", "2", "3", "4"]).output().expect("run python");
+    let out =
+        Command::new(&py).arg(&script).arg(server.path()).args(["1", "2", "3", "4"]).output().expect("run python");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success() && stdout.trim_end().ends_with("PASS"), "SDK script failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success() && stdout.trim_end().ends_with("PASS"),
+        "SDK script failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     // What the SDK wrote is what the servos hold (last write: sync write of 500·i, speed 100·i).
     server.with_bus(|b| {

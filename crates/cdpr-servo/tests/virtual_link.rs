@@ -14,7 +14,8 @@ fn id(n: u8) -> ServoId {
 
 fn bus(ids: &[ServoId]) -> Bus<VirtualLink> {
     // Without wire emulation, replies are there at once; 5 ms margin is plenty in-process.
-    let config = BusConfig { latency_margin: Duration::from_millis(5), eeprom_settle: Duration::ZERO, ..BusConfig::default() };
+    let config =
+        BusConfig { latency_margin: Duration::from_millis(5), eeprom_settle: Duration::ZERO, ..BusConfig::default() };
     Bus::new(VirtualLink::new(VirtualBus::new(ids), false), config)
 }
 
@@ -22,7 +23,8 @@ fn bus(ids: &[ServoId]) -> Bus<VirtualLink> {
 fn servos_move_toward_their_goals() {
     let ids = [id(1), id(2)];
     let mut b = bus(&ids);
-    let goals = [(id(1), Goal { position: 3000, ..Goal::default() }), (id(2), Goal { position: 1000, ..Goal::default() })];
+    let goals =
+        [(id(1), Goal { position: 3000, ..Goal::default() }), (id(2), Goal { position: 1000, ..Goal::default() })];
     let mut fb = [Feedback::default(); 2];
     b.cycle(&goals, &ids, &mut fb).expect("cycle");
     // Behaviour, not timing: after some time both have moved from 2048 toward their goal and not past it.
@@ -90,9 +92,11 @@ fn status_level_0_silences_writes_but_not_reads() {
 #[test]
 fn wire_emulation_at_1_mbaud_gives_the_same_answers() {
     let ids = [id(1), id(2), id(3), id(4)];
-    let config = BusConfig { latency_margin: Duration::from_millis(5), eeprom_settle: Duration::ZERO, ..BusConfig::default() };
+    let config =
+        BusConfig { latency_margin: Duration::from_millis(5), eeprom_settle: Duration::ZERO, ..BusConfig::default() };
     let mut b = Bus::new(VirtualLink::new(VirtualBus::new(&ids), true), config);
-    let goals: Vec<_> = ids.iter().map(|&i| (i, Goal { position: 2048, speed: Some(100), acceleration: Some(5) })).collect();
+    let goals: Vec<_> =
+        ids.iter().map(|&i| (i, Goal { position: 2048, speed: Some(100), acceleration: Some(5) })).collect();
     let mut fb = [Feedback::default(); 4];
     for _ in 0..10 {
         b.cycle(&goals, &ids, &mut fb).expect("cycle");

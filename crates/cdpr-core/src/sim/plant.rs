@@ -105,7 +105,12 @@ impl PlantConfig {
             cable_damping: 5.0,
             ea: None,
             servo: ServoModel::default(),
-            errors: ModelErrors { anchor_error: 0.002, drum_error: 0.002, sensor_gain_error: 0.03, sensor_offset_error: 0.2 },
+            errors: ModelErrors {
+                anchor_error: 0.002,
+                drum_error: 0.002,
+                sensor_gain_error: 0.03,
+                sensor_offset_error: 0.2,
+            },
             disturbance: 2.0,
             disturbance_period: 1e-3,
             step: 1e-4,
@@ -121,11 +126,25 @@ impl PlantConfig {
 
     fn validate(&self) -> Result<(), CoreError> {
         let values = [
-            self.mass, self.inertia, self.friction, self.viscous, self.cable_damping, self.disturbance,
-            self.disturbance_period, self.step, self.servo.stiffness, self.servo.torque_max,
-            self.servo.speed_max, self.servo.time_constant, self.servo.load_noise, self.servo.friction,
-            self.errors.anchor_error, self.errors.drum_error, self.errors.sensor_gain_error,
-            self.errors.sensor_offset_error, self.ea.unwrap_or(1.0),
+            self.mass,
+            self.inertia,
+            self.friction,
+            self.viscous,
+            self.cable_damping,
+            self.disturbance,
+            self.disturbance_period,
+            self.step,
+            self.servo.stiffness,
+            self.servo.torque_max,
+            self.servo.speed_max,
+            self.servo.time_constant,
+            self.servo.load_noise,
+            self.servo.friction,
+            self.errors.anchor_error,
+            self.errors.drum_error,
+            self.errors.sensor_gain_error,
+            self.errors.sensor_offset_error,
+            self.ea.unwrap_or(1.0),
         ];
         if !values.iter().all(|v| v.is_finite() && *v >= 0.0) {
             return Err(CoreError::NotFinite { what: "plant configuration (every value finite and >= 0)" });
@@ -342,7 +361,8 @@ impl<const M: usize> Plant<M> {
         let moving_in = s.speed * cal.winding;
         let friction = if moving_in.abs() < cal.still_speed { 0.0 } else { cal.friction * moving_in.signum() };
         let effort = (self.tensions[i] - cal.offset + friction) / cal.newton_per_count;
-        let load = if s.torque_on { (effort + cal.back_emf * s.speed + noise).round().clamp(-1000.0, 1000.0) } else { 0.0 };
+        let load =
+            if s.torque_on { (effort + cal.back_emf * s.speed + noise).round().clamp(-1000.0, 1000.0) } else { 0.0 };
         // Phase current from the torque the effort produces (k_t), in 6.5 mA units.
         let torque = effort * cal.newton_per_count.abs() * self.radius(i);
         let current = (torque / sm30::TORQUE_CONSTANT / 0.0065).round() as i32;

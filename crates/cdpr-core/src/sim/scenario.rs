@@ -110,9 +110,15 @@ impl std::error::Error for ScenarioError {}
 
 /// Static-hold poses of the calibration: a 3 x 3 grid over the middle of the seed workspace.
 const HOLD_POSES: [[f64; 2]; 9] = [
-    [-0.30, -0.35], [-0.05, -0.35], [0.20, -0.35],
-    [-0.30, -0.05], [-0.05, -0.05], [0.20, -0.05],
-    [-0.30, 0.25], [-0.05, 0.25], [0.20, 0.25],
+    [-0.30, -0.35],
+    [-0.05, -0.35],
+    [0.20, -0.35],
+    [-0.30, -0.05],
+    [-0.05, -0.05],
+    [0.20, -0.05],
+    [-0.30, 0.25],
+    [-0.05, 0.25],
+    [0.20, 0.25],
 ];
 
 /// Known forces of the calibration, N: none, and a 100 g weight (0.98 N) pulling along +x and +y over
@@ -179,7 +185,13 @@ pub fn calibrate(robot: &SeedRobot, plant: &PlantConfig, period: f64) -> Result<
                 approach: core::array::from_fn(|i| {
                     // Positive steps pay out for direction +1: the winch wound in if steps fell.
                     let d = (after[i] - before[i]) as f64 * robot.cable(i).winch.direction as f64;
-                    if d < 0.0 { 1.0 } else if d > 0.0 { -1.0 } else { 0.0 }
+                    if d < 0.0 {
+                        1.0
+                    } else if d > 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    }
                 }),
             });
         }

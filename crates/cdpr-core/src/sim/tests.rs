@@ -21,7 +21,13 @@ fn an_ideal_plant_without_disturbance_holds_the_platform_still() {
     let config = PlantConfig { disturbance: 0.0, ..PlantConfig::ideal() };
     let start = seed::circle_pose(0.0);
     let mut plant = Plant::new(&robot, config, start).unwrap();
-    let rec = run(&robot, &mut plant, hold(start, 0.5), &SimOptions::new(&robot, ControlConfig::new(ControlKind::Tension, 1e-3))).unwrap();
+    let rec = run(
+        &robot,
+        &mut plant,
+        hold(start, 0.5),
+        &SimOptions::new(&robot, ControlConfig::new(ControlKind::Tension, 1e-3)),
+    )
+    .unwrap();
     let s = rec.summary();
     // Homed at the planned tensions, the platform only settles the servos' step quantisation:
     // 1 step is 0.025 mm of cable, so it stays within a few hundredths of a millimetre.
@@ -61,7 +67,12 @@ fn calibration_from_static_holds_recovers_the_load_gains() {
     for i in 0..4 {
         let t = truth.sensor_truth().servos[i].newton_per_count;
         let f = fitted.servos[i].newton_per_count;
-        assert!(((f - t) / t).abs() < 0.01, "servo {}: fitted {f}, true {t}, nominal {}", i + 1, nominal.servos[i].newton_per_count);
+        assert!(
+            ((f - t) / t).abs() < 0.01,
+            "servo {}: fitted {f}, true {t}, nominal {}",
+            i + 1,
+            nominal.servos[i].newton_per_count
+        );
     }
 }
 
@@ -89,8 +100,12 @@ fn with_a_perfect_model_hybrid_halves_the_error_of_position_control() {
     let sc = Scenario::new(Curve::SeedCircle, PlantConfig::ideal());
     let hybrid = sc.run(&robot, ControlKind::Hybrid).unwrap().summary();
     let position = sc.run(&robot, ControlKind::Position).unwrap().summary();
-    assert!(hybrid.max_error < 0.5 * position.max_error, "hybrid {:.3} mm, position {:.3} mm",
-        hybrid.max_error * 1e3, position.max_error * 1e3);
+    assert!(
+        hybrid.max_error < 0.5 * position.max_error,
+        "hybrid {:.3} mm, position {:.3} mm",
+        hybrid.max_error * 1e3,
+        position.max_error * 1e3
+    );
     assert!(hybrid.rms_error < 0.5 * position.rms_error);
 }
 

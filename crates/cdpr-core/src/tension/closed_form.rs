@@ -71,8 +71,6 @@ fn finish<const N: usize, const M: usize>(
 ) -> TensionResult<M> {
     match limits.worst_violation(&f, BOUND_TOL) {
         None => TensionResult::new(a, w, limits, f, TensionStatus::Feasible, iterations),
-        Some(v) => {
-            TensionResult::new(a, w, limits, limits.clamp(&f), TensionStatus::Infeasible(v), iterations)
-        }
+        Some(v) => TensionResult::new(a, w, limits, limits.clamp(&f), TensionStatus::Infeasible(v), iterations),
     }
 }

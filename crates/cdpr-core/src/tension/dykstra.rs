@@ -100,9 +100,7 @@ fn polish<const N: usize, const M: usize>(
     x: &SVector<f64, M>,
 ) -> Option<SVector<f64, M>> {
     let f_of = |nu: &SVector<f64, N>| limits.clamp(&(reference - a.transpose() * nu));
-    let dual = |nu: &SVector<f64, N>, f: &SVector<f64, M>| {
-        0.5 * (f - reference).norm_squared() + nu.dot(&(a * f + w))
-    };
+    let dual = |nu: &SVector<f64, N>, f: &SVector<f64, M>| 0.5 * (f - reference).norm_squared() + nu.dot(&(a * f + w));
     // Multipliers that best explain the iterate's offset from the reference.
     let mut nu = chol.solve(&(a * (reference - x)));
     let tol = 1e-11 * (1.0 + w.norm());
@@ -157,9 +155,7 @@ fn active_set_solve<const N: usize, const M: usize>(
     }
     let (f, nu) = super::masked_projection(a, w, &free, &fixed, reference)?;
     let g = f - reference + a.transpose() * nu;
-    let kkt = (0..M).all(|j| {
-        free[j] || if fixed[j] == limits.f_min[j] { g[j] >= -1e-9 } else { g[j] <= 1e-9 }
-    });
+    let kkt = (0..M).all(|j| free[j] || if fixed[j] == limits.f_min[j] { g[j] >= -1e-9 } else { g[j] <= 1e-9 });
     let feasible = limits.worst_violation(&f, super::BOUND_TOL).is_none();
     (kkt && feasible && (a * f + w).norm() < 1e-9 * (1.0 + w.norm())).then_some(f)
 }

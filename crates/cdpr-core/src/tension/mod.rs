@@ -22,8 +22,8 @@ mod qp;
 
 pub use closed_form::{closed_form, improved_closed_form};
 pub use dykstra::{DykstraSettings, dykstra};
-pub use exact::{Choice, exact, lambda_interval, null_vector};
 pub(crate) use exact::exact_with_null;
+pub use exact::{Choice, exact, lambda_interval, null_vector};
 #[cfg(feature = "std")]
 pub use qp::qp;
 
@@ -71,8 +71,14 @@ impl<const M: usize> Limits<M> {
     pub(crate) fn worst_bound(&self, f: &SVector<f64, M>, tol: f64) -> Option<Bound> {
         let mut worst: Option<(f64, Bound)> = None;
         for i in 0..M {
-            let below = (self.f_min[i] - f[i], Bound { kind: Infeasibility::BelowMin { cable: i }, cable: i, value: self.f_min[i] });
-            let above = (f[i] - self.f_max[i], Bound { kind: Infeasibility::AboveMax { cable: i }, cable: i, value: self.f_max[i] });
+            let below = (
+                self.f_min[i] - f[i],
+                Bound { kind: Infeasibility::BelowMin { cable: i }, cable: i, value: self.f_min[i] },
+            );
+            let above = (
+                f[i] - self.f_max[i],
+                Bound { kind: Infeasibility::AboveMax { cable: i }, cable: i, value: self.f_max[i] },
+            );
             for (v, bound) in [below, above] {
                 if v > tol && worst.is_none_or(|(w, _)| v > w) {
                     worst = Some((v, bound));

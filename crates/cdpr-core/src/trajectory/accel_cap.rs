@@ -8,7 +8,7 @@
 
 use nalgebra::SVector;
 
-use super::error::{positive, TrajectoryError};
+use super::error::{TrajectoryError, positive};
 use super::path::Path;
 use super::speed_cap::{CAP_STEP, MAX_SAMPLES, MIN_SAMPLES};
 use crate::kinematics::inverse;

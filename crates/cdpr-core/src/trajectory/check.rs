@@ -7,7 +7,7 @@
 
 use nalgebra::SVector;
 
-use super::error::{positive, TrajectoryError};
+use super::error::{TrajectoryError, positive};
 use super::timed::{Sampler, Timed};
 use crate::kinematics::inverse;
 use crate::pattern::MotionPattern;
@@ -57,8 +57,7 @@ where
         let (lengths, speeds) = speeds_at(sample.t)?;
         // Times are clamped to the trajectory, so the differences become one-sided at its ends.
         let (t0, t1) = ((sample.t - h).max(0.0), (sample.t + h).min(end));
-        let accel =
-            if t1 > t0 { (speeds_at(t1)?.1 - speeds_at(t0)?.1) / (t1 - t0) } else { SVector::zeros() };
+        let accel = if t1 > t0 { (speeds_at(t1)?.1 - speeds_at(t0)?.1) / (t1 - t0) } else { SVector::zeros() };
         for i in 0..M {
             peaks.length_min[i] = peaks.length_min[i].min(lengths[i]);
             peaks.length_max[i] = peaks.length_max[i].max(lengths[i]);
@@ -73,7 +72,7 @@ where
 mod tests {
     use super::*;
     use crate::seed;
-    use crate::trajectory::{pose_move, MotionLimits, ProfileKind};
+    use crate::trajectory::{MotionLimits, ProfileKind, pose_move};
 
     #[test]
     fn cable_peaks_of_a_pose_move_obey_the_point_bound() {
@@ -96,11 +95,7 @@ mod tests {
             assert!(peaks.speed[i] <= v_cable * (1.0 + 1e-5), "cable {i}: {} m/s", peaks.speed[i]);
             let bound = lim.acceleration + v * v / peaks.length_min[i];
             // Central differences over 0.1 ms of a jerk-limited profile: error ~ J h^2, negligible.
-            assert!(
-                peaks.acceleration[i] <= bound * (1.0 + 1e-6),
-                "cable {i}: {} > {bound}",
-                peaks.acceleration[i]
-            );
+            assert!(peaks.acceleration[i] <= bound * (1.0 + 1e-6), "cable {i}: {} > {bound}", peaks.acceleration[i]);
             assert!(peaks.acceleration[i] > 0.0);
         }
         assert!(cable_peaks(&robot, &traj, 0.0).is_err());

@@ -50,8 +50,7 @@ pub fn parse_poses(text: &str) -> Result<(Vec<SVector<f64, 3>>, bool), ParseErro
         let c = column(name).ok_or_else(|| ParseError::Csv {
             line: header_line,
             column: (*name).into(),
-            reason: "unknown column; expected x_mm or x_m, y_mm or y_m, and optionally phi_deg or phi_rad"
-                .into(),
+            reason: "unknown column; expected x_mm or x_m, y_mm or y_m, and optionally phi_deg or phi_rad".into(),
         })?;
         if seen[c.axis] {
             return Err(ParseError::Csv {

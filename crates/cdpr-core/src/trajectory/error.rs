@@ -110,20 +110,12 @@ pub(crate) fn positive(what: &'static str, value: f64) -> Result<f64, Trajectory
     if !value.is_finite() {
         return Err(TrajectoryError::NotFinite { what });
     }
-    if value > 0.0 {
-        Ok(value)
-    } else {
-        Err(TrajectoryError::NotPositive { what, value })
-    }
+    if value > 0.0 { Ok(value) } else { Err(TrajectoryError::NotPositive { what, value }) }
 }
 
 /// Checks that `value` is finite.
 pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, TrajectoryError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(TrajectoryError::NotFinite { what })
-    }
+    if value.is_finite() { Ok(value) } else { Err(TrajectoryError::NotFinite { what }) }
 }
 
 /// A path file (SVG path data or CSV) that cannot be read. Messages name the line and column, or the

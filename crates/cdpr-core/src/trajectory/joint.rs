@@ -8,7 +8,7 @@
 
 use nalgebra::SVector;
 
-use super::error::{finite, TrajectoryError};
+use super::error::{TrajectoryError, finite};
 use super::profile::{MotionLimits, Profile, ProfileKind};
 use super::timed::SampleTimes;
 use crate::kinematics::inverse;
@@ -39,8 +39,7 @@ impl<const M: usize> JointMove<M> {
         for v in from.iter().chain(to.iter()) {
             finite("cable length", *v)?;
         }
-        let mut unit =
-            MotionLimits { speed: f64::INFINITY, acceleration: f64::INFINITY, jerk: f64::INFINITY };
+        let mut unit = MotionLimits { speed: f64::INFINITY, acceleration: f64::INFINITY, jerk: f64::INFINITY };
         for i in 0..M {
             let d = (to[i] - from[i]).abs();
             // Validate every cable's limits, moving or not, so that bad input never passes silently.
@@ -187,10 +186,7 @@ mod tests {
             assert!(mv.speeds(t).abs().max() <= lim.speed * (1.0 + 1e-12));
             assert!(mv.accelerations(t).abs().max() <= lim.acceleration * (1.0 + 1e-12));
         }
-        assert!(matches!(
-            JointMove::new(from, from, ProfileKind::SCurve, &[lim; 4]),
-            Err(TrajectoryError::ZeroLength)
-        ));
+        assert!(matches!(JointMove::new(from, from, ProfileKind::SCurve, &[lim; 4]), Err(TrajectoryError::ZeroLength)));
         let mut bad = [lim; 4];
         bad[2].speed = -1.0; // a bad limit on a cable that does not move is still an error
         assert!(JointMove::new(from, to, ProfileKind::Trapezoid, &bad).is_err());

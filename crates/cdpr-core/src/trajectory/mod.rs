@@ -55,17 +55,17 @@ pub mod svg;
 #[cfg(test)]
 mod tests;
 
-pub use accel_cap::{motor_accel_cap, AccelCap};
-pub use check::{cable_peaks, CablePeaks};
+pub use accel_cap::{AccelCap, motor_accel_cap};
+pub use check::{CablePeaks, cable_peaks};
 #[cfg(feature = "std")]
 pub use error::ParseError;
 pub use error::TrajectoryError;
 pub use joint::JointMove;
-pub use path::{position_dims, Circle, Line, Path};
+pub use path::{Circle, Line, Path, position_dims};
 #[cfg(feature = "std")]
 pub use polyline::OwnedPolyline;
-pub use polyline::{cumulative_lengths, cumulative_lengths_with_rotation, Polyline};
+pub use polyline::{Polyline, cumulative_lengths, cumulative_lengths_with_rotation};
 pub use profile::{MotionLimits, Profile, ProfileKind, ProfileState, SCurve, Trapezoid};
 pub use scaled::ScaledTrajectory;
-pub use speed_cap::{cable_speed_from_servo, motor_speed_cap, SpeedCap, CAP_STEP, MAX_SAMPLES, MIN_SAMPLES};
-pub use timed::{pose_move, Sample, SampleTimes, Sampler, Timed, Trajectory};
+pub use speed_cap::{CAP_STEP, MAX_SAMPLES, MIN_SAMPLES, SpeedCap, cable_speed_from_servo, motor_speed_cap};
+pub use timed::{Sample, SampleTimes, Sampler, Timed, Trajectory, pose_move};

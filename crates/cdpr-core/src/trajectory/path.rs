@@ -5,7 +5,7 @@
 
 use nalgebra::SVector;
 
-use super::error::{finite, positive, TrajectoryError};
+use super::error::{TrajectoryError, finite, positive};
 use crate::math::{cos, sin, sqrt};
 use crate::pattern::MotionPattern;
 
@@ -215,10 +215,7 @@ pub struct Line<const N: usize> {
 impl<const N: usize> Line<N> {
     /// The line from `from` to `to` (poses of pattern `P`, m and rad). Errors on non-finite poses and
     /// on a zero-length position part.
-    pub fn new<P: MotionPattern<N>>(
-        from: SVector<f64, N>,
-        to: SVector<f64, N>,
-    ) -> Result<Self, TrajectoryError> {
+    pub fn new<P: MotionPattern<N>>(from: SVector<f64, N>, to: SVector<f64, N>) -> Result<Self, TrajectoryError> {
         Self::with_rotation_length::<P>(from, to, 0.0)
     }
 
@@ -323,22 +320,10 @@ mod tests {
 
     #[test]
     fn bad_circles_are_errors() {
-        assert!(matches!(
-            Circle::new([0.0, 0.0], -1.0, 0.0, 1, 1.0, 0.0),
-            Err(TrajectoryError::NotPositive { .. })
-        ));
-        assert!(matches!(
-            Circle::new([f64::NAN, 0.0], 1.0, 0.0, 1, 1.0, 0.0),
-            Err(TrajectoryError::NotFinite { .. })
-        ));
-        assert!(matches!(
-            Circle::new([0.0, 0.0], 1.0, 0.0, 0, 1.0, 0.0),
-            Err(TrajectoryError::Direction { value: 0 })
-        ));
-        assert!(matches!(
-            Circle::new([0.0, 0.0], 1.0, 0.0, 1, 0.0, 0.0),
-            Err(TrajectoryError::NotPositive { .. })
-        ));
+        assert!(matches!(Circle::new([0.0, 0.0], -1.0, 0.0, 1, 1.0, 0.0), Err(TrajectoryError::NotPositive { .. })));
+        assert!(matches!(Circle::new([f64::NAN, 0.0], 1.0, 0.0, 1, 1.0, 0.0), Err(TrajectoryError::NotFinite { .. })));
+        assert!(matches!(Circle::new([0.0, 0.0], 1.0, 0.0, 0, 1.0, 0.0), Err(TrajectoryError::Direction { value: 0 })));
+        assert!(matches!(Circle::new([0.0, 0.0], 1.0, 0.0, 1, 0.0, 0.0), Err(TrajectoryError::NotPositive { .. })));
     }
 
     #[test]
@@ -350,10 +335,7 @@ mod tests {
         assert_eq!(l.pose(l.length()), b);
         assert!((l.pose(0.25) - SVector::from([0.15, 0.2, 0.5])).norm() < 1e-15);
         assert!((l.tangent(0.1) - SVector::from([0.6, 0.8, 2.0])).norm() < 1e-15);
-        assert!(matches!(
-            Line::new::<PlanarPose>(a, SVector::from([0.0, 0.0, 1.0])),
-            Err(TrajectoryError::ZeroLength)
-        ));
+        assert!(matches!(Line::new::<PlanarPose>(a, SVector::from([0.0, 0.0, 1.0])), Err(TrajectoryError::ZeroLength)));
         let p = Line::new::<PlanarPoint>(SVector::from([0.0, 0.0]), SVector::from([0.0, 2.0])).unwrap();
         assert_eq!(p.length(), 2.0);
         // A turn in place with rho = 0.05 m/rad: 1 rad counts as 50 mm.

@@ -9,7 +9,7 @@
 use nalgebra::SVector;
 
 use super::error::TrajectoryError;
-use super::path::{check_rotation_length, position_dims, step_length, Path};
+use super::path::{Path, check_rotation_length, position_dims, step_length};
 use crate::pattern::MotionPattern;
 
 /// Fills `out[i]` with the arc length (position part, m) from waypoint 0 to waypoint i and returns the
@@ -54,11 +54,7 @@ pub fn cumulative_lengths_with_rotation<P: MotionPattern<N>, const N: usize>(
         total += len;
         out[i] = total;
     }
-    if total > 0.0 {
-        Ok(total)
-    } else {
-        Err(TrajectoryError::ZeroLength)
-    }
+    if total > 0.0 { Ok(total) } else { Err(TrajectoryError::ZeroLength) }
 }
 
 /// A polyline over caller-owned waypoints and their cumulative arc lengths (no allocation).
@@ -93,19 +89,14 @@ impl<'a, const N: usize> Polyline<'a, N> {
     /// Builds a polyline from cumulative lengths computed before (e.g. stored with the waypoints).
     /// Checks their shape (one per waypoint, starting at 0, never decreasing, positive total) but not
     /// that they match the waypoints.
-    pub fn with_cumulative(
-        points: &'a [SVector<f64, N>],
-        cumulative: &'a [f64],
-    ) -> Result<Self, TrajectoryError> {
+    pub fn with_cumulative(points: &'a [SVector<f64, N>], cumulative: &'a [f64]) -> Result<Self, TrajectoryError> {
         if points.len() < 2 {
             return Err(TrajectoryError::TooFewPoints { points: points.len() });
         }
         if cumulative.len() != points.len() {
             return Err(TrajectoryError::BufferLength { expected: points.len(), actual: cumulative.len() });
         }
-        if !points.iter().all(|p| p.iter().all(|v| v.is_finite()))
-            || !cumulative.iter().all(|v| v.is_finite())
-        {
+        if !points.iter().all(|p| p.iter().all(|v| v.is_finite())) || !cumulative.iter().all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite { what: "waypoint" });
         }
         if cumulative[0] != 0.0 {
@@ -247,8 +238,7 @@ mod tests {
 
     #[test]
     fn polyline_walks_its_segments_and_skips_zero_length_ones() {
-        let pts =
-            [p3(0.0, 0.0, 0.0), p3(0.0, 0.0, 0.0), p3(0.3, 0.0, 0.3), p3(0.3, 0.4, 0.3), p3(0.3, 0.4, 0.3)];
+        let pts = [p3(0.0, 0.0, 0.0), p3(0.0, 0.0, 0.0), p3(0.3, 0.0, 0.3), p3(0.3, 0.4, 0.3), p3(0.3, 0.4, 0.3)];
         let mut cum = [0.0; 5];
         let pl = Polyline::new::<PlanarPose>(&pts, &mut cum).unwrap();
         // 0.3 + 0.4 through sqrt of squares: rounding only.
@@ -281,10 +271,7 @@ mod tests {
             Err(TrajectoryError::BufferLength { expected: 2, actual: 3 })
         ));
         let same = [p3(0.1, 0.0, 0.0), p3(0.1, 0.0, 0.0)];
-        assert!(matches!(
-            Polyline::new::<PlanarPose>(&same, &mut cum[..2]),
-            Err(TrajectoryError::ZeroLength)
-        ));
+        assert!(matches!(Polyline::new::<PlanarPose>(&same, &mut cum[..2]), Err(TrajectoryError::ZeroLength)));
         let turn = [p3(0.0, 0.0, 0.0), p3(0.0, 0.0, 0.5), p3(1.0, 0.0, 0.5)];
         assert!(matches!(
             Polyline::new::<PlanarPose>(&turn, &mut cum),
@@ -296,10 +283,7 @@ mod tests {
         assert!((turning.cumulative()[1] - 0.05).abs() < 1e-15 && (turning.length() - 1.05).abs() < 1e-15);
         assert_eq!(turning.pose(0.025), p3(0.0, 0.0, 0.25));
         let nan = [p3(0.0, 0.0, 0.0), p3(f64::NAN, 0.0, 0.0)];
-        assert!(matches!(
-            Polyline::new::<PlanarPose>(&nan, &mut cum[..2]),
-            Err(TrajectoryError::NotFinite { .. })
-        ));
+        assert!(matches!(Polyline::new::<PlanarPose>(&nan, &mut cum[..2]), Err(TrajectoryError::NotFinite { .. })));
         assert!(matches!(
             Polyline::with_cumulative(&pts, &[0.0, -1.0]),
             Err(TrajectoryError::NotMonotone { index: 1 })

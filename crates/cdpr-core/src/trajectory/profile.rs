@@ -4,7 +4,7 @@
 //! zero), reach exactly the distance at the duration, and never exceed the given limits; when the
 //! distance is too short for the cruise speed, the cruise speed is lowered in closed form.
 
-use super::error::{positive, TrajectoryError};
+use super::error::{TrajectoryError, positive};
 use crate::math::sqrt;
 
 /// Limits of a 1-D motion: speed (m/s), acceleration (m/s^2) and jerk (m/s^3). For a path they act on
@@ -161,11 +161,7 @@ impl SCurve {
 
     /// (T_j, T_a) for cruise speed v: T_j = A/J, T_a = v/A - A/J if v J >= A^2, else T_j = sqrt(v/J).
     fn accel_times(v: f64, a: f64, j: f64) -> (f64, f64) {
-        if v * j >= a * a {
-            (a / j, (v / a - a / j).max(0.0))
-        } else {
-            (sqrt(v / j), 0.0)
-        }
+        if v * j >= a * a { (a / j, (v / a - a / j).max(0.0)) } else { (sqrt(v / j), 0.0) }
     }
 
     /// Total time, s: 2 (T_a + 2 T_j) + T_v.

@@ -12,11 +12,11 @@
 
 use nalgebra::SVector;
 
-use super::error::{positive, TrajectoryError};
-use super::path::{position_dims, position_norm, Path};
+use super::error::{TrajectoryError, positive};
+use super::path::{Path, position_dims, position_norm};
 use super::profile::{MotionLimits, ProfileState};
-use super::speed_cap::{point_cap, SpeedCap};
-use super::timed::{sample_path, Sample, Sampler, Timed};
+use super::speed_cap::{SpeedCap, point_cap};
+use super::timed::{Sample, Sampler, Timed, sample_path};
 use crate::math::{acos, cos, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
@@ -173,14 +173,7 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
 
 /// The corner speed limit on the grid segment [s, s + step]: infinite unless the tangent turns there by
 /// more than twice what the curvature at its ends explains (plus 1e-6 rad of rounding).
-fn corner_speed<Pa: Path<N>, const N: usize>(
-    path: &Pa,
-    dims: usize,
-    s: f64,
-    step: f64,
-    a: f64,
-    delta: f64,
-) -> f64 {
+fn corner_speed<Pa: Path<N>, const N: usize>(path: &Pa, dims: usize, s: f64, step: f64, a: f64, delta: f64) -> f64 {
     let (t0, t1) = (path.tangent(s), path.tangent(s + step));
     let (n0, n1) = (position_norm(&t0, dims), position_norm(&t1, dims));
     // Turns in place have no position tangent; nothing to corner.
@@ -224,19 +217,11 @@ mod tests {
         let limits = MotionLimits::REFERENCE;
         let mut speeds = [0.0; 2200]; // about 1 mm steps on the 2.2 m circle
         let mut times = [0.0; 2200];
-        let scaled = ScaledTrajectory::new(
-            &robot,
-            Circle::seed(),
-            &limits,
-            &vmax,
-            5e-5,
-            &mut speeds[..],
-            &mut times[..],
-        )
-        .unwrap();
-        let uniform =
-            Trajectory::with_motor_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &limits, &vmax)
+        let scaled =
+            ScaledTrajectory::new(&robot, Circle::seed(), &limits, &vmax, 5e-5, &mut speeds[..], &mut times[..])
                 .unwrap();
+        let uniform =
+            Trajectory::with_motor_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &limits, &vmax).unwrap();
         // Going faster where the cables allow it can only shorten the lap (42.6 s against 44.0 s at
         // 50 mm/s: on the seed circle some cable is nearly tangent most of the way, so little is won).
         assert!(scaled.duration() < uniform.duration(), "{} vs {}", scaled.duration(), uniform.duration());
@@ -276,8 +261,7 @@ mod tests {
         let mut cum = [0.0; 5];
         let square = crate::trajectory::Polyline::new::<PlanarPose>(&pts, &mut cum).unwrap();
         let (mut v, mut t) = ([0.0; 401], [0.0; 401]); // 1 mm steps
-        let traj =
-            ScaledTrajectory::new(&robot, &square, &lim, &vmax, delta, &mut v[..], &mut t[..]).unwrap();
+        let traj = ScaledTrajectory::new(&robot, &square, &lim, &vmax, delta, &mut v[..], &mut t[..]).unwrap();
         // grbl's junction speed for 90 degrees: c = cos 45, R = delta c / (1 - c).
         let c = core::f64::consts::FRAC_1_SQRT_2;
         let v_j = sqrt(lim.acceleration * delta * c / (1.0 - c));
@@ -293,8 +277,7 @@ mod tests {
         // The seed circle at 1 m/s: the normal acceleration v^2 / R holds the speed to sqrt(A R).
         let lim = MotionLimits { speed: 1.0, ..lim };
         let (mut v, mut t) = ([0.0; 2200], [0.0; 2200]);
-        let traj = ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, delta, &mut v[..], &mut t[..])
-            .unwrap();
+        let traj = ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, delta, &mut v[..], &mut t[..]).unwrap();
         let v_curve = sqrt(lim.acceleration * seed::CIRCLE_RADIUS);
         // Rounding only: the curvature of the circle is exact.
         assert!(traj.speeds().iter().all(|&s| s <= v_curve * (1.0 + 1e-12)));
@@ -312,8 +295,6 @@ mod tests {
             Err(TrajectoryError::BufferLength { expected: 3, actual: 2 })
         ));
         let (mut a, mut b) = ([0.0; 10], [0.0; 9]);
-        assert!(
-            ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, 5e-5, &mut a[..], &mut b[..]).is_err()
-        );
+        assert!(ScaledTrajectory::new(&robot, Circle::seed(), &lim, &vmax, 5e-5, &mut a[..], &mut b[..]).is_err());
     }
 }

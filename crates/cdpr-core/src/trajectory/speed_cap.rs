@@ -7,7 +7,7 @@
 
 use nalgebra::SVector;
 
-use super::error::{positive, TrajectoryError};
+use super::error::{TrajectoryError, positive};
 use super::path::Path;
 use crate::kinematics::inverse;
 use crate::pattern::MotionPattern;

@@ -43,9 +43,7 @@ struct Lexer<'a> {
 
 impl Lexer<'_> {
     fn skip_separators(&mut self) {
-        while self.pos < self.b.len()
-            && matches!(self.b[self.pos], b' ' | b'\t' | b'\n' | b'\r' | b'\x0c' | b',')
-        {
+        while self.pos < self.b.len() && matches!(self.b[self.pos], b' ' | b'\t' | b'\n' | b'\r' | b'\x0c' | b',') {
             self.pos += 1;
         }
     }
@@ -144,8 +142,7 @@ fn chords(d2max: f64, tol: f64) -> usize {
 
 fn cubic(out: &mut Vec<P2>, p0: P2, p1: P2, p2: P2, p3: P2, tol: f64) {
     // |B''| <= 6 max(|p0 - 2 p1 + p2|, |p1 - 2 p2 + p3|).
-    let dd =
-        |a: P2, b: P2, c: P2| sqrt((a[0] - 2.0 * b[0] + c[0]).powi(2) + (a[1] - 2.0 * b[1] + c[1]).powi(2));
+    let dd = |a: P2, b: P2, c: P2| sqrt((a[0] - 2.0 * b[0] + c[0]).powi(2) + (a[1] - 2.0 * b[1] + c[1]).powi(2));
     let n = chords(6.0 * dd(p0, p1, p2).max(dd(p1, p2, p3)), tol);
     for k in 1..=n {
         let t = k as f64 / n as f64;
@@ -167,27 +164,13 @@ fn quad(out: &mut Vec<P2>, p0: P2, p1: P2, p2: P2, tol: f64) {
         let t = k as f64 / n as f64;
         let u = 1.0 - t;
         let (a, b, c) = (u * u, 2.0 * u * t, t * t);
-        out.push(if k == n {
-            p2
-        } else {
-            [a * p0[0] + b * p1[0] + c * p2[0], a * p0[1] + b * p1[1] + c * p2[1]]
-        });
+        out.push(if k == n { p2 } else { [a * p0[0] + b * p1[0] + c * p2[0], a * p0[1] + b * p1[1] + c * p2[1]] });
     }
 }
 
 /// Elliptical arc from p1 to p2 (SVG implementation notes, endpoint to centre parameterisation).
 #[allow(clippy::too_many_arguments)]
-fn arc(
-    out: &mut Vec<P2>,
-    p1: P2,
-    mut rx: f64,
-    mut ry: f64,
-    rot_deg: f64,
-    large: bool,
-    sweep: bool,
-    p2: P2,
-    tol: f64,
-) {
+fn arc(out: &mut Vec<P2>, p1: P2, mut rx: f64, mut ry: f64, rot_deg: f64, large: bool, sweep: bool, p2: P2, tol: f64) {
     if dist(p1, p2) == 0.0 {
         return; // the spec omits an arc whose ends coincide
     }
@@ -245,8 +228,7 @@ fn arc(
 /// Parses SVG path data `data` into points in the robot's plane (m), curves flattened within
 /// `options.tolerance`. Consecutive duplicates are kept (the polyline skips zero-length segments).
 pub fn parse_path(data: &str, options: &SvgOptions) -> Result<Vec<[f64; 2]>, ParseError> {
-    let bad =
-        |index: usize, command: char, reason: &str| ParseError::Svg { index, command, reason: reason.into() };
+    let bad = |index: usize, command: char, reason: &str| ParseError::Svg { index, command, reason: reason.into() };
     if !(options.scale.is_finite() && options.scale > 0.0) {
         return Err(bad(0, '?', "the scale must be a positive number of metres per user unit"));
     }
@@ -275,8 +257,7 @@ pub fn parse_path(data: &str, options: &SvgOptions) -> Result<Vec<[f64; 2]>, Par
         }
         let rel = cmd.is_ascii_lowercase();
         let base = if rel { cur } else { [0.0, 0.0] };
-        let mut num =
-            |what: &str| lx.number().ok_or_else(|| bad(index, cmd, &format!("expected a number ({what})")));
+        let mut num = |what: &str| lx.number().ok_or_else(|| bad(index, cmd, &format!("expected a number ({what})")));
         let (mut cubic_ctrl, mut quad_ctrl) = (None, None);
         match cmd.to_ascii_uppercase() {
             'M' => {
@@ -335,13 +316,10 @@ pub fn parse_path(data: &str, options: &SvgOptions) -> Result<Vec<[f64; 2]>, Par
             }
             'A' => {
                 let (rx, ry, rot) = (num("rx")?, num("ry")?, num("x-axis-rotation")?);
-                let large =
-                    lx.flag().ok_or_else(|| bad(index, cmd, "expected a flag 0 or 1 (large-arc-flag)"))?;
-                let sweep =
-                    lx.flag().ok_or_else(|| bad(index, cmd, "expected a flag 0 or 1 (sweep-flag)"))?;
-                let mut num = |what: &str| {
-                    lx.number().ok_or_else(|| bad(index, cmd, &format!("expected a number ({what})")))
-                };
+                let large = lx.flag().ok_or_else(|| bad(index, cmd, "expected a flag 0 or 1 (large-arc-flag)"))?;
+                let sweep = lx.flag().ok_or_else(|| bad(index, cmd, "expected a flag 0 or 1 (sweep-flag)"))?;
+                let mut num =
+                    |what: &str| lx.number().ok_or_else(|| bad(index, cmd, &format!("expected a number ({what})")));
                 let p = add(base, [num("x")?, num("y")?]);
                 arc(&mut pts, cur, rx, ry, rot, large, sweep, p, tol);
                 cur = p;
@@ -357,16 +335,12 @@ pub fn parse_path(data: &str, options: &SvgOptions) -> Result<Vec<[f64; 2]>, Par
         last_cubic = cubic_ctrl;
         last_quad = quad_ctrl;
         // After a command's arguments, anything but a number or a new command is an error.
-        if !lx.at_end() && !lx.number_follows() && lx.b.get(lx.pos).is_some_and(|c| !c.is_ascii_alphabetic())
-        {
+        if !lx.at_end() && !lx.number_follows() && lx.b.get(lx.pos).is_some_and(|c| !c.is_ascii_alphabetic()) {
             return Err(bad(index, cmd, "unexpected character after the arguments"));
         }
     }
     let sy = if options.flip_y { -options.scale } else { options.scale };
-    Ok(pts
-        .iter()
-        .map(|p| [options.scale * p[0] + options.offset[0], sy * p[1] + options.offset[1]])
-        .collect())
+    Ok(pts.iter().map(|p| [options.scale * p[0] + options.offset[0], sy * p[1] + options.offset[1]]).collect())
 }
 
 /// The path data (`d` attribute) of the first `<path>` element of an SVG document, or `None` if it has
@@ -466,8 +440,7 @@ mod tests {
         // A cubic approximating a quarter circle (k = 0.5523) and its chords: all vertices within
         // the circle's 0.03 % error band of the Bezier itself plus the tolerance.
         let k = 0.552_284_75 * 10.0;
-        let c = parse_path(&format!("M10 0 C10 {k} {k} 10 0 10 S-10 {k} -10 0 Q-10 -10 0 -10 T10 0"), &o)
-            .unwrap();
+        let c = parse_path(&format!("M10 0 C10 {k} {k} 10 0 10 S-10 {k} -10 0 Q-10 -10 0 -10 T10 0"), &o).unwrap();
         assert!(c.len() > 20);
         for q in &c[..c.len() / 2] {
             assert!((dist(*q, [0.0, 0.0]) - 10.0).abs() < 10.0 * 3e-4 + o.tolerance, "{q:?}");
@@ -475,12 +448,9 @@ mod tests {
         assert_eq!(c[c.len() - 1], [10.0, 0.0]);
         // The smooth cubic reflected the control point: the curve passes (-10, 0) through the left half.
         assert!(c.iter().any(|q| (q[0] + 10.0).abs() < 1e-12 && q[1].abs() < 1e-12));
-        let pl = read_planar_pose(
-            "M0 0 A50 50 0 0 1 100 0",
-            &SvgOptions { tolerance: 1e-6, ..SvgOptions::default() },
-            0.0,
-        )
-        .unwrap();
+        let pl =
+            read_planar_pose("M0 0 A50 50 0 0 1 100 0", &SvgOptions { tolerance: 1e-6, ..SvgOptions::default() }, 0.0)
+                .unwrap();
         // Half circumference 50 pi mm, chords shorten it by O(tolerance).
         assert!((pl.length() - 0.05 * PI).abs() < 1e-5);
     }
@@ -515,7 +485,7 @@ mod tests {
         assert!(e.to_string().contains("command 2 ('L'): unexpected character"), "{e}");
         assert!(parse_path("M0 0 L1 1", &SvgOptions { scale: -1.0, ..o }).is_err());
         assert!(read_planar_point("M 3 3", &o).is_err()); // one point: too few waypoints
-                                                          // Flags written without separators, as exporters do: "a1 1 0 00 1 1" (large = 0, sweep = 0).
+        // Flags written without separators, as exporters do: "a1 1 0 00 1 1" (large = 0, sweep = 0).
         let p = parse_path("M0 0a1 1 0 00 1 1", &o).unwrap();
         assert_eq!(p[p.len() - 1], [1.0, 1.0]);
     }

@@ -15,8 +15,8 @@ fn seed_circle_cap_is_the_cable_speed_limit() {
     let v = 0.08;
     let cap = motor_speed_cap(&robot, &Circle::seed(), &SVector::repeat(v)).unwrap();
     assert!(cap.ratio <= 1.0 + 1e-12, "ratio {}", cap.ratio); // a unit vector dotted with a unit tangent
-                                                              // Sampling every 1 mm misses the exact tangent point by at most 0.5 mm: relative error of the
-                                                              // ratio (1 - cos) ~ (0.5 mm / 350 mm)^2 / 2 ~ 1e-6.
+    // Sampling every 1 mm misses the exact tangent point by at most 0.5 mm: relative error of the
+    // ratio (1 - cos) ~ (0.5 mm / 350 mm)^2 / 2 ~ 1e-6.
     assert!(cap.speed >= v && cap.speed <= v * (1.0 + 1e-5), "cap {} m/s", cap.speed);
     assert!(cap.cable < 4 && cap.s >= 0.0 && cap.s <= Path::<3>::length(&Circle::seed()));
 }
@@ -26,14 +26,9 @@ fn motor_limited_trajectory_never_exceeds_the_cable_speed() {
     let robot = seed::robot();
     let v_cable = 0.05;
     let limits = MotionLimits::REFERENCE; // path speed 0.2 m/s, four times what the cables allow
-    let traj = Trajectory::with_motor_limits(
-        &robot,
-        Circle::seed(),
-        ProfileKind::SCurve,
-        &limits,
-        &SVector::repeat(v_cable),
-    )
-    .unwrap();
+    let traj =
+        Trajectory::with_motor_limits(&robot, Circle::seed(), ProfileKind::SCurve, &limits, &SVector::repeat(v_cable))
+            .unwrap();
     let cap = *traj.speed_cap().unwrap();
     assert!(traj.profile().peak_speed() <= cap.speed && cap.speed < limits.speed);
     let period = 0.01;
@@ -43,12 +38,7 @@ fn motor_limited_trajectory_never_exceeds_the_cable_speed() {
         let kin = inverse(&robot, &sample.pose).unwrap();
         // Analytic cable speeds at the sample; 1e-5 relative is the sampling slack of the cap (above).
         let speeds = kin.cable_speeds::<PlanarPose>(&sample.velocity);
-        assert!(
-            speeds.abs().max() <= v_cable * (1.0 + 1e-5),
-            "{} m/s at t = {}",
-            speeds.abs().max(),
-            sample.t
-        );
+        assert!(speeds.abs().max() <= v_cable * (1.0 + 1e-5), "{} m/s at t = {}", speeds.abs().max(), sample.t);
         if let Some((t0, l0)) = prev {
             // Mean speed over a period is at most the largest speed within it.
             let mean = (kin.lengths - l0).abs().max() / (sample.t - t0);
@@ -96,8 +86,7 @@ fn sampler_starts_at_zero_spaces_by_the_period_and_ends_exactly() {
 #[test]
 fn sampler_period_dividing_the_duration_gives_no_duplicate_end() {
     // Reference example: T = 3.8 s; with a 0.1 s period the last regular time is 3.8 s itself.
-    let line =
-        Line::new::<PlanarPose>(SVector::from([0.0, 0.0, 0.0]), SVector::from([0.7, 0.0, 0.0])).unwrap();
+    let line = Line::new::<PlanarPose>(SVector::from([0.0, 0.0, 0.0]), SVector::from([0.7, 0.0, 0.0])).unwrap();
     let traj = Trajectory::new(line, ProfileKind::SCurve, &MotionLimits::REFERENCE).unwrap();
     let samples: Vec<_> = traj.sampler(0.1).unwrap().collect();
     assert_eq!(samples.len(), 39); // t = 0.0, 0.1, ..., 3.8
@@ -108,8 +97,7 @@ fn sampler_period_dividing_the_duration_gives_no_duplicate_end() {
 #[test]
 fn sample_velocity_and_acceleration_are_time_derivatives() {
     let c = Circle::new([-0.1, 0.0], 0.2, 0.5, -1, 0.75, 0.1).unwrap();
-    let traj: Trajectory<Circle, 3> =
-        Trajectory::new(c, ProfileKind::SCurve, &MotionLimits::REFERENCE).unwrap();
+    let traj: Trajectory<Circle, 3> = Trajectory::new(c, ProfileKind::SCurve, &MotionLimits::REFERENCE).unwrap();
     let h = 1e-5;
     // Times inside the phases: at a phase joint the jerk jumps and a central difference of the
     // velocity is off by ~J h / 4.
@@ -129,8 +117,7 @@ fn pose_move_reaches_its_target_within_the_cable_limits() {
     let robot = seed::robot();
     let (x0, x1) = (seed::circle_pose(0.0), seed::circle_pose(core::f64::consts::PI));
     let traj =
-        pose_move(&robot, x0, x1, ProfileKind::Trapezoid, &MotionLimits::REFERENCE, &SVector::repeat(0.1))
-            .unwrap();
+        pose_move(&robot, x0, x1, ProfileKind::Trapezoid, &MotionLimits::REFERENCE, &SVector::repeat(0.1)).unwrap();
     assert_eq!(traj.sample(0.0).pose, x0);
     assert_eq!(traj.sample(traj.duration()).pose, x1);
     for k in 0..=1000 {
@@ -141,9 +128,7 @@ fn pose_move_reaches_its_target_within_the_cable_limits() {
     }
     // A turn in place is a move too (rotation weighted by the platform's reach).
     let x2 = SVector::from([x0[0], x0[1], 0.3]);
-    let turn =
-        pose_move(&robot, x0, x2, ProfileKind::SCurve, &MotionLimits::REFERENCE, &SVector::repeat(0.1))
-            .unwrap();
+    let turn = pose_move(&robot, x0, x2, ProfileKind::SCurve, &MotionLimits::REFERENCE, &SVector::repeat(0.1)).unwrap();
     assert_eq!(turn.sample(turn.duration()).pose, x2);
 }
 
@@ -162,9 +147,7 @@ fn paths_outside_the_frame_name_the_arc_length() {
         Err(TrajectoryError::NotFinite { what: "speed" })
     ));
     let nan = MotionLimits { acceleration: f64::NAN, ..MotionLimits::REFERENCE };
-    assert!(
-        Trajectory::with_cable_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &nan, &v, &v).is_err()
-    );
+    assert!(Trajectory::with_cable_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &nan, &v, &v).is_err());
 }
 
 #[test]
@@ -227,11 +210,7 @@ fn cable_acceleration_limits_hold_on_the_sampled_trajectory() {
             // The bound |L'| A + |L''| V^2 is conservative; its inputs are sampled every 1 mm (1e-5
             // relative, as for the speed cap) and L'' is a central difference over 1 mm on a 350 mm
             // circle ((h/R)^2 ~ 1e-5). The peaks' own differences over 0.1 ms add ~J h^2 ~ 1e-7.
-            assert!(
-                peaks.acceleration[i] <= a_cable * (1.0 + 1e-4),
-                "{kind:?} cable {i}: {}",
-                peaks.acceleration[i]
-            );
+            assert!(peaks.acceleration[i] <= a_cable * (1.0 + 1e-4), "{kind:?} cable {i}: {}", peaks.acceleration[i]);
             assert!(peaks.speed[i] <= v_cable * (1.0 + 1e-5));
         }
         // And the bound is not far off: some cable uses more than half of its acceleration limit.

@@ -3,11 +3,11 @@
 
 use nalgebra::SVector;
 
-use super::accel_cap::{motor_accel_cap, AccelCap};
-use super::error::{positive, TrajectoryError};
+use super::accel_cap::{AccelCap, motor_accel_cap};
+use super::error::{TrajectoryError, positive};
 use super::path::{Line, Path};
 use super::profile::{MotionLimits, Profile, ProfileKind};
-use super::speed_cap::{motor_speed_cap, SpeedCap};
+use super::speed_cap::{SpeedCap, motor_speed_cap};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 
@@ -86,11 +86,8 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
         let speed = positive("speed", limits.speed)?.min(cap.speed);
         let acceleration = positive("acceleration", limits.acceleration)?;
         let accel = motor_accel_cap(robot, &path, speed, cable_accel_max)?;
-        let lowered = MotionLimits {
-            speed: accel.speed,
-            acceleration: acceleration.min(accel.acceleration),
-            jerk: limits.jerk,
-        };
+        let lowered =
+            MotionLimits { speed: accel.speed, acceleration: acceleration.min(accel.acceleration), jerk: limits.jerk };
         let profile = Profile::new(kind, path.length(), &lowered)?;
         Ok(Trajectory { path, profile, cap: Some(cap), accel_cap: Some(accel) })
     }
