@@ -1,8 +1,10 @@
 //! Controllers: position control, tension optimisation, and the seed's hybrid force-position loop.
 //!
 //! One [`Controller::step`] per control cycle; it is a pure function of the robot, the state the
-//! caller owns (the controller value) and the cycle's input, and returns the commanded cable lengths and
-//! winch steps. Signs and units follow cdpr-math.md section 7:
+//! caller owns (the controller value), the cycle's input and the time step, and returns the commanded
+//! cable lengths and winch steps. It is one stage of [`crate::cycle::Cycle`], which adds the tension
+//! estimate, the pose estimate and supervision; shells drive the cycle, never the controller alone.
+//! Every gain is per second or dimensionless, so one tuning holds at any control rate. Signs and units follow cdpr-math.md section 7:
 //! - statics `A f + w = 0`; `W_real = -A F_real` is the external wrench the measured tensions balance;
 //! - to raise a tension, shorten the cable: `dL = -g_f (L / EA) (F_set - F_real)`;
 //! - the deflection under a wrench error is `K^-1 (W_real - W_set)`, so the pose command is
@@ -17,6 +19,7 @@
 //!   position loop on measured tensions. The paper applies `dL` to each cycle's IK; we accumulate it
 //!   (the correction persists from cycle to cycle), which gives the force loop integral action: applied
 //!   once per cycle only, it would leave `(EA / L) e / (1 + g_f)` of tension error for a length error e.
+//!   The law is the integral `d(dL)/dt = -g_f (L / EA) dF` with `g_f` in 1/s.
 
 use nalgebra::{SMatrix, SVector};
 
@@ -25,6 +28,7 @@ use crate::kinematics::{Kinematics, inverse_into, lengths};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 use crate::stiffness::{cartesian, compliance_solve};
+use crate::stretch::rest_lengths;
 use crate::tension::{Choice, Limits, TensionStatus, closed_form, dykstra, exact_with_null, null_vector};
 
 /// Which controller.
@@ -59,19 +63,17 @@ impl ControlKind {
     }
 }
 
-/// Gains and limits. Defaults are tuned on the simulator's seed plant at 1 kHz (see
-/// docs/paper-reproduction.md); every value is in SI units.
+/// Gains and limits, every value in SI units and independent of the control rate. Defaults are tuned
+/// on the simulator's seed plant (docs/paper-reproduction.md) and hold from 100 Hz to 1 kHz.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControlConfig {
     /// Which controller.
     pub kind: ControlKind,
-    /// Control period, s.
-    pub period: f64,
     /// Planned tensions are kept this far inside [f_min, f_max], N (cdpr-math.md section 7).
     pub tension_margin: f64,
-    /// Force-loop gain g_f per cycle: the fraction of `(L / EA) dF` applied each cycle.
+    /// Force-loop integral gain g_f, 1/s: the correction grows at `g_f (L / EA) dF` per second.
     pub force_gain: f64,
-    /// Position-loop gain g_x: the fraction of the compliance correction `K^-1 dW` applied.
+    /// Position-loop gain g_x (dimensionless): the fraction of the compliance correction `K^-1 dW` applied.
     pub pose_gain: f64,
     /// Project the force error on the null space of A before turning it into lengths, so that the force
     /// loop changes only the internal force and never moves the platform (cdpr-math.md section 7).
@@ -83,50 +85,99 @@ pub struct ControlConfig {
     /// Bound on the position-loop correction of the position, m (rotations: this over the
     /// robot's characteristic length, rad).
     pub max_pose_correction: f64,
-    /// Time constant of the first-order filter on measured tensions, s (0 = none).
-    pub tension_filter: f64,
-    /// A measured tension below this is slack, N.
-    pub slack_tension: f64,
+    /// Time constant with which the position-loop correction follows `K^-1 dW`, s. The servo's load
+    /// reading carries the torque that accelerates its rotor, so a pose loop faster than the servo
+    /// would chase its own accelerations; 0 applies the correction at once.
+    pub pose_time_constant: f64,
+    /// Bound on the rate of the position-loop correction, m/s (rotations: over the reach).
+    pub max_pose_rate: f64,
 }
 
 impl ControlConfig {
-    /// Defaults for a controller kind at a control period.
-    pub fn new(kind: ControlKind, period: f64) -> Self {
+    /// Defaults for a controller kind.
+    pub fn new(kind: ControlKind) -> Self {
         ControlConfig {
             kind,
-            period,
             tension_margin: 0.5,
-            force_gain: 0.02,
+            force_gain: 20.0,
             pose_gain: 1.0,
             project_null_space: true,
             max_length_correction: 0.005,
             max_length_rate: 0.01,
             max_pose_correction: 0.01,
-            tension_filter: 0.01,
-            slack_tension: 0.2,
+            pose_time_constant: 0.05,
+            max_pose_rate: 0.02,
         }
     }
 
     /// Checks that every value is finite and in range; names the first bad field.
-    pub fn validate(&self) -> Result<(), &'static str> {
+    pub fn validate(&self) -> Result<(), ConfigError> {
         let checks: [(&'static str, f64, bool); 9] = [
-            ("period", self.period, self.period > 0.0),
+            ("pose_time_constant", self.pose_time_constant, self.pose_time_constant >= 0.0),
+            ("max_pose_rate", self.max_pose_rate, self.max_pose_rate >= 0.0),
             ("tension_margin", self.tension_margin, self.tension_margin >= 0.0),
-            ("force_gain", self.force_gain, (0.0..=1.0).contains(&self.force_gain)),
+            ("force_gain", self.force_gain, (0.0..=1000.0).contains(&self.force_gain)),
             ("pose_gain", self.pose_gain, (0.0..=1.0).contains(&self.pose_gain)),
             ("max_length_correction", self.max_length_correction, self.max_length_correction >= 0.0),
             ("max_length_rate", self.max_length_rate, self.max_length_rate >= 0.0),
             ("max_pose_correction", self.max_pose_correction, self.max_pose_correction >= 0.0),
-            ("tension_filter", self.tension_filter, self.tension_filter >= 0.0),
-            ("slack_tension", self.slack_tension, self.slack_tension >= 0.0),
+            ("force_gain", self.force_gain, self.force_gain >= 0.0),
         ];
         for (name, v, ok) in checks {
             if !v.is_finite() || !ok {
-                return Err(name);
+                return Err(ConfigError::Field { name, value: v });
             }
         }
         Ok(())
     }
+}
+
+/// A controller setting that cannot work, or one the robot's limits cannot take.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ConfigError {
+    /// A field is NaN, infinite or out of its range.
+    Field {
+        /// Field name, as in [`ControlConfig`] (and the cycle's configurations).
+        name: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The tension margin leaves no range inside a cable's [f_min, f_max].
+    TensionMargin {
+        /// Cable index (0-based).
+        cable: usize,
+        /// The cable's f_min, N.
+        f_min: f64,
+        /// The cable's f_max, N.
+        f_max: f64,
+        /// The margin asked for, N.
+        margin: f64,
+    },
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ConfigError::Field { name, value } => write!(f, "controller setting `{name}` = {value} is out of range"),
+            ConfigError::TensionMargin { cable, f_min, f_max, margin } => write!(
+                f,
+                "cable {}: a tension margin of {margin} N leaves no range inside [f_min, f_max] = [{f_min}, {f_max}] N \
+                 (the margin must be below half of f_max - f_min)",
+                cable + 1
+            ),
+        }
+    }
+}
+
+/// `limits` narrowed by `margin` on both sides, or the first cable whose range is too narrow for it.
+pub fn narrowed_limits<const M: usize>(limits: &Limits<M>, margin: f64) -> Result<Limits<M>, ConfigError> {
+    for i in 0..M {
+        let (lo, hi) = (limits.f_min[i], limits.f_max[i]);
+        if !(margin.is_finite() && margin >= 0.0 && lo + margin < hi - margin) {
+            return Err(ConfigError::TensionMargin { cable: i, f_min: lo, f_max: hi, margin });
+        }
+    }
+    Ok(limits.narrowed(margin))
 }
 
 /// What the controller gets each cycle.
@@ -136,19 +187,19 @@ pub struct ControlInput<const N: usize, const M: usize> {
     pub pose_set: SVector<f64, N>,
     /// Planned external wrench W_set on the platform (N, N m), e.g. the inertial wrench `-M a`.
     pub wrench_set: SVector<f64, N>,
-    /// Measured cable tensions F_real, N, if the robot senses them.
+    /// Measured cable tensions F_real, N, if the robot senses them (the hybrid loop needs them).
     pub tensions: Option<SVector<f64, M>>,
+    /// Time since the previous cycle, s (the integral and rate bounds of the force loop use it).
+    pub dt: f64,
 }
 
-/// Per-cable flags as bit masks (bit i = cable i).
+/// What the controller flags about its own command (bit i = cable i).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Flags {
-    /// Measured tension below the slack threshold.
-    pub slack: u32,
-    /// Measured tension above f_max.
-    pub over_tension: u32,
     /// The force-loop correction hit its magnitude bound.
     pub saturated: u32,
+    /// The position-loop correction hit its bound.
+    pub pose_saturated: bool,
     /// The tension distribution for the set pose was not feasible (whole robot).
     pub infeasible: bool,
 }
@@ -156,7 +207,7 @@ pub struct Flags {
 impl Flags {
     /// True if any flag is raised.
     pub fn any(&self) -> bool {
-        self.slack != 0 || self.over_tension != 0 || self.saturated != 0 || self.infeasible
+        self.saturated != 0 || self.pose_saturated || self.infeasible
     }
 }
 
@@ -172,11 +223,9 @@ pub struct Command<const N: usize, const M: usize> {
     pub pose_command: SVector<f64, N>,
     /// Planned tensions F_set, N.
     pub tensions_set: SVector<f64, M>,
-    /// The (filtered) measured tensions used this cycle, N (zeros without measurement).
-    pub tensions_used: SVector<f64, M>,
     /// Status of the tension distribution at the set pose.
     pub tension_status: TensionStatus,
-    /// Slack, over-tension, saturation and infeasibility.
+    /// Saturation and infeasibility.
     pub flags: Flags,
 }
 
@@ -184,16 +233,23 @@ pub struct Command<const N: usize, const M: usize> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controller<const M: usize> {
     config: ControlConfig,
+    limits: Limits<M>,
     correction: SVector<f64, M>,
-    filtered: Option<SVector<f64, M>>,
+    /// The position loop's present correction (the first N entries; six cover every motion pattern).
+    pose_dx: [f64; 6],
     pretension_stretch: Option<SVector<f64, M>>,
 }
 
 impl<const M: usize> Controller<M> {
-    /// A controller in its initial state. Errors name the first invalid configuration field.
-    pub fn new(config: ControlConfig) -> Result<Self, &'static str> {
+    /// A controller for `robot` in its initial state. Errors name the first invalid configuration field,
+    /// or the cable whose tension range the margin leaves empty.
+    pub fn new<P: MotionPattern<N>, const N: usize>(
+        robot: &Robot<P, N, M>,
+        config: ControlConfig,
+    ) -> Result<Self, ConfigError> {
         config.validate()?;
-        Ok(Controller { config, correction: SVector::zeros(), filtered: None, pretension_stretch: None })
+        let limits = narrowed_limits(robot.limits(), config.tension_margin)?;
+        Ok(Controller { config, limits, correction: SVector::zeros(), pose_dx: [0.0; 6], pretension_stretch: None })
     }
 
     /// The configuration.
@@ -206,10 +262,10 @@ impl<const M: usize> Controller<M> {
         &self.correction
     }
 
-    /// Forgets all memory (corrections, filter, homing pretension).
+    /// Forgets all memory (corrections, homing pretension).
     pub fn reset(&mut self) {
         self.correction = SVector::zeros();
-        self.filtered = None;
+        self.pose_dx = [0.0; 6];
         self.pretension_stretch = None;
     }
 
@@ -222,73 +278,70 @@ impl<const M: usize> Controller<M> {
         if !input.wrench_set.iter().all(|x| x.is_finite()) {
             return Err(CoreError::NotFinite { what: "planned wrench" });
         }
+        if !(input.dt.is_finite() && input.dt >= 0.0) {
+            return Err(CoreError::NotFinite { what: "control time step" });
+        }
         // IK into local storage: `inverse` would copy the result out once more (the hot path).
         let mut kin_set = Kinematics::zeros();
         inverse_into(robot, &input.pose_set, &mut kin_set)?;
-        let limits = robot.limits().narrowed(self.config.tension_margin);
-        let td = plan_tensions(&kin_set, &input.wrench_set, &limits);
-        let f_set = td.0;
-        let null = td.2;
-        let mut flags = Flags { infeasible: td.1 != TensionStatus::Feasible, ..Flags::default() };
-        let ea = robot.axial_stiffness();
-
+        let (f_set, status, null) = plan_tensions(&kin_set, &input.wrench_set, &self.limits);
+        let mut flags = Flags { infeasible: status != TensionStatus::Feasible, ..Flags::default() };
         let measured = match input.tensions {
-            Some(f) if f.iter().all(|x| x.is_finite()) => Some(self.filter(f)),
+            Some(f) if f.iter().all(|x| x.is_finite()) => Some(f),
             Some(_) => return Err(CoreError::NotFinite { what: "measured tensions" }),
             None => None,
         };
-        if let Some(f) = measured {
-            for i in 0..M {
-                if f[i] < self.config.slack_tension {
-                    flags.slack |= 1 << i;
-                }
-                if f[i] > robot.cable(i).f_max {
-                    flags.over_tension |= 1 << i;
-                }
-            }
-        }
 
         let (pose_command, lengths) = match self.config.kind {
             ControlKind::Position => {
                 // Homing fixes the pretension stretch once, at the first cycle's pose.
-                let stretch = *self.pretension_stretch.get_or_insert_with(|| stretch(&kin_set.lengths, &f_set, &ea));
+                let stretch = *self
+                    .pretension_stretch
+                    .get_or_insert_with(|| kin_set.lengths - rest_lengths(robot, &kin_set.lengths, &f_set));
                 (input.pose_set, kin_set.lengths - stretch)
             }
-            ControlKind::Tension => (input.pose_set, kin_set.lengths - stretch(&kin_set.lengths, &f_set, &ea)),
+            ControlKind::Tension => (input.pose_set, rest_lengths(robot, &kin_set.lengths, &f_set)),
             ControlKind::Hybrid => {
                 let mut pose = input.pose_set;
                 if let Some(f_real) = measured {
-                    pose += self.pose_correction(robot, &kin_set, &f_set, &f_real, &input.wrench_set)?;
-                    flags.saturated = self.force_loop(&kin_set, &f_set, &f_real, &ea, null.as_ref());
+                    let (target, saturated) =
+                        self.pose_correction(robot, &kin_set, &f_set, &f_real, &input.wrench_set)?;
+                    pose += self.follow_pose_correction(robot, &target, input.dt);
+                    flags.pose_saturated = saturated;
+                    let ea = robot.axial_stiffness();
+                    flags.saturated = self.force_loop(&kin_set, &f_set, &f_real, &ea, null.as_ref(), input.dt);
                 }
                 let l = if pose == input.pose_set { kin_set.lengths } else { lengths(robot, &pose)? };
-                (pose, l - stretch(&l, &f_set, &ea) + self.correction)
+                (pose, rest_lengths(robot, &l, &f_set) + self.correction)
             }
         };
         let mut steps = [0i32; M];
         for (i, s) in steps.iter_mut().enumerate() {
             *s = robot.cable(i).winch.steps(i, lengths[i])?;
         }
-        Ok(Command {
-            lengths,
-            steps,
-            pose_command,
-            tensions_set: f_set,
-            tensions_used: measured.unwrap_or_else(SVector::zeros),
-            tension_status: td.1,
-            flags,
-        })
+        Ok(Command { lengths, steps, pose_command, tensions_set: f_set, tension_status: status, flags })
     }
 
-    fn filter(&mut self, f: SVector<f64, M>) -> SVector<f64, M> {
-        let tau = self.config.tension_filter;
-        let alpha = if tau > 0.0 { self.config.period / (tau + self.config.period) } else { 1.0 };
-        let y = match self.filtered {
-            Some(prev) => prev + (f - prev) * alpha,
-            None => f,
-        };
-        self.filtered = Some(y);
-        y
+    /// Moves the applied position-loop correction towards `target` with the loop's time constant and
+    /// rate bound; returns the correction to apply.
+    fn follow_pose_correction<P: MotionPattern<N>, const N: usize>(
+        &mut self,
+        robot: &Robot<P, N, M>,
+        target: &SVector<f64, N>,
+        dt: f64,
+    ) -> SVector<f64, N> {
+        let tau = self.config.pose_time_constant;
+        let alpha = if tau > 0.0 { dt / (tau + dt) } else { 1.0 };
+        let ell = robot.characteristic_length();
+        let max = self.config.max_pose_rate * dt;
+        let mut out = SVector::<f64, N>::zeros();
+        for i in 0..N.min(6) {
+            let scale = if P::AXES[i] < 3 { 1.0 } else { ell };
+            let step = ((target[i] - self.pose_dx[i]) * alpha * scale).clamp(-max, max) / scale;
+            self.pose_dx[i] += step;
+            out[i] = self.pose_dx[i];
+        }
+        out
     }
 
     /// Position loop: `dX = g_x K^-1 (W_set - W_real)` with `W_real = -A F_real`, bounded.
@@ -299,7 +352,7 @@ impl<const M: usize> Controller<M> {
         f_set: &SVector<f64, M>,
         f_real: &SVector<f64, M>,
         w_set: &SVector<f64, N>,
-    ) -> Result<SVector<f64, N>, CoreError> {
+    ) -> Result<(SVector<f64, N>, bool), CoreError> {
         let w_real = -(kin.structure * f_real);
         let k = cartesian(robot, kin, f_set).total();
         // A regularisation of 1e-9 of K's scale keeps the solve defined at near-singular poses.
@@ -309,11 +362,13 @@ impl<const M: usize> Controller<M> {
         let ell = robot.characteristic_length();
         let size =
             (0..N).fold(0.0f64, |m, i| m.max(if P::AXES[i] < 3 { twist[i].abs() } else { twist[i].abs() * ell }));
-        let scale = if size > self.config.max_pose_correction { self.config.max_pose_correction / size } else { 1.0 };
+        let saturated = size > self.config.max_pose_correction;
+        let scale = if saturated { self.config.max_pose_correction / size } else { 1.0 };
         let twist = twist * scale;
         // The compliance gives a twist; pose coordinates differ from it only for Euler angles.
         let t = P::rate_map(&kin.pose);
-        Ok(if t == SMatrix::<f64, N, N>::identity() { twist } else { crate::math::solve(&t, &twist).unwrap_or(twist) })
+        let dx = if t == SMatrix::<f64, N, N>::identity() { twist } else { crate::math::solve(&t, &twist).unwrap_or(twist) };
+        Ok((dx, saturated))
     }
 
     /// Force loop: accumulates `dL = -g_f (L / EA) dF`, rate- and magnitude-bounded; returns the
@@ -325,6 +380,7 @@ impl<const M: usize> Controller<M> {
         f_real: &SVector<f64, M>,
         ea: &SVector<f64, M>,
         null: Option<&SVector<f64, M>>,
+        dt: f64,
     ) -> u32 {
         let mut df = f_set - f_real;
         if self.config.project_null_space {
@@ -333,14 +389,14 @@ impl<const M: usize> Controller<M> {
                 None => project_null(&kin.structure, &df),
             };
         }
-        let max_step = self.config.max_length_rate * self.config.period;
+        let max_step = self.config.max_length_rate * dt;
         let mut saturated = 0;
         for i in 0..M {
-            let step = (-self.config.force_gain * kin.lengths[i] / ea[i] * df[i]).clamp(-max_step, max_step);
+            let step = (-self.config.force_gain * dt * kin.lengths[i] / ea[i] * df[i]).clamp(-max_step, max_step);
             let c = self.correction[i] + step;
             let bound = self.config.max_length_correction;
             if c.abs() > bound {
-                saturated |= 1 << i;
+                saturated |= 1u32.checked_shl(i as u32).unwrap_or(0);
             }
             self.correction[i] = c.clamp(-bound, bound);
         }
@@ -367,11 +423,6 @@ fn plan_tensions<const N: usize, const M: usize>(
     (r.tensions, r.status, h)
 }
 
-/// The stretch `L F / EA` each cable takes under tension F (cdpr-math.md section 6).
-fn stretch<const M: usize>(l: &SVector<f64, M>, f: &SVector<f64, M>, ea: &SVector<f64, M>) -> SVector<f64, M> {
-    SVector::from_fn(|i, _| l[i] * f[i] / ea[i])
-}
-
 /// The part of `df` in the null space of A: what lengths can change without moving the platform.
 fn project_null<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, df: &SVector<f64, M>) -> SVector<f64, M> {
     if let Some(h) = null_vector(a) {
@@ -389,17 +440,21 @@ mod tests {
     use super::*;
     use crate::kinematics::inverse;
     use crate::seed;
-    use crate::stiffness::cable_stiffness;
-    use crate::tension::exact;
+    use crate::tension::{exact, null_vector};
 
     fn input(pose: SVector<f64, 3>, tensions: Option<SVector<f64, 4>>) -> ControlInput<3, 4> {
-        ControlInput { pose_set: pose, wrench_set: SVector::zeros(), tensions }
+        ControlInput { pose_set: pose, wrench_set: SVector::zeros(), tensions, dt: 1e-3 }
+    }
+
+    /// Hooke's law on a rest length: the tension a cable of rest length `l0` carries at length `l`.
+    fn hooke(ea: f64, l: f64, l0: f64) -> f64 {
+        (ea * (l - l0) / l0).max(0.0)
     }
 
     #[test]
     fn position_control_is_inverse_kinematics_minus_the_homing_stretch() {
         let robot = seed::robot();
-        let mut c = Controller::new(ControlConfig::new(ControlKind::Position, 1e-3)).unwrap();
+        let mut c = Controller::new(&robot, ControlConfig::new(ControlKind::Position)).unwrap();
         let p0 = seed::circle_pose(0.0);
         let first = c.step(&robot, &input(p0, None)).unwrap();
         let p1 = seed::circle_pose(0.5);
@@ -407,23 +462,26 @@ mod tests {
         let (k0, k1) = (inverse(&robot, &p0).unwrap(), inverse(&robot, &p1).unwrap());
         // The stretch is fixed at homing, so length changes equal IK changes exactly (to rounding).
         assert!(((second.lengths - first.lengths) - (k1.lengths - k0.lengths)).abs().max() < 1e-12);
-        // ... and it is the stretch of the planned tensions at the home pose: L F / EA ~ 1 mm here.
-        let s = k0.lengths - first.lengths;
-        assert!((0..4).all(|i| s[i] > 0.0 && s[i] < 3e-3));
+        // ... and at the home pose the rest lengths carry the planned tensions by Hooke's law (1e-9
+        // relative: the rest length is computed in closed form, so only rounding remains).
+        for i in 0..4 {
+            let f = hooke(robot.cable(i).ea, k0.lengths[i], first.lengths[i]);
+            assert!((f - first.tensions_set[i]).abs() < 1e-9 * first.tensions_set[i], "cable {i}: {f}");
+        }
     }
 
     #[test]
     fn tension_control_commands_the_rest_lengths_of_the_planned_tensions() {
         let robot = seed::robot();
-        let mut c = Controller::new(ControlConfig::new(ControlKind::Tension, 1e-3)).unwrap();
+        let mut c = Controller::new(&robot, ControlConfig::new(ControlKind::Tension)).unwrap();
         let p = seed::circle_pose(2.0);
         let cmd = c.step(&robot, &input(p, None)).unwrap();
         let k = inverse(&robot, &p).unwrap();
-        // A cable of rest length L0 stretched to L carries EA (L - L0) / L0; with L0 = L - L F / EA that
-        // is F / (1 - F / EA), i.e. F to a relative 1e-3 for F / EA ~ 1e-3.
         for i in 0..4 {
-            let f = robot.cable(i).ea * (k.lengths[i] - cmd.lengths[i]) / cmd.lengths[i];
-            assert!((f - cmd.tensions_set[i]).abs() < 2e-3 * cmd.tensions_set[i]);
+            // Hooke's law on the commanded rest length gives back the planned tension (1e-9 relative,
+            // as above).
+            let f = hooke(robot.cable(i).ea, k.lengths[i], cmd.lengths[i]);
+            assert!((f - cmd.tensions_set[i]).abs() < 1e-9 * cmd.tensions_set[i]);
             assert!(cmd.tensions_set[i] >= 1.5 - 1e-9 && cmd.tensions_set[i] <= 19.5 + 1e-9); // margin 0.5 N
         }
         assert_eq!(cmd.tension_status, TensionStatus::Feasible);
@@ -432,9 +490,7 @@ mod tests {
     #[test]
     fn raising_a_tension_shortens_the_cable_and_leaves_the_platform_in_place() {
         let robot = seed::robot();
-        let mut config = ControlConfig::new(ControlKind::Hybrid, 1e-3);
-        config.tension_filter = 0.0;
-        let mut c = Controller::new(config).unwrap();
+        let mut c = Controller::new(&robot, ControlConfig::new(ControlKind::Hybrid)).unwrap();
         let p = seed::circle_pose(1.0);
         let plain = c.clone().step(&robot, &input(p, None)).unwrap();
         // Measured tensions below plan by a null-space pattern: the loop must shorten along h only.
@@ -448,46 +504,89 @@ mod tests {
         }
         // A balanced null-space error leaves W_real = W_set: no pose correction (to rounding).
         assert!((cmd.pose_command - p).abs().max() < 1e-12);
-        // The length change is g_f L / EA dF, rate-bounded: 0.02 * ~1 m / 1e4 N * ~1 N = ~2 um.
-        let ks = cable_stiffness(&robot, &k);
+        // By Hooke's law at the fixed pose, the shortening raises each tension by g_f dt of its error
+        // (20 /s * 1 ms = 2 %), i.e. by 0.02 * 2 h_i: checked to 1 % of that change (Hooke's law is
+        // nonlinear in L0 only at the relative order dL / L0 ~ 1e-6).
         for i in 0..4 {
-            let expect = -0.02 * 2.0 * h[i] / ks[i];
-            assert!((dl[i] - expect).abs() < 1e-12, "{} vs {expect}", dl[i]);
+            let ea = robot.cable(i).ea;
+            let raised = hooke(ea, k.lengths[i], cmd.lengths[i]) - hooke(ea, k.lengths[i], plain.lengths[i]);
+            let expect = 0.02 * 2.0 * h[i];
+            assert!((raised - expect).abs() < 1e-2 * expect.abs(), "cable {i}: {raised} vs {expect}");
         }
     }
 
+    /// The pose where cables of rest lengths `rest` balance the external wrench `w`, by Newton's
+    /// method on finite differences of the cable wrench (independent of the controller's stiffness).
+    fn equilibrium(
+        robot: &crate::SeedRobot,
+        rest: &SVector<f64, 4>,
+        w: &SVector<f64, 3>,
+        x0: SVector<f64, 3>,
+    ) -> SVector<f64, 3> {
+        let residual = |x: &SVector<f64, 3>| {
+            let k = inverse(robot, x).unwrap();
+            let f = SVector::<f64, 4>::from_fn(|i, _| hooke(robot.cable(i).ea, k.lengths[i], rest[i]));
+            k.structure * f + w
+        };
+        let mut x = x0;
+        for _ in 0..20 {
+            let r = residual(&x);
+            let mut jac = SMatrix::<f64, 3, 3>::zeros();
+            for j in 0..3 {
+                let mut dx = SVector::<f64, 3>::zeros();
+                dx[j] = 1e-7;
+                jac.set_column(j, &((residual(&(x + dx)) - residual(&(x - dx))) / 2e-7));
+            }
+            x -= jac.lu().solve(&r).unwrap();
+        }
+        x
+    }
+
     #[test]
-    fn a_measured_external_force_moves_the_command_against_the_deflection() {
+    fn a_measured_external_force_is_compensated_so_the_platform_rests_at_the_set_pose() {
         let robot = seed::robot();
-        let mut config = ControlConfig::new(ControlKind::Hybrid, 1e-3);
-        config.tension_filter = 0.0;
-        let mut c = Controller::new(config).unwrap();
+        let mut config = ControlConfig::new(ControlKind::Hybrid);
+        config.force_gain = 0.0; // the position loop alone, applied at once
+        config.pose_time_constant = 0.0;
+        config.max_pose_rate = 1e3;
+        let mut c = Controller::new(&robot, config).unwrap();
         let p = seed::circle_pose(0.0);
         let k = inverse(&robot, &p).unwrap();
         // Tensions balancing an external push of +1 N in x: A F = -w.
         let w_ext = SVector::from([1.0, 0.0, 0.0]);
         let f = exact(&k.structure, &w_ext, robot.limits(), Choice::ClampedClosedForm).unwrap().tensions;
+        let open = c.clone().step(&robot, &input(p, None)).unwrap();
         let cmd = c.step(&robot, &input(p, Some(f))).unwrap();
-        // The push deflects the platform by +K^-1 w; the command pre-compensates by -K^-1 w.
-        let f_set = cmd.tensions_set;
-        let kk = cartesian(&robot, &k, &f_set).total();
-        let expect = -compliance_solve(&kk, &w_ext, 0.0).unwrap();
-        assert!((cmd.pose_command - p - expect).abs().max() < 1e-9);
+        // Without correction the push deflects the platform by K^-1 w; the corrected rest lengths put
+        // the equilibrium under the push back on the set pose, to second order in the deflection (K
+        // varies with the pose and the planned tensions are the controller's): within 10 % of the
+        // uncorrected deflection.
+        let deflected = equilibrium(&robot, &open.lengths, &w_ext, p);
+        let corrected = equilibrium(&robot, &cmd.lengths, &w_ext, p);
+        let d0 = (deflected - p).fixed_rows::<2>(0).norm();
+        assert!(d0 > 1e-5 && deflected[0] > p[0], "the push moves the platform along +x: {d0}");
+        let d1 = (corrected - p).fixed_rows::<2>(0).norm();
+        assert!(d1 < 0.1 * d0, "corrected {d1} m vs uncorrected {d0} m");
         assert!(cmd.pose_command[0] < p[0]);
     }
 
     #[test]
-    fn flags_and_bad_input() {
+    fn bad_input_and_settings_are_errors_naming_what_is_wrong() {
         let robot = seed::robot();
-        let mut c = Controller::new(ControlConfig::new(ControlKind::Hybrid, 1e-3)).unwrap();
+        let mut c = Controller::new(&robot, ControlConfig::new(ControlKind::Hybrid)).unwrap();
         let p = seed::circle_pose(0.0);
-        let cmd = c.step(&robot, &input(p, Some(SVector::from([0.0, 5.0, 25.0, 5.0])))).unwrap();
-        assert_eq!(cmd.flags.slack, 0b0001);
-        assert_eq!(cmd.flags.over_tension, 0b0100);
         assert!(c.step(&robot, &input(p, Some(SVector::repeat(f64::NAN)))).is_err());
         assert!(c.step(&robot, &input(SVector::from([5.0, 0.0, 0.0]), None)).is_err());
-        let mut bad = ControlConfig::new(ControlKind::Hybrid, 1e-3);
-        bad.force_gain = 2.0;
-        assert_eq!(Controller::<4>::new(bad).unwrap_err(), "force_gain");
+        assert!(c.step(&robot, &ControlInput { dt: f64::NAN, ..input(p, None) }).is_err());
+        let mut bad = ControlConfig::new(ControlKind::Hybrid);
+        bad.force_gain = f64::NAN;
+        assert!(matches!(Controller::<4>::new(&robot, bad), Err(ConfigError::Field { name: "force_gain", .. })));
+        // The seed's tensions lie in [1, 20] N: a 10 N margin leaves nothing, and says so.
+        let mut wide = ControlConfig::new(ControlKind::Hybrid);
+        wide.tension_margin = 10.0;
+        let e = Controller::<4>::new(&robot, wide).unwrap_err();
+        assert!(matches!(e, ConfigError::TensionMargin { cable: 0, .. }));
+        let text = std::format!("{e}");
+        assert!(text.contains("[1, 20] N") && text.contains("10 N"), "{text}");
     }
 }

@@ -12,6 +12,7 @@ use crate::kinematics::inverse_unchecked;
 use crate::math::{all_finite, norm_inf, spd_solve, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
+use crate::stretch::geometric_lengths;
 
 /// Iteration limits of [`forward`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,6 +130,23 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
         }
     }
     Ok(FkResult { pose: x, residual: sqrt(cost), iterations: settings.max_iterations, converged: false })
+}
+
+/// The pose from the servos' encoder readings: each winch's steps give the cable's rest length, the
+/// tensions (measured or planned) stretch it to the geometric length, and [`forward`] finds the pose,
+/// warm-started at `guess`. The one place where encoder readings become a pose.
+pub fn pose_from_encoders<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    steps: &[i32; M],
+    tensions: &SVector<f64, M>,
+    guess: &SVector<f64, N>,
+    settings: &FkSettings,
+) -> Result<FkResult<N>, CoreError> {
+    if !all_finite(tensions) {
+        return Err(CoreError::NotFinite { what: "tensions for the encoder stretch" });
+    }
+    let rest = SVector::<f64, M>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
+    forward(robot, &geometric_lengths(robot, &rest, tensions), guess, settings)
 }
 
 #[cfg(test)]

@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod control;
+pub mod cycle;
 pub mod error;
 pub mod fk;
 pub mod kinematics;
@@ -25,6 +26,7 @@ pub mod robot;
 pub mod seed;
 pub mod sensing;
 pub mod stiffness;
+pub mod stretch;
 pub mod tension;
 pub mod trajectory;
 pub mod winch;
@@ -32,8 +34,6 @@ pub mod workspace;
 
 #[cfg(feature = "std")]
 pub mod description;
-#[cfg(feature = "std")]
-pub mod sim;
 
 pub use error::{CoreError, ModelError};
 pub use kinematics::Kinematics;

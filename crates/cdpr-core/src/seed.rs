@@ -31,6 +31,11 @@ use crate::winch::Winch;
 pub const ANCHORS: [[f64; 2]; 4] = [[0.590, -0.670], [0.670, 0.850], [-0.590, 0.430], [-0.940, -0.580]];
 /// Platform size a = b of the simulation (section 4.1), m.
 pub const PLATFORM_SIZE: f64 = 0.100;
+/// The platform's mass as the model knows it, kg: the 100 x 100 mm plate with a pen, rounded up
+/// (acrylic 5 mm: 0.06 kg; a marker pen and its holder ~0.04 kg). The simulator's plant differs.
+pub const PLATFORM_MASS: f64 = 0.1;
+/// The platform's inertia about z as the model knows it, kg m^2: a uniform plate, m (a^2 + b^2) / 12.
+pub const PLATFORM_INERTIA: f64 = PLATFORM_MASS * 2.0 * PLATFORM_SIZE * PLATFORM_SIZE / 12.0;
 /// Circle of eq. 7: radius, m.
 pub const CIRCLE_RADIUS: f64 = 0.350;
 /// Circle of eq. 7: centre (x', y'), m.

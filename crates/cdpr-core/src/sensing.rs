@@ -36,7 +36,8 @@ pub struct LoadCalibration {
 
 /// SM30 figures behind the nominal calibration (feetech-protocol.md section 8, all at 12 V): stall
 /// 2.94 N m at 3.8 A gives R = 12 V / 3.8 A = 3.16 ohm; the stall-to-rated slope gives
-/// k_t ~ 0.8 N m / A at the output.
+/// k_t ~ 0.8 N m / A at the output. The nominal calibration uses only the two figures a user has,
+/// the stall torque at full duty and the no-load speed: torque is linear in `duty - speed / no-load`.
 pub mod sm30 {
     /// Supply voltage, V.
     pub const SUPPLY: f64 = 12.0;
@@ -54,10 +55,11 @@ impl LoadCalibration {
     /// The nominal calibration for an SM30 on a drum of effective radius `radius` (m); `direction` is
     /// the winch's direction (+1: increasing steps pay out).
     pub fn nominal(radius: f64, direction: i32) -> Self {
-        let n = sm30::TORQUE_CONSTANT * sm30::SUPPLY / (1000.0 * sm30::RESISTANCE * radius);
-        // Back-EMF: k_e omega / V of full duty; speed in steps/s, k_e = k_t in SI.
+        // Full duty (1000 counts) at stall gives the stall torque at the drum radius.
+        let n = sm30::STALL_TORQUE / (1000.0 * radius);
+        // Back-EMF: at the no-load speed the whole duty goes to back-EMF; speed in steps/s.
         let steps_per_rad = 4096.0 / (2.0 * core::f64::consts::PI);
-        let back_emf = 1000.0 * sm30::TORQUE_CONSTANT / sm30::SUPPLY / steps_per_rad;
+        let back_emf = 1000.0 / (sm30::MAX_SPEED * steps_per_rad);
         LoadCalibration {
             // Paying out (direction +1) means positive steps unwind: a cable pulling the drum towards
             // paying out is resisted by negative motor effort in the servo's sense.
@@ -172,7 +174,10 @@ mod fit {
         if holds.len() < needed {
             return Err(CalibrationError::TooFewHolds { holds: holds.len(), needed });
         }
-        let rows = holds.len() * N + 1;
+        // A winch never approached from one side (loads averaged over motion both ways) has no friction
+        // to fit: one more row holds its friction at the nominal value.
+        let unseen: [bool; M] = core::array::from_fn(|i| holds.iter().all(|h| h.approach[i] == 0.0));
+        let rows = holds.len() * N + 1 + unseen.iter().filter(|u| **u).count();
         let mut a = DMatrix::<f64>::zeros(rows, unknowns);
         let mut b = DVector::<f64>::zeros(rows);
         for (k, h) in holds.iter().enumerate() {
@@ -195,6 +200,12 @@ mod fit {
             a[(last, 3 * i)] = weight;
         }
         b[last] = weight * nominal.servos.iter().map(|s| s.newton_per_count).sum::<f64>();
+        let mut row = last + 1;
+        for i in (0..M).filter(|&i| unseen[i]) {
+            a[(row, 3 * i + 2)] = 1.0;
+            b[row] = nominal.servos[i].friction;
+            row += 1;
+        }
         let svd = a.svd(true, true);
         let smax = svd.singular_values.max();
         if svd.singular_values.iter().any(|s| *s < 1e-10 * smax) {
@@ -217,11 +228,13 @@ mod tests {
 
     #[test]
     fn nominal_gain_follows_the_motor_constants() {
-        // 1 count = 0.1 % duty = 12 mV over 3.16 ohm = 3.8 mA, times 0.8 N m / A over 16.25 mm: ~0.187 N.
+        // 1 count = 0.1 % duty = 1/1000 of the 2.94 N m stall torque over 16.25 mm: 0.181 N.
         let c = LoadCalibration::nominal(0.01625, 1);
-        assert!((c.newton_per_count.abs() - 0.187).abs() < 1e-3);
-        // A still servo reading -100 counts (paying-out direction resisted) reads +18.7 N.
-        assert!((c.tension(-100, 0) - 18.7).abs() < 0.1);
+        assert!((c.newton_per_count.abs() - 0.181).abs() < 1e-3);
+        // A still servo reading -100 counts (paying-out direction resisted) reads +18.1 N.
+        assert!((c.tension(-100, 0) - 18.1).abs() < 0.1);
+        // At the no-load speed (4.7 rad/s = 3064 steps/s) full duty is all back-EMF: no tension.
+        assert!(c.tension(1000, 3064).abs() < 0.1 * 18.1);
     }
 
     #[test]

@@ -1,0 +1,31 @@
+//! cdpr-sim: the physical simulator of a planar cable robot on SM30-like bus servos, with errors the
+//! controller does not know about and a random disturbance.
+//!
+//! - Platform: its own mass and inertia (not the robot file's), on a table with regularised Coulomb
+//!   plus viscous friction.
+//! - Cables: unilateral elastic springs `f = EA (L - L0) / L0` with damping while taut, slack (zero
+//!   force) when the rest length L0 exceeds the geometric length.
+//! - Winch: steps to rest length through the true drum (its radius off the model's).
+//! - Servo ([`ServoModel`]): a DC motor behind a gearbox, driven by PWM from its own proportional
+//!   position loop, with back-EMF, duty saturation, gear friction proportional to the torque, a
+//!   stiction band, 4096-step quantisation; the load register reports the loop's duty (plus noise), so
+//!   the reading is hysteretic as on real servos. The tension estimator of the controller never sees
+//!   these parameters: it keeps its own calibratable model (`cdpr_core::sensing`).
+//! - Geometry errors: each true anchor is `anchor_error` away from the model's in a random direction.
+//! - Disturbance: each disturbance period a random in-plane force of magnitude below `disturbance`.
+//! - Fixed-step semi-implicit Euler; everything random comes from one seed.
+//!
+//! [`Plant`] implements cdpr-servo's `ServoPhysics`, so the same plant stands behind the virtual bus;
+//! [`run`] is the in-process shell around `cdpr_core::cycle::Runner`, the one loop that also drives
+//! servos.
+
+mod plant;
+mod rng;
+mod run;
+pub mod scenario;
+#[cfg(test)]
+mod tests;
+
+pub use plant::{ModelErrors, Plant, PlantConfig, ServoModel, ServoReading};
+pub use rng::Rng;
+pub use run::{Record, Summary, run, run_plan, stop_reason};

@@ -1,0 +1,197 @@
+//! The in-process shell around the one control loop: the plant stands where the bus would be.
+//!
+//! Each cycle does exactly what the CLI's loop does on a bus, in the same order and at the same
+//! instants: the runner steps on the readings of the last transaction, then the transaction at the
+//! cycle's time writes the goals and reads the servos back. What is recorded beside it (true pose,
+//! true tensions) is read from the plant for judging the run, never passed to the controller.
+
+use cdpr_core::PlanarRobot;
+use cdpr_core::cycle::{Flags, Outcome, Phase, Plan, Reading, RunOutput, Runner, SampledPlan, StopReason};
+use cdpr_core::error::CoreError;
+use cdpr_core::nalgebra::SVector;
+
+use crate::plant::Plant;
+
+/// Everything recorded, one entry per control cycle.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Record<const M: usize> {
+    /// Time, s.
+    pub t: Vec<f64>,
+    /// Fractional plan index of the set-point.
+    pub progress: Vec<f64>,
+    /// Phase of each cycle.
+    pub phase: Vec<Phase>,
+    /// Set pose (time-scaled, before the servo-lag lead).
+    pub pose_set: Vec<SVector<f64, 3>>,
+    /// True pose after the cycle's transaction.
+    pub pose_true: Vec<SVector<f64, 3>>,
+    /// Pose estimate of the cycle (forward kinematics of the encoders).
+    pub pose_est: Vec<SVector<f64, 3>>,
+    /// True tensions, N.
+    pub tensions: Vec<SVector<f64, M>>,
+    /// Tensions as the cycle estimated them from the servo loads, N.
+    pub tensions_est: Vec<SVector<f64, M>>,
+    /// Planned tensions, N.
+    pub tensions_set: Vec<SVector<f64, M>>,
+    /// Commanded rest lengths, m.
+    pub lengths: Vec<SVector<f64, M>>,
+    /// Flags of each cycle.
+    pub flags: Vec<Flags>,
+    /// How the run ended.
+    pub outcome: Option<Outcome>,
+    /// The slack threshold of the supervisor, N (the summary counts true tensions below it).
+    pub slack_threshold: f64,
+}
+
+/// The numbers a run is judged by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Samples.
+    pub samples: usize,
+    /// Largest position error |p_true - p_set|, m.
+    pub max_error: f64,
+    /// RMS position error, m.
+    pub rms_error: f64,
+    /// Smallest true tension, N.
+    pub tension_min: f64,
+    /// Largest true tension, N.
+    pub tension_max: f64,
+    /// Largest |estimated - true| tension, N.
+    pub tension_error_max: f64,
+    /// RMS of estimated - true tension over all cables, N.
+    pub tension_error_rms: f64,
+    /// Samples with any true tension below the slack threshold.
+    pub slack_samples: usize,
+    /// Samples where the estimate exceeded f_max.
+    pub over_tension_samples: usize,
+    /// Samples where the tension distribution was infeasible.
+    pub infeasible_samples: usize,
+    /// Samples with a saturated correction (force or position loop).
+    pub saturated_samples: usize,
+}
+
+impl<const M: usize> Record<M> {
+    /// Position error of sample k (true minus set), m.
+    pub fn error(&self, k: usize) -> SVector<f64, 2> {
+        let d = self.pose_true[k] - self.pose_set[k];
+        SVector::from([d[0], d[1]])
+    }
+
+    /// Summary over the samples in `range`.
+    pub fn summary_of(&self, range: core::ops::Range<usize>) -> Summary {
+        let range = range.start.min(self.t.len())..range.end.min(self.t.len());
+        let n = range.len();
+        let (mut max, mut sq) = (0.0f64, 0.0);
+        let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut emax, mut esq) = (0.0f64, 0.0);
+        let mut slack = 0;
+        for k in range.clone() {
+            let e = self.error(k).norm();
+            max = max.max(e);
+            sq += e * e;
+            let f = &self.tensions[k];
+            tmin = tmin.min(f.min());
+            tmax = tmax.max(f.max());
+            let de = self.tensions_est[k] - f;
+            emax = emax.max(de.abs().max());
+            esq += de.norm_squared() / M as f64;
+            if f.min() < self.slack_threshold {
+                slack += 1;
+            }
+        }
+        let flags = &self.flags[range];
+        let rms = |s: f64| if n > 0 { (s / n as f64).sqrt() } else { 0.0 };
+        Summary {
+            samples: n,
+            max_error: max,
+            rms_error: rms(sq),
+            tension_min: tmin,
+            tension_max: tmax,
+            tension_error_max: emax,
+            tension_error_rms: rms(esq),
+            slack_samples: slack,
+            over_tension_samples: flags.iter().filter(|f| f.over_tension != 0).count(),
+            infeasible_samples: flags.iter().filter(|f| f.infeasible).count(),
+            saturated_samples: flags.iter().filter(|f| f.saturated != 0 || f.pose_saturated).count(),
+        }
+    }
+
+    /// Summary over every sample.
+    pub fn summary(&self) -> Summary {
+        self.summary_of(0..self.t.len())
+    }
+
+    /// The first recorded sample at or after plan index `k` (the last sample if none).
+    pub fn at_plan_index(&self, k: f64) -> usize {
+        self.progress.iter().position(|&u| u >= k - 1e-9).unwrap_or(self.t.len().saturating_sub(1))
+    }
+
+    fn push(&mut self, out: &RunOutput<3, M>, t: f64, truth: (SVector<f64, 3>, SVector<f64, M>)) {
+        self.t.push(t);
+        self.progress.push(out.progress);
+        self.phase.push(out.phase);
+        self.pose_set.push(out.set.pose);
+        self.pose_true.push(truth.0);
+        self.pose_est.push(out.cycle.pose_est);
+        self.tensions.push(truth.1);
+        self.tensions_est.push(out.cycle.tensions_est);
+        self.tensions_set.push(out.cycle.tensions_set);
+        self.lengths.push(out.cycle.lengths);
+        self.flags.push(out.cycle.flags);
+    }
+}
+
+/// Runs `plan` through `runner` against `plant`, one control period per cycle on the plant's clock,
+/// until the runner ends the run (or `max_cycles`, then the outcome stays `None`).
+pub fn run_plan<const M: usize>(
+    robot: &PlanarRobot<M>,
+    plant: &mut Plant<M>,
+    plan: &SampledPlan<3>,
+    runner: &mut Runner<3, M>,
+    max_cycles: usize,
+) -> Result<Record<M>, CoreError> {
+    let period = plan.period();
+    if !(period > 0.0 && period.is_finite()) {
+        return Err(CoreError::NotFinite { what: "plan period" });
+    }
+    let mut record = Record { slack_threshold: runner.cycle().config().supervision.slack_tension, ..Record::default() };
+    // As `run` arms a bus: read the servos, then hold where they are.
+    let mut readings: [Reading; M] = plant.readings();
+    plant.set_goals(&readings.map(|r| r.position));
+    let t0 = plant.time();
+    for k in 0..max_cycles {
+        // Drift-free schedule, as the CLI's clock: deadline k is t0 + k T.
+        let t = t0 + k as f64 * period;
+        let out = runner.step(robot, t, plan, &readings);
+        plant.advance_to(t)?;
+        if let Some(g) = out.cycle.goals {
+            plant.set_goals_at(&g, &out.cycle.speeds);
+        }
+        readings = plant.readings();
+        record.push(&out, t, (plant.true_pose(), plant.tensions()));
+        if let Some(o) = out.done {
+            record.outcome = Some(o);
+            break;
+        }
+    }
+    Ok(record)
+}
+
+/// [`run_plan`] with a cycle cap of the plan's length plus 10 s (a stop and hold always end sooner).
+pub fn run<const M: usize>(
+    robot: &PlanarRobot<M>,
+    plant: &mut Plant<M>,
+    plan: &SampledPlan<3>,
+    runner: &mut Runner<3, M>,
+) -> Result<Record<M>, CoreError> {
+    let cap = plan.len() + (10.0 / plan.period()).ceil() as usize;
+    run_plan(robot, plant, plan, runner, cap)
+}
+
+/// The reason a record's run stopped early, if it did.
+pub fn stop_reason<const M: usize>(record: &Record<M>) -> Option<StopReason> {
+    match record.outcome {
+        Some(Outcome::SafetyStop(r)) => Some(r),
+        _ => None,
+    }
+}
