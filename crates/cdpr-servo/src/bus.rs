@@ -5,7 +5,8 @@ use std::time::{Duration, Instant};
 
 use crate::bus_stats::BusStats;
 use crate::decoder::StatusDecoder;
-use crate::error::{BusError, BusErrorKind, DecodeError, Request};
+use crate::bus_error::{BusError, BusErrorKind, Request};
+use crate::error::DecodeError;
 use crate::feedback::Feedback;
 use crate::id::ServoId;
 use crate::instruction::{Instruction, InstructionCode, encode_sync_read, encode_sync_write};

@@ -3,7 +3,7 @@
 //! Layers (see `README.md` of this crate):
 //! * codec (`no_std`, no allocator): [`checksum`], [`packet`], [`instruction`], [`decoder`], [`register`],
 //!   [`encoding`], [`units`], [`feedback`], [`status`], [`timing`], [`id`], [`error`], and the plant trait [`physics`];
-//! * client transport (feature `std`): `port`, `bus`, `bus_stats`;
+//! * client transport (feature `std`): `port`, `bus`, `bus_error`, `bus_stats`;
 //! * device side (feature `std`): `first_order`, `virtual_servo`, `fault`, `virtual_bus`, `link`, `pty`.
 //!
 //! Protocol facts are cited from `shared/reference/feetech-protocol.md` as "ref §n".
@@ -32,6 +32,8 @@ pub mod units;
 #[cfg(feature = "std")]
 pub mod bus;
 #[cfg(feature = "std")]
+pub mod bus_error;
+#[cfg(feature = "std")]
 pub mod bus_stats;
 #[cfg(feature = "std")]
 pub mod fault;
@@ -59,7 +61,7 @@ pub use status::StatusFlags;
 #[cfg(feature = "std")]
 pub use bus::{Bus, BusConfig, Goal, Reply};
 #[cfg(feature = "std")]
-pub use error::{BusError, BusErrorKind, Request};
+pub use bus_error::{BusError, BusErrorKind, Request};
 #[cfg(feature = "std")]
 pub use first_order::{FirstOrderParams, FirstOrderServos};
 pub use physics::{ServoCommand, ServoPhysics, ServoState};
