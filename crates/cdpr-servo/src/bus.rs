@@ -3,14 +3,14 @@
 
 use std::time::{Duration, Instant};
 
+use crate::bus_error::{BusError, BusErrorKind, Request};
 use crate::bus_stats::BusStats;
 use crate::decoder::StatusDecoder;
-use crate::bus_error::{BusError, BusErrorKind, Request};
 use crate::error::DecodeError;
 use crate::feedback::Feedback;
 use crate::id::ServoId;
 use crate::instruction::{Instruction, InstructionCode, encode_sync_read, encode_sync_write};
-use crate::packet::{MAX_FRAME, OVERHEAD};
+use crate::packet::{MAX_FRAME, OVERHEAD, StatusPacket};
 use crate::port::{Port, is_closed_error};
 use crate::register::{self, FEEDBACK_ADDRESS, FEEDBACK_LEN, PHASE_MULTI_TURN};
 use crate::status::StatusFlags;
@@ -98,6 +98,26 @@ impl IdSet {
         let i = id.get() as usize;
         self.0[i / 64] |= 1 << (i % 64);
     }
+}
+
+/// What [`Bus::collect`] does with a valid frame that is not an expected reply (a foreign ID, an ID
+/// already answered, or the wrong data length).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Foreign {
+    /// End the attempt with [`BusErrorKind::WrongId`] / [`BusErrorKind::WrongLength`] (unicast: the bus
+    /// is not what we think, so retry from a clean state).
+    Fail,
+    /// Skip it and keep waiting (SYNC_READ: the listed servos may still answer).
+    Skip,
+}
+
+/// Result of [`Bus::collect`] when the port did not fail.
+#[derive(Clone, Copy, Debug)]
+struct Collected {
+    /// The first expected servo (in list order) that did not answer before the deadline.
+    silent: Option<ServoId>,
+    /// The last frame the decoder rejected, for the timeout message.
+    last_decode_error: Option<DecodeError>,
 }
 
 /// Outcome of one attempt of a unicast transaction.
@@ -194,25 +214,71 @@ impl<P: Port> Bus<P> {
         if let Err(k) = self.send() {
             return Attempt::Failed(k);
         }
+        let mut flags = StatusFlags::NONE;
+        let r = self.collect(&[id], data.len(), wait, Foreign::Fail, |_, p| {
+            data.copy_from_slice(p.params);
+            flags = p.error;
+        });
+        match r {
+            Ok(Collected { silent: None, .. }) => Attempt::Done(flags),
+            Ok(Collected { silent: Some(_), last_decode_error }) => {
+                Attempt::Failed(BusErrorKind::Timeout { waited: wait, retries: 0, last_decode_error })
+            }
+            Err(kind) => Attempt::Failed(kind),
+        }
+    }
+
+    /// The one receive loop: reads until every servo of `expected` has sent one status with
+    /// `data_len` data bytes, or `wait` has passed. Each accepted reply goes to `on_reply` with its
+    /// index in `expected`; replies are accepted in any order, each ID at most once (ref §1 rule 6,
+    /// §2). Other valid frames are an error or skipped, as `foreign` says. Garbage is skipped and the
+    /// last decode error kept for the timeout message. Port errors end the loop at once.
+    fn collect(
+        &mut self,
+        expected: &[ServoId],
+        data_len: usize,
+        wait: Duration,
+        foreign: Foreign,
+        mut on_reply: impl FnMut(usize, &StatusPacket<'_>),
+    ) -> Result<Collected, BusErrorKind> {
         let end = Instant::now() + wait;
-        let mut last_decode: Option<DecodeError> = None;
+        let mut last: Option<DecodeError> = None;
+        let mut got = IdSet::default();
+        let mut remaining = expected.len();
         let (mut off, mut len) = (0usize, 0usize);
         loop {
             while let Some(r) = self.decoder.poll() {
-                match r {
-                    Err(e) => last_decode = Some(e),
-                    Ok(p) if p.id != id => return Attempt::Failed(BusErrorKind::WrongId { actual: p.id }),
-                    Ok(p) if p.params.len() != data.len() => {
-                        return Attempt::Failed(BusErrorKind::WrongLength {
-                            expected: data.len(),
-                            actual: p.params.len(),
-                        });
+                let p = match r {
+                    Err(e) => {
+                        last = Some(e);
+                        continue;
                     }
-                    Ok(p) => {
-                        data.copy_from_slice(p.params);
-                        return Attempt::Done(p.error);
+                    Ok(p) => p,
+                };
+                let index = expected.iter().position(|id| *id == p.id).filter(|_| !got.contains(p.id));
+                let problem = match index {
+                    None => Some(BusErrorKind::WrongId { actual: p.id }),
+                    Some(_) if p.params.len() != data_len => {
+                        Some(BusErrorKind::WrongLength { expected: data_len, actual: p.params.len() })
+                    }
+                    Some(_) => None,
+                };
+                match (problem, index, foreign) {
+                    (Some(kind), _, Foreign::Fail) => return Err(kind),
+                    (Some(_), _, Foreign::Skip) | (None, None, _) => {}
+                    (None, Some(i), _) => {
+                        on_reply(i, &p);
+                        got.insert(p.id);
+                        remaining -= 1;
+                        // Done as soon as the last reply is in: frames behind it belong to no one here.
+                        if remaining == 0 {
+                            return Ok(Collected { silent: None, last_decode_error: last });
+                        }
                     }
                 }
+            }
+            if remaining == 0 {
+                return Ok(Collected { silent: None, last_decode_error: last });
             }
             // Bytes read but not yet pushed (the decoder takes at most one frame's worth at a time).
             if off < len {
@@ -225,16 +291,11 @@ impl<P: Port> Bus<P> {
                 if self.decoder.abandon_partial() {
                     continue;
                 }
-                return Attempt::Failed(BusErrorKind::Timeout {
-                    waited: wait,
-                    retries: 0,
-                    last_decode_error: last_decode,
-                });
+                let silent = expected.iter().copied().find(|id| !got.contains(*id));
+                return Ok(Collected { silent, last_decode_error: last });
             }
-            match self.port.read_timeout(&mut self.rx, end - now) {
-                Ok(n) => (off, len) = (0, n),
-                Err(e) => return Attempt::Failed(Self::io_kind(e)),
-            }
+            len = self.port.read_timeout(&mut self.rx, end - now).map_err(Self::io_kind)?;
+            off = 0;
         }
     }
 
@@ -611,46 +672,17 @@ impl<P: Port> Bus<P> {
     ) -> Result<Option<(ServoId, Option<DecodeError>)>, BusError> {
         let fail = |kind| BusError { servo: ServoId::BROADCAST, request, kind };
         self.send().map_err(fail)?;
-        let end = Instant::now() + wait;
-        let mut last: Option<DecodeError> = None;
-        let mut remaining = listed.len();
-        let (mut off, mut len) = (0usize, 0usize);
-        loop {
-            while let Some(r) = self.decoder.poll() {
-                match r {
-                    Err(e) => last = Some(e),
-                    Ok(p) => {
-                        // Accept only listed IDs, each at most once, in any order (ref §1 rule 6, §2).
-                        let Some(i) = ids.iter().position(|id| *id == p.id) else { continue };
-                        if got[i] || !listed.contains(&p.id) || p.params.len() != Feedback::LEN {
-                            continue;
-                        }
-                        let mut fb = Feedback::decode(p.params).unwrap_or_default();
-                        fb.status = fb.status | p.error;
-                        *alarms = *alarms | p.error;
-                        out[i] = fb;
-                        got[i] = true;
-                        remaining -= 1;
-                    }
-                }
-            }
-            if remaining == 0 {
-                return Ok(None);
-            }
-            if off < len {
-                off += self.decoder.push(&self.rx[off..len]);
-                continue;
-            }
-            let now = Instant::now();
-            if now >= end {
-                if self.decoder.abandon_partial() {
-                    continue;
-                }
-                let silent = ids.iter().enumerate().find(|(i, id)| !got[*i] && listed.contains(id)).map(|(_, id)| *id);
-                return Ok(silent.map(|id| (id, last)));
-            }
-            len = self.port.read_timeout(&mut self.rx, end - now).map_err(|e| fail(Self::io_kind(e)))?;
-            off = 0;
-        }
+        // A reply that is not ours (a servo of another list, a wrong length) is skipped, not an error:
+        // the listed servos may still answer within the deadline.
+        let r = self.collect(listed, Feedback::LEN, wait, Foreign::Skip, |k, p| {
+            let Some(i) = ids.iter().position(|id| *id == listed[k]) else { return };
+            let mut fb = Feedback::decode(p.params).unwrap_or_default();
+            fb.status = fb.status | p.error;
+            *alarms = *alarms | p.error;
+            out[i] = fb;
+            got[i] = true;
+        });
+        let c = r.map_err(fail)?;
+        Ok(c.silent.map(|id| (id, c.last_decode_error)))
     }
 }
