@@ -239,6 +239,10 @@ impl VirtualBus {
                     if Self::touches_goal(address, length as usize) {
                         self.stats.goal_position_writes += 1;
                     }
+                    // A servo with `Fault::IgnoreGoalWrites` drops its whole block, as if the frame were lost.
+                    if Self::touches_goal(address, length as usize) && self.faults.take_ignore_goal_write(id) {
+                        continue;
+                    }
                     if let Some(s) = self.servo_mut(id) {
                         s.sync_write(address, data);
                     }
@@ -260,16 +264,72 @@ impl VirtualBus {
                         self.stats.goal_position_writes += n as u64;
                     }
                 }
+                let goal_write =
+                    matches!(*ins, Instruction::Write { address, data } if Self::touches_goal(address, data.len()));
                 let unicast = !target.is_broadcast();
                 for i in 0..self.servos.len() {
-                    if unicast && self.servos[i].id() != target {
+                    let id = self.servos[i].id();
+                    if unicast && id != target {
                         continue;
                     }
-                    if let Response::Status(data) = self.servos[i].execute(ins, unicast) {
+                    let response = if goal_write && self.faults.take_ignore_goal_write(id) {
+                        // Answered as usual but not carried out: only the registers show it.
+                        self.servos[i].write_reply(unicast)
+                    } else {
+                        self.servos[i].execute(ins, unicast)
+                    };
+                    if let Response::Status(data) = response {
                         self.queue(i, &data);
                     }
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::instruction::encode_sync_write;
+
+    fn id(n: u8) -> ServoId {
+        ServoId::new(n).expect("valid id")
+    }
+
+    fn goal(bus: &VirtualBus, n: u8) -> (i32, i32) {
+        let s = bus.servo(id(n)).expect("servo on the bus");
+        (s.get(&register::GOAL_POSITION), s.get(&register::PRESENT_GOAL))
+    }
+
+    #[test]
+    fn a_servo_ignoring_goal_writes_keeps_and_reports_its_old_goal() {
+        let mut bus = VirtualBus::new(&[id(1), id(2)]);
+        bus.inject(id(1), Fault::IgnoreGoalWrites, None);
+        let mut buf = [0u8; 64];
+        let (a, b) = (1000i32.to_le_bytes(), 3000i32.to_le_bytes());
+        let n = encode_sync_write(&mut buf, 42, 2, [(id(1), &a[..2]), (id(2), &b[..2])]).expect("encodes");
+        bus.receive(0.0, &buf[..n]);
+        bus.advance(0.01);
+        // Register 67 (present goal) is what a supervisor compares with the goal it sent.
+        assert_eq!(goal(&bus, 1), (2048, 2048), "servo 1 holds its power-on goal");
+        assert_eq!(goal(&bus, 2), (3000, 3000), "servo 2 took the SYNC_WRITE");
+        assert_eq!(bus.stats().goal_position_writes, 2, "both blocks reached the bus");
+
+        // A WRITE to 42 is answered (empty status) but not carried out.
+        let n = Instruction::Write { address: 42, data: &a[..2] }.encode(id(1), &mut buf).expect("encodes");
+        bus.receive(0.02, &buf[..n]);
+        let reply = bus.poll_transmit().expect("a WRITE is answered at status level 1");
+        assert_eq!(reply.bytes, [0xFF, 0xFF, 0x01, 0x02, 0x00, 0xFC], "empty status, FT-PROTO ex. 4");
+        assert_eq!(goal(&bus, 1), (2048, 2048));
+        // Other writes still work.
+        let n = Instruction::Write { address: 41, data: &[7] }.encode(id(1), &mut buf).expect("encodes");
+        bus.receive(0.03, &buf[..n]);
+        assert_eq!(bus.servo(id(1)).map(|s| s.get(&register::ACCELERATION)), Some(7));
+
+        bus.clear_faults(Some(id(1)));
+        let n = encode_sync_write(&mut buf, 42, 2, [(id(1), &a[..2])]).expect("encodes");
+        bus.receive(0.04, &buf[..n]);
+        bus.advance(0.05);
+        assert_eq!(goal(&bus, 1), (1000, 1000), "cleared: goal writes take effect again");
     }
 }

@@ -166,16 +166,33 @@ impl VirtualServo {
         if self.multi_turn() { raw } else { raw.rem_euclid(4096) }
     }
 
-    /// The plant command from the registers.
-    pub fn command(&self) -> ServoCommand {
+    /// The goal the servo holds, in register units: in multi-turn mode the goal register as written;
+    /// otherwise clamped to the angle limits 9/11, which keep it within one turn (0–4095). This is what
+    /// register 67 (present goal) reports, so a controller comparing it with the goal it sent sees a
+    /// goal the servo cannot reach.
+    pub fn held_goal(&self) -> i32 {
         let goal_reg = sm_decode(self.word(register::GOAL_POSITION.address), 15);
-        let goal = if self.multi_turn() {
-            goal_reg.saturating_add(self.turn_base).saturating_add(self.offset())
+        if self.multi_turn() {
+            goal_reg
         } else {
-            // Single-turn: within the current turn, clamped to the angle limits.
             let lo = self.get(&register::MIN_ANGLE_LIMIT);
             let hi = self.get(&register::MAX_ANGLE_LIMIT).max(lo);
-            let g = goal_reg.clamp(lo, hi);
+            goal_reg.clamp(lo, hi)
+        }
+    }
+
+    fn refresh_present_goal(&mut self) {
+        let g = self.held_goal();
+        self.set_word(register::PRESENT_GOAL.address, sm_encode_saturating(g, 15));
+    }
+
+    /// The plant command from the registers.
+    pub fn command(&self) -> ServoCommand {
+        let g = self.held_goal();
+        let goal = if self.multi_turn() {
+            g.saturating_add(self.turn_base).saturating_add(self.offset())
+        } else {
+            // Single-turn: within the current turn, clamped to the angle limits (`held_goal`).
             let raw = self.plant_position.saturating_sub(self.turn_base).saturating_sub(self.offset());
             (raw - raw.rem_euclid(4096)).saturating_add(g).saturating_add(self.turn_base).saturating_add(self.offset())
         };
@@ -202,8 +219,7 @@ impl VirtualServo {
         self.regs[64] = u8::from(self.reg_write.is_some());
         self.regs[65] = self.status(injected).bits();
         self.regs[66] = u8::from(s.speed != 0);
-        let goal = self.word(register::GOAL_POSITION.address);
-        self.set_word(67, goal);
+        self.refresh_present_goal();
         self.set_word(69, sm_encode_saturating(s.current, 15));
     }
 
@@ -250,11 +266,21 @@ impl VirtualServo {
             self.set_word(56, 2048);
             self.set_word(42, 2048);
         }
+        if touches(&register::GOAL_POSITION) || touches(&register::TORQUE_ENABLE) {
+            self.refresh_present_goal();
+        }
     }
 
     /// Bytes `address..address+length` (zero past the table end).
     pub fn read_bytes(&self, address: u8, length: u8) -> Vec<u8> {
         (0..length as usize).map(|i| self.regs.get(address as usize + i).copied().unwrap_or(0)).collect()
+    }
+
+    /// The reply to a WRITE, whether carried out or not (see `Fault::IgnoreGoalWrites`): an empty status
+    /// to unicast at status level 1, nothing otherwise (ref §2).
+    pub fn write_reply(&self, unicast: bool) -> Response {
+        let level = self.regs[register::STATUS_RETURN_LEVEL.address as usize];
+        if unicast && level >= 1 { Response::Status(Vec::new()) } else { Response::Silent }
     }
 
     /// Executes `ins`. `unicast` is false for instructions addressed to broadcast. Returns whether and
@@ -297,6 +323,7 @@ impl VirtualServo {
                 let pos = self.register_position(self.plant_position);
                 self.set_word(56, sm_encode_saturating(pos, 15));
                 self.set_word(42, sm_encode_saturating(pos, 15));
+                self.refresh_present_goal();
                 self.regs[40] = 0;
                 reply_empty(false)
             }
@@ -387,5 +414,30 @@ mod tests {
         assert_eq!(s.get(&register::TORQUE_ENABLE), 1);
         s.execute(&Instruction::Write { address: 3, data: &[0, 0] }, true);
         assert_eq!(s.get(&register::MODEL), i32::from(DEFAULT_MODEL));
+    }
+
+    #[test]
+    fn present_goal_reports_the_goal_held_within_the_angle_limits() {
+        // Single-turn, limits 0–4095: a goal of 5000 is held as 4095, a goal of −100 as 0.
+        let mut s = servo();
+        let sm = |v: i32| sm_encode_saturating(v, 15).to_le_bytes();
+        s.execute(&Instruction::Write { address: 42, data: &sm(5000) }, true);
+        assert_eq!(s.get(&register::GOAL_POSITION), 5000, "the goal register keeps what was written");
+        assert_eq!(s.get(&register::PRESENT_GOAL), 4095, "register 67 reports the goal actually held");
+        s.execute(&Instruction::Write { address: 42, data: &sm(-100) }, true);
+        assert_eq!(s.get(&register::PRESENT_GOAL), 0);
+        // Narrower limits 1000–3000 clamp too, also after the plant state is refreshed.
+        s.set(&register::MIN_ANGLE_LIMIT, 1000);
+        s.set(&register::MAX_ANGLE_LIMIT, 3000);
+        s.execute(&Instruction::Write { address: 42, data: &sm(3500) }, true);
+        s.apply_state(&ServoState { position: 2048, ..Default::default() }, StatusFlags::NONE);
+        assert_eq!(s.get(&register::PRESENT_GOAL), 3000);
+        assert_eq!(s.command().goal_position, 3000, "the plant is driven to the same held goal");
+        // Multi-turn (limits 0/0, phase bit 4): the goal is held as written, sign-magnitude.
+        let mut m = servo();
+        m.set(&register::MAX_ANGLE_LIMIT, 0);
+        m.set(&register::PHASE, i32::from(PHASE_MULTI_TURN));
+        m.execute(&Instruction::Write { address: 42, data: &sm(-5000) }, true);
+        assert_eq!(m.get(&register::PRESENT_GOAL), -5000);
     }
 }
