@@ -158,6 +158,22 @@ pub enum CoreError {
         /// Steps asked for.
         steps: f64,
     },
+    /// Narrowing the tension limits by the margin leaves a cable no range (f_min + margin >= f_max - margin).
+    TensionMargin {
+        /// Cable index (0-based), the first one without a range.
+        cable: usize,
+        /// Its lower tension limit, N.
+        f_min: f64,
+        /// Its upper tension limit, N.
+        f_max: f64,
+        /// The margin asked for on each side, N.
+        margin: f64,
+    },
+    /// A tension margin that is negative, NaN or infinite.
+    NegativeMargin {
+        /// The margin given, N.
+        margin: f64,
+    },
 }
 
 impl fmt::Display for CoreError {
@@ -179,6 +195,12 @@ impl fmt::Display for CoreError {
             }
             CoreError::StepsOutOfRange { cable, steps } => {
                 write!(f, "cable {}: {steps:.0} steps is outside the servo's multi-turn range", cable + 1)
+            }
+            CoreError::TensionMargin { cable, f_min, f_max, margin } => {
+                write!(f, "cable {}: tension margin {margin} N leaves no range inside [{f_min}, {f_max}] N", cable + 1)
+            }
+            CoreError::NegativeMargin { margin } => {
+                write!(f, "tension margin {margin} N must be a finite, non-negative number")
             }
         }
     }

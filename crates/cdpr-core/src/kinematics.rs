@@ -5,6 +5,11 @@
 //! replaces a_i in `t_i` and `L_i = l_free + r * wrap` (cdpr-math.md section 8). Either way
 //! `dL/dt = -A^T T(x) dx/dt`.
 
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
+)]
+
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::error::CoreError;
@@ -217,11 +222,11 @@ mod tests {
             [-0.8885, 0.9313, 0.6107, -0.4227],
             [-67.3677, 64.7768, -70.1282, 66.4475],
         ];
-        for r in 0..3 {
-            for c in 0..4 {
+        for (r, row) in expect.iter().enumerate() {
+            for (c, &e) in row.iter().enumerate() {
                 let scale = if r == 2 { 1e3 } else { 1.0 };
                 // The reference prints 4 decimals.
-                assert!((k.structure[(r, c)] * scale - expect[r][c]).abs() < 6e-5, "A[{r},{c}]");
+                assert!((k.structure[(r, c)] * scale - e).abs() < 6e-5, "A[{r},{c}]");
             }
         }
     }

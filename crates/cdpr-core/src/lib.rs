@@ -18,6 +18,7 @@ pub mod control;
 pub mod error;
 pub mod fk;
 pub mod kinematics;
+pub mod limits;
 mod math;
 pub mod pattern;
 pub mod pulley;

@@ -1,4 +1,10 @@
-//! Small numeric helpers shared by the modules: libm wrappers (so `no_std` works) and 3-vector algebra.
+//! Small numeric helpers shared by the modules: libm wrappers (so `no_std` works), small dense algebra and
+//! the facet normals of a set of columns.
+
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
+)]
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -205,4 +211,69 @@ pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> Opt
         x[c] = s / a[(c, c)];
     }
     Some(x)
+}
+
+/// Calls `f` with the unit normal of every hyperplane spanned by n - 1 linearly independent columns.
+pub fn for_each_facet_normal<const N: usize, const M: usize>(
+    a: &SMatrix<f64, N, M>,
+    mut f: impl FnMut(&SVector<f64, N>),
+) {
+    // n - 1 columns span a hyperplane only if there are that many (and n >= 1); otherwise there is none.
+    if N == 0 || M < N - 1 {
+        return;
+    }
+    let k = N - 1;
+    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut idx = [0usize; N];
+    for (i, v) in idx.iter_mut().enumerate().take(k) {
+        *v = i;
+    }
+    loop {
+        let n = generalised_cross(a, &idx[..k]);
+        let len = n.norm();
+        // Columns that are (nearly) dependent span no hyperplane; their "normal" is noise.
+        if len > 1e-10 * powi(scale, k).max(1e-300) {
+            f(&(n / len));
+        }
+        // Next combination of k indices out of M, in lexicographic order.
+        let mut i = k;
+        loop {
+            if i == 0 {
+                return;
+            }
+            i -= 1;
+            if idx[i] < M - k + i {
+                idx[i] += 1;
+                for j in i + 1..k {
+                    idx[j] = idx[j - 1] + 1;
+                }
+                break;
+            }
+            if i == 0 {
+                return;
+            }
+        }
+    }
+}
+
+/// The vector orthogonal to the given n - 1 columns: entry i is det([columns, e_i]).
+fn generalised_cross<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, cols: &[usize]) -> SVector<f64, N> {
+    if N == 2 {
+        let v = a.column(cols[0]);
+        return SVector::from_fn(|i, _| if i == 0 { -v[1] } else { v[0] });
+    }
+    if N == 3 {
+        let (u, v) = (a.column(cols[0]), a.column(cols[1]));
+        let c = Vector3::new(u[0], u[1], u[2]).cross(&Vector3::new(v[0], v[1], v[2]));
+        return SVector::from_fn(|i, _| c[i]);
+    }
+    let mut m = SMatrix::<f64, N, N>::zeros();
+    for (j, &c) in cols.iter().enumerate() {
+        m.set_column(j, &a.column(c));
+    }
+    SVector::from_fn(|i, _| {
+        let mut mi = m;
+        mi[(i, N - 1)] = 1.0;
+        det(&mi)
+    })
 }

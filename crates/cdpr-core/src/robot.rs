@@ -3,14 +3,19 @@
 //! A [`Robot`] is immutable after [`Robot::new`]; the algorithms take it by reference together with
 //! explicit per-call inputs (the Model/Data split of Pinocchio).
 
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
+)]
+
 use core::marker::PhantomData;
 
 use nalgebra::{SVector, Vector3};
 
 use crate::error::ModelError;
+use crate::limits::Limits;
 use crate::pattern::MotionPattern;
 use crate::pulley::Pulley;
-use crate::tension::Limits;
 use crate::winch::Winch;
 
 /// One cable: where it leaves the frame, where it holds the platform, its limits and its winch.
@@ -59,7 +64,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
             return Err(ModelError::TooFewCables { cables: M, dof: N });
         }
         for (i, c) in cables.iter().enumerate() {
-            validate_cable::<P, N>(i, c)?;
+            validate_cable(i, c)?;
         }
         if anchors_collinear(&cables) {
             return Err(ModelError::CollinearAnchors);
@@ -162,7 +167,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
     }
 }
 
-fn validate_cable<P: MotionPattern<N>, const N: usize>(i: usize, c: &Cable) -> Result<(), ModelError> {
+fn validate_cable(i: usize, c: &Cable) -> Result<(), ModelError> {
     let cable = Some(i);
     let vectors = [("anchor", c.anchor), ("attachment", c.attachment)];
     for (field, v) in vectors {

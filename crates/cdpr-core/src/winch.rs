@@ -4,6 +4,11 @@
 //! pitch, so the exit point stays fixed and the wound length is exactly proportional to the angle,
 //! `dL = theta * sqrt(r^2 + (p / 2 pi)^2)` with `r = (d_drum + d_cable) / 2` (cdpr-math.md section 8).
 
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
+)]
+
 use core::f64::consts::PI;
 
 use crate::error::{CoreError, ModelError};

@@ -7,13 +7,13 @@
 //! (hyperplane shifting, cdpr-math.md section 3). Moments are divided by the robot's characteristic length
 //! so that margins are in newtons.
 
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::Kinematics;
-use crate::math::spd_factor;
+use crate::math::{for_each_facet_normal, spd_factor};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
-use crate::tension::{Limits, null_vector};
+use crate::tension::{Limits, null_vector, wrench_set_margin};
 
 /// An axis-aligned box of wrenches that must all be balanced (e.g. +-2 N of disturbance force).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,8 +50,8 @@ impl<const N: usize> WrenchBox<N> {
     pub fn for_each_vertex(&self, mut f: impl FnMut(SVector<f64, N>)) {
         let wide: [bool; N] = core::array::from_fn(|i| self.upper[i] != self.lower[i]);
         'outer: for k in 0..(1usize << N) {
-            for i in 0..N {
-                if !wide[i] && (k >> i) & 1 == 1 {
+            for (i, &w) in wide.iter().enumerate() {
+                if !w && (k >> i) & 1 == 1 {
                     continue 'outer;
                 }
             }
@@ -103,87 +103,9 @@ pub fn capacity_margin<const N: usize, const M: usize>(
     row_scale: &SVector<f64, N>,
 ) -> f64 {
     let a_s = SMatrix::<f64, N, M>::from_fn(|r, c| a[(r, c)] * row_scale[r]);
-    if spd_factor(&(a_s * a_s.transpose())).is_none() {
-        return f64::NEG_INFINITY;
-    }
-    let centre = a_s * limits.mean();
-    let half = (limits.f_max - limits.f_min) * 0.5;
-    let mut margin = f64::INFINITY;
-    for_each_facet_normal(&a_s, |n| {
-        let d: f64 = (0..M).map(|k| half[k] * n.dot(&a_s.column(k)).abs()).sum();
-        let nc = n.dot(&centre);
-        required.for_each_vertex(|w| {
-            let nw = -(0..N).map(|i| n[i] * w[i] * row_scale[i]).sum::<f64>();
-            margin = margin.min(d - (nw - nc).abs());
-        });
-    });
-    margin
-}
-
-/// True when `-w` is certainly outside the available wrench set (so no tensions exist), beyond 1e-9.
-pub(crate) fn outside_wrench_set<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
-    limits: &Limits<M>,
-) -> bool {
-    capacity_margin(a, limits, &WrenchBox::point(*w), &SVector::repeat(1.0)) < -1e-9
-}
-
-/// Calls `f` with the unit normal of every hyperplane spanned by n - 1 linearly independent columns.
-fn for_each_facet_normal<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, mut f: impl FnMut(&SVector<f64, N>)) {
-    let k = N - 1;
-    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let mut idx = [0usize; N];
-    for (i, v) in idx.iter_mut().enumerate().take(k) {
-        *v = i;
-    }
-    loop {
-        let n = generalised_cross(a, &idx[..k]);
-        let len = n.norm();
-        // Columns that are (nearly) dependent span no hyperplane; their "normal" is noise.
-        if len > 1e-10 * crate::math::powi(scale, k).max(1e-300) {
-            f(&(n / len));
-        }
-        // Next combination of k indices out of M, in lexicographic order.
-        let mut i = k;
-        loop {
-            if i == 0 {
-                return;
-            }
-            i -= 1;
-            if idx[i] < M - k + i {
-                idx[i] += 1;
-                for j in i + 1..k {
-                    idx[j] = idx[j - 1] + 1;
-                }
-                break;
-            }
-            if i == 0 {
-                return;
-            }
-        }
-    }
-}
-
-/// The vector orthogonal to the given n - 1 columns: entry i is det([columns, e_i]).
-fn generalised_cross<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, cols: &[usize]) -> SVector<f64, N> {
-    if N == 2 {
-        let v = a.column(cols[0]);
-        return SVector::from_fn(|i, _| if i == 0 { -v[1] } else { v[0] });
-    }
-    if N == 3 {
-        let (u, v) = (a.column(cols[0]), a.column(cols[1]));
-        let c = Vector3::new(u[0], u[1], u[2]).cross(&Vector3::new(v[0], v[1], v[2]));
-        return SVector::from_fn(|i, _| c[i]);
-    }
-    let mut m = SMatrix::<f64, N, N>::zeros();
-    for (j, &c) in cols.iter().enumerate() {
-        m.set_column(j, &a.column(c));
-    }
-    SVector::from_fn(|i, _| {
-        let mut mi = m;
-        mi[(i, N - 1)] = 1.0;
-        crate::math::det(&mi)
+    // The tensions must supply -w for every required w; the vertices of the box suffice (Z is convex).
+    wrench_set_margin(&a_s, limits, |emit| {
+        required.for_each_vertex(|w| emit(-SVector::from_fn(|i, _| w[i] * row_scale[i])))
     })
 }
 
@@ -352,7 +274,7 @@ mod tests {
         for iy in 0..29 {
             for ix in 0..37 {
                 let pose = SVector::from([g.xs[ix], g.ys[iy], 0.0]);
-                let expect = inverse(&robot, &pose).map_or(false, |k| feasibility(&robot, &k, &required).feasible);
+                let expect = inverse(&robot, &pose).is_ok_and(|k| feasibility(&robot, &k, &required).feasible);
                 assert_eq!(g.feasible(ix, iy), expect, "({ix}, {iy})");
             }
         }

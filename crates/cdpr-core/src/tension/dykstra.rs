@@ -73,7 +73,7 @@ pub fn dykstra<const N: usize, const M: usize>(
         // Within tolerance of both sets but the active set would not polish (a degenerate vertex):
         // x is feasible to the tolerance, which the residual reports.
         TensionStatus::Feasible
-    } else if crate::workspace::outside_wrench_set(a, w, limits) {
+    } else if super::outside_wrench_set(a, w, limits) {
         TensionStatus::Infeasible(Infeasibility::OutsideWrenchSet)
     } else {
         TensionStatus::NotConverged

@@ -4,6 +4,11 @@
 //! cofactors, `h_i = (-1)^(i+1) det(A without column i)`. Each cable bounds lambda; the pose and wrench
 //! are feasible exactly when the interval [lambda_lo, lambda_hi] is non-empty (cdpr-math.md section 2.3).
 
+#![allow(
+    clippy::neg_cmp_op_on_partial_ord,
+    reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
+)]
+
 use nalgebra::{SMatrix, SVector};
 
 use super::{Infeasibility, Limits, TensionResult, TensionStatus};
@@ -78,7 +83,7 @@ pub(crate) fn exact_with_null<const N: usize, const M: usize>(
     choice: Choice,
 ) -> Result<(TensionResult<M>, Option<SVector<f64, M>>), CoreError> {
     if M != N + 1 {
-        return Err(CoreError::Redundancy { needed: 1, actual: M - N });
+        return Err(CoreError::Redundancy { needed: 1, actual: M.saturating_sub(N) });
     }
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
         return Ok((bad, None));
@@ -105,8 +110,9 @@ pub(crate) fn exact_with_null<const N: usize, const M: usize>(
         return Ok((TensionResult::new(a, w, limits, f, TensionStatus::Infeasible(why), 1), Some(h)));
     }
     let lambda = match choice {
-        Choice::MinNorm => 0.0f64.clamp(lo, hi.max(lo)),
-        Choice::ClampedClosedForm => h.dot(&(limits.mean() - f0)).clamp(lo, hi.max(lo)),
+        // max-then-min rather than f64::clamp, which panics on a NaN bound.
+        Choice::MinNorm => 0.0f64.max(lo).min(hi.max(lo)),
+        Choice::ClampedClosedForm => h.dot(&(limits.mean() - f0)).max(lo).min(hi.max(lo)),
         Choice::Midpoint => 0.5 * (lo + hi),
     };
     let f = f0 + h * lambda;

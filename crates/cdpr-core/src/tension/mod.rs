@@ -12,6 +12,7 @@
 use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::Kinematics;
+pub use crate::limits::Limits;
 use crate::math::spd_solve;
 
 mod closed_form;
@@ -19,6 +20,7 @@ mod dykstra;
 mod exact;
 #[cfg(feature = "std")]
 mod qp;
+mod wrench_set;
 
 pub use closed_form::{closed_form, improved_closed_form};
 pub use dykstra::{DykstraSettings, dykstra};
@@ -26,42 +28,11 @@ pub(crate) use exact::exact_with_null;
 pub use exact::{Choice, exact, lambda_interval, null_vector};
 #[cfg(feature = "std")]
 pub use qp::qp;
+pub(crate) use wrench_set::{outside_wrench_set, wrench_set_margin};
 
-/// Element-wise tension limits, N.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limits<const M: usize> {
-    /// Lower limits f_min, N.
-    pub f_min: SVector<f64, M>,
-    /// Upper limits f_max, N.
-    pub f_max: SVector<f64, M>,
-}
-
+// Defined in the leaf module `limits` (so that `robot` need not depend on `tension`); the bound checks
+// below belong to the tension methods because they report an `Infeasibility`.
 impl<const M: usize> Limits<M> {
-    /// The same limits for every cable.
-    pub fn uniform(f_min: f64, f_max: f64) -> Self {
-        Limits { f_min: SVector::repeat(f_min), f_max: SVector::repeat(f_max) }
-    }
-
-    /// The mean tension f_m = (f_min + f_max) / 2.
-    pub fn mean(&self) -> SVector<f64, M> {
-        (self.f_min + self.f_max) * 0.5
-    }
-
-    /// The smallest distance of `f` to the bounds, N; negative when a bound is violated.
-    pub fn margin(&self, f: &SVector<f64, M>) -> f64 {
-        (0..M).fold(f64::INFINITY, |m, i| m.min(f[i] - self.f_min[i]).min(self.f_max[i] - f[i]))
-    }
-
-    /// The limits narrowed by `margin` on both sides (for set-points kept off the bounds).
-    pub fn narrowed(&self, margin: f64) -> Self {
-        Limits { f_min: self.f_min.add_scalar(margin), f_max: self.f_max.add_scalar(-margin) }
-    }
-
-    /// `f` clamped into the box.
-    pub fn clamp(&self, f: &SVector<f64, M>) -> SVector<f64, M> {
-        SVector::from_fn(|i, _| f[i].clamp(self.f_min[i], self.f_max[i]))
-    }
-
     /// The most violated bound of `f` beyond `tol`, if any.
     pub fn worst_violation(&self, f: &SVector<f64, M>, tol: f64) -> Option<Infeasibility> {
         self.worst_bound(f, tol).map(|b| b.kind)
@@ -138,7 +109,8 @@ pub enum TensionStatus {
     RankDeficient,
     /// An iterative method hit its iteration cap; the tensions are the last iterate.
     NotConverged,
-    /// The structure matrix, the wrench or the limits contain NaN or an infinity.
+    /// The structure matrix, the wrench or the limits contain NaN or an infinity, or a cable's f_min
+    /// exceeds its f_max.
     InvalidInput,
 }
 
@@ -189,7 +161,8 @@ impl<const M: usize> TensionResult<M> {
         Self::new(a, w, limits, limits.mean(), TensionStatus::RankDeficient, 0)
     }
 
-    /// `Some(result)` saying InvalidInput when any input is not finite; every method starts with this.
+    /// `Some(result)` saying InvalidInput when any input is not finite or the limits are crossed; every
+    /// method starts with this.
     pub(crate) fn reject_non_finite<const N: usize>(
         a: &SMatrix<f64, N, M>,
         w: &SVector<f64, N>,
@@ -200,7 +173,9 @@ impl<const M: usize> TensionResult<M> {
             it.fold(0.0, |acc, x| acc + x * 0.0)
         }
         let sum = probe(a.iter()) + probe(w.iter()) + probe(limits.f_min.iter()) + probe(limits.f_max.iter());
-        if sum == 0.0 { None } else { Some(Self::invalid(limits)) }
+        // Crossed limits (f_min > f_max, e.g. narrowed by too large a margin) leave no box to work in.
+        let crossed = (0..M).any(|i| limits.f_min[i] > limits.f_max[i]);
+        if sum == 0.0 && !crossed { None } else { Some(Self::invalid(limits)) }
     }
 
     /// The InvalidInput result: f_min (or zeros if even that is not finite) as the set-point.

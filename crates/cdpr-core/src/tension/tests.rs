@@ -6,7 +6,14 @@ use proptest::prelude::*;
 use super::*;
 use crate::kinematics::inverse;
 use crate::seed;
-use crate::workspace::wrench_closure;
+
+/// Wrench closure for redundancy one: the null vector (normalised to a positive sum) has positive
+/// entries. The workspace module's general facet test is checked against this one in its own tests; the
+/// copy here keeps the tension module's tests from depending on the workspace module.
+fn wrench_closure(a: &SMatrix<f64, 3, 4>) -> bool {
+    // 1e-12 relative to |h| = 1, the workspace module's threshold for the closure boundary.
+    null_vector(a).is_some_and(|h| h.iter().all(|&x| x > 1e-12))
+}
 
 fn seed_a(s_deg: f64) -> SMatrix<f64, 3, 4> {
     inverse(&seed::robot(), &seed::circle_pose(s_deg.to_radians())).unwrap().structure
@@ -264,4 +271,27 @@ proptest! {
         prop_assert!((d.tensions - oracle.tensions).abs().max() < 1e-6);
         prop_assert!(d.residual < 1e-9 && d.margin >= -1e-9);
     }
+}
+
+#[test]
+fn crossed_limits_are_invalid_input_for_every_method_not_a_panic() {
+    // The seed's 1..20 N narrowed by 10 N on each side: [11, 10] N, which `Limits::try_narrowed` refuses.
+    let crossed = LIMITS.narrowed(10.0);
+    let a = seed_a(0.0);
+    let z = SVector::zeros();
+    let results = [
+        closed_form(&a, &z, &crossed),
+        improved_closed_form(&a, &z, &crossed),
+        exact(&a, &z, &crossed, Choice::ClampedClosedForm).unwrap(),
+        dykstra(&a, &z, &crossed, &z4(), &DykstraSettings::default()),
+        qp(&a, &z, &crossed, &z4()),
+    ];
+    for r in results {
+        assert_eq!(r.status, TensionStatus::InvalidInput);
+    }
+    assert!(matches!(LIMITS.try_narrowed(10.0), Err(crate::CoreError::TensionMargin { cable: 0, .. })));
+}
+
+fn z4() -> SVector<f64, 4> {
+    SVector::zeros()
 }
