@@ -6,6 +6,7 @@
 use nalgebra::SVector;
 
 use crate::error::CoreError;
+use crate::math::clamp_to;
 
 /// Element-wise tension limits, N.
 ///
@@ -70,7 +71,7 @@ impl<const M: usize> Limits<M> {
     /// `f` clamped into the box. Never panics (unlike `f64::clamp`): with crossed bounds a cable gets its
     /// f_max, and a NaN bound is ignored.
     pub fn clamp(&self, f: &SVector<f64, M>) -> SVector<f64, M> {
-        SVector::from_fn(|i, _| f[i].max(self.f_min[i]).min(self.f_max[i]))
+        SVector::from_fn(|i, _| clamp_to(f[i], self.f_min[i], self.f_max[i]))
     }
 }
 

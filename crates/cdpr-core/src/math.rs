@@ -29,6 +29,13 @@ macro_rules! float_fns {
 
 float_fns!(sqrt(x), sin(x), cos(x), atan(x), atan2(y, x), round(x));
 
+/// `x` clamped to `[lo, hi]` without `f64::clamp`'s panic: with crossed bounds (lo > hi) it gives `hi`,
+/// and a NaN bound is ignored. For bounds computed from inputs, where a panic would be a crash.
+#[inline]
+pub fn clamp_to(x: f64, lo: f64, hi: f64) -> f64 {
+    x.max(lo).min(hi)
+}
+
 /// `x^n` by repeated multiplication (n is a matrix size here, so small).
 #[inline]
 pub fn powi(x: f64, n: usize) -> f64 {

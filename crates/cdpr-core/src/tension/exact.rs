@@ -13,7 +13,7 @@ use nalgebra::{SMatrix, SVector};
 
 use super::{Infeasibility, Limits, TensionResult, TensionStatus};
 use crate::error::CoreError;
-use crate::math::spd_solve;
+use crate::math::{clamp_to, spd_solve};
 
 /// Which point of the feasible interval to return.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,9 +110,8 @@ pub(crate) fn exact_with_null<const N: usize, const M: usize>(
         return Ok((TensionResult::new(a, w, limits, f, TensionStatus::Infeasible(why), 1), Some(h)));
     }
     let lambda = match choice {
-        // max-then-min rather than f64::clamp, which panics on a NaN bound.
-        Choice::MinNorm => 0.0f64.max(lo).min(hi.max(lo)),
-        Choice::ClampedClosedForm => h.dot(&(limits.mean() - f0)).max(lo).min(hi.max(lo)),
+        Choice::MinNorm => clamp_to(0.0, lo, hi.max(lo)),
+        Choice::ClampedClosedForm => clamp_to(h.dot(&(limits.mean() - f0)), lo, hi.max(lo)),
         Choice::Midpoint => 0.5 * (lo + hi),
     };
     let f = f0 + h * lambda;

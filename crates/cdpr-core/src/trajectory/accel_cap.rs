@@ -70,7 +70,8 @@ where
     }
     let length = path.length();
     let step = CAP_STEP.min(length / MIN_SAMPLES as f64);
-    let n = (libm::ceil(length / step) as usize).clamp(MIN_SAMPLES, MAX_SAMPLES);
+    // `as u32` saturates (and maps NaN to 0), so the clamp below bounds every length.
+    let n = (libm::ceil(length / step) as u32).clamp(MIN_SAMPLES, MAX_SAMPLES);
     let h = length / n as f64;
     // Pass 1: the speed at which the centripetal-like term v^2 |L''| takes half of a limit.
     for k in 0..=n {

@@ -6,7 +6,7 @@
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, finite, positive};
-use crate::math::{cos, sin, sqrt};
+use crate::math::{clamp_to, cos, sin, sqrt};
 use crate::pattern::MotionPattern;
 
 /// A path in pose space, parameterised by the arc length `s` of its position part, m.
@@ -146,7 +146,7 @@ impl Circle {
 
     /// The eq. 7 angle theta (rad, not wrapped) at arc length `s` (m, clamped to the path).
     pub fn angle(&self, s: f64) -> f64 {
-        let s = s.clamp(0.0, self.arc_length());
+        let s = clamp_to(s, 0.0, self.arc_length());
         self.start + self.direction * s / self.radius
     }
 
@@ -256,7 +256,7 @@ impl<const N: usize> Path<N> for Line<N> {
         self.length
     }
     fn pose(&self, s: f64) -> SVector<f64, N> {
-        let u = s.clamp(0.0, self.length) / self.length;
+        let u = clamp_to(s, 0.0, self.length) / self.length;
         // Written as a blend so that u = 1 gives `to` exactly.
         self.from * (1.0 - u) + self.to * u
     }

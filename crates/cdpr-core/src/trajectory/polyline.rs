@@ -10,6 +10,7 @@ use nalgebra::SVector;
 
 use super::error::TrajectoryError;
 use super::path::{Path, check_rotation_length, position_dims, step_length};
+use crate::math::clamp_to;
 use crate::pattern::MotionPattern;
 
 /// Fills `out[i]` with the arc length (position part, m) from waypoint 0 to waypoint i and returns the
@@ -126,7 +127,7 @@ impl<'a, const N: usize> Polyline<'a, N> {
     fn segment(&self, s: f64) -> (usize, f64) {
         let n = self.cumulative.len();
         let total = self.cumulative[n - 1];
-        let s = if s.is_nan() { 0.0 } else { s.clamp(0.0, total) };
+        let s = if s.is_nan() { 0.0 } else { clamp_to(s, 0.0, total) };
         // At s = 0 take the first segment that has length; elsewhere the one whose end reaches s.
         // Either way the chosen segment has c[i] < c[i + 1], so zero-length segments are skipped.
         let idx = if s <= 0.0 {
@@ -134,6 +135,7 @@ impl<'a, const N: usize> Polyline<'a, N> {
         } else {
             self.cumulative.partition_point(|&c| c < s)
         };
+        // n >= 2: the constructors refuse fewer waypoints, so the bounds never cross.
         (idx.clamp(1, n - 1) - 1, s)
     }
 }

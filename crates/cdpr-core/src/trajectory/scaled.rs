@@ -17,7 +17,7 @@ use super::path::{Path, position_dims, position_norm};
 use super::profile::{MotionLimits, ProfileState};
 use super::speed_cap::{SpeedCap, point_cap};
 use super::timed::{Sample, Sampler, Timed, sample_path};
-use crate::math::{acos, cos, sqrt};
+use crate::math::{acos, clamp_to, cos, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 
@@ -69,7 +69,8 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
         if t.len() != n {
             return Err(TrajectoryError::BufferLength { expected: n, actual: t.len() });
         }
-        let length = path.length();
+        // A `Path` of the caller's own may report any length; the grid needs a positive, finite one.
+        let length = positive("path length", path.length())?;
         let step = length / (n - 1) as f64;
         let dims = position_dims::<P, N>();
         // The speed limit at each grid point; `t` holds it for now.
@@ -155,13 +156,13 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
         let a = (v[k + 1] * v[k + 1] - v[k] * v[k]) / (2.0 * self.step);
         let tau = t - times[k];
         let s0 = self.step * k as f64;
-        let s = (s0 + v[k] * tau + 0.5 * a * tau * tau).clamp(s0, (s0 + self.step).min(length));
+        let s = clamp_to(s0 + v[k] * tau + 0.5 * a * tau * tau, s0, (s0 + self.step).min(length));
         ProfileState { s, v: (v[k] + a * tau).max(0.0), a }
     }
 
     /// The set-point at time `t` (s, clamped); exactly the end pose, at rest, at the duration.
     pub fn sample(&self, t: f64) -> Sample<N> {
-        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, self.duration()) };
+        let t = if t.is_nan() { 0.0 } else { clamp_to(t, 0.0, self.duration()) };
         sample_path(&self.path, t, &self.state(t))
     }
 

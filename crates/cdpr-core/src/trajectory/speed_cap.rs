@@ -18,10 +18,12 @@ use crate::winch::Winch;
 /// [`MIN_SAMPLES`] samples. Between samples |dL/ds| changes by O(step^2 / R^2) relative at its maxima
 /// (its derivative vanishes there), about 4e-6 for 1 mm on the seed circle.
 pub const CAP_STEP: f64 = 1e-3;
+// Sample counts are u32, not usize: 1_000_000 does not fit the 16-bit usize of an AVR, and the counts
+// index nothing (they only space the samples).
 /// Fewest samples the cap takes along a path.
-pub const MIN_SAMPLES: usize = 1000;
+pub const MIN_SAMPLES: u32 = 1000;
 /// Most samples the cap takes (bounds the work on a very long path, e.g. an SVG read at the wrong scale).
-pub const MAX_SAMPLES: usize = 1_000_000;
+pub const MAX_SAMPLES: u32 = 1_000_000;
 
 /// Where and how much the motors limit the path speed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,7 +66,8 @@ where
     }
     let length = path.length();
     let step = CAP_STEP.min(length / MIN_SAMPLES as f64);
-    let n = (libm::ceil(length / step) as usize).clamp(MIN_SAMPLES, MAX_SAMPLES);
+    // `as u32` saturates (and maps NaN to 0), so the clamp below bounds every length.
+    let n = (libm::ceil(length / step) as u32).clamp(MIN_SAMPLES, MAX_SAMPLES);
     let mut cap = SpeedCap { speed: f64::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
     for k in 0..=n {
         let here = point_cap(robot, path, length * (k as f64 / n as f64), cable_speed_max)?;

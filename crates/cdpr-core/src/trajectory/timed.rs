@@ -8,6 +8,7 @@ use super::error::{TrajectoryError, positive};
 use super::path::{Line, Path};
 use super::profile::{MotionLimits, Profile, ProfileKind};
 use super::speed_cap::{SpeedCap, motor_speed_cap};
+use crate::math::clamp_to;
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 
@@ -120,7 +121,7 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     /// The set-point at time `t` (s, clamped to [0, duration]); at the duration it is exactly the
     /// path's end pose, at rest.
     pub fn sample(&self, t: f64) -> Sample<N> {
-        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, self.duration()) };
+        let t = if t.is_nan() { 0.0 } else { clamp_to(t, 0.0, self.duration()) };
         sample_path(&self.path, t, &self.profile.at(t))
     }
 
