@@ -17,6 +17,8 @@
 //! steps_per_rev = 4096
 //! gear_ratio = 1.0
 //! direction = 1                    # +1: increasing steps pay cable out
+//! # Every winch key is required, per cable or here, except cable_diameter_mm (0: wound on the drum's
+//! # own radius).
 //! zero_offset_steps = 0
 //! reference_length_mm = 1050.0
 //!
@@ -123,7 +125,16 @@ impl fmt::Display for DescriptionError {
             }
             DescriptionError::Missing { path, cable, key } => {
                 at(f, path)?;
-                write!(f, "cable {}: {key} is missing (set it in the [[cable]] or in [defaults])", cable + 1)
+                match key.strip_prefix("winch.") {
+                    Some(field) => write!(
+                        f,
+                        "cable {}: winch field `{field}` missing (give it per cable or in [defaults.winch])",
+                        cable + 1
+                    ),
+                    None => {
+                        write!(f, "cable {}: {key} is missing (set it in the [[cable]] or in [defaults])", cable + 1)
+                    }
+                }
             }
             DescriptionError::Dimension { path, cable, key, found } => {
                 at(f, path)?;
@@ -273,6 +284,10 @@ impl Description {
         let d = &self.defaults;
         let missing = |key| DescriptionError::Missing { path: None, cable: i, key };
         let num = |v: Option<f64>, dv: Option<f64>, key| v.or(dv).ok_or_else(|| missing(key));
+        // Integer keys; a guessed step count or direction would drive the winch the wrong way or distance.
+        fn int<T>(v: Option<T>, dv: Option<T>, err: impl FnOnce() -> DescriptionError) -> Result<T, DescriptionError> {
+            v.or(dv).ok_or_else(err)
+        }
         let point = |v: &Option<Vec<f64>>, dv: &Option<Vec<f64>>, key| -> Result<Vector3<f64>, DescriptionError> {
             let v = v.as_ref().or(dv.as_ref()).ok_or_else(|| missing(key))?;
             match v.as_slice() {
@@ -286,11 +301,12 @@ impl Description {
         let winch = Winch {
             drum_diameter: num(w.drum_diameter_mm, dw.drum_diameter_mm, "winch.drum_diameter_mm")? * 1e-3,
             cable_diameter: w.cable_diameter_mm.or(dw.cable_diameter_mm).unwrap_or(0.0) * 1e-3,
-            pitch: w.pitch_mm.or(dw.pitch_mm).unwrap_or(0.0) * 1e-3,
-            steps_per_rev: w.steps_per_rev.or(dw.steps_per_rev).unwrap_or(4096),
-            gear_ratio: w.gear_ratio.or(dw.gear_ratio).unwrap_or(1.0),
-            direction: w.direction.or(dw.direction).unwrap_or(1),
-            zero_offset: w.zero_offset_steps.or(dw.zero_offset_steps).unwrap_or(0),
+            // Required, not defaulted: each one changes where a step count puts the cable (issue 9).
+            pitch: num(w.pitch_mm, dw.pitch_mm, "winch.pitch_mm")? * 1e-3,
+            steps_per_rev: int(w.steps_per_rev, dw.steps_per_rev, || missing("winch.steps_per_rev"))?,
+            gear_ratio: num(w.gear_ratio, dw.gear_ratio, "winch.gear_ratio")?,
+            direction: int(w.direction, dw.direction, || missing("winch.direction"))?,
+            zero_offset: int(w.zero_offset_steps, dw.zero_offset_steps, || missing("winch.zero_offset_steps"))?,
             reference_length: num(w.reference_length_mm, dw.reference_length_mm, "winch.reference_length_mm")? * 1e-3,
         };
         let pulley = match c.pulley.as_ref().or(d.pulley.as_ref()) {
@@ -459,5 +475,49 @@ mod tests {
         let e = Description::load::<PlanarPose, 3, 4>(&dir.join("absent.toml")).unwrap_err().to_string();
         assert!(e.contains("absent.toml"), "{e}");
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_missing_winch_field_is_an_error_naming_the_cable_and_the_field() {
+        // Cable 1 sets its direction itself; the others relied on [defaults.winch], which no longer has it.
+        let text = seed_text().replace("direction = 1\n", "").replacen(
+            "[[cable]]\n",
+            "[[cable]]\nwinch = { direction = -1 }\n",
+            1,
+        );
+        assert_eq!(err(&text), "cable 2: winch field `direction` missing (give it per cable or in [defaults.winch])");
+        // Each field that decides where a step count puts the cable is required, none guessed.
+        for (line, field) in [
+            ("direction = 1\n", "direction"),
+            ("steps_per_rev = 4096\n", "steps_per_rev"),
+            ("gear_ratio = 1.0\n", "gear_ratio"),
+            ("pitch_mm = 1.0\n", "pitch_mm"),
+            ("zero_offset_steps = 0\n", "zero_offset_steps"),
+        ] {
+            let e = err(&seed_text().replace(line, ""));
+            assert!(e.starts_with(&format!("cable 1: winch field `{field}` missing")), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_per_cable_winch_field_overrides_the_default_and_survives_the_written_config() {
+        let seed = seed::robot();
+        let mut w = seed.cable(2).winch;
+        w.direction = -1;
+        let flipped = seed.with_winch(2, w).unwrap();
+        let text = Description::of(&flipped, "flipped").to_toml();
+        let back: SeedRobot = Description::from_toml(&text).unwrap().build().unwrap();
+        // Directions are exact integers; every other winch field comes back to the mm rounding (1e-12 m).
+        let dirs: Vec<i32> = back.cables().iter().map(|c| c.winch.direction).collect();
+        assert_eq!(dirs, [1, 1, -1, 1]);
+        for (a, b) in flipped.cables().iter().zip(back.cables()) {
+            assert_eq!((a.winch.steps_per_rev, a.winch.zero_offset), (b.winch.steps_per_rev, b.winch.zero_offset));
+            assert!((a.winch.pitch - b.winch.pitch).abs() < 1e-12 && a.winch.gear_ratio == b.winch.gear_ratio);
+        }
+        // The written file names every winch field, in [defaults.winch] or per cable.
+        for key in ["drum_diameter_mm", "cable_diameter_mm", "pitch_mm", "steps_per_rev", "gear_ratio", "direction"] {
+            assert!(text.contains(&format!("{key} = ")), "{key} missing from\n{text}");
+        }
+        assert!(text.contains("zero_offset_steps = ") && text.contains("reference_length_mm = "));
     }
 }
