@@ -18,7 +18,9 @@ fi
 pip=("$py" -m pip install --quiet --disable-pip-version-check)
 echo "== cdpr-py: building and installing the wheel (pip install ./crates/cdpr-py)"
 # mypy: its stubtest checks the type stubs against the built module (tests/test_package.py).
-"${pip[@]}" numpy pytest mypy
+# matplotlib (the example script, tests/test_example.py) and pandas (Log.frame, tests/test_log.py):
+# the tests import them directly, so a fresh venv must have them or the tests fail, not skip.
+"${pip[@]}" numpy pytest mypy matplotlib pandas
 # --force-reinstall: the version does not change between commits, the code does.
 "${pip[@]}" --force-reinstall --no-deps ./crates/cdpr-py
 

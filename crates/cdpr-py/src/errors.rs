@@ -9,7 +9,7 @@
 //!     describes a robot type the bindings do not support;
 //! - `InputError`: an argument the algorithms cannot use: wrong shape or dtype, NaN, a pose outside
 //!   the frame, a length beyond the winch's range, an unknown method name, a path or profile the
-//!   trajectory module refuses;
+//!   trajectory module refuses, a tension margin that leaves a cable no range inside its limits;
 //! - `SingularError`: a matrix that must be invertible is singular at this pose.
 //!
 //! Messages are the core's, prefixed with the argument and row they concern (`poses[17]: ...`).
@@ -83,7 +83,10 @@ fn core_class(e: &CoreError, message: String) -> PyErr {
         | CoreError::ZeroLength { .. }
         | CoreError::InsidePulley { .. }
         | CoreError::Redundancy { .. }
-        | CoreError::StepsOutOfRange { .. } => InputError::new_err(message),
+        | CoreError::StepsOutOfRange { .. }
+        // A tension margin the robot's limits cannot hold is a bad argument, like any other setting.
+        | CoreError::TensionMargin { .. }
+        | CoreError::NegativeMargin { .. } => InputError::new_err(message),
         CoreError::Singular { .. } => SingularError::new_err(message),
     }
 }

@@ -74,6 +74,14 @@ def test_controller_errors(robot, circle):
         c.step(circle[0], measured_tensions=[np.nan, 1.0, 1.0, 1.0])
 
 
+def test_a_tension_margin_that_leaves_no_range_is_a_typed_error_naming_the_limits():
+    # The seed's cables hold 1..20 N: 10 N off each bound would leave [11, 10] N, no range at all.
+    # Every cable is alike, so the first one (cable 1) is the one named.
+    with pytest.raises(cdpr.InputError, match=r"cable 1: tension margin 10 N leaves no range inside \[1, 20\] N") as e:
+        cdpr.Controller(cdpr.Robot.seed(), "hybrid", tension_margin=10)
+    assert isinstance(e.value, cdpr.CdprError)
+
+
 @pytest.fixture(scope="module")
 def short_runs(robot):
     line = cdpr.Path.line([-0.2, -0.1, 0.0], [-0.1, -0.1, 0.0])
@@ -91,8 +99,14 @@ def test_simulate_returns_arrays_for_the_three_controllers(short_runs):
         assert s["samples"] == k and s["max_error"] < 0.01, (name, s)  # millimetres, not centimetres
         assert s["slack_samples"] == 0 and s["infeasible_samples"] == 0, (name, s)
         assert (run["tensions"] > 0).all()
-    # Only the hybrid loop reads the tension sensors.
-    assert np.abs(short_runs["position"]["tensions_measured"]).max() >= 0.0
+    # Only the hybrid loop reads the tension sensors, but every run records them: the position run's
+    # readings follow the true tensions to the simulated sensor's calibration error (gain 3 %, offset
+    # 0.2 N: the plant's default model errors) once the load noise (1 count, about 0.2 N rms) averages
+    # out over some 2000 cycles; 0.05 N covers that average and the friction model's residue. Readings
+    # of zero (a sensor never read) would miss the true 6..12 N by far more.
+    pos = short_runs["position"]
+    bias = np.abs((pos["tensions_measured"] - pos["tensions"]).mean(axis=0))
+    assert (bias < 0.03 * pos["tensions"].max() + 0.2 + 0.05).all(), bias
     assert not np.array_equal(short_runs["hybrid"]["lengths"], short_runs["tension"]["lengths"])
 
 

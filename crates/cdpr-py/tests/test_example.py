@@ -1,16 +1,15 @@
-"""The example script runs end to end (when matplotlib is installed) and writes its figures."""
+"""The example script runs end to end and writes its figures (scripts/test-python.sh installs matplotlib)."""
 
 import pathlib
 import runpy
 import sys
 
-import pytest
+import matplotlib  # noqa: F401  (the example needs it; a missing one should fail here, not skip)
 
 EXAMPLE = pathlib.Path(__file__).resolve().parents[1] / "examples" / "seed_circle.py"
 
 
 def test_seed_circle_example_writes_its_figures(tmp_path, monkeypatch, capsys):
-    pytest.importorskip("matplotlib")
     monkeypatch.setattr(sys, "argv", [str(EXAMPLE), "--out", str(tmp_path)])
     runpy.run_path(str(EXAMPLE), run_name="__main__")
     names = {p.name for p in tmp_path.glob("*.png")}

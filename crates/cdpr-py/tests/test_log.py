@@ -102,8 +102,8 @@ def test_reads_a_log_of_the_cli(tmp_path, robot):
     assert np.abs(err).max() < 0.01
 
 
-def test_frames_when_pandas_is_there(tmp_path):
-    pd = pytest.importorskip("pandas")
+def test_frames_are_pandas_data_frames(tmp_path):
+    import pandas as pd  # scripts/test-python.sh installs it: a missing pandas fails, never skips
     path = tmp_path / "tiny.mcap"
     path.write_bytes(tiny_log(MESSAGES))
     frame = cdpr.read_log(path).frame("/cdpr/cables/length")

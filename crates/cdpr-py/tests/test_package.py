@@ -62,5 +62,5 @@ def test_public_items_have_docstrings():
 
 def test_stubtest_finds_the_stubs_consistent():
     # mypy's stubtest compares every signature of the stub with the runtime module.
-    stubtest = pytest.importorskip("mypy.stubtest")
+    from mypy import stubtest  # scripts/test-python.sh installs mypy, so this never skips
     assert stubtest.test_stubs(stubtest.parse_options(["cdpr._core"])) == 0

@@ -157,7 +157,10 @@ def test_all_methods_keep_tensions_within_limits_on_random_cases(robot):
     for m, r in results.items():
         assert (r.tensions >= robot.f_min - 1e-9).all() and (r.tensions <= robot.f_max + 1e-9).all(), m
         ok = r.feasible
-        res = np.abs(np.einsum("nij,nj->ni", a[ok], r.tensions[ok]) + w[ok]).max(initial=0.0)
+        # Most of the sample is feasible (317 of 400 for the closed form, 340 for the others), so the
+        # residual check below covers hundreds of cases, not an empty set.
+        assert ok.sum() > 300, (m, ok.sum())
+        res = np.abs(np.einsum("nij,nj->ni", a[ok], r.tensions[ok]) + w[ok]).max()
         assert res < 1e-6, m  # QP interior point: ~1e-8; the others rounding-level
     # The exact method finds every feasible case, so the others never find more.
     exact = results["exact"].feasible
@@ -172,7 +175,10 @@ def test_dykstra_respects_its_iteration_cap(robot, circle):
     assert (r.iterations <= 1).all()
     # After one sweep (and the core's active-set polish) a pose is either solved or says so.
     assert np.isin(r.status, [cdpr.Status.FEASIBLE, cdpr.Status.NOT_CONVERGED]).all()
-    assert np.abs(r.tensions[r.feasible] - MIN_NORM[r.feasible]).max(initial=0.0) < TABLE
+    # One sweep plus the polish solves four of the five poses (all but 144 degrees), so the comparison
+    # below is over solved poses, not an empty set.
+    assert r.feasible.sum() >= 4, r.status
+    assert np.abs(r.tensions[r.feasible] - MIN_NORM[r.feasible]).max() < TABLE
     assert (r.tensions >= robot.f_min).all() and (r.tensions <= robot.f_max).all()
     full = robot.tensions(circle, method="dykstra", reference="zero")
     assert full.feasible.all() and np.abs(full.tensions - MIN_NORM).max() < TABLE
