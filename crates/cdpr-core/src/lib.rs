@@ -19,6 +19,7 @@ pub mod cycle;
 pub mod error;
 pub mod fk;
 pub mod kinematics;
+pub mod limits;
 mod math;
 pub mod pattern;
 pub mod pulley;
