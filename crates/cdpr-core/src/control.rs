@@ -100,7 +100,7 @@ impl ControlConfig {
             kind,
             tension_margin: 0.5,
             force_gain: 20.0,
-            pose_gain: 1.0,
+            pose_gain: 0.3,
             project_null_space: true,
             max_length_correction: 0.005,
             max_length_rate: 0.01,
@@ -142,42 +142,22 @@ pub enum ConfigError {
         /// The value given.
         value: f64,
     },
-    /// The tension margin leaves no range inside a cable's [f_min, f_max].
-    TensionMargin {
-        /// Cable index (0-based).
-        cable: usize,
-        /// The cable's f_min, N.
-        f_min: f64,
-        /// The cable's f_max, N.
-        f_max: f64,
-        /// The margin asked for, N.
-        margin: f64,
-    },
+    /// The robot's tension limits cannot take the setting (a margin that leaves no range).
+    Limits(CoreError),
 }
 
 impl core::fmt::Display for ConfigError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             ConfigError::Field { name, value } => write!(f, "controller setting `{name}` = {value} is out of range"),
-            ConfigError::TensionMargin { cable, f_min, f_max, margin } => write!(
-                f,
-                "cable {}: a tension margin of {margin} N leaves no range inside [f_min, f_max] = [{f_min}, {f_max}] N \
-                 (the margin must be below half of f_max - f_min)",
-                cable + 1
-            ),
+            ConfigError::Limits(e) => write!(f, "{e}"),
         }
     }
 }
 
 /// `limits` narrowed by `margin` on both sides, or the first cable whose range is too narrow for it.
 pub fn narrowed_limits<const M: usize>(limits: &Limits<M>, margin: f64) -> Result<Limits<M>, ConfigError> {
-    for i in 0..M {
-        let (lo, hi) = (limits.f_min[i], limits.f_max[i]);
-        if !(margin.is_finite() && margin >= 0.0 && lo + margin < hi - margin) {
-            return Err(ConfigError::TensionMargin { cable: i, f_min: lo, f_max: hi, margin });
-        }
-    }
-    Ok(limits.narrowed(margin))
+    limits.try_narrowed(margin).map_err(ConfigError::Limits)
 }
 
 /// What the controller gets each cycle.
@@ -367,7 +347,8 @@ impl<const M: usize> Controller<M> {
         let twist = twist * scale;
         // The compliance gives a twist; pose coordinates differ from it only for Euler angles.
         let t = P::rate_map(&kin.pose);
-        let dx = if t == SMatrix::<f64, N, N>::identity() { twist } else { crate::math::solve(&t, &twist).unwrap_or(twist) };
+        let dx =
+            if t == SMatrix::<f64, N, N>::identity() { twist } else { crate::math::solve(&t, &twist).unwrap_or(twist) };
         Ok((dx, saturated))
     }
 
@@ -585,7 +566,7 @@ mod tests {
         let mut wide = ControlConfig::new(ControlKind::Hybrid);
         wide.tension_margin = 10.0;
         let e = Controller::<4>::new(&robot, wide).unwrap_err();
-        assert!(matches!(e, ConfigError::TensionMargin { cable: 0, .. }));
+        assert!(matches!(e, ConfigError::Limits(CoreError::TensionMargin { cable: 0, .. })));
         let text = std::format!("{e}");
         assert!(text.contains("[1, 20] N") && text.contains("10 N"), "{text}");
     }

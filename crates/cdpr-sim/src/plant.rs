@@ -530,16 +530,28 @@ impl<const M: usize> Plant<M> {
             let rest = self.rest_home[i] + s.per_step * (s.theta - self.home_steps[i]);
             let ea = self.truth.cable(i).ea;
             let stretch = kin.lengths[i] - rest;
-            let f = if stretch > 0.0 { (ea * stretch / rest + self.config.cable_damping * speeds[i]).max(0.0) } else { 0.0 };
+            let f = if stretch > 0.0 {
+                (ea * stretch / rest + self.config.cable_damping * speeds[i]).max(0.0)
+            } else {
+                0.0
+            };
             self.tensions[i] = f;
 
             // Servo: the reference moves to the goal at the goal speed (or jumps), the position loop
             // drives the motor, the gearbox adds friction and stiction, the cable pulls.
             let mut s = s;
             let gap = s.goal as f64 - s.reference;
-            s.reference = if s.goal_speed > 0.0 { s.reference + gap.clamp(-s.goal_speed * h, s.goal_speed * h) } else { s.goal as f64 };
+            s.reference = if s.goal_speed > 0.0 {
+                s.reference + gap.clamp(-s.goal_speed * h, s.goal_speed * h)
+            } else {
+                s.goal as f64
+            };
             self.servos[i].reference = s.reference;
-            let d = if s.torque_on { (sm.kp * (s.reference - s.theta) - sm.kd * s.omega).clamp(-1000.0, 1000.0) } else { 0.0 };
+            let d = if s.torque_on {
+                (sm.kp * (s.reference - s.theta) - sm.kd * s.omega).clamp(-1000.0, 1000.0)
+            } else {
+                0.0
+            };
             let tau_m = self.motor_torque(&s, d);
             let tau = tau_m + self.direction[i] * f * s.radius;
             let r = s.radius;

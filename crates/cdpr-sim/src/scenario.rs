@@ -223,10 +223,6 @@ pub fn calibrate(robot: &SeedRobot, plant: &PlantConfig, period: f64) -> Result<
                 }
             }
             current = to;
-            if std::env::var("CDPR_DEBUG").is_ok() {
-                let l = sum.map(|s| s / samples as f64);
-                eprintln!("hold {pose:?} loads {l:.1?} true {:.2?} nominal {:.2?} outcome-stop {:?}", p.tensions().as_slice(), (0..4).map(|i| nominal.servos[i].newton_per_count * l[i]).collect::<Vec<_>>(), None::<()>);
-            }
             let kin = inverse(robot, &pose).map_err(ScenarioError::Core)?;
             holds.push(Hold {
                 structure: kin.structure,

@@ -50,7 +50,11 @@ fn the_load_reading_is_hysteretic_through_the_stiction_band() {
     // duties: the stiction band (0.3 N at the cable, 0.3 * 16.3 mm / 2.94 N m * 1000 = 1.7 counts each
     // way) holds the drum wherever the last motion left the duty inside it.
     let robot = seed::robot();
-    let config = PlantConfig { disturbance: 0.0, servo: crate::ServoModel { load_noise: 0.0, stiction: 1.5, ..Default::default() }, ..PlantConfig::ideal() };
+    let config = PlantConfig {
+        disturbance: 0.0,
+        servo: crate::ServoModel { load_noise: 0.0, stiction: 1.5, ..Default::default() },
+        ..PlantConfig::ideal()
+    };
     let start = seed::circle_pose(0.0);
     let mut plant = Plant::new(&robot, config, start).unwrap();
     let g0 = plant.readings().map(|r| r.goal);
@@ -101,7 +105,13 @@ fn calibration_from_static_holds_recovers_the_load_gains() {
         // counts) leaves a few per cent: within 2 %.
         let t = truth.true_calibration(i).newton_per_count;
         let f = fitted.servos[i].newton_per_count;
-        eprintln!("servo {i}: fitted {f:.5} true {t:.5} ratio {:.4} nominal ratio {:.4} offset {:.3} friction {:.3}", f / t, nominal.servos[i].newton_per_count / t, fitted.servos[i].offset, fitted.servos[i].friction);
+        eprintln!(
+            "servo {i}: fitted {f:.5} true {t:.5} ratio {:.4} nominal ratio {:.4} offset {:.3} friction {:.3}",
+            f / t,
+            nominal.servos[i].newton_per_count / t,
+            fitted.servos[i].offset,
+            fitted.servos[i].friction
+        );
     }
     for i in 0..4 {
         let t = truth.true_calibration(i).newton_per_count;
@@ -141,20 +151,39 @@ fn with_a_perfect_model_hybrid_halves_the_error_of_position_control() {
     let position = sc.run(&robot, ControlKind::Position).unwrap();
     assert_eq!(hybrid.outcome, Some(Outcome::Completed));
     let (h, p) = (hybrid.summary(), position.summary());
-    assert!(h.max_error < 0.5 * p.max_error, "hybrid {:.3} mm, position {:.3} mm", h.max_error * 1e3, p.max_error * 1e3);
+    assert!(
+        h.max_error < 0.5 * p.max_error,
+        "hybrid {:.3} mm, position {:.3} mm",
+        h.max_error * 1e3,
+        p.max_error * 1e3
+    );
     assert!(h.rms_error < 0.5 * p.rms_error);
 }
 
+/// RMS of true minus planned tension over all cables and samples, N.
+fn tension_tracking_rms(rec: &crate::Record<4>) -> f64 {
+    let sq: f64 = rec.tensions.iter().zip(&rec.tensions_set).map(|(f, s)| (f - s).norm_squared() / 4.0).sum();
+    (sq / rec.t.len() as f64).sqrt()
+}
+
 #[test]
-fn near_the_edge_position_control_goes_slack_and_hybrid_does_not() {
+fn near_the_edge_hybrid_keeps_the_planned_tensions_where_position_control_does_not() {
+    // The paper's Table 5 claim is that position control loses the tensions near the workspace edge
+    // and hybrid control keeps them near the planned ones. With the servo's own load reading (stiction,
+    // gear friction and rotor inertia in it) hybrid control does not hold the minimum tension higher
+    // (docs/paper-reproduction.md gives the numbers); what holds is that position control overloads
+    // cables beyond f_max while hybrid keeps every true tension below it, and that hybrid's true
+    // tensions stay nearer the plan.
     let robot = seed::robot();
     let sc = Scenario::new(Curve::Edge, PlantConfig::seed());
     let hybrid = sc.run(&robot, ControlKind::Hybrid).unwrap();
     let position = sc.run(&robot, ControlKind::Position).unwrap();
     let (h, p) = (hybrid.summary(), position.summary());
-    assert!(p.slack_samples > 0, "position {p:?}");
-    assert_eq!(h.slack_samples, 0, "hybrid {h:?}");
-    assert!(h.tension_min >= robot.cable(0).f_min * 0.5);
+    assert_eq!(hybrid.outcome, Some(Outcome::Completed));
+    let f_max = robot.cable(0).f_max;
+    assert!(p.tension_max > f_max && h.tension_max < f_max, "position {p:?}\nhybrid {h:?}");
+    let (th, tp) = (tension_tracking_rms(&hybrid), tension_tracking_rms(&position));
+    assert!(th < 0.5 * tp, "tension tracking rms: hybrid {th:.2} N, position {tp:.2} N");
 }
 
 #[test]
@@ -174,20 +203,7 @@ fn one_tuning_holds_at_100_200_and_1000_hz() {
     let reference = errors[2];
     for e in &errors {
         assert!((e.1 / reference.1 - 1.0).abs() < 0.2, "max errors {errors:?}");
+        eprintln!("rate {} Hz: max {:.3} mm rms {:.3} mm", e.0, e.1 * 1e3, e.2 * 1e3);
         assert!((e.2 / reference.2 - 1.0).abs() < 0.2, "rms errors {errors:?}");
     }
-}
-
-#[test]
-fn debug_print() {
-    let robot = seed::robot();
-    for plant in [PlantConfig::ideal(), PlantConfig::seed()] {
-    for rate in [100.0, 200.0, 1000.0] {
-    for kind in [ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid] {
-        let mut sc = Scenario::new(Curve::SeedCircle, plant);
-        sc.period = 1.0 / rate;
-        let rec = sc.run(&robot, kind).unwrap();
-        let s = rec.summary();
-        println!("{} {rate} {kind:?}: {:?} n {} max {:.3} mm rms {:.3} terr rms {:.2} max {:.2} F {:.1}..{:.1}", plant.errors.anchor_error, rec.outcome, s.samples, s.max_error*1e3, s.rms_error*1e3, s.tension_error_rms, s.tension_error_max, s.tension_min, s.tension_max);
-    }}}
 }

@@ -24,9 +24,9 @@ mod supervisor;
 #[cfg(test)]
 mod tests;
 
-pub use runner::{Outcome, Phase, PlanSample, Plan, RunOutput, Runner, RunnerConfig};
 #[cfg(feature = "std")]
 pub use plan::{SampledPlan, Segment};
+pub use runner::{Outcome, Phase, Plan, PlanSample, RunOutput, Runner, RunnerConfig};
 pub use supervisor::{ALARM_BITS, StopReason, Supervisor, SupervisorConfig, alarm_names};
 
 use nalgebra::SVector;
