@@ -1,5 +1,7 @@
 //! `--port PATH | --mock` and `--baud` for the maintenance commands (`scan`, `setup`, `home`).
 
+use cdpr_servo::port::{RtsDirection, SerialOptions};
+use cdpr_sim::PlantConfig;
 use clap::Args;
 
 use crate::rig::{Rig, Target};
@@ -17,14 +19,24 @@ pub struct BusArgs {
     /// Bus baud rate, bit/s.
     #[arg(long, default_value_t = 1_000_000)]
     pub baud: u32,
+    /// RS485 adapter without automatic direction switching: drive its transmitter by RTS (`high`:
+    /// RTS asserted = transmit, `low`: cleared = transmit). Set the servos' return delay to at least
+    /// 100 us (`setup`), as a released RTS takes tens of microseconds from user space.
+    #[arg(long, value_name = "high|low", value_parser = ["high", "low"], conflicts_with = "mock")]
+    pub rts: Option<String>,
+}
+
+/// The serial options for `--rts` at `baud`.
+pub fn serial_options(rts: Option<&str>, baud: u32) -> SerialOptions {
+    SerialOptions { rts_direction: rts.map(|v| RtsDirection::one_byte(v == "high", baud)) }
 }
 
 impl BusArgs {
     /// Opens the bus.
     pub fn open(&self, robot: &LoadedRobot) -> anyhow::Result<Rig> {
         let target = match &self.port {
-            Some(p) => Target::Port(p.clone()),
-            None => Target::Mock { realtime: false, start: robot.robot.centre_pose() },
+            Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
+            None => Target::Mock { realtime: false, start: robot.robot.centre_pose(), plant: PlantConfig::seed() },
         };
         Rig::open(&target, self.baud, &robot.robot)
     }

@@ -9,9 +9,10 @@ use clap::{Args, Subcommand};
 
 use crate::plan_limits::PlanLimits;
 use crate::preflight;
-use crate::run::{CircleShape, PathShape, build_plan};
+use crate::run::{CircleShape, PathShape};
 use crate::svg::Svg;
 use crate::traj;
+use crate::traj::build_plan;
 use crate::{exit, robot_arg};
 
 /// `check`'s trajectories.
@@ -78,7 +79,9 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     let robot = &loaded.robot;
     let period = 1.0 / c.rate;
     let plan = build_plan(robot, c.from.as_ref(), &shape, timing, c.plan.ramp(), period)?;
-    let limits = c.plan.preflight();
+    // Judged for the default hybrid controller, whose corrections reach furthest.
+    let control = cdpr_core::control::ControlConfig::new(cdpr_core::control::ControlKind::Hybrid);
+    let limits = c.plan.preflight(robot, &control);
     let keep = (c.json || c.svg.is_some()).then_some(if c.json { c.every.max(1) } else { 1 });
     let report = preflight::check(robot, &plan, &limits, keep);
     if let Some(path) = &c.svg {

@@ -1,48 +1,30 @@
-//! The real-time loop: fixed period with drift-free deadlines (`t0 + k T`, never `last + T`); each
-//! cycle one SYNC_WRITE of the goals and one SYNC_READ of the feedback in a single bus transaction,
-//! then FK on the encoder lengths, the tension estimate, supervision, the log record and the next
-//! controller step. It runs the same way on a serial port, a pty mock and the in-process simulator.
+//! The real-time shell around the one control cycle (`cdpr_core::cycle::Runner`): a fixed period
+//! with drift-free deadlines (`t0 + k T`, never `last + T`); each cycle the runner steps on the last
+//! readings, then one bus transaction writes the goals (SYNC_WRITE of position and goal speed) and
+//! reads every servo back (SYNC_READ of the feedback block), then the log record. Everything that
+//! decides what the servos do (tension estimate, forward kinematics, supervision, controller, stop
+//! and hold) is the cycle's; this shell only owns the clock, the bus, the signals and the log. The
+//! in-process simulator (`cdpr_sim::run_plan`) drives the same runner in the same order.
 //!
-//! Stopping: the first Ctrl-C, SIGTERM, or a safety trigger (slack or over-tension of the estimated
-//! tensions, a servo alarm bit) slows the plan down to a stop along the path (time scaling from 1 to 0
-//! at `stop_decel`), then holds the pose. After a Ctrl-C the loop keeps holding until a second Ctrl-C,
-//! which releases the torque and ends the run (exit 130); a second Ctrl-C during the deceleration does
-//! the same at once. A bus error (lost port, no reply) ends the loop at once: nothing can be commanded.
+//! Stopping: the first Ctrl-C or SIGTERM interrupts the runner, which slows the plan down to a stop
+//! along the path and holds (supervised); a safety trigger of the cycle does the same and ends the
+//! run. After a Ctrl-C the loop keeps holding until a second Ctrl-C, which releases the torque and
+//! ends the run (exit 130). A bus error (lost port, no reply) ends the loop at once: nothing can be
+//! commanded.
 
 use std::time::Instant;
 
 use cdpr_core::SeedRobot;
-use cdpr_core::control::{ControlConfig, ControlInput, Controller};
-use cdpr_core::fk::{FkSettings, forward};
-use cdpr_core::nalgebra::SVector;
-use cdpr_servo::{Feedback, Goal, ServoId, StatusFlags};
+use cdpr_core::cycle::{self, Outcome as CycleOutcome, Reading, Runner};
+use cdpr_servo::{Feedback, Goal, ServoId};
 use serde::Serialize;
 
+use crate::ids::servo_ids;
 use crate::mcap_log::{CycleRecord, Logger};
 use crate::progress::Progress;
-use crate::rig::{Rig, servo_ids};
-use crate::sensing;
+use crate::rig::Rig;
 use crate::signals::Interrupts;
 use crate::traj::Plan;
-
-/// Settings of the loop beyond the controller's.
-#[derive(Clone, Copy, Debug)]
-pub struct LoopConfig {
-    /// Controller kind, period and gains.
-    pub control: ControlConfig,
-    /// Platform mass for the planned inertial wrench `-m a`, kg.
-    pub mass: f64,
-    /// Deceleration of a controlled stop, m/s^2 along the path.
-    pub stop_decel: f64,
-    /// Estimated tension below which a cable counts as slack, N.
-    pub slack_tension: f64,
-    /// Slack lasting this long triggers a safety stop, s.
-    pub slack_grace: f64,
-    /// Estimated tension above `f_max * over_tension_factor` triggers a safety stop.
-    pub over_tension_factor: f64,
-    /// After a first Ctrl-C, hold until a second one (interactive); otherwise end after the stop.
-    pub hold_after_interrupt: bool,
-}
 
 /// How the loop ended.
 #[derive(Clone, Debug, PartialEq)]
@@ -154,6 +136,14 @@ pub struct LoopStats {
     pub slack_samples: u64,
     /// Cycles with an estimated tension above f_max.
     pub over_tension_samples: u64,
+    /// Cycles where a force- or position-loop correction hit its bound.
+    pub saturated_samples: u64,
+    /// Cycles where the planned tensions were infeasible.
+    pub infeasible_samples: u64,
+    /// Cycles where a servo reported another goal than the one sent.
+    pub goal_mismatch_samples: u64,
+    /// Cycles where forward kinematics of the encoders did not converge.
+    pub estimate_lost_samples: u64,
     /// Faults seen (servo alarms, controller errors), in order.
     pub faults: Vec<String>,
     /// Bus retries during the run.
@@ -165,13 +155,6 @@ pub struct LoopStats {
 fn cpu_ns() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     s.split_whitespace().next()?.parse().ok()
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum Phase {
-    Follow,
-    Stop,
-    Hold,
 }
 
 struct Acc {
@@ -196,55 +179,38 @@ impl Acc {
     }
 }
 
-const ALARMS: StatusFlags = StatusFlags::from_bits(
-    StatusFlags::OVERLOAD.bits()
-        | StatusFlags::OVERHEAT.bits()
-        | StatusFlags::VOLTAGE.bits()
-        | StatusFlags::OVERCURRENT.bits(),
-);
-
-fn and(a: StatusFlags, b: StatusFlags) -> StatusFlags {
-    StatusFlags::from_bits(a.bits() & b.bits())
+/// The cycle's reading of one servo's feedback block.
+pub fn reading(f: &Feedback) -> Reading {
+    Reading { position: f.position, speed: f.speed, load: f.load, status: f.status.bits(), goal: f.goal_position }
 }
 
-/// Runs `plan` on `rig`. The servos must be armed (torque on, goals at the current position).
+/// Runs `plan` on `rig` through `runner`. The servos must be armed (torque on, goals at the present
+/// position) and `fb` must hold the feedback read when they were.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     rig: &mut Rig,
     robot: &SeedRobot,
     plan: &Plan,
-    cfg: &LoopConfig,
+    runner: &mut Runner<3, 4>,
     mut logger: Option<&mut Logger>,
     progress: &mut Progress,
     interrupts: &Interrupts,
-    start_estimate: SVector<f64, 3>,
-) -> anyhow::Result<(Outcome, LoopStats)> {
+    mut fb: [Feedback; 4],
+) -> (Outcome, LoopStats) {
     let ids = servo_ids();
-    let period = cfg.control.period;
-    let mut controller =
-        Controller::<4>::new(cfg.control).map_err(|f| anyhow::anyhow!("invalid controller setting `{f}`"))?;
-    let sensor = sensing::Sensor::new(robot);
-    let last = plan.samples.len().saturating_sub(1) as f64;
+    let period = plan.period;
     let retries0 = rig.bus.stats().cycle.retries;
     let fallback0 = rig.bus.stats().fallback_reads;
 
-    let mut fb = [Feedback::default(); 4];
-    let mut goals: [(ServoId, Goal); 4] = ids.map(|id| (id, Goal::default()));
-    let mut tension_est: Option<SVector<f64, 4>> = None;
-    let mut pose_est = start_estimate;
-    let (mut u, mut rate, mut dr) = (0.0f64, 1.0f64, 0.0f64);
-    let mut phase = Phase::Follow;
-    let outcome: Option<Outcome>;
-    let mut stop_reason: Option<(Outcome, String)> = None;
+    let mut goals: [(ServoId, Goal); 4] =
+        std::array::from_fn(|i| (ids[i], Goal { position: fb[i].goal_position, speed: Some(0), ..Goal::default() }));
     let mut seen_ints = 0usize;
-
     let (mut jitters, mut periods, mut bus_times, mut computes) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut err_max, mut err_sq, mut true_max, mut true_sq, mut n_true) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0u64);
     let (mut t_est, mut t_set, mut t_true) = (Acc::new(), Acc::new(), Acc::new());
-    let (mut slack_samples, mut over_samples, mut slack_run) = (0u64, 0u64, 0u64);
+    let mut counts = [0u64; 6];
     let mut faults: Vec<String> = Vec::new();
     let mut bus_total = 0.0;
-    let slack_limit = (cfg.slack_grace / period).ceil().max(1.0) as u64;
 
     let wall0 = Instant::now();
     let cpu0 = cpu_ns();
@@ -254,7 +220,7 @@ pub fn run(
     let mut first_start = t0;
     let mut last_start;
     let mut k: u64 = 0;
-    loop {
+    let outcome = loop {
         // Drift-free schedule: deadline k of the loop, whatever the previous cycles took.
         let deadline = t0 + k as f64 * period;
         rig.clock.sleep_until(deadline);
@@ -272,84 +238,60 @@ pub fn run(
                 let _ = rig.bus.set_torque(id, false);
             }
             if let Some(l) = logger.as_deref_mut() {
-                l.event(start, "warning", "second Ctrl-C: torque released");
+                l.event(start - t0, "warning", "second Ctrl-C: torque released");
             }
             eprintln!("cdpr-cli: second Ctrl-C: torque released");
-            outcome = Some(Outcome::Interrupted { released: true });
-            break;
+            break Outcome::Interrupted { released: true };
         }
         if ints > seen_ints || interrupts.terminated() {
-            if stop_reason.is_none() {
+            if ints > seen_ints || seen_ints == 0 {
                 let what = if interrupts.terminated() { "SIGTERM" } else { "Ctrl-C" };
-                let msg = if cfg.hold_after_interrupt && !interrupts.terminated() {
-                    format!("{what}: decelerating to a stop and holding; Ctrl-C again releases the torque and exits")
-                } else {
-                    format!("{what}: decelerating to a stop")
-                };
+                let msg = format!("{what}: decelerating to a stop and holding (supervised)");
                 eprintln!("cdpr-cli: {msg}");
                 if let Some(l) = logger.as_deref_mut() {
-                    l.event(start, "warning", msg.clone());
-                }
-                stop_reason = Some((Outcome::Interrupted { released: false }, msg));
-            }
-            seen_ints = ints;
-        }
-
-        // Where to be this cycle.
-        if phase == Phase::Follow && stop_reason.is_some() {
-            phase = Phase::Stop;
-            let v = plan.at(u).vel.xy().norm();
-            let t_stop = (v / cfg.stop_decel).max(0.05);
-            dr = period / t_stop;
-        }
-        match phase {
-            Phase::Follow => {}
-            Phase::Stop => {
-                rate = (rate - dr).max(0.0);
-                if rate == 0.0 {
-                    phase = Phase::Hold;
+                    l.event(start - t0, "warning", msg);
                 }
             }
-            Phase::Hold => rate = 0.0,
+            runner.interrupt();
+            seen_ints = ints.max(1);
         }
-        if k > 0 {
-            u = (u + rate).min(last);
-        }
-        let sample = plan.at(u);
-        let pose_set: SVector<f64, 3> = sample.pose;
-        let wrench_set: SVector<f64, 3> = -sample.acc * (cfg.mass * rate * rate);
 
+        // The one control cycle.
+        let readings = fb.map(|f| reading(&f));
         let c0 = Instant::now();
-        let input = ControlInput { pose_set, wrench_set, tensions: tension_est };
-        let cmd = match controller.step(robot, &input) {
-            Ok(c) => c,
-            Err(e) => {
-                let msg = format!("controller at sample {:.0}: {e}", u);
-                faults.push(msg.clone());
-                outcome = Some(Outcome::SafetyStop(msg));
-                break;
+        let out = runner.step(robot, start, plan, &readings);
+        let c = &out.cycle;
+        if let Some(g) = c.goals {
+            for i in 0..4 {
+                goals[i].1 = Goal { position: g[i], speed: Some(c.speeds[i]), ..Goal::default() };
             }
-        };
-        for (g, s) in goals.iter_mut().zip(cmd.steps) {
-            g.1.position = s;
+        }
+        if let Some(reason) = out.stop_began {
+            let msg = match reason {
+                Some(r) => r.to_string(),
+                None => "interrupt: stopping".to_string(),
+            };
+            if reason.is_some() {
+                faults.push(msg.clone());
+                eprintln!("cdpr-cli: {msg}: decelerating to a stop");
+            }
+            if let Some(l) = logger.as_deref_mut() {
+                l.event(start - t0, "warning", msg);
+            }
         }
         let compute_a = c0.elapsed().as_secs_f64();
 
         let b0 = Instant::now();
-        let cycle = rig.bus.cycle(&goals, &ids, &mut fb);
+        let cycle_result = rig.bus.cycle(&goals, &ids, &mut fb);
         let bus_time = b0.elapsed().as_secs_f64();
-        let alarms = match cycle {
-            Ok(a) => a,
-            Err(e) => {
-                let msg = if e.is_closed() {
-                    format!("lost the port {}: {e}", rig.label)
-                } else {
-                    format!("bus error on {}: {e}", rig.label)
-                };
-                outcome = Some(Outcome::BusLost(msg));
-                break;
-            }
-        };
+        if let Err(e) = cycle_result {
+            let msg = if e.is_closed() {
+                format!("lost the port {}: {e}", rig.label)
+            } else {
+                format!("bus error on {}: {e}", rig.label)
+            };
+            break Outcome::BusLost(msg);
+        }
         bus_total += bus_time;
         bus_times.push(bus_time);
         // A late SYNC_READ reply makes the bus read that servo with READ from then on (ref §2); every
@@ -359,88 +301,34 @@ pub fn run(
         }
         let c1 = Instant::now();
 
-        // Feedback: encoder lengths, tension estimate, FK (warm start from the last estimate).
-        let steps: [i32; 4] = std::array::from_fn(|i| fb[i].position);
-        let measured: SVector<f64, 4> = SVector::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
-        tension_est = sensor.estimate(&fb);
-        let f_for_stretch = tension_est.unwrap_or(cmd.tensions_set);
-        let geometric = SVector::from_fn(|i, _| measured[i] * (1.0 + f_for_stretch[i] / robot.cable(i).ea));
-        if let Ok(r) = forward(robot, &geometric, &pose_est, &FkSettings::default()) {
-            if r.converged {
-                pose_est = r.pose;
-            }
-        }
-        let err = (pose_est.xy() - pose_set.xy()).norm();
-        err_max = err_max.max(err);
-        err_sq += err * err;
+        // Bookkeeping for the summary and the log (truth only from a simulated plant's probe).
+        err_max = err_max.max(c.tracking_error);
+        err_sq += c.tracking_error * c.tracking_error;
         let truth = rig.probe.as_ref().and_then(|p| p.true_pose());
         if let Some(tp) = truth {
-            let e = (tp.xy() - pose_set.xy()).norm();
+            let e = (tp.xy() - out.set.pose.xy()).norm();
             true_max = true_max.max(e);
             true_sq += e * e;
             n_true += 1;
         }
-        if let Some(t) = rig.probe.as_ref().and_then(|p| p.tensions()) {
+        let true_tensions = rig.probe.as_ref().and_then(|p| p.tensions());
+        if let Some(t) = true_tensions {
             t_true.add(t.as_slice());
         }
-        t_set.add(cmd.tensions_set.as_slice());
-
-        // Supervision.
-        if !and(alarms, ALARMS).is_empty() {
-            for (i, f) in fb.iter().enumerate() {
-                if !and(f.status, ALARMS).is_empty() {
-                    let msg = format!("servo {} (cable {}) reports {}", ids[i], i + 1, and(f.status, ALARMS));
-                    if faults.last() != Some(&msg) {
-                        faults.push(msg.clone());
-                    }
-                    if stop_reason.is_none() {
-                        stop_reason = Some((Outcome::SafetyStop(msg.clone()), msg));
-                    }
-                }
-            }
+        if c.tensions_set.iter().all(|x| x.is_finite()) {
+            t_set.add(c.tensions_set.as_slice());
         }
-        if let Some(f) = tension_est {
-            t_est.add(f.as_slice());
-            let slack = (0..4).filter(|&i| f[i] < cfg.slack_tension).collect::<Vec<_>>();
-            if slack.is_empty() {
-                slack_run = 0;
-            } else {
-                slack_samples += 1;
-                slack_run += 1;
-                if slack_run >= slack_limit && stop_reason.is_none() && phase == Phase::Follow {
-                    let msg = format!(
-                        "cable {} slack ({:.2} N) for {:.0} ms",
-                        slack[0] + 1,
-                        f[slack[0]],
-                        slack_run as f64 * period * 1e3
-                    );
-                    faults.push(msg.clone());
-                    stop_reason = Some((Outcome::SafetyStop(msg.clone()), msg));
-                }
-            }
-            if let Some(i) = (0..4).find(|&i| f[i] > robot.cable(i).f_max) {
-                over_samples += 1;
-                if f[i] > robot.cable(i).f_max * cfg.over_tension_factor
-                    && stop_reason.is_none()
-                    && phase == Phase::Follow
-                {
-                    let msg = format!(
-                        "cable {} over-tension ({:.1} N > {:.1} N)",
-                        i + 1,
-                        f[i],
-                        robot.cable(i).f_max * cfg.over_tension_factor
-                    );
-                    faults.push(msg.clone());
-                    stop_reason = Some((Outcome::SafetyStop(msg.clone()), msg));
-                }
-            }
-        }
-        if let Some((_, msg)) = &stop_reason {
-            if phase == Phase::Follow {
-                if let Some(l) = logger.as_deref_mut() {
-                    l.event(start, "warning", msg.clone());
-                }
-            }
+        t_est.add(c.tensions_est.as_slice());
+        let f = &c.flags;
+        for (n, on) in counts.iter_mut().zip([
+            f.slack != 0,
+            f.over_tension != 0,
+            f.saturated != 0 || f.pose_saturated,
+            f.infeasible,
+            f.goal_mismatch != 0,
+            f.estimate_lost,
+        ]) {
+            *n += u64::from(on);
         }
 
         let period_now = prev_start.map_or(period, |p| start - p);
@@ -451,24 +339,27 @@ pub fn run(
         jitters.push(jitter);
         let compute_time = compute_a + c1.elapsed().as_secs_f64();
         computes.push(compute_time);
+        let segment = match out.phase {
+            cycle::Phase::Follow => plan.segment_of(out.progress as usize),
+            p => p.name(),
+        };
         if let Some(l) = logger.as_deref_mut() {
+            let steps: [i32; 4] = std::array::from_fn(|i| fb[i].position);
             l.cycle(CycleRecord {
                 cycle: k,
                 t: start - t0,
-                phase: match phase {
-                    Phase::Follow => plan.segment_of(u as usize),
-                    Phase::Stop => "stop",
-                    Phase::Hold => "hold",
-                },
-                commanded: cmd.lengths.into(),
-                commanded_steps: cmd.steps,
-                measured: measured.into(),
+                phase: segment,
+                commanded: c.lengths.into(),
+                commanded_steps: goals.map(|g| g.1.position),
+                measured: std::array::from_fn(|i| robot.cable(i).winch.length(steps[i])),
                 measured_steps: steps,
-                tension_set: cmd.tensions_set.into(),
-                tension_est: tension_est.map(Into::into),
-                pose_set: pose_set.into(),
-                pose_est: pose_est.into(),
+                tension_set: c.tensions_set.into(),
+                tension_est: Some(c.tensions_est.into()),
+                tension_true: true_tensions.map(Into::into),
+                pose_set: out.set.pose.into(),
+                pose_est: c.pose_est.into(),
                 pose_true: truth.map(Into::into),
+                flags: flag_bits(&c.flags),
                 period: period_now,
                 jitter,
                 bus_time,
@@ -489,26 +380,17 @@ pub fn run(
         // Live loop rate for the progress display: periods averaged over about 50 cycles.
         mean_period = if k == 0 { period } else { mean_period + (period_now - mean_period) * 0.02 };
         let live_rate = if mean_period > 0.0 { 1.0 / mean_period } else { 0.0 };
-        progress.update(u as usize, plan.segment_of(u as usize), live_rate, err);
+        progress.update(out.progress as usize, segment, live_rate, c.tracking_error);
         k += 1;
 
-        // End conditions.
-        if phase == Phase::Follow && u >= last {
-            outcome = Some(Outcome::Completed);
-            break;
+        if let Some(done) = out.done {
+            break match done {
+                CycleOutcome::Completed => Outcome::Completed,
+                CycleOutcome::Interrupted => Outcome::Interrupted { released: false },
+                CycleOutcome::SafetyStop(r) => Outcome::SafetyStop(r.to_string()),
+            };
         }
-        if phase == Phase::Hold {
-            match &stop_reason {
-                Some((Outcome::Interrupted { .. }, _)) if cfg.hold_after_interrupt && !interrupts.terminated() => {}
-                Some((o, _)) => {
-                    outcome = Some(o.clone());
-                    break;
-                }
-                None => {}
-            }
-        }
-    }
-    let outcome = outcome.unwrap_or(Outcome::Completed);
+    };
     let wall = wall0.elapsed().as_secs_f64();
     let cpu = match (cpu0, cpu_ns()) {
         (Some(a), Some(b)) if k > 0 => Some((b - a) as f64 / 1e3 / k as f64),
@@ -516,7 +398,7 @@ pub fn run(
     };
     let duration = (last_start - first_start).max(0.0);
     let achieved = if duration > 0.0 { (k.saturating_sub(1)) as f64 / duration } else { 0.0 };
-    let wire = cdpr_servo::timing::transfer_time(cdpr_servo::timing::cycle_bytes(4, 2, 15), rig.baud).as_secs_f64();
+    let wire = cdpr_servo::timing::transfer_time(cdpr_servo::timing::cycle_bytes(4, 6, 15), rig.baud).as_secs_f64();
     let elapsed = if duration > 0.0 { duration + period } else { 0.0 };
     let n = k.max(1) as f64;
     let message = match &outcome {
@@ -552,11 +434,31 @@ pub fn run(
         tension_estimated_n: t_est.get(),
         tension_desired_n: t_set.get().unwrap_or(MinMax { min: 0.0, max: 0.0 }),
         tension_true_n: t_true.get(),
-        slack_samples,
-        over_tension_samples: over_samples,
+        slack_samples: counts[0],
+        over_tension_samples: counts[1],
+        saturated_samples: counts[2],
+        infeasible_samples: counts[3],
+        goal_mismatch_samples: counts[4],
+        estimate_lost_samples: counts[5],
         faults,
         bus_retries: rig.bus.stats().cycle.retries - retries0,
         fallback_reads: rig.bus.stats().fallback_reads - fallback0,
     };
-    Ok((outcome, stats))
+    (outcome, stats)
+}
+
+/// The cycle's flags as one word per kind for the log: slack, over-tension, alarm, goal mismatch and
+/// saturated masks (bit i = cable i), then pose-saturated, infeasible, tracking, estimate-lost as 0/1.
+pub fn flag_bits(f: &cycle::Flags) -> [u32; 9] {
+    [
+        f.slack,
+        f.over_tension,
+        f.alarm,
+        f.goal_mismatch,
+        f.saturated,
+        u32::from(f.pose_saturated),
+        u32::from(f.infeasible),
+        u32::from(f.tracking),
+        u32::from(f.estimate_lost),
+    ]
 }

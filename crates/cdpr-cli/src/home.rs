@@ -10,15 +10,18 @@
 use std::path::PathBuf;
 
 use anyhow::Context as _;
+use cdpr_core::cycle::{ALARM_BITS, SupervisorConfig, alarm_names};
 use cdpr_core::description::Description;
 use cdpr_core::kinematics::inverse;
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::sensing::TensionSensor;
+use cdpr_core::stretch::rest_length;
 use cdpr_core::tension::{Choice, Method, distribute};
 use cdpr_servo::{Feedback, Goal, ServoId};
 use clap::Args;
 
 use crate::bus_args::BusArgs;
-use crate::rig::servo_ids;
+use crate::ids::servo_ids;
 use crate::{exit, robot_arg, traj};
 
 /// `home` options.
@@ -45,6 +48,9 @@ pub struct HomeArgs {
 
 /// Runs `home`.
 pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
+    if !(a.ramp_s.is_finite() && a.ramp_s > 0.0) {
+        return Err(exit::coded(exit::USAGE, format!("--ramp-s {} must be a positive number of seconds", a.ramp_s)));
+    }
     let loaded = robot_arg::load(a.robot.as_deref())?;
     let kin = inverse(&loaded.robot, &a.pose).map_err(|e| exit::coded(exit::USAGE, format!("--pose: {e}")))?;
     let mut rig = a.bus.open(&loaded)?;
@@ -55,16 +61,16 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
         .map_err(|e| exit::coded(exit::BUS, format!("reading the servos: {e}")))?;
     // The cables' present tensions from the servo loads (about zero for cables just taut): the
     // encoder reading then stands for the rest length L - L F / EA, not for the geometric length.
-    let f_now: [f64; 4] = match crate::sensing::Sensor::new(&loaded.robot).estimate(&fb) {
-        Some(f) => std::array::from_fn(|i| f[i].max(0.0)),
-        None => [0.0; 4],
-    };
+    let sensor = TensionSensor::nominal(&loaded.robot);
+    let estimate = |fb: &[Feedback; 4]| sensor.tensions(&fb.map(|f| f.load), &fb.map(|f| f.speed));
+    let now = estimate(&fb);
+    let f_now: [f64; 4] = std::array::from_fn(|i| if now[i].is_finite() { now[i].max(0.0) } else { 0.0 });
     // The servo's multi-turn register spans +-32767 steps (about 1.6 m of cable on the seed's drum);
     // where the homed zero shifts a cable's length range beyond it, the range is narrowed to fit.
     let mut cables = *loaded.robot.cables();
     for (i, c) in cables.iter_mut().enumerate() {
         c.winch.zero_offset = fb[i].position;
-        c.winch.reference_length = kin.lengths[i] * (1.0 - f_now[i] / c.ea);
+        c.winch.reference_length = rest_length(kin.lengths[i], f_now[i], c.ea);
         let margin = 100.0;
         let a = c.winch.length_exact(-(cdpr_core::winch::MAX_STEPS as f64) + margin);
         let b = c.winch.length_exact(cdpr_core::winch::MAX_STEPS as f64 - margin);
@@ -93,27 +99,57 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     if a.no_pretension {
         return Ok(exit::OK);
     }
-    // Pretension: wind in by the stretch of the planned tensions at the declared pose.
+    // Pretension: wind in by the stretch of the planned tensions at the declared pose. Every target
+    // must be reachable: a cable that cannot get its pretension is an error, not left where it is.
     let td = distribute(&kin, &SVector::zeros(), homed.limits(), Method::Exact(Choice::ClampedClosedForm));
-    let target: [i32; 4] = std::array::from_fn(|i| {
+    let mut target = [0i32; 4];
+    for i in 0..4 {
         let c = homed.cable(i);
-        let l = kin.lengths[i] - kin.lengths[i] * td.tensions[i] / c.ea;
-        c.winch.steps(i, l).unwrap_or(fb[i].position)
-    });
+        let l = rest_length(kin.lengths[i], td.tensions[i], c.ea);
+        target[i] = c.winch.steps(i, l).map_err(|e| {
+            exit::coded(exit::REFUSED, format!("cable {}: the pretension target {l:.4} m is out of range: {e}", i + 1))
+        })?;
+    }
     let start: [i32; 4] = std::array::from_fn(|i| fb[i].position);
     let hold: [(ServoId, Goal); 4] = std::array::from_fn(|i| (ids[i], Goal { position: start[i], ..Goal::default() }));
     rig.bus.sync_write_goals(&hold).map_err(|e| exit::coded(exit::BUS, e.to_string()))?;
     for id in ids {
         rig.bus.set_torque(id, true).map_err(|e| exit::coded(exit::BUS, e.to_string()))?;
     }
-    let n = (a.ramp_s.max(0.0) * 50.0).ceil() as usize;
+    // The ramp is supervised like every run: signals, alarm bits and over-tension (the cycle's
+    // thresholds), every step. A stop holds the servos where they are.
+    let interrupts = crate::signals::install()?;
+    let limits = SupervisorConfig::default();
+    let n = (a.ramp_s * 50.0).ceil() as usize;
     let t0 = rig.clock.now();
+    let mut goals = hold;
     for k in 0..=n {
-        let f = if n == 0 { 1.0 } else { k as f64 / n as f64 };
-        let goals: [(ServoId, Goal); 4] = std::array::from_fn(|i| {
+        let f = k as f64 / n as f64;
+        let stop = if interrupts.ints() > 0 || interrupts.terminated() {
+            Some((exit::INTERRUPTED, "interrupted: the pretension ramp stopped; the servos hold".to_string()))
+        } else if let Some((i, bits)) = fb.iter().enumerate().find_map(|(i, f)| {
+            let b = f.status.bits() & ALARM_BITS;
+            (b != 0).then_some((i, b))
+        }) {
+            let names: Vec<&str> = alarm_names(bits).collect();
+            Some((exit::SAFETY, format!("servo {} (cable {}) reports {}", ids[i], i + 1, names.join(", "))))
+        } else {
+            let f_est = estimate(&fb);
+            (0..4).find(|&i| !(f_est[i] <= homed.cable(i).f_max * limits.over_tension_factor)).map(|i| {
+                (exit::SAFETY, format!("cable {} over-tension ({:.1} N) during the pretension ramp", i + 1, f_est[i]))
+            })
+        };
+        if let Some((code, msg)) = stop {
+            let here: [(ServoId, Goal); 4] =
+                std::array::from_fn(|i| (ids[i], Goal { position: fb[i].position, ..Goal::default() }));
+            let _ = rig.bus.sync_write_goals(&here);
+            eprintln!("cdpr-cli: {msg}");
+            return Ok(code);
+        }
+        for i in 0..4 {
             let p = start[i] as f64 + f * (target[i] - start[i]) as f64;
-            (ids[i], Goal { position: p.round() as i32, ..Goal::default() })
-        });
+            goals[i].1 = Goal { position: p.round() as i32, ..Goal::default() };
+        }
         rig.clock.sleep_until(t0 + k as f64 / 50.0);
         rig.bus.cycle(&goals, &ids, &mut fb).map_err(|e| exit::coded(exit::BUS, format!("pretension ramp: {e}")))?;
     }

@@ -49,12 +49,17 @@ pub struct CycleRecord {
     pub tension_set: [f64; 4],
     /// Estimated tensions (from the servo loads), N, if sensed.
     pub tension_est: Option<[f64; 4]>,
+    /// True tensions of the simulated plant, N, if known.
+    pub tension_true: Option<[f64; 4]>,
     /// Set pose (x, y, phi).
     pub pose_set: [f64; 3],
     /// Pose from FK on the encoder lengths.
     pub pose_est: [f64; 3],
     /// True pose of the simulated plant, if known.
     pub pose_true: Option<[f64; 3]>,
+    /// The cycle's flags (`control_loop::flag_bits`): slack, over-tension, alarm, goal-mismatch and
+    /// saturated masks, then pose-saturated, infeasible, tracking and estimate-lost as 0/1.
+    pub flags: [u32; 9],
     /// Period since the previous cycle, s.
     pub period: f64,
     /// Lateness of the cycle's start against its deadline, s.
@@ -208,6 +213,7 @@ struct Channels {
     pose_est: u16,
     pose_true: u16,
     timing: u16,
+    flags: u16,
     servo: u16,
     scene: u16,
     events: u16,
@@ -242,6 +248,7 @@ fn writer(
         pose_est: add("/cdpr/pose/estimated", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
         pose_true: add("/cdpr/pose/true", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
         timing: add("/cdpr/timing", "cdpr.LoopTiming", schemas::LOOP_TIMING)?,
+        flags: add("/cdpr/flags", "cdpr.CycleFlags", schemas::CYCLE_FLAGS)?,
         servo: add("/cdpr/servo/status", "cdpr.ServoStatus", schemas::SERVO_STATUS)?,
         scene: add("/cdpr/scene", "foxglove.SceneUpdate", schemas::SCENE_UPDATE)?,
         events: add("/cdpr/events", "foxglove.Log", schemas::LOG)?,
@@ -263,6 +270,7 @@ fn writer(
         (ch.pose_est, "/cdpr/pose/estimated"),
         (ch.pose_true, "/cdpr/pose/true"),
         (ch.timing, "/cdpr/timing"),
+        (ch.flags, "/cdpr/flags"),
         (ch.servo, "/cdpr/servo/status"),
         (ch.scene, "/cdpr/scene"),
         (ch.events, "/cdpr/events"),
@@ -338,7 +346,18 @@ fn writer(
                     ch.tensions,
                     ns,
                     &json!({
-                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est }),
+                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est, "true": r.tension_true }),
+                )?;
+                let f = r.flags;
+                put(
+                    &mut w,
+                    &mut stats,
+                    ch.flags,
+                    ns,
+                    &json!({
+                    "timestamp": stamp(ns), "cycle": r.cycle, "slack": f[0], "over_tension": f[1], "alarm": f[2],
+                    "goal_mismatch": f[3], "saturated": f[4], "pose_saturated": f[5] != 0, "infeasible": f[6] != 0,
+                    "tracking": f[7] != 0, "estimate_lost": f[8] != 0 }),
                 )?;
                 put(
                     &mut w,
@@ -421,7 +440,8 @@ fn writer(
 /// JSON Schemas of the channels (Foxglove's for `foxglove.*`, abridged to the fields we write).
 mod schemas {
     pub const CABLE_LENGTHS: &str = r#"{"title":"cdpr.CableLengths","description":"Commanded and measured cable lengths (m) and winch steps, cables 1-4","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"phase":{"type":"string"},"commanded":{"type":"array","items":{"type":"number"}},"measured":{"type":"array","items":{"type":"number"}},"commanded_steps":{"type":"array","items":{"type":"integer"}},"measured_steps":{"type":"array","items":{"type":"integer"}}}}"#;
-    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned) and estimated cable tensions (N), cables 1-4; estimated is null when not sensed","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":"array","items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}}}}"#;
+    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned), estimated and (simulated plant only) true cable tensions (N), cables 1-4; null when not known","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":"array","items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}}}}"#;
+    pub const CYCLE_FLAGS: &str = r#"{"title":"cdpr.CycleFlags","description":"Flags of the control cycle: per-cable bit masks (bit i = cable i+1) of slack, over-tension (estimate above f_max), servo alarm, goal not held and saturated force-loop correction; whole-robot booleans for a saturated position-loop correction, infeasible planned tensions, tracking error above the limit and a lost pose estimate","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"slack":{"type":"integer"},"over_tension":{"type":"integer"},"alarm":{"type":"integer"},"goal_mismatch":{"type":"integer"},"saturated":{"type":"integer"},"pose_saturated":{"type":"boolean"},"infeasible":{"type":"boolean"},"tracking":{"type":"boolean"},"estimate_lost":{"type":"boolean"}}}"#;
     pub const LOOP_TIMING: &str = r#"{"title":"cdpr.LoopTiming","description":"Control-loop timing, s","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"t":{"type":"number"},"period":{"type":"number"},"jitter":{"type":"number"},"bus_time":{"type":"number"},"compute_time":{"type":"number"}}}"#;
     pub const SERVO_STATUS: &str = r#"{"title":"cdpr.ServoStatus","description":"Feedback of servos 1-4: position (steps), speed (steps/s), load (0.1 % duty), current (6.5 mA counts), voltage (V), temperature (degC), status (alarm bits of register 65)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"servos":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"position":{"type":"integer"},"speed":{"type":"integer"},"load":{"type":"integer"},"current":{"type":"integer"},"voltage":{"type":"number"},"temperature":{"type":"integer"},"status":{"type":"integer"}}}}}}"#;
     const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#;

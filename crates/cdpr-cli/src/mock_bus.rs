@@ -39,6 +39,23 @@ pub struct MockBusArgs {
     /// When the `--alarm` is raised, s after start.
     #[arg(long, default_value_t = 0.0, requires = "alarm")]
     pub alarm_after: f64,
+    /// Fault injection: this servo ID silently ignores goal-position writes (SYNC_WRITE and WRITE),
+    /// as a lost SYNC_WRITE would look, from `--ignore-goals-after` seconds after start.
+    #[arg(long, value_name = "ID", value_parser = parse_id)]
+    pub ignore_goals: Option<ServoId>,
+    /// When `--ignore-goals` begins, s after start.
+    #[arg(long, default_value_t = 0.0, requires = "ignore_goals")]
+    pub ignore_goals_after: f64,
+    /// Largest random disturbance force of the simulated plant, N (drawn every millisecond).
+    #[arg(long, default_value_t = 2.0)]
+    pub disturbance: f64,
+    /// The simulated plant.
+    #[command(flatten)]
+    pub sim: mock::SimArgs,
+}
+
+fn parse_id(s: &str) -> Result<ServoId, String> {
+    s.trim().parse::<u8>().ok().and_then(ServoId::unicast).ok_or_else(|| format!("bad servo ID `{s}`"))
 }
 
 fn parse_alarm(s: &str) -> Result<(ServoId, StatusFlags), String> {
@@ -58,7 +75,10 @@ fn parse_alarm(s: &str) -> Result<(ServoId, StatusFlags), String> {
 pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     let loaded = robot_arg::load(a.robot.as_deref())?;
     let start = a.start.unwrap_or_else(|| loaded.robot.centre_pose());
-    let m = mock::mock_bus(&loaded.robot, &start, a.baud)?;
+    if !(a.disturbance >= 0.0 && a.disturbance.is_finite()) {
+        return Err(crate::exit::coded(crate::exit::USAGE, "--disturbance must be finite and >= 0"));
+    }
+    let m = mock::mock_bus(&loaded.robot, &start, a.baud, a.sim.plant(a.disturbance))?;
     let mut signals = Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
     let opts = PtyOptions { link: a.link.clone(), emulate_wire: !a.no_wire, baud: Some(a.baud) };
     let server = PtyServer::start(m.bus, opts).context("starting the pty server")?;
@@ -73,6 +93,7 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     );
     let started = std::time::Instant::now();
     let mut armed = a.alarm;
+    let mut ignore = a.ignore_goals;
     let sig = loop {
         if let Some(sig) = signals.pending().next() {
             break Some(sig);
@@ -82,6 +103,13 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
                 server.with_bus(|b| b.inject(id, Fault::ErrorBits(flags), None));
                 eprintln!("cdpr-cli mock-bus: servo {id} now reports {flags}");
                 armed = None;
+            }
+        }
+        if let Some(id) = ignore {
+            if started.elapsed().as_secs_f64() >= a.ignore_goals_after {
+                server.with_bus(|b| b.inject(id, Fault::IgnoreGoalWrites, None));
+                eprintln!("cdpr-cli mock-bus: servo {id} now ignores goal writes");
+                ignore = None;
             }
         }
         std::thread::sleep(std::time::Duration::from_millis(20));

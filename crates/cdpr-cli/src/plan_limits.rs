@@ -18,10 +18,12 @@ pub struct PlanLimits {
     /// Speed of the ramp from the current pose to the start, m/s.
     #[arg(long, default_value_t = 0.05)]
     pub ramp_speed: f64,
-    /// Platform mass for the planned inertial wrench, kg.
-    #[arg(long, default_value_t = 0.1)]
+    /// Platform mass for the planned inertial wrench, kg (the robot file's platform; the simulated
+    /// plant's true mass differs).
+    #[arg(long, default_value_t = cdpr_core::seed::PLATFORM_MASS)]
     pub mass: f64,
-    /// Disturbance force every sample must balance (pre-flight check), N.
+    /// Disturbance force every sample must balance (pre-flight check), N; with --mock also the largest
+    /// random force the simulated plant draws (every millisecond, in a random direction).
     #[arg(long, default_value_t = 2.0)]
     pub disturbance: f64,
     /// Motor speed limit, steps/s.
@@ -40,9 +42,18 @@ impl PlanLimits {
         self.timing(self.ramp_speed)
     }
 
-    /// What the pre-flight check holds every sample to.
-    pub fn preflight(&self) -> preflight::Limits {
-        preflight::Limits { disturbance: self.disturbance, mass: self.mass, max_motor_speed: self.max_motor_speed }
+    /// What the pre-flight check holds every sample to, for commands of the controller `control`.
+    pub fn preflight(
+        &self,
+        robot: &cdpr_core::SeedRobot,
+        control: &cdpr_core::control::ControlConfig,
+    ) -> preflight::Limits {
+        preflight::Limits {
+            disturbance: self.disturbance,
+            mass: self.mass,
+            max_motor_speed: self.max_motor_speed,
+            command_band: preflight::command_band(robot, control),
+        }
     }
 
     /// Refuses non-positive limits, naming the flags.

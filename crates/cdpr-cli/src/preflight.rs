@@ -26,6 +26,25 @@ pub struct Limits {
     pub mass: f64,
     /// Largest motor speed, steps/s.
     pub max_motor_speed: f64,
+    /// How far the controller may move each cable's commanded rest length away from the planned one,
+    /// m (its force- and position-loop correction bounds, see [`command_band`]).
+    pub command_band: [f64; 4],
+}
+
+/// The largest change of each cable's command the controller `control` may make on top of the
+/// stretch-compensated rest length: the force loop's bound plus what the position loop's bound can do
+/// to the cable (a translation of `max_pose_correction` and a rotation of it over the reach, on an arm
+/// as long as the attachment).
+pub fn command_band(robot: &SeedRobot, control: &cdpr_core::control::ControlConfig) -> [f64; 4] {
+    use cdpr_core::control::ControlKind;
+    if control.kind != ControlKind::Hybrid {
+        return [0.0; 4];
+    }
+    let ell = robot.characteristic_length();
+    std::array::from_fn(|i| {
+        let arm = robot.cable(i).attachment.norm();
+        control.max_length_correction + control.max_pose_correction * (1.0 + arm / ell)
+    })
 }
 
 /// Per-sample values (for `check --json` and its plot).
@@ -159,6 +178,11 @@ pub fn check(robot: &SeedRobot, plan: &Plan, limits: &Limits, keep: Option<usize
                 for i in 0..4 {
                     let c = robot.cable(i);
                     let l = kin.lengths[i];
+                    // What will be sent: the rest length under the planned tension, moved by at most
+                    // the controller's corrections either way.
+                    let rest = cdpr_core::stretch::rest_length(l, td.tensions[i], c.ea);
+                    let band = limits.command_band[i];
+                    let (lo, hi) = (rest - band, rest + band);
                     report.lengths_m[i].add(l);
                     report.tensions_n.add(td.tensions[i]);
                     motor[i] = c.winch.direction as f64 * speeds[i] / c.winch.length_per_step();
@@ -174,8 +198,21 @@ pub fn check(robot: &SeedRobot, plan: &Plan, limits: &Limits, keep: Option<usize
                             c.length_min,
                             c.length_max
                         ));
-                    } else if let Err(e) = c.winch.steps(i, l) {
-                        bad = Some(format!("cable {}: {e}", i + 1));
+                    } else if lo < c.length_min || hi > c.length_max {
+                        bad = Some(format!(
+                            "cable {} command {:.4}-{:.4} m (rest length {:.4} m under {:.1} N, +-{:.1} mm of allowed \
+                             corrections) outside its range [{:.3}, {:.3}] m",
+                            i + 1,
+                            lo,
+                            hi,
+                            rest,
+                            td.tensions[i],
+                            band * 1e3,
+                            c.length_min,
+                            c.length_max
+                        ));
+                    } else if let Some(e) = [lo, hi].iter().find_map(|&x| c.winch.steps(i, x).err()) {
+                        bad = Some(format!("cable {}: commanded steps: {e}", i + 1));
                     } else if motor[i].abs() > limits.max_motor_speed {
                         bad = Some(format!(
                             "motor {} would turn at {:.0} steps/s, above its limit of {:.0} steps/s (slow down with --speed)",

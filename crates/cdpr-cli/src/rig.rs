@@ -20,15 +20,12 @@ use anyhow::Context as _;
 use cdpr_core::SeedRobot;
 use cdpr_core::nalgebra::SVector;
 use cdpr_servo::port::Port;
-use cdpr_servo::{Bus, BusConfig, ServoId, VirtualBus};
+use cdpr_servo::port::SerialOptions;
+use cdpr_servo::{Bus, BusConfig, VirtualBus};
+use cdpr_sim::PlantConfig;
 
 use crate::exit;
-use crate::mock;
-
-/// Servo IDs 1..=4 drive cables 1..=4.
-pub fn servo_ids() -> [ServoId; 4] {
-    [1u8, 2, 3, 4].map(|i| ServoId::new(i).expect("1-4 are valid servo IDs"))
-}
+use crate::mock::{self, Probe};
 
 /// Any byte stream the bus can run on (serial device, pty, in-process link, simulated link).
 pub struct AnyPort(Box<dyn Port + Send>);
@@ -140,25 +137,19 @@ impl Port for SimLink {
     }
 }
 
-/// Read access to the simulated plant (only in `--mock` runs with the physical simulator).
-pub trait Probe: Send {
-    /// The platform's true pose (x, y, phi).
-    fn true_pose(&self) -> Option<SVector<f64, 3>>;
-    /// The true cable tensions, N.
-    fn tensions(&self) -> Option<SVector<f64, 4>>;
-}
-
 /// Where the servos are.
 #[derive(Clone, Debug)]
 pub enum Target {
-    /// A serial device path.
-    Port(String),
+    /// A serial device path, and how to open it (RS485 direction by RTS).
+    Port(String, SerialOptions),
     /// The in-process simulator; `realtime` paces it with the wall clock and the wire.
     Mock {
         /// Wall clock and wire-time emulation instead of simulated time.
         realtime: bool,
         /// Where the simulated platform starts (x, y, phi).
         start: SVector<f64, 3>,
+        /// The simulated plant.
+        plant: PlantConfig,
     },
 }
 
@@ -190,19 +181,31 @@ impl Rig {
     /// Opens `target` at `baud`. A port that cannot be opened exits with [`exit::BUS`].
     pub fn open(target: &Target, baud: u32, robot: &SeedRobot) -> anyhow::Result<Rig> {
         match target {
-            Target::Port(path) => {
-                let port = cdpr_servo::port::open_serial(path, baud)
-                    .map_err(|e| exit::coded(exit::BUS, format!("cannot open serial port {path}: {e}")))?;
+            Target::Port(path, options) => {
+                let mut config = bus_config(baud);
+                let port: Box<dyn Port + Send> = if options.rts_direction.is_some() {
+                    // An RTS-switched transmitter needs the servo to wait before it answers (ref §7).
+                    config.return_delay = config.return_delay.max(Duration::from_micros(100));
+                    Box::new(
+                        cdpr_servo::port::open_serial_with(path, baud, options)
+                            .map_err(|e| exit::coded(exit::BUS, format!("cannot open serial port {path}: {e}")))?,
+                    )
+                } else {
+                    Box::new(
+                        cdpr_servo::port::open_serial(path, baud)
+                            .map_err(|e| exit::coded(exit::BUS, format!("cannot open serial port {path}: {e}")))?,
+                    )
+                };
                 Ok(Rig {
-                    bus: Bus::new(AnyPort(Box::new(port)), bus_config(baud)),
+                    bus: Bus::new(AnyPort(port), config),
                     clock: Box::new(WallClock::new()),
                     probe: None,
                     baud,
                     label: path.clone(),
                 })
             }
-            Target::Mock { realtime, start } => {
-                let m = mock::mock_bus(robot, start, baud).context("building the simulated robot")?;
+            Target::Mock { realtime, start, plant } => {
+                let m = mock::mock_bus(robot, start, baud, *plant).context("building the simulated robot")?;
                 let (port, clock): (AnyPort, Box<dyn Clock>) = if *realtime {
                     (AnyPort(Box::new(cdpr_servo::link::VirtualLink::new(m.bus, true))), Box::new(WallClock::new()))
                 } else {
@@ -213,7 +216,7 @@ impl Rig {
                 let mut config = bus_config(baud);
                 config.return_delay = Duration::ZERO;
                 config.latency_margin = Duration::from_millis(if *realtime { 5 } else { 0 });
-                Ok(Rig { bus: Bus::new(port, config), clock, probe: m.probe, baud, label: "mock".into() })
+                Ok(Rig { bus: Bus::new(port, config), clock, probe: Some(m.probe), baud, label: "mock".into() })
             }
         }
     }

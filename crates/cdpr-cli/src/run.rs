@@ -5,22 +5,26 @@ use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use cdpr_core::SeedRobot;
-use cdpr_core::control::{ControlConfig, ControlKind};
-use cdpr_core::fk::{FkSettings, forward};
+use cdpr_core::control::ControlKind;
+use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
+use cdpr_core::fk::{FkSettings, pose_from_encoders};
 use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_core::sensing::TensionSensor;
 use cdpr_core::trajectory::Circle;
 use cdpr_servo::{Feedback, Goal};
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
-use crate::control_loop::{self, LoopConfig, LoopStats, Outcome};
+use crate::bus_args::serial_options;
+use crate::control_loop::{self, LoopStats, Outcome};
 use crate::exit;
+use crate::ids::servo_ids;
 use crate::mcap_log::{LogInfo, LogStats, Logger};
+use crate::mock::SimArgs;
 use crate::plan_limits::PlanLimits;
 use crate::preflight;
 use crate::progress::Progress;
-use crate::rig::{Rig, Target, servo_ids};
+use crate::rig::{Rig, Target};
 use crate::robot_arg;
 use crate::traj::{self, Plan, Shape, Timing};
 
@@ -51,12 +55,19 @@ pub struct Common {
     #[arg(long, requires = "mock")]
     pub realtime: bool,
     /// With --mock: where the simulated platform rests at the start, X,Y[,PHI] in m and rad
-    /// (default: the centre of the frame).
+    /// (default: the trajectory's start; for `goto`, the centre of the frame).
     #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
     pub start: Option<SVector<f64, 3>>,
     /// Bus baud rate, bit/s.
     #[arg(long, default_value_t = 1_000_000)]
     pub baud: u32,
+    /// RS485 adapter without automatic direction switching: drive its transmitter by RTS (`high`:
+    /// RTS asserted = transmit, `low`: cleared = transmit); set the servos' return delay to >= 100 us.
+    #[arg(long, value_name = "high|low", value_parser = ["high", "low"], conflicts_with = "mock")]
+    pub rts: Option<String>,
+    /// With --mock: the simulated plant (its seed and kind; its disturbance is --disturbance).
+    #[command(flatten)]
+    pub sim: SimArgs,
     /// Controller.
     #[arg(long, default_value = "hybrid", value_parser = ["position", "tension", "hybrid"])]
     pub control: String,
@@ -191,6 +202,7 @@ struct Summary {
     #[serde(flatten)]
     stats: LoopStats,
     log: Option<LogStats>,
+    log_error: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -233,9 +245,18 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let robot = &loaded.robot;
     let kind = ControlKind::parse(&c.control).context("unknown controller")?;
     let period = 1.0 / c.rate;
+    if !(c.plan.disturbance >= 0.0 && c.plan.disturbance.is_finite()) {
+        return Err(exit::coded(exit::USAGE, "--disturbance must be finite and >= 0"));
+    }
     let target = match &c.port {
-        Some(p) => Target::Port(p.clone()),
-        None => Target::Mock { realtime: c.realtime, start: c.start.unwrap_or_else(|| robot.centre_pose()) },
+        Some(p) => Target::Port(p.clone(), serial_options(c.rts.as_deref(), c.baud)),
+        None => {
+            let start = c.start.unwrap_or_else(|| match &goal {
+                Goal2::Shape(shape, _) => shape.start(),
+                Goal2::Pose(..) => robot.centre_pose(),
+            });
+            Target::Mock { realtime: c.realtime, start, plant: c.sim.plant(c.plan.disturbance) }
+        }
     };
     let mut rig = Rig::open(&target, c.baud, robot)?;
 
@@ -245,10 +266,12 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     rig.bus
         .sync_read_feedback(&ids, &mut fb)
         .map_err(|e| exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)))?;
-    let lengths = SVector::<f64, 4>::from_fn(|i, _| robot.cable(i).winch.length(fb[i].position));
-    let fk = forward(robot, &lengths, &robot.centre_pose(), &FkSettings::default()).map_err(|e| {
-        exit::coded(exit::REFUSED, format!("cannot locate the platform from the encoder lengths {lengths:?}: {e}"))
-    })?;
+    let steps: [i32; 4] = std::array::from_fn(|i| fb[i].position);
+    let lengths = SVector::<f64, 4>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
+    let fk = pose_from_encoders(robot, &steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())
+        .map_err(|e| {
+            exit::coded(exit::REFUSED, format!("cannot locate the platform from the encoder lengths {lengths:?}: {e}"))
+        })?;
     if !fk.converged {
         return Err(exit::coded(
             exit::REFUSED,
@@ -265,7 +288,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let ramp_timing = c.plan.ramp();
     let (name, plan) = match &goal {
         Goal2::Shape(shape, timing) => {
-            (shape.name(), build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?)
+            (shape.name(), traj::build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?)
         }
         Goal2::Pose(p, timing) => {
             let mut plan = Plan::new(period);
@@ -281,7 +304,10 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     };
 
     // Pre-flight: refuse before anything reaches the bus.
-    let limits = c.plan.preflight();
+    let mut cycle_config = CycleConfig::new(kind, period);
+    cycle_config.mass = c.plan.mass;
+    cycle_config.inertia = c.plan.mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS;
+    let limits = c.plan.preflight(robot, &cycle_config.control);
     let report = preflight::check(robot, &plan, &limits, None);
     if let Some(v) = &report.first_violation {
         if c.json {
@@ -353,25 +379,31 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         }
         return Err(exit::coded(exit::BUS, msg));
     }
+    // The servos now hold their present positions: that is the goal they report from here on.
+    for f in fb.iter_mut() {
+        f.goal_position = f.position;
+    }
 
-    let mut control = ControlConfig::new(kind, period);
-    control.slack_tension = 0.2;
-    let cfg = LoopConfig {
-        control,
-        mass: c.plan.mass,
+    let cycle = Cycle::new(robot, cycle_config, TensionSensor::nominal(robot), current)
+        .map_err(|e| exit::coded(exit::USAGE, format!("controller settings: {e}")))?;
+    let runner_config = RunnerConfig {
         stop_decel: c.stop_decel,
-        slack_tension: robot.cable(0).f_min * 0.2,
-        slack_grace: 0.1,
-        over_tension_factor: 1.2,
         hold_after_interrupt: std::io::stdin().is_terminal(),
+        ..Default::default()
     };
-    let result = control_loop::run(&mut rig, robot, &plan, &cfg, logger.as_mut(), &mut progress, &interrupts, current);
+    let mut runner = Runner::new(cycle, runner_config).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
+    let (outcome, stats) =
+        control_loop::run(&mut rig, robot, &plan, &mut runner, logger.as_mut(), &mut progress, &interrupts, fb);
     progress.finish();
-    let log_stats = match logger.take() {
-        Some(l) => Some(l.finish().context("finishing the MCAP log")?),
-        None => None,
+    // A log that cannot be finished does not hide the outcome: the summary says so and the exit code
+    // stays the outcome's.
+    let (log_stats, log_error) = match logger.take() {
+        Some(l) => match l.finish() {
+            Ok(s) => (Some(s), None),
+            Err(e) => (None, Some(format!("finishing the MCAP log failed: {e:#}"))),
+        },
+        None => (None, None),
     };
-    let (outcome, stats) = result?;
     let summary = Summary {
         robot: loaded.name.clone(),
         control: c.control.clone(),
@@ -385,13 +417,18 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         },
         stats,
         log: log_stats,
+        log_error: log_error.clone(),
     };
     if c.json {
         outln!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print_human(&summary);
     }
+    if let Some(e) = &log_error {
+        eprintln!("cdpr-cli: error: {e}");
+    }
     let code = match &outcome {
+        Outcome::Completed if log_error.is_some() => exit::ERROR,
         Outcome::Completed => exit::OK,
         Outcome::Interrupted { .. } => exit::INTERRUPTED,
         Outcome::SafetyStop(m) => {
@@ -465,25 +502,11 @@ fn print_human(s: &Summary) {
     }
     outln!("slack samples     {}", l.slack_samples);
     outln!("faults            {}", if l.faults.is_empty() { "none".to_string() } else { l.faults.join("; ") });
+    if let Some(e) = &s.log_error {
+        outln!("log               NOT FINISHED: {e}");
+    }
     if let Some(log) = &s.log {
         let total: u64 = log.messages.values().sum();
         outln!("log               {} ({} messages, {} dropped)", log.path, total, log.dropped);
     }
-}
-
-/// A ramp from `from` (if given) to the shape's start, then the shape.
-pub fn build_plan(
-    robot: &SeedRobot,
-    from: Option<&Vector3<f64>>,
-    shape: &Shape,
-    timing: Timing,
-    ramp_timing: Timing,
-    period: f64,
-) -> anyhow::Result<Plan> {
-    let mut plan = Plan::new(period);
-    if let Some(f) = from {
-        plan.push("ramp", traj::ramp(robot, f, &shape.start(), ramp_timing, period)?);
-    }
-    plan.push(shape.name(), traj::shape_samples(robot, shape, timing, period)?);
-    Ok(plan)
 }

@@ -1,5 +1,11 @@
-//! `simulate`: the paper's experiments on the physical simulator, one JSON summary per controller,
-//! and with `--out DIR` the CSV samples and SVG plots of Figs. 5 and 6 and of the error.
+//! `simulate`: the paper's experiments on the physical simulator through the one control cycle, one
+//! JSON summary per controller, and with `--out DIR` the CSV samples and SVG plots of Figs. 5 and 6 and
+//! of the error.
+//!
+//! The run is the one `run circle --mock` makes, without the bus: the plant (`cdpr_sim`) is built at
+//! the trajectory's start with the same seed, the platform is located by forward kinematics of the
+//! first readings, the plan is the same ramp and circle, and the same runner drives it at the same
+//! instants; so both report the same true error.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -7,13 +13,20 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use cdpr_core::control::ControlKind;
-use cdpr_core::sim::scenario::{Curve, Scenario};
-use cdpr_core::sim::{PlantConfig, Record};
+use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
+use cdpr_core::fk::{FkSettings, pose_from_encoders};
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::sensing::TensionSensor;
 use cdpr_core::trajectory::Circle;
+use cdpr_sim::scenario::{Curve, calibrate};
+use cdpr_sim::{Plant, Record, run_plan};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use crate::robot_arg;
+use crate::mock::SimArgs;
+use crate::plan_limits::PlanLimits;
+use crate::traj::{self, Shape};
+use crate::{exit, robot_arg};
 
 /// Run the seed circle (Table 4) or a curve near the workspace edge (Table 5) in simulation.
 #[derive(Args, Debug)]
@@ -24,25 +37,22 @@ pub struct SimulateArgs {
     /// Controller: position, tension (optimisation, open loop), hybrid, or all three in one run.
     #[arg(long, value_enum, default_value = "hybrid")]
     pub control: ControlArg,
-    /// Largest random disturbance force, N, drawn anew every control cycle.
-    #[arg(long, default_value_t = 2.0)]
-    pub disturbance: f64,
-    /// Seed of every random draw (geometry errors, sensor errors, disturbance, noise).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Plant: `seed` (anchors 2 mm off, drum 0.2 %, load gains +-3 %: errors the controller does not
-    /// know) or `ideal` (the controller's model is exact).
-    #[arg(long, value_enum, default_value = "seed")]
-    pub plant: PlantArg,
+    /// The simulated plant.
+    #[command(flatten)]
+    pub sim: SimArgs,
     /// Path speed, m/s.
-    #[arg(long, default_value_t = 0.06)]
+    #[arg(long, default_value_t = 0.05)]
     pub speed: f64,
     /// Control rate, Hz.
     #[arg(long, default_value_t = 1000.0)]
     pub rate: f64,
-    /// Skip the static-hold calibration of the tension sensors before a hybrid run (use nominal gains).
+    /// Calibrate the tension sensors by static holds with known weights on the plant first (else the
+    /// nominal calibration from the SM30's data, as `run` uses).
     #[arg(long)]
-    pub no_calibration: bool,
+    pub calibrate: bool,
+    /// Deceleration of a controlled stop (a safety trigger), m/s^2.
+    #[arg(long, default_value_t = 0.5)]
+    pub stop_decel: f64,
     /// Robot: `seed`, `seed-literal` or a TOML description file.
     #[arg(long)]
     pub robot: Option<String>,
@@ -52,6 +62,8 @@ pub struct SimulateArgs {
     /// Also write samples (CSV) and plots (SVG) of lengths, tensions and error against s here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub plan: PlanLimits,
 }
 
 /// The curve.
@@ -76,15 +88,6 @@ pub enum ControlArg {
     All,
 }
 
-/// The plant.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum PlantArg {
-    /// Unknown errors as on a real build.
-    Seed,
-    /// A perfect model.
-    Ideal,
-}
-
 /// One row of Table 4's layout.
 #[derive(Serialize, Debug)]
 struct TableRow {
@@ -101,15 +104,25 @@ struct Report {
     plant: &'static str,
     seed: u64,
     disturbance_n: f64,
+    rate_hz: f64,
+    outcome: String,
+    message: Option<String>,
     samples: usize,
     duration_s: f64,
+    /// Over every cycle (ramp, circle, any stop), as `run` reports it.
+    max_true_error_m: f64,
+    rms_true_error_m: f64,
+    /// Over the curve itself.
     max_error_mm: f64,
     rms_error_mm: f64,
     tension_min_n: f64,
     tension_max_n: f64,
+    tension_error_rms_n: f64,
+    tension_error_max_n: f64,
     slack_samples: usize,
     over_limit_samples: usize,
     infeasible_samples: usize,
+    saturated_samples: usize,
     table: Vec<TableRow>,
 }
 
@@ -119,43 +132,43 @@ const TABLE_ANGLES: [f64; 5] = [0.0, 72.0, 144.0, 216.0, 288.0];
 /// Runs the subcommand.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     for (name, v, ok) in [
-        ("--disturbance", args.disturbance, args.disturbance >= 0.0),
+        ("--disturbance", args.plan.disturbance, args.plan.disturbance >= 0.0),
         ("--speed", args.speed, args.speed > 0.0),
         ("--rate", args.rate, args.rate > 0.0),
+        ("--stop-decel", args.stop_decel, args.stop_decel > 0.0),
     ] {
         if !v.is_finite() || !ok {
-            return Err(crate::exit::coded(crate::exit::USAGE, format!("{name} {v} is out of range")));
+            return Err(exit::coded(exit::USAGE, format!("{name} {v} is out of range")));
         }
     }
+    args.plan.validate()?;
     let loaded = robot_arg::load(args.robot.as_deref())?;
     let robot = loaded.robot;
-    let mut plant = match args.plant {
-        PlantArg::Seed => PlantConfig::seed(),
-        PlantArg::Ideal => PlantConfig::ideal(),
-    };
-    plant.disturbance = args.disturbance;
-    plant.seed = args.seed;
-    plant.disturbance_period = 1.0 / args.rate;
     let curve = match args.curve {
         CurveArg::Circle => Curve::SeedCircle,
         CurveArg::Edge => Curve::Edge,
     };
-    let mut scenario = Scenario::new(curve, plant);
-    scenario.limits.speed = args.speed;
-    scenario.period = 1.0 / args.rate;
-    scenario.calibrate = !args.no_calibration;
     let kinds: Vec<ControlKind> = match args.control {
         ControlArg::Position => vec![ControlKind::Position],
         ControlArg::Tension => vec![ControlKind::Tension],
         ControlArg::Hybrid => vec![ControlKind::Hybrid],
         ControlArg::All => vec![ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid],
     };
+    let period = 1.0 / args.rate;
+    let plant = args.sim.plant(args.plan.disturbance);
+    let sensor = if args.calibrate {
+        calibrate(&robot, &plant, period).map_err(|e| anyhow::anyhow!("calibrating the tension sensors: {e}"))?
+    } else {
+        TensionSensor::nominal(&robot)
+    };
+    let shape = Shape::Circle(curve.circle());
     let mut reports = Vec::new();
     for kind in kinds {
-        let record = scenario.run(&robot, kind).map_err(|e| anyhow::anyhow!("simulate {}: {e}", kind.name()))?;
-        let report = report(args, &scenario, &robot, kind, &record);
+        let (record, plan) = simulate_one(args, &robot, &shape, kind, plant, sensor)
+            .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
+        let report = report(args, curve, kind, &record, &plan);
         if let Some(dir) = &args.out {
-            write_outputs(dir, kind, &scenario.curve.circle(), &record)
+            write_outputs(dir, kind, &curve.circle(), &record, &plan)
                 .with_context(|| format!("writing {}", dir.display()))?;
         }
         if !args.json {
@@ -169,88 +182,164 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         } else {
             serde_json::to_string_pretty(&reports)?
         };
-        println!("{text}");
+        outln!("{text}");
     }
     Ok(ExitCode::SUCCESS)
 }
 
-/// The arc length at which the circle reaches angle `deg` after its start; 0 degrees is taken at the
-/// end of the lap, where the run is in its steady state (the start is the homed pose itself).
-fn arc_at(circle: &Circle, deg: f64) -> f64 {
-    let full = 2.0 * std::f64::consts::PI * circle.radius();
-    if deg == 0.0 { full } else { full * deg / 360.0 }
+/// One controller on a fresh plant: what `run circle --mock` does, in process.
+fn simulate_one(
+    args: &SimulateArgs,
+    robot: &cdpr_core::SeedRobot,
+    shape: &Shape,
+    kind: ControlKind,
+    plant_config: cdpr_sim::PlantConfig,
+    sensor: TensionSensor<4>,
+) -> anyhow::Result<(Record<4>, traj::Plan)> {
+    let period = 1.0 / args.rate;
+    let mut plant = Plant::new(robot, plant_config, shape.start()).context("the start pose of the simulated robot")?;
+    let steps = plant.readings().map(|r| r.position);
+    let fk = pose_from_encoders(robot, &steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())?;
+    anyhow::ensure!(fk.converged, "the encoder lengths fit no pose (FK residual {:.2} mm)", fk.residual * 1e3);
+    let timing = args.plan.timing(args.speed);
+    let plan = traj::build_plan(robot, Some(&fk.pose), shape, timing, args.plan.ramp(), period)?;
+    let mut config = CycleConfig::new(kind, period);
+    config.mass = args.plan.mass;
+    config.inertia = args.plan.mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS;
+    let cycle = Cycle::new(robot, config, sensor, fk.pose).map_err(|e| anyhow::anyhow!("controller settings: {e}"))?;
+    let mut runner = Runner::new(cycle, RunnerConfig { stop_decel: args.stop_decel, ..Default::default() })
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cap = plan.samples.len() + (10.0 / period).ceil() as usize;
+    let record = run_plan(robot, &mut plant, &plan, &mut runner, cap)?;
+    Ok((record, plan))
 }
 
-fn report(
-    args: &SimulateArgs,
-    sc: &Scenario,
-    robot: &cdpr_core::SeedRobot,
-    kind: ControlKind,
-    rec: &Record<4>,
-) -> Report {
-    let s = rec.summary();
-    let circle = sc.curve.circle();
+/// The samples of the curve's segment.
+fn curve_range(plan: &traj::Plan, rec: &Record<4>) -> std::ops::Range<usize> {
+    let first = plan.segments.iter().find(|s| s.name != "ramp").map_or(0, |s| s.first) as f64;
+    let from = rec.at_plan_index(first);
+    from..rec.t.len()
+}
+
+fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>, plan: &traj::Plan) -> Report {
+    let all = rec.summary();
+    let range = curve_range(plan, rec);
+    let s = rec.summary_of(range.clone());
+    let circle = curve.circle();
+    let angle = angles(&circle, rec);
     let table = TABLE_ANGLES
         .iter()
         .map(|&deg| {
-            let k = rec.at_progress(arc_at(&circle, deg));
+            // 0 degrees is taken at the end of the lap, where the run is in its steady state (the start
+            // is the homed pose itself).
+            let target = if deg == 0.0 { 360.0 } else { deg };
+            let k = range.clone().find(|&k| angle[k] >= target - 1e-9).unwrap_or(rec.t.len().saturating_sub(1));
             let e = rec.error(k);
             TableRow { s_deg: deg, dx_mm: e[0] * 1e3, dy_mm: e[1] * 1e3 }
         })
         .collect();
-    let limits = robot.limits();
-    let over = rec.tensions.iter().filter(|f| (0..4).any(|i| f[i] > limits.f_max[i] || f[i] < limits.f_min[i])).count();
+    let limits = args_limits(rec);
+    let (outcome, message) = match rec.outcome {
+        Some(o) => (
+            o.name().to_string(),
+            match o {
+                cdpr_core::cycle::Outcome::SafetyStop(r) => Some(r.to_string()),
+                _ => None,
+            },
+        ),
+        None => ("unfinished".to_string(), Some("the run did not end within its cycle cap".to_string())),
+    };
     Report {
-        curve: match sc.curve {
+        curve: match curve {
             Curve::SeedCircle => "circle",
             Curve::Edge => "edge",
         },
         control: kind.name(),
-        plant: match args.plant {
-            PlantArg::Seed => "seed",
-            PlantArg::Ideal => "ideal",
-        },
-        seed: args.seed,
-        disturbance_n: args.disturbance,
+        plant: args.sim.plant.name(),
+        seed: args.sim.seed,
+        disturbance_n: args.plan.disturbance,
+        rate_hz: args.rate,
+        outcome,
+        message,
         samples: s.samples,
         duration_s: rec.t.last().copied().unwrap_or(0.0),
+        max_true_error_m: all.max_error,
+        rms_true_error_m: all.rms_error,
         max_error_mm: s.max_error * 1e3,
         rms_error_mm: s.rms_error * 1e3,
         tension_min_n: s.tension_min,
         tension_max_n: s.tension_max,
+        tension_error_rms_n: s.tension_error_rms,
+        tension_error_max_n: s.tension_error_max,
         slack_samples: s.slack_samples,
-        over_limit_samples: over,
+        over_limit_samples: limits,
         infeasible_samples: s.infeasible_samples,
+        saturated_samples: s.saturated_samples,
         table,
     }
 }
 
+/// Samples whose true tensions leave [f_min, f_max] (the seed's limits: 1 and 20 N for every cable).
+fn args_limits(rec: &Record<4>) -> usize {
+    let robot = cdpr_core::seed::robot();
+    let l = robot.limits();
+    rec.tensions.iter().filter(|f| (0..4).any(|i| f[i] > l.f_max[i] || f[i] < l.f_min[i])).count()
+}
+
 fn print_table(r: &Report) {
-    println!(
-        "{} / {} control / {} plant: {} samples, error max {:.3} mm rms {:.3} mm, tensions [{:.2}, {:.2}] N, slack samples {}, outside [f_min, f_max] {}",
+    outln!(
+        "{} / {} control / {} plant: {} ({}), {} samples, error max {:.3} mm rms {:.3} mm, tensions [{:.2}, {:.2}] N, \
+         estimate error rms {:.2} N, slack samples {}, outside [f_min, f_max] {}",
         r.curve,
         r.control,
         r.plant,
+        r.outcome,
+        r.message.as_deref().unwrap_or("-"),
         r.samples,
         r.max_error_mm,
         r.rms_error_mm,
         r.tension_min_n,
         r.tension_max_n,
+        r.tension_error_rms_n,
         r.slack_samples,
         r.over_limit_samples
     );
-    println!("  s [deg]   dX [mm]   dY [mm]");
+    outln!("  s [deg]   dX [mm]   dY [mm]");
     for row in &r.table {
-        println!("  {:7.0} {:9.4} {:9.4}", row.s_deg, row.dx_mm, row.dy_mm);
+        outln!("  {:7.0} {:9.4} {:9.4}", row.s_deg, row.dx_mm, row.dy_mm);
     }
 }
 
-/// Angle along the circle of each sample, degrees from its start.
+/// Angle along the circle of each sample's set pose, degrees from the circle's start, unwrapped.
 fn angles(circle: &Circle, rec: &Record<4>) -> Vec<f64> {
-    rec.progress.iter().map(|p| p / circle.radius() * 180.0 / std::f64::consts::PI).collect()
+    let start = circle.angle(0.0);
+    let p0: SVector<f64, 3> = cdpr_core::trajectory::Path::<3>::pose(circle, 0.0);
+    let c = [p0[0] - circle.radius() * start.cos(), p0[1] - circle.radius() * start.sin()];
+    let mut out = Vec::with_capacity(rec.t.len());
+    let mut prev = 0.0f64;
+    for p in &rec.pose_set {
+        let raw = ((p[1] - c[1]).atan2(p[0] - c[0]) - start).to_degrees();
+        // Unwrap against the previous sample: the circle turns less than 180 degrees per cycle.
+        let mut a = raw.rem_euclid(360.0);
+        while a - prev > 180.0 {
+            a -= 360.0;
+        }
+        while prev - a > 180.0 {
+            a += 360.0;
+        }
+        prev = a;
+        out.push(a);
+    }
+    out
 }
 
-fn write_outputs(dir: &Path, kind: ControlKind, circle: &Circle, rec: &Record<4>) -> anyhow::Result<()> {
+fn write_outputs(
+    dir: &Path,
+    kind: ControlKind,
+    circle: &Circle,
+    rec: &Record<4>,
+    _plan: &traj::Plan,
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     let name = kind.name();
     let s = angles(circle, rec);
@@ -273,7 +362,7 @@ fn write_outputs(dir: &Path, kind: ControlKind, circle: &Circle, rec: &Record<4>
         for v in rec.lengths[k].iter() {
             let _ = write!(csv, ",{:.4}", v * 1e3);
         }
-        for f in [&rec.tensions[k], &rec.tensions_set[k], &rec.tensions_measured[k]] {
+        for f in [&rec.tensions[k], &rec.tensions_set[k], &rec.tensions_est[k]] {
             for v in f.iter() {
                 let _ = write!(csv, ",{v:.4}");
             }

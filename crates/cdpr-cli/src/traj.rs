@@ -172,24 +172,37 @@ impl Plan {
     pub fn duration(&self) -> f64 {
         self.samples.len().saturating_sub(1) as f64 * self.period
     }
+}
 
-    /// The plan at fractional sample index `u` (linear interpolation; clamped to the ends).
-    pub fn at(&self, u: f64) -> Sample {
-        let last = self.samples.len() - 1;
-        let u = u.clamp(0.0, last as f64);
-        let k = (u.floor() as usize).min(last);
-        let f = u - k as f64;
-        if k == last || f == 0.0 {
-            return self.samples[k];
-        }
-        let (a, b) = (&self.samples[k], &self.samples[k + 1]);
-        Sample {
-            t: a.t + f * (b.t - a.t),
-            pose: a.pose.lerp(&b.pose, f),
-            vel: a.vel.lerp(&b.vel, f),
-            acc: a.acc.lerp(&b.acc, f),
-        }
+/// The plan as the control cycle reads it.
+impl cdpr_core::cycle::Plan<3> for Plan {
+    fn period(&self) -> f64 {
+        self.period
     }
+    fn len(&self) -> usize {
+        self.samples.len()
+    }
+    fn sample(&self, k: usize) -> cdpr_core::cycle::PlanSample<3> {
+        let s = &self.samples[k.min(self.samples.len().saturating_sub(1))];
+        cdpr_core::cycle::PlanSample { pose: s.pose, velocity: s.vel, acceleration: s.acc }
+    }
+}
+
+/// A ramp from `from` (if given) to the shape's start, then the shape.
+pub fn build_plan(
+    robot: &SeedRobot,
+    from: Option<&Vector3<f64>>,
+    shape: &Shape,
+    timing: Timing,
+    ramp_timing: Timing,
+    period: f64,
+) -> anyhow::Result<Plan> {
+    let mut plan = Plan::new(period);
+    if let Some(f) = from {
+        plan.push("ramp", ramp(robot, f, &shape.start(), ramp_timing, period)?);
+    }
+    plan.push(shape.name(), shape_samples(robot, shape, timing, period)?);
+    Ok(plan)
 }
 
 /// Reads a path file: CSV (`.csv`, a header naming the columns with units, `x_mm`/`x_m`, `y_mm`/`y_m`,
@@ -252,7 +265,9 @@ mod tests {
         assert!((plan.samples[first - 1].pose - plan.samples[first].pose).norm() < 1e-9);
         assert!(plan.samples.windows(2).all(|w| (w[1].t - w[0].t - 0.01).abs() < 1e-12));
         assert!(plan.samples.iter().all(|s| s.vel.xy().norm() <= 0.06 + 1e-9));
-        let mid = plan.at(first as f64 + 0.5);
-        assert!((mid.t - (first as f64 + 0.5) * 0.01).abs() < 1e-12);
+        // Between two samples the cycle's view interpolates linearly.
+        let mid = cdpr_core::cycle::Plan::at(&plan, first as f64 + 0.5);
+        let halfway = plan.samples[first].pose.lerp(&plan.samples[first + 1].pose, 0.5);
+        assert!((mid.pose - halfway).norm() < 1e-12);
     }
 }

@@ -6,7 +6,7 @@
 //! true tensions) is read from the plant for judging the run, never passed to the controller.
 
 use cdpr_core::PlanarRobot;
-use cdpr_core::cycle::{Flags, Outcome, Phase, Plan, Reading, RunOutput, Runner, SampledPlan, StopReason};
+use cdpr_core::cycle::{Flags, Outcome, Phase, Plan, Reading, RunOutput, Runner, StopReason};
 use cdpr_core::error::CoreError;
 use cdpr_core::nalgebra::SVector;
 
@@ -143,10 +143,10 @@ impl<const M: usize> Record<M> {
 
 /// Runs `plan` through `runner` against `plant`, one control period per cycle on the plant's clock,
 /// until the runner ends the run (or `max_cycles`, then the outcome stays `None`).
-pub fn run_plan<const M: usize>(
+pub fn run_plan<const M: usize, L: Plan<3> + ?Sized>(
     robot: &PlanarRobot<M>,
     plant: &mut Plant<M>,
-    plan: &SampledPlan<3>,
+    plan: &L,
     runner: &mut Runner<3, M>,
     max_cycles: usize,
 ) -> Result<Record<M>, CoreError> {
@@ -155,9 +155,9 @@ pub fn run_plan<const M: usize>(
         return Err(CoreError::NotFinite { what: "plan period" });
     }
     let mut record = Record { slack_threshold: runner.cycle().config().supervision.slack_tension, ..Record::default() };
-    // As `run` arms a bus: read the servos, then hold where they are.
+    // As `run` arms a bus: read the servos, then hold where they are (the goal they report from then).
+    plant.set_goals(&plant.readings().map(|r| r.position));
     let mut readings: [Reading; M] = plant.readings();
-    plant.set_goals(&readings.map(|r| r.position));
     let t0 = plant.time();
     for k in 0..max_cycles {
         // Drift-free schedule, as the CLI's clock: deadline k is t0 + k T.
@@ -178,10 +178,10 @@ pub fn run_plan<const M: usize>(
 }
 
 /// [`run_plan`] with a cycle cap of the plan's length plus 10 s (a stop and hold always end sooner).
-pub fn run<const M: usize>(
+pub fn run<const M: usize, L: Plan<3> + ?Sized>(
     robot: &PlanarRobot<M>,
     plant: &mut Plant<M>,
-    plan: &SampledPlan<3>,
+    plan: &L,
     runner: &mut Runner<3, M>,
 ) -> Result<Record<M>, CoreError> {
     let cap = plan.len() + (10.0 / plan.period()).ceil() as usize;
