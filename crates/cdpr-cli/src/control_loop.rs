@@ -179,6 +179,16 @@ impl Acc {
     }
 }
 
+/// A stop reason with the servo ID where the reason concerns one servo (servo ID i drives cable i).
+pub fn describe(r: &cycle::StopReason, ids: &[ServoId; 4]) -> String {
+    match r {
+        cycle::StopReason::Alarm { cable, .. } | cycle::StopReason::GoalNotHeld { cable, .. } => {
+            format!("servo {}: {r}", ids[*cable])
+        }
+        _ => r.to_string(),
+    }
+}
+
 /// The cycle's reading of one servo's feedback block.
 pub fn reading(f: &Feedback) -> Reading {
     Reading { position: f.position, speed: f.speed, load: f.load, status: f.status.bits(), goal: f.goal_position }
@@ -259,7 +269,9 @@ pub fn run(
         // The one control cycle.
         let readings = fb.map(|f| reading(&f));
         let c0 = Instant::now();
-        let out = runner.step(robot, start, plan, &readings);
+        // The cycle's time is its deadline: the plan advances one period per cycle on the drift-free
+        // schedule, and a late cycle catches up instead of stretching the plan.
+        let out = runner.step(robot, deadline, plan, &readings);
         let c = &out.cycle;
         if let Some(g) = c.goals {
             for i in 0..4 {
@@ -268,7 +280,7 @@ pub fn run(
         }
         if let Some(reason) = out.stop_began {
             let msg = match reason {
-                Some(r) => r.to_string(),
+                Some(r) => describe(&r, &ids),
                 None => "interrupt: stopping".to_string(),
             };
             if reason.is_some() {
@@ -387,7 +399,7 @@ pub fn run(
             break match done {
                 CycleOutcome::Completed => Outcome::Completed,
                 CycleOutcome::Interrupted => Outcome::Interrupted { released: false },
-                CycleOutcome::SafetyStop(r) => Outcome::SafetyStop(r.to_string()),
+                CycleOutcome::SafetyStop(r) => Outcome::SafetyStop(describe(&r, &ids)),
             };
         }
     };

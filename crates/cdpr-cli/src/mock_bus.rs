@@ -33,7 +33,7 @@ pub struct MockBusArgs {
     #[arg(long)]
     pub no_wire: bool,
     /// Fault injection (tests, demos): servo ID and alarm, e.g. `2:overload` (also `overheat`,
-    /// `voltage`, `overcurrent`), raised `--alarm-after` seconds after start and kept.
+    /// `voltage`, `overcurrent`, `angle`), raised `--alarm-after` seconds after start and kept.
     #[arg(long, value_name = "ID:ALARM", value_parser = parse_alarm)]
     pub alarm: Option<(ServoId, StatusFlags)>,
     /// When the `--alarm` is raised, s after start.
@@ -66,7 +66,8 @@ fn parse_alarm(s: &str) -> Result<(ServoId, StatusFlags), String> {
         "overheat" => StatusFlags::OVERHEAT,
         "voltage" => StatusFlags::VOLTAGE,
         "overcurrent" => StatusFlags::OVERCURRENT,
-        other => return Err(format!("unknown alarm `{other}` (overload, overheat, voltage, overcurrent)")),
+        "angle" => StatusFlags::ANGLE,
+        other => return Err(format!("unknown alarm `{other}` (overload, overheat, voltage, overcurrent, angle)")),
     };
     Ok((id, flags))
 }
@@ -116,9 +117,11 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     };
     let s = server.stats();
     server.stop().context("stopping the pty server")?;
+    // The plant's truth at the end, for tests that judge a run by where the platform really is.
+    let true_pose = m.probe.true_pose().map(|p| [p[0], p[1], p[2]]);
     let j = serde_json::json!({
         "signal": sig, "goal_position_writes": s.goal_position_writes, "sync_write": s.sync_write, "sync_read": s.sync_read,
-        "ping": s.ping, "read": s.read, "write": s.write, "decode_errors": s.decode_errors, "bytes_in": s.bytes_in, "replies": s.replies,
+        "true_pose": true_pose, "ping": s.ping, "read": s.read, "write": s.write, "decode_errors": s.decode_errors, "bytes_in": s.bytes_in, "replies": s.replies,
     });
     outln!("{j}");
     Ok(crate::exit::OK)

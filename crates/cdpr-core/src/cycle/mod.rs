@@ -319,10 +319,12 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
                 flags.saturated = cmd.flags.saturated;
                 flags.pose_saturated = cmd.flags.pose_saturated;
                 flags.infeasible = cmd.flags.infeasible;
+                // From the goal the servo holds now to the new one in one nominal period, rounded up: the
+                // next goal is due a period from now, and a late one only makes the servo wait there.
+                let period = self.config.period;
                 for (i, v) in speeds.iter_mut().enumerate() {
-                    // From the goal the servo holds now to the new one in one period, rounded up.
                     let d = (cmd.steps[i] as i64 - readings[i].goal as i64).unsigned_abs() as f64;
-                    *v = if d == 0.0 || !(dt > 0.0) { 0 } else { libm::ceil(d / dt).clamp(1.0, 32767.0) as i32 };
+                    *v = if d == 0.0 { 0 } else { libm::ceil(d / period).clamp(1.0, 32767.0) as i32 };
                 }
                 self.sent = Some(cmd.steps);
                 self.last = Some(cmd);

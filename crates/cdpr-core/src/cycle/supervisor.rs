@@ -28,9 +28,11 @@ pub struct SupervisorConfig {
     /// An estimated tension below this is slack, N. 0.5 N: a 0.5 mm steel wire of 1.5 m keeps less than
     /// half of its axial stiffness below ~0.75 N because of sag (Ernst, cdpr-math.md section 6).
     pub slack_tension: f64,
-    /// Slack (or a lost pose estimate) lasting this long stops the robot, s.
+    /// Slack, over-tension or a lost pose estimate lasting this long stops the robot, s. The servo's
+    /// load reading carries the torque that accelerates its rotor (a few newtons at a path corner for
+    /// tens of milliseconds), which a stop on one reading would mistake for a cable's tension.
     pub grace: f64,
-    /// An estimated tension above `f_max` times this stops the robot at once.
+    /// An estimated tension above `f_max` times this for the grace time stops the robot.
     pub over_tension_factor: f64,
     /// A pose estimate further than this from the set pose stops the robot, m.
     pub tracking_limit: f64,
@@ -171,6 +173,7 @@ impl fmt::Display for StopReason {
 pub struct Supervisor<const M: usize> {
     config: SupervisorConfig,
     slack_for: [f64; M],
+    over_for: [f64; M],
     mismatch_for: [u32; M],
     lost_for: f64,
 }
@@ -182,7 +185,7 @@ fn bit(i: usize) -> u32 {
 impl<const M: usize> Supervisor<M> {
     /// A supervisor with no history.
     pub fn new(config: SupervisorConfig) -> Self {
-        Supervisor { config, slack_for: [0.0; M], mismatch_for: [0; M], lost_for: 0.0 }
+        Supervisor { config, slack_for: [0.0; M], over_for: [0.0; M], mismatch_for: [0; M], lost_for: 0.0 }
     }
 
     /// The thresholds.
@@ -221,7 +224,12 @@ impl<const M: usize> Supervisor<M> {
             }
             // NaN is neither slack nor tight: it cannot be trusted, so it counts as both.
             if f > limit || f.is_nan() {
-                stop = stop.or(Some(StopReason::OverTension { cable: i, tension: f, limit }));
+                self.over_for[i] += dt;
+                if self.over_for[i] >= c.grace {
+                    stop = stop.or(Some(StopReason::OverTension { cable: i, tension: f, limit }));
+                }
+            } else {
+                self.over_for[i] = 0.0;
             }
             if f < c.slack_tension || f.is_nan() {
                 flags.slack |= bit(i);
