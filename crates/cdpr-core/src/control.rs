@@ -529,6 +529,7 @@ mod tests {
         let mut config = ControlConfig::new(ControlKind::Hybrid);
         config.force_gain = 0.0; // the position loop alone, applied at once
         config.pose_time_constant = 0.0;
+        config.pose_gain = 1.0;
         config.max_pose_rate = 1e3;
         let mut c = Controller::new(&robot, config).unwrap();
         let p = seed::circle_pose(0.0);

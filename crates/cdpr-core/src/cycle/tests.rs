@@ -1,1 +1,228 @@
+//! The cycle's own facts: supervision of every cable and servo, and no panic from any input.
 
+use nalgebra::SVector;
+use proptest::prelude::*;
+
+use super::*;
+use crate::control::ControlKind;
+use crate::kinematics::inverse;
+use crate::seed;
+use crate::sensing::TensionSensor;
+use crate::stretch::rest_length;
+use crate::tension::{Choice, exact};
+
+/// Readings of servos holding the platform still at `pose` under its closed-form tensions, as the
+/// nominal calibration reads them (load = tension / gain).
+fn still_readings(pose: SVector<f64, 3>) -> [Reading; 4] {
+    let robot = seed::robot();
+    let k = inverse(&robot, &pose).unwrap();
+    let f = exact(&k.structure, &SVector::zeros(), robot.limits(), Choice::ClampedClosedForm).unwrap().tensions;
+    let sensor = TensionSensor::nominal(&robot);
+    core::array::from_fn(|i| {
+        let c = robot.cable(i);
+        let steps = c.winch.steps(i, rest_length(k.lengths[i], f[i], c.ea)).unwrap();
+        let load = (f[i] / sensor.servos[i].newton_per_count).round() as i32;
+        Reading { position: steps, speed: 0, load, status: 0, goal: steps }
+    })
+}
+
+fn cycle(kind: ControlKind) -> Cycle<3, 4> {
+    let robot = seed::robot();
+    Cycle::new(&robot, CycleConfig::new(kind, 1e-3), TensionSensor::nominal(&robot), seed::circle_pose(0.0)).unwrap()
+}
+
+#[test]
+fn still_readings_give_back_the_pose_and_tensions_and_no_stop() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    let mut c = cycle(ControlKind::Hybrid);
+    let r = still_readings(p);
+    let out = c.step(&robot, 0.0, &SetPoint::still(p), &r);
+    assert_eq!(out.stop, None, "{:?}", out.flags);
+    // One step of quantisation is 0.025 mm of cable: the pose estimate is within 0.05 mm.
+    assert!(out.tracking_error < 5e-5, "{}", out.tracking_error);
+    // A load count is 0.18 N: the estimate is within half of it of the closed-form tensions.
+    assert!(
+        (out.tensions_est - out.tensions_set).abs().max() < 0.1 + 0.09,
+        "{} vs {}",
+        out.tensions_est,
+        out.tensions_set
+    );
+    assert!(out.goals.is_some());
+}
+
+#[test]
+fn every_cable_is_supervised_for_slack_and_over_tension_after_the_grace_time() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    for cable in 0..4 {
+        for (load_scale, slack) in [(0.0, true), (3.0, false)] {
+            let mut c = cycle(ControlKind::Tension);
+            let mut r = still_readings(p);
+            // 0: no load at all (slack); x3: 3 x ~10 N > 1.2 f_max = 24 N on the cables that carry > 8 N.
+            r[cable].load = (r[cable].load as f64 * load_scale) as i32;
+            if !slack && (r[cable].load as f64 * TensionSensor::nominal(&robot).servos[cable].newton_per_count) < 24.0 {
+                r[cable].load = (25.0 / TensionSensor::nominal(&robot).servos[cable].newton_per_count) as i32;
+            }
+            let mut first = None;
+            for k in 0..400 {
+                let out = c.step(&robot, k as f64 * 1e-3, &SetPoint::still(p), &r);
+                for g in 0..4 {
+                    r[g].goal = out.goals.unwrap()[g];
+                }
+                if out.stop.is_some() {
+                    first = Some((k, out.stop.unwrap()));
+                    break;
+                }
+            }
+            let (k, reason) = first.unwrap_or_else(|| panic!("cable {cable} slack {slack}: no stop"));
+            // The first reading enters the filter as it is, so the condition holds from the first cycle
+            // (1 ms counted) and the 100 ms grace ends at cycle 99; never sooner, and not much later.
+            assert!((99..110).contains(&k), "cable {cable}: stop after {k} ms: {reason}");
+            match reason {
+                StopReason::Slack { cable: c, .. } => assert!(slack && c == cable, "{reason}"),
+                StopReason::OverTension { cable: c, .. } => assert!(!slack && c == cable, "{reason}"),
+                other => panic!("cable {cable}: {other}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn every_alarm_bit_stops_at_once_and_is_named() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    for (bit, name) in
+        [(0x01, "voltage"), (0x02, "angle sensor"), (0x04, "overheat"), (0x08, "over-current"), (0x20, "overload")]
+    {
+        let mut c = cycle(ControlKind::Position);
+        let mut r = still_readings(p);
+        r[2].status = bit;
+        let out = c.step(&robot, 0.0, &SetPoint::still(p), &r);
+        assert_eq!(out.stop, Some(StopReason::Alarm { cable: 2, bits: bit }));
+        let text = std::format!("{}", out.stop.unwrap());
+        assert!(text.contains(name) && text.contains("cable 3"), "{text}");
+        assert_eq!(out.flags.alarm, 0b0100);
+    }
+}
+
+#[test]
+fn a_goal_not_held_is_caught_in_three_cycles() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    let mut c = cycle(ControlKind::Position);
+    let mut r = still_readings(p);
+    let held = r[1].goal;
+    for k in 0..10 {
+        let out = c.step(&robot, k as f64 * 1e-3, &SetPoint::still(p), &r);
+        if let Some(reason) = out.stop {
+            assert!(matches!(reason, StopReason::GoalNotHeld { cable: 1, .. }), "{reason}");
+            // The first comparison is at the second cycle; three mismatches in a row stop.
+            assert_eq!(k, 3, "{reason}");
+            return;
+        }
+        // Servo 2 keeps its old goal (a lost SYNC_WRITE, or one clamped out of multi-turn range) while
+        // the others take theirs; the position controller moves every goal by the homing stretch.
+        for g in 0..4 {
+            r[g].goal = if g == 1 { held + 500 } else { out.goals.unwrap()[g] };
+        }
+    }
+    panic!("no stop");
+}
+
+#[test]
+fn tracking_error_above_the_limit_stops() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    let mut c = cycle(ControlKind::Position);
+    let r = still_readings(p);
+    // The set pose is 20 mm from where the encoders put the platform; the limit is 15 mm.
+    let far = p + SVector::from([0.02, 0.0, 0.0]);
+    let out = c.step(&robot, 0.0, &SetPoint::still(far), &r);
+    assert!(matches!(out.stop, Some(StopReason::Tracking { .. })), "{:?}", out.stop);
+    assert!((out.tracking_error - 0.02).abs() < 1e-4);
+}
+
+#[test]
+fn an_interrupt_decelerates_then_holds_and_the_hold_stays_supervised() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    let plan = {
+        let mut plan = SampledPlan::new(1e-3);
+        plan.push(
+            "still",
+            (0..5000).map(|_| PlanSample { pose: p, velocity: SVector::zeros(), acceleration: SVector::zeros() }),
+        );
+        plan
+    };
+    let config = RunnerConfig { hold_after_interrupt: true, ..Default::default() };
+    let mut runner = Runner::new(cycle(ControlKind::Tension), config).unwrap();
+    let mut r = still_readings(p);
+    let mut phases = std::vec::Vec::new();
+    for k in 0..400 {
+        if k == 10 {
+            runner.interrupt();
+        }
+        if k == 200 {
+            r[0].status = 0x04; // overheat while holding
+        }
+        let out = runner.step(&robot, k as f64 * 1e-3, &plan, &r);
+        phases.push(out.phase);
+        for g in 0..4 {
+            r[g].goal = out.cycle.goals.unwrap()[g];
+        }
+        if let Some(done) = out.done {
+            assert!(k >= 200, "the hold after an interrupt lasts until a safety trigger ({k})");
+            assert_eq!(done, Outcome::SafetyStop(StopReason::Alarm { cable: 0, bits: 0x04 }));
+            assert!(phases.contains(&Phase::Stop) && phases.contains(&Phase::Hold));
+            return;
+        }
+    }
+    panic!("the alarm during the hold did not end the run");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    /// Random readings, set-points (finite and not), times and gains: the cycle never panics; with a
+    /// non-finite set-point or time it asks to stop instead of sending goals.
+    #[test]
+    fn the_cycle_never_panics(
+        pos in proptest::array::uniform4(-40000i32..40000),
+        speed in proptest::array::uniform4(-5000i32..5000),
+        load in proptest::array::uniform4(-1100i32..1100),
+        status in proptest::array::uniform4(0u8..=255),
+        goal in proptest::array::uniform4(-40000i32..40000),
+        pose in proptest::array::uniform3(prop_oneof![-2.0f64..2.0, Just(f64::NAN), Just(f64::INFINITY)]),
+        acc in prop_oneof![-10.0f64..10.0, Just(f64::NAN)],
+        t in prop_oneof![0.0f64..10.0, Just(f64::NAN), Just(-1.0)],
+        gain in prop_oneof![0.0f64..1000.0, Just(f64::NAN), Just(-1.0)],
+        margin in prop_oneof![0.0f64..12.0, Just(f64::NAN)],
+        kind in 0usize..3,
+    ) {
+        let robot = seed::robot();
+        let kind = [ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid][kind];
+        let mut config = CycleConfig::new(kind, 1e-3);
+        config.control.force_gain = gain;
+        config.control.tension_margin = margin;
+        let Ok(mut c) = Cycle::new(&robot, config, TensionSensor::nominal(&robot), seed::circle_pose(0.0)) else {
+            // A refused setting is an error, never a panic: that is the property.
+            return Ok(());
+        };
+        let readings: [Reading; 4] = core::array::from_fn(|i| Reading {
+            position: pos[i], speed: speed[i], load: load[i], status: status[i], goal: goal[i],
+        });
+        let set = SetPoint {
+            pose: SVector::from(pose),
+            velocity: SVector::zeros(),
+            acceleration: SVector::from([acc, 0.0, 0.0]),
+            wrench: SVector::zeros(),
+        };
+        for k in 0..3 {
+            let out = c.step(&robot, t + k as f64 * 1e-3, &set, &readings);
+            if !set.pose.iter().all(|x| x.is_finite()) || !acc.is_finite() {
+                prop_assert!(out.stop.is_some());
+            }
+        }
+    }
+}
