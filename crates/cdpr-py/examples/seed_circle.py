@@ -8,8 +8,8 @@ in about 131..316 degrees) and the wrench-feasible workspace for a +-2 N disturb
     pip install ./crates/cdpr-py matplotlib
     python crates/cdpr-py/examples/seed_circle.py --out figures/
 
-Then runs the three controllers on the core's simulated plant (2 N random disturbance, model
-errors, elastic cables, servo lag) along the circle and prints Table 4 (trajectory errors in cm at
+Then runs the three controllers through the one control cycle on cdpr-sim's plant (2 N random
+disturbance, model errors, elastic cables, servos with their own position loops) along the circle and prints Table 4 (trajectory errors in cm at
 s = 0, 72, 144, 216, 288 degrees), plotting the error along the circle.
 
 Writes fig5_lengths.png, fig6_tensions.png, workspace.png and table4_errors.png.
@@ -101,14 +101,17 @@ def main() -> None:
     rows = {}
     for name, run in runs.items():
         angle = np.degrees(run["progress"] / cdpr.SEED_CIRCLE_RADIUS)
-        rows[name] = [run["error"][np.argmin(np.abs(angle - a))] * 100 for a in table_s]
+        # 0 degrees is taken at the end of the lap, in the steady state (the start is the homed pose
+        # itself, as in the CLI's table).
+        rows[name] = [run["error"][np.argmin(np.abs(angle - (a if a > 0 else 360.0)))] * 100 for a in table_s]
     for i, a in enumerate(table_s):
         cells = " | ".join(f"{rows[k][i][0]:.3e} | {rows[k][i][1]:.3e}" for k in runs)
         print(f"| {a:.0f} | {cells} |")
     for name, run in runs.items():
         s_ = run["summary"]
-        print(f"{name:8s}: max error {s_['max_error'] * 1e3:.3f} mm, rms {s_['rms_error'] * 1e3:.3f} mm, "
-              f"tensions {s_['tension_min']:.2f}..{s_['tension_max']:.2f} N, slack samples {s_['slack_samples']}")
+        print(f"{name:8s}: {run['outcome']}, max error {s_['max_error'] * 1e3:.3f} mm, rms {s_['rms_error'] * 1e3:.3f} mm, "
+              f"tensions {s_['tension_min']:.2f}..{s_['tension_max']:.2f} N (estimated to {s_['tension_error_rms']:.2f} N rms), "
+              f"slack samples {s_['slack_samples']}")
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, run in runs.items():
         angle = np.degrees(run["progress"] / cdpr.SEED_CIRCLE_RADIUS)

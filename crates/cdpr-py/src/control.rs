@@ -1,9 +1,12 @@
-//! `cdpr.Controller` (one control cycle at a time, around any plant) and `cdpr.simulate` (the core's
-//! physical simulator closing the loop for the three controllers).
+//! `cdpr.Controller` (the core's controller, one step at a time, around any plant) and `cdpr.simulate`
+//! (the simulator `cdpr_sim` driven through the one control cycle, `cdpr_core::cycle::Runner`, as the
+//! CLI's `simulate` does).
 
-use cdpr_core::control::{Command, ControlConfig, ControlInput, ControlKind, Controller};
-use cdpr_core::sim::{self, Plant, PlantConfig, SetPoint, SimOptions};
+use cdpr_core::control::{Command, ConfigError, ControlConfig, ControlInput, ControlKind, Controller};
+use cdpr_core::cycle::{Cycle, CycleConfig, Flags, Outcome, PlanSample, Runner, RunnerConfig, SampledPlan};
+use cdpr_core::sensing::TensionSensor;
 use cdpr_core::{MotionPattern, Robot, SeedRobot};
+use cdpr_sim::{Plant, PlantConfig, Record, Summary};
 use nalgebra::SVector;
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
@@ -21,34 +24,87 @@ fn parse_kind(kind: &str) -> Result<ControlKind, Error> {
     })
 }
 
-/// The gains `Controller` and `simulate` accept as keywords, applied to the core's defaults.
-fn apply_gains(config: &mut ControlConfig, gains: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+/// The controller's own gains (`cdpr_core::control::ControlConfig`), accepted by both entry points.
+const CONTROL_GAINS: &str = "tension_margin, force_gain, pose_gain, project_null_space, max_length_correction, \
+                             max_length_rate, max_pose_correction, pose_time_constant, max_pose_rate";
+
+/// The cycle's settings (`CycleConfig`, its `SupervisorConfig`, `RunnerConfig`), accepted by `simulate`.
+const CYCLE_GAINS: &str = "tension_filter, servo_lag, mass, inertia, slack_tension, grace, over_tension_factor, \
+                           tracking_limit, stop_decel";
+
+fn number(key: &str, v: &Bound<'_, PyAny>) -> PyResult<f64> {
+    v.extract::<f64>().map_err(|_| Error::input(format!("gain {key} must be a number")).into())
+}
+
+/// Applies one controller gain; false if `key` is not one.
+fn control_gain(config: &mut ControlConfig, key: &str, v: &Bound<'_, PyAny>) -> PyResult<bool> {
+    match key {
+        "tension_margin" => config.tension_margin = number(key, v)?,
+        "force_gain" => config.force_gain = number(key, v)?,
+        "pose_gain" => config.pose_gain = number(key, v)?,
+        "max_length_correction" => config.max_length_correction = number(key, v)?,
+        "max_length_rate" => config.max_length_rate = number(key, v)?,
+        "max_pose_correction" => config.max_pose_correction = number(key, v)?,
+        "pose_time_constant" => config.pose_time_constant = number(key, v)?,
+        "max_pose_rate" => config.max_pose_rate = number(key, v)?,
+        "project_null_space" => config.project_null_space = v.extract::<bool>()?,
+        _ => return Ok(false),
+    }
+    Ok(true)
+}
+
+/// The gains `Controller` accepts as keywords, applied to the core's defaults. The tension filter and
+/// the supervision thresholds belong to the cycle (`simulate`), not to the controller.
+fn apply_control_gains(config: &mut ControlConfig, gains: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
     let Some(gains) = gains else { return Ok(()) };
     for (k, v) in gains.iter() {
         let key: String = k.extract()?;
-        let num = || -> PyResult<f64> {
-            v.extract::<f64>().map_err(|_| Error::input(format!("gain {key} must be a number")).into())
-        };
+        if !control_gain(config, &key, &v)? {
+            let hint = if CYCLE_GAINS.split(", ").any(|g| g == key) {
+                " (a setting of the control cycle: cdpr.simulate takes it, the bare controller has no tension \
+                 filter or supervision)"
+            } else {
+                ""
+            };
+            return Err(Error::input(format!("unknown gain '{key}'{hint}; expected {CONTROL_GAINS}")).into());
+        }
+    }
+    config.validate().map_err(Error::from)?;
+    Ok(())
+}
+
+/// The gains `simulate` accepts as keywords: the controller's, the cycle's, the supervisor's and the
+/// runner's, applied to the core's defaults.
+fn apply_cycle_gains(
+    config: &mut CycleConfig,
+    runner: &mut RunnerConfig,
+    gains: Option<&Bound<'_, PyDict>>,
+) -> PyResult<()> {
+    let Some(gains) = gains else { return Ok(()) };
+    for (k, v) in gains.iter() {
+        let key: String = k.extract()?;
+        if control_gain(&mut config.control, &key, &v)? {
+            continue;
+        }
+        let x = number(&key, &v);
         match key.as_str() {
-            "tension_margin" => config.tension_margin = num()?,
-            "force_gain" => config.force_gain = num()?,
-            "pose_gain" => config.pose_gain = num()?,
-            "max_length_correction" => config.max_length_correction = num()?,
-            "max_length_rate" => config.max_length_rate = num()?,
-            "max_pose_correction" => config.max_pose_correction = num()?,
-            "tension_filter" => config.tension_filter = num()?,
-            "slack_tension" => config.slack_tension = num()?,
-            "project_null_space" => config.project_null_space = v.extract::<bool>()?,
+            "tension_filter" => config.tension_filter = x?,
+            "servo_lag" => config.servo_lag = x?,
+            "mass" => config.mass = x?,
+            "inertia" => config.inertia = x?,
+            "slack_tension" => config.supervision.slack_tension = x?,
+            "grace" => config.supervision.grace = x?,
+            "over_tension_factor" => config.supervision.over_tension_factor = x?,
+            "tracking_limit" => config.supervision.tracking_limit = x?,
+            "stop_decel" => runner.stop_decel = x?,
             other => {
-                return Err(Error::input(format!(
-                    "unknown gain '{other}'; expected tension_margin, force_gain, pose_gain, project_null_space, \
-                     max_length_correction, max_length_rate, max_pose_correction, tension_filter, slack_tension"
-                ))
-                .into());
+                return Err(
+                    Error::input(format!("unknown gain '{other}'; expected {CONTROL_GAINS}, {CYCLE_GAINS}")).into()
+                );
             }
         }
     }
-    config.validate().map_err(|field| Error::input(format!("controller setting {field} is out of range")))?;
+    config.validate().map_err(Error::from)?;
     Ok(())
 }
 
@@ -63,10 +119,10 @@ struct Cmd {
     steps: Vec<i32>,
     pose_command: Vec<f64>,
     tensions_set: Vec<f64>,
-    tensions_used: Vec<f64>,
     status: i8,
     reason: i8,
-    flags: [u32; 3],
+    saturated: u32,
+    pose_saturated: bool,
     infeasible: bool,
 }
 
@@ -77,10 +133,10 @@ fn cmd<const N: usize, const M: usize>(c: &Command<N, M>) -> Cmd {
         steps: c.steps.to_vec(),
         pose_command: c.pose_command.iter().copied().collect(),
         tensions_set: c.tensions_set.iter().copied().collect(),
-        tensions_used: c.tensions_used.iter().copied().collect(),
         status,
         reason,
-        flags: [c.flags.slack, c.flags.over_tension, c.flags.saturated],
+        saturated: c.flags.saturated,
+        pose_saturated: c.flags.pose_saturated,
         infeasible: c.flags.infeasible,
     }
 }
@@ -91,11 +147,13 @@ fn step_one<P: MotionPattern<N>, const N: usize, const M: usize>(
     pose: &[f64],
     tensions: Option<&[f64]>,
     wrench: Option<&[f64]>,
+    dt: f64,
 ) -> Result<Cmd, Error> {
     let input = ControlInput {
         pose_set: SVector::from_column_slice(pose),
         wrench_set: wrench.map_or_else(SVector::zeros, SVector::from_column_slice),
         tensions: tensions.map(SVector::from_column_slice),
+        dt,
     };
     ctl.step(robot, &input).map(|c| cmd(&c)).map_err(|error| Error::Core { context: "step".into(), error })
 }
@@ -108,7 +166,7 @@ fn vector_arg(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<f6
     Ok(a.as_slice().unwrap_or(&[]).to_vec())
 }
 
-fn bits<'py>(py: Python<'py>, mask: u32, m: usize) -> PyResult<Py<PyAny>> {
+fn bits(py: Python<'_>, mask: u32, m: usize) -> PyResult<Py<PyAny>> {
     output(py, (0..m).map(|i| mask >> i & 1 == 1).collect::<Vec<bool>>(), &[], &[m])
 }
 
@@ -124,36 +182,42 @@ pub struct PyController {
 #[pymethods]
 impl PyController {
     /// `kind`: 'position' (IK only), 'tension' (closed-form tensions and stretch compensation, open
-    /// loop) or 'hybrid' (tension optimisation plus force and position feedback). `period` in s.
-    /// Keyword gains (SI): tension_margin, force_gain, pose_gain, project_null_space,
-    /// max_length_correction, max_length_rate, max_pose_correction, tension_filter, slack_tension.
+    /// loop) or 'hybrid' (tension optimisation plus force and position feedback). `period`: the time
+    /// step `step` assumes unless given its own `dt`, s. Keyword gains (SI, per second where they have
+    /// a time scale): tension_margin, force_gain (1/s), pose_gain, project_null_space,
+    /// max_length_correction, max_length_rate, max_pose_correction, pose_time_constant (s),
+    /// max_pose_rate (m/s).
     #[new]
     #[pyo3(signature = (robot, kind = "hybrid", period = 1e-3, **gains))]
     fn new(robot: &PyRobot, kind: &str, period: f64, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let k = parse_kind(kind)?;
-        let mut config = ControlConfig::new(k, period);
-        apply_gains(&mut config, gains)?;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(Error::from(ConfigError::Field { name: "period", value: period }).into());
+        }
+        let mut config = ControlConfig::new(k);
+        apply_control_gains(&mut config, gains)?;
         let inner = match robot.inner() {
-            AnyRobot::PlanarPose4(r) => AnyController::PlanarPose4(
-                r.clone(),
-                Controller::new(config).map_err(|f| Error::input(format!("controller setting {f} is out of range")))?,
-            ),
+            AnyRobot::PlanarPose4(r) => {
+                AnyController::PlanarPose4(r.clone(), Controller::new(r, config).map_err(Error::from)?)
+            }
         };
         Ok(PyController { inner, kind: k, period })
     }
 
-    /// One control cycle. `pose_set` (dof,), `measured_tensions` (m,) N or None (the hybrid
-    /// controller's feedback), `wrench_set` (dof,) the planned external wrench (default zero).
-    /// Returns a dict: lengths (m, commanded rest lengths), steps (int32 winch goals), pose_command,
-    /// tensions_set, tensions_used, status and reason (cdpr.Status / cdpr.Reason codes of the
-    /// tension distribution), slack, over_tension, saturated (bool per cable) and infeasible.
-    #[pyo3(signature = (pose_set, measured_tensions = None, wrench_set = None))]
+    /// One control step. `pose_set` (dof,), `measured_tensions` (m,) N or None (the hybrid
+    /// controller's feedback), `wrench_set` (dof,) the planned external wrench (default zero), `dt` the
+    /// time since the previous step, s (default: the controller's period). Returns a dict: lengths (m,
+    /// commanded rest lengths), steps (int32 winch goals), pose_command, tensions_set, status and
+    /// reason (cdpr.Status / cdpr.Reason codes of the tension distribution), saturated (bool per
+    /// cable), pose_saturated and infeasible.
+    #[pyo3(signature = (pose_set, measured_tensions = None, wrench_set = None, dt = None))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
         pose_set: &Bound<'py, PyAny>,
         measured_tensions: Option<&Bound<'py, PyAny>>,
         wrench_set: Option<&Bound<'py, PyAny>>,
+        dt: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let (n, m) = match &self.inner {
             AnyController::PlanarPose4(..) => (3, 4),
@@ -162,25 +226,27 @@ impl PyController {
         let f =
             measured_tensions.filter(|x| !x.is_none()).map(|x| vector_arg(x, "measured_tensions", m)).transpose()?;
         let w = wrench_set.filter(|x| !x.is_none()).map(|x| vector_arg(x, "wrench_set", n)).transpose()?;
+        let dt = dt.unwrap_or(self.period);
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(Error::input(format!("dt {dt} s must be finite and non-negative")).into());
+        }
         let c = match &mut self.inner {
-            AnyController::PlanarPose4(r, ctl) => step_one(r, ctl, &pose, f.as_deref(), w.as_deref())?,
+            AnyController::PlanarPose4(r, ctl) => step_one(r, ctl, &pose, f.as_deref(), w.as_deref(), dt)?,
         };
         let d = PyDict::new(py);
         d.set_item("lengths", output(py, c.lengths, &[], &[m])?)?;
         d.set_item("steps", output(py, c.steps, &[], &[m])?)?;
         d.set_item("pose_command", output(py, c.pose_command, &[], &[n])?)?;
         d.set_item("tensions_set", output(py, c.tensions_set, &[], &[m])?)?;
-        d.set_item("tensions_used", output(py, c.tensions_used, &[], &[m])?)?;
         d.set_item("status", c.status)?;
         d.set_item("reason", c.reason)?;
-        d.set_item("slack", bits(py, c.flags[0], m)?)?;
-        d.set_item("over_tension", bits(py, c.flags[1], m)?)?;
-        d.set_item("saturated", bits(py, c.flags[2], m)?)?;
+        d.set_item("saturated", bits(py, c.saturated, m)?)?;
+        d.set_item("pose_saturated", c.pose_saturated)?;
         d.set_item("infeasible", c.infeasible)?;
         Ok(d)
     }
 
-    /// Forgets all memory: force-loop corrections, the tension filter, the homing pretension.
+    /// Forgets all memory: the force- and position-loop corrections, the homing pretension.
     fn reset(&mut self) {
         match &mut self.inner {
             AnyController::PlanarPose4(_, c) => c.reset(),
@@ -203,7 +269,7 @@ impl PyController {
         self.kind.name()
     }
 
-    /// Control period, s.
+    /// The time step `step` assumes by default, s.
     #[getter]
     fn period(&self) -> f64 {
         self.period
@@ -223,8 +289,8 @@ impl PyController {
         d.set_item("max_length_correction", c.max_length_correction)?;
         d.set_item("max_length_rate", c.max_length_rate)?;
         d.set_item("max_pose_correction", c.max_pose_correction)?;
-        d.set_item("tension_filter", c.tension_filter)?;
-        d.set_item("slack_tension", c.slack_tension)?;
+        d.set_item("pose_time_constant", c.pose_time_constant)?;
+        d.set_item("max_pose_rate", c.max_pose_rate)?;
         Ok(d)
     }
 
@@ -233,45 +299,62 @@ impl PyController {
     }
 }
 
-/// One simulated run, as arrays.
+/// One simulated run.
 struct Run {
-    record: sim::Record<4>,
-    summary: sim::Summary,
+    record: Record<4>,
+    summary: Summary,
 }
 
+/// One controller on a fresh plant at the plan's start, located by forward kinematics of the first
+/// readings, driven by the runner until it ends the run (as `cdpr_sim::scenario::Scenario::run_with`).
 fn run_one(
     robot: &SeedRobot,
-    setpoints: &[SetPoint],
-    kind: ControlKind,
-    config: &ControlConfig,
+    plan: &SampledPlan<3>,
+    config: &CycleConfig,
+    runner: &RunnerConfig,
     plant: &PlantConfig,
-    calibrate: bool,
+    sensor: TensionSensor<4>,
 ) -> Result<Run, Error> {
     let core = |error| Error::Core { context: "simulate".into(), error };
-    let start = setpoints.first().map(|s| s.pose).ok_or_else(|| Error::input("the trajectory has no samples"))?;
-    let mut options = SimOptions::new(robot, ControlConfig { kind, ..*config });
-    if kind == ControlKind::Hybrid && calibrate {
-        options.sensor = sim::scenario::calibrate(robot, plant, config.period)
-            .map_err(|e| Error::input(format!("simulate: {e}")))?;
-    }
+    let start = plan.samples.first().map(|s| s.pose).ok_or_else(|| Error::input("the trajectory has no samples"))?;
     let mut p = Plant::new(robot, *plant, start).map_err(core)?;
-    let record = sim::run(robot, &mut p, setpoints.iter().copied(), &options).map_err(core)?;
+    let located = cdpr_sim::scenario::locate(robot, &p.readings()).map_err(core)?;
+    let cycle = Cycle::new(robot, *config, sensor, located)?;
+    let mut runner = Runner::new(cycle, *runner)?;
+    let record = cdpr_sim::run(robot, &mut p, plan, &mut runner).map_err(core)?;
     let summary = record.summary();
     Ok(Run { record, summary })
 }
 
-fn run_dict<'py>(py: Python<'py>, r: Run) -> PyResult<Bound<'py, PyDict>> {
+fn outcome_parts(o: Option<Outcome>) -> (&'static str, Option<String>) {
+    match o {
+        Some(Outcome::SafetyStop(r)) => ("safety_stop", Some(r.to_string())),
+        Some(o) => (o.name(), None),
+        None => ("unfinished", Some("the run did not end within its cycle cap".into())),
+    }
+}
+
+fn run_dict<'py>(py: Python<'py>, r: Run, path_s: &[f64]) -> PyResult<Bound<'py, PyDict>> {
     let k = r.record.t.len();
     let rec = &r.record;
-    let flat3 =
-        |v: &[SVector<f64, 3>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect() };
-    let flat4 =
-        |v: &[SVector<f64, 4>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect() };
+    let flat3 = |v: &[SVector<f64, 3>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+    let flat4 = |v: &[SVector<f64, 4>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+    // The runner's fractional plan index, as arc length along the path (linear between samples).
+    let along = |u: f64| -> f64 {
+        let last = path_s.len().saturating_sub(1);
+        let u = u.clamp(0.0, last as f64);
+        let i = (u as usize).min(last);
+        let f = u - i as f64;
+        if i == last { path_s[last] } else { path_s[i] + (path_s[i + 1] - path_s[i]) * f }
+    };
     let d = PyDict::new(py);
     d.set_item("time", output(py, rec.t.clone(), &[], &[k])?)?;
-    d.set_item("progress", output(py, rec.progress.clone(), &[], &[k])?)?;
+    d.set_item("progress", output(py, rec.progress.iter().map(|&u| along(u)).collect::<Vec<_>>(), &[], &[k])?)?;
+    d.set_item("plan_index", output(py, rec.progress.clone(), &[], &[k])?)?;
+    d.set_item("phase", rec.phase.iter().map(|p| p.name()).collect::<Vec<_>>())?;
     d.set_item("pose_set", output(py, flat3(&rec.pose_set), &[k], &[3])?)?;
     d.set_item("pose", output(py, flat3(&rec.pose_true), &[k], &[3])?)?;
+    d.set_item("pose_est", output(py, flat3(&rec.pose_est), &[k], &[3])?)?;
     let err: Vec<f64> = (0..k)
         .flat_map(|i| {
             let e = rec.error(i);
@@ -280,10 +363,10 @@ fn run_dict<'py>(py: Python<'py>, r: Run) -> PyResult<Bound<'py, PyDict>> {
         .collect();
     d.set_item("error", output(py, err, &[k], &[2])?)?;
     d.set_item("tensions", output(py, flat4(&rec.tensions), &[k], &[4])?)?;
-    d.set_item("tensions_measured", output(py, flat4(&rec.tensions_measured), &[k], &[4])?)?;
+    d.set_item("tensions_est", output(py, flat4(&rec.tensions_est), &[k], &[4])?)?;
     d.set_item("tensions_set", output(py, flat4(&rec.tensions_set), &[k], &[4])?)?;
     d.set_item("lengths", output(py, flat4(&rec.lengths), &[k], &[4])?)?;
-    let mask = |f: fn(&cdpr_core::control::Flags) -> u32| -> Vec<bool> {
+    let mask = |f: fn(&Flags) -> u32| -> Vec<bool> {
         rec.flags
             .iter()
             .flat_map(|x| {
@@ -292,31 +375,47 @@ fn run_dict<'py>(py: Python<'py>, r: Run) -> PyResult<Bound<'py, PyDict>> {
             })
             .collect()
     };
+    let each = |f: fn(&Flags) -> bool| -> Vec<bool> { rec.flags.iter().map(f).collect() };
     d.set_item("slack", output(py, mask(|f| f.slack), &[k], &[4])?)?;
     d.set_item("over_tension", output(py, mask(|f| f.over_tension), &[k], &[4])?)?;
-    d.set_item("infeasible", output(py, rec.flags.iter().map(|f| f.infeasible).collect::<Vec<_>>(), &[], &[k])?)?;
+    d.set_item("saturated", output(py, mask(|f| f.saturated), &[k], &[4])?)?;
+    d.set_item("infeasible", output(py, each(|f| f.infeasible), &[], &[k])?)?;
+    d.set_item("pose_saturated", output(py, each(|f| f.pose_saturated), &[], &[k])?)?;
+    d.set_item("tracking", output(py, each(|f| f.tracking), &[], &[k])?)?;
+    let (outcome, reason) = outcome_parts(rec.outcome);
+    d.set_item("outcome", outcome)?;
+    d.set_item("stop_reason", reason)?;
     let s = PyDict::new(py);
-    s.set_item("samples", r.summary.samples)?;
-    s.set_item("max_error", r.summary.max_error)?;
-    s.set_item("rms_error", r.summary.rms_error)?;
-    s.set_item("tension_min", r.summary.tension_min)?;
-    s.set_item("tension_max", r.summary.tension_max)?;
-    s.set_item("slack_samples", r.summary.slack_samples)?;
-    s.set_item("over_tension_samples", r.summary.over_tension_samples)?;
-    s.set_item("infeasible_samples", r.summary.infeasible_samples)?;
+    let m = &r.summary;
+    s.set_item("samples", m.samples)?;
+    s.set_item("max_error", m.max_error)?;
+    s.set_item("rms_error", m.rms_error)?;
+    s.set_item("tension_min", m.tension_min)?;
+    s.set_item("tension_max", m.tension_max)?;
+    s.set_item("tension_error_max", m.tension_error_max)?;
+    s.set_item("tension_error_rms", m.tension_error_rms)?;
+    s.set_item("slack_samples", m.slack_samples)?;
+    s.set_item("over_tension_samples", m.over_tension_samples)?;
+    s.set_item("infeasible_samples", m.infeasible_samples)?;
+    s.set_item("saturated_samples", m.saturated_samples)?;
     d.set_item("summary", s)?;
     Ok(d)
 }
 
-/// Simulates the closed loop on the core's physical plant (elastic cables, SM30-like servos, table
-/// friction, model errors, a random in-plane disturbance below `disturbance` N every
-/// `disturbance_period` s) along `trajectory` (a `cdpr.Path`, default the seed circle, timed by an
-/// S-curve under `speed`, `acceleration`, `jerk`). `control`: 'position', 'tension', 'hybrid', or a
-/// list of them ('all' for the three). Returns for one controller a dict of arrays (time, progress,
-/// pose_set, pose, error (true - set, x y, m), tensions (true), tensions_measured, tensions_set,
-/// lengths, slack, over_tension, infeasible, summary); for several, a dict of such dicts by name.
-/// `ideal` removes the model errors; `calibrate` fits the hybrid loop's tension sensors by static
-/// holds first, as on the real robot. Every controller meets the same plant and disturbances.
+/// Simulates the closed loop on `cdpr_sim`'s physical plant (elastic cables, servos with their own
+/// position loops, stiction and gear friction, table friction, model errors, a random in-plane
+/// disturbance below `disturbance` N) along `trajectory` (a `cdpr.Path`, default the seed circle,
+/// timed by an S-curve under `speed`, `acceleration`, `jerk`), through the one control cycle: tension
+/// estimates from the servo loads, pose from the encoders, supervision, the controller, with a
+/// controlled stop and hold on a safety trigger. `control`: 'position', 'tension', 'hybrid', or a list
+/// of them ('all' for the three). Returns for one controller a dict of arrays (time, progress (m along
+/// the path), plan_index, phase, pose_set, pose (true), pose_est, error (true - set, x y, m), tensions
+/// (true), tensions_est, tensions_set, lengths, slack, over_tension, saturated, infeasible,
+/// pose_saturated, tracking, outcome, stop_reason, summary); for several, a dict of such dicts by name.
+/// `ideal` removes the model errors; `calibrate` fits the tension sensors by static holds with known
+/// weights first, as on the real robot (else the nominal calibration). Every controller meets the same
+/// plant and disturbances. Keyword gains: the controller's, and the cycle's tension_filter, servo_lag,
+/// mass, inertia, slack_tension, grace, over_tension_factor, tracking_limit, stop_decel.
 #[pyfunction]
 #[pyo3(signature = (robot, trajectory = None, control = None, disturbance = 2.0, seed = 0, period = 1e-3,
     speed = 0.06, acceleration = 0.2, jerk = 2.0, ideal = false, calibrate = true, **gains))]
@@ -350,8 +449,12 @@ pub fn simulate<'py>(
     if !(period > 0.0 && period.is_finite()) {
         return Err(Error::input(format!("period {period} s must be positive and finite")).into());
     }
-    let mut config = ControlConfig::new(ControlKind::Hybrid, period);
-    apply_gains(&mut config, gains)?;
+    if !(disturbance >= 0.0 && disturbance.is_finite()) {
+        return Err(Error::input(format!("disturbance {disturbance} N must be finite and non-negative")).into());
+    }
+    let mut config = CycleConfig::new(ControlKind::Hybrid, period);
+    let mut runner = RunnerConfig::default();
+    apply_cycle_gains(&mut config, &mut runner, gains)?;
     let mut plant = if ideal { PlantConfig::ideal() } else { PlantConfig::seed() };
     plant.disturbance = disturbance;
     plant.seed = seed;
@@ -362,38 +465,49 @@ pub fn simulate<'py>(
         period,
         cable_speed_max: None,
     };
-    let runs = match robot.inner() {
+    let (runs, path_s) = match robot.inner() {
         AnyRobot::PlanarPose4(r) => {
             let samples = trajectory::sample(r, &path.spec, &timing)?;
-            let setpoints: Vec<SetPoint> = (0..samples.t.len())
-                .map(|i| SetPoint {
-                    t: samples.t[i],
-                    pose: SVector::from_column_slice(&samples.poses[3 * i..3 * i + 3]),
-                    acceleration: SVector::from_column_slice(&samples.accelerations[3 * i..3 * i + 3]),
-                    progress: samples.s[i],
-                })
-                .collect();
-            py.allow_threads(|| {
+            let v3 = |v: &[f64], i: usize| SVector::<f64, 3>::from_column_slice(&v[3 * i..3 * i + 3]);
+            let mut plan = SampledPlan::new(period);
+            plan.push(
+                "path",
+                (0..samples.t.len()).map(|i| PlanSample {
+                    pose: v3(&samples.poses, i),
+                    velocity: v3(&samples.velocities, i),
+                    acceleration: v3(&samples.accelerations, i),
+                }),
+            );
+            let runs = py.allow_threads(|| -> Result<Vec<Result<Run, Error>>, Error> {
+                // One sensor for every controller: calibrated once on the plant, or nominal.
+                let sensor = if calibrate {
+                    cdpr_sim::scenario::calibrate(r, &plant, period)
+                        .map_err(|e| Error::input(format!("simulate: {e}")))?
+                } else {
+                    TensionSensor::nominal(r)
+                };
                 // The controllers are independent runs: one thread each.
-                std::thread::scope(|s| {
+                Ok(std::thread::scope(|s| {
                     let handles: Vec<_> = kinds
                         .iter()
                         .map(|&k| {
-                            let (setpoints, config, plant) = (&setpoints, &config, &plant);
-                            s.spawn(move || run_one(r, setpoints, k, config, plant, calibrate))
+                            let (plan, runner, plant) = (&plan, &runner, &plant);
+                            let config = CycleConfig { control: ControlConfig { kind: k, ..config.control }, ..config };
+                            s.spawn(move || run_one(r, plan, &config, runner, plant, sensor))
                         })
                         .collect();
                     handles
                         .into_iter()
                         .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
                         .collect::<Vec<_>>()
-                })
-            })
+                }))
+            })?;
+            (runs, samples.s)
         }
     };
     let mut dicts = Vec::new();
     for r in runs {
-        dicts.push(run_dict(py, r?)?);
+        dicts.push(run_dict(py, r?, &path_s)?);
     }
     if control.is_some_and(|c| c.is_instance_of::<PyString>() && c.extract::<String>().is_ok_and(|s| s != "all")) {
         return Ok(dicts.remove(0).into_any());

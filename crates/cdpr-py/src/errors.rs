@@ -9,12 +9,15 @@
 //!     describes a robot type the bindings do not support;
 //! - `InputError`: an argument the algorithms cannot use: wrong shape or dtype, NaN, a pose outside
 //!   the frame, a length beyond the winch's range, an unknown method name, a path or profile the
-//!   trajectory module refuses, a tension margin that leaves a cable no range inside its limits;
+//!   trajectory module refuses, a controller or cycle setting out of range (`ConfigError::Field`,
+//!   named), a tension margin that leaves a cable no range inside its limits (`ConfigError::Limits`,
+//!   classed like the `CoreError` it carries);
 //! - `SingularError`: a matrix that must be invertible is singular at this pose.
 //!
 //! Messages are the core's, prefixed with the argument and row they concern (`poses[17]: ...`).
 
 use cdpr_core::CoreError;
+use cdpr_core::control::ConfigError;
 use cdpr_core::description::DescriptionError as CoreDescriptionError;
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
@@ -54,6 +57,9 @@ pub enum Error {
     Input(String),
     /// A path, profile or sampling period the trajectory module refused.
     Trajectory(cdpr_core::trajectory::TrajectoryError),
+    /// A controller or cycle setting the core refused (a field out of range, or a tension margin the
+    /// robot's limits cannot take).
+    Config(ConfigError),
 }
 
 impl Error {
@@ -66,6 +72,12 @@ impl Error {
 impl From<cdpr_core::ModelError> for Error {
     fn from(e: cdpr_core::ModelError) -> Self {
         Error::Model(e)
+    }
+}
+
+impl From<ConfigError> for Error {
+    fn from(e: ConfigError) -> Self {
+        Error::Config(e)
     }
 }
 
@@ -99,6 +111,10 @@ impl From<Error> for PyErr {
             Error::Core { context, error } => core_class(&error, format!("{context}: {error}")),
             Error::Input(message) => InputError::new_err(message),
             Error::Trajectory(t) => InputError::new_err(t.to_string()),
+            // Limits the setting cannot take are classed like the core error they carry; a field out
+            // of range is a bad argument naming the field.
+            Error::Config(ConfigError::Limits(error)) => core_class(&error, error.to_string()),
+            Error::Config(field @ ConfigError::Field { .. }) => InputError::new_err(field.to_string()),
         }
     }
 }

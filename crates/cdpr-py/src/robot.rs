@@ -138,7 +138,7 @@ fn parse_solver(
         "improved_closed_form" => Solver::ImprovedClosedForm,
         "exact" => Solver::Exact(choice),
         "dykstra" => {
-            if !(tolerance > 0.0) || max_iterations == 0 {
+            if tolerance.is_nan() || tolerance <= 0.0 || max_iterations == 0 {
                 return Err(Error::input("dykstra needs tolerance > 0 and max_iterations >= 1").into());
             }
             Solver::Dykstra { reference, settings: DykstraSettings { tolerance, max_sweeps: max_iterations } }

@@ -6,54 +6,86 @@ import pytest
 import cdpr
 
 
+def hooke(robot, lengths, rest):
+    """The tension a cable of rest length ``rest`` carries at length ``lengths`` (Hooke's law), N."""
+    return robot.axial_stiffness * (lengths - rest) / rest
+
+
+def null_vector(robot, pose):
+    """The unit null vector h of the 3 x 4 structure matrix A (A h = 0), from its SVD."""
+    return np.linalg.svd(robot.structure_matrix(pose))[2][-1]
+
+
 def test_position_controller_is_ik_minus_a_constant_pretension_stretch(robot, circle):
     c = cdpr.Controller(robot, "position", period=1e-3)
     assert (c.kind, c.period) == ("position", 1e-3)
     first = c.step(circle[0])
     lengths = robot.inverse_kinematics(circle[0])
     stretch = lengths - first["lengths"]
-    # The pretension stretch L F_set / EA of the first cycle (about 1 mm for 12 N on 10 kN).
-    assert np.allclose(stretch, lengths * first["tensions_set"] / robot.axial_stiffness, rtol=0, atol=1e-12)
+    # The homing stretch makes the first cycle's rest lengths carry the planned tensions by Hooke's law
+    # on the rest length, F = EA (L - L0) / L0 (about 1 mm for 12 N on 10 kN); 1e-9 relative is
+    # rounding. (The core now stretches by L F / (EA + F), no longer by the first-order L F / EA.)
+    f = hooke(robot, lengths, first["lengths"])
+    assert np.allclose(f, first["tensions_set"], rtol=1e-9, atol=0), f - first["tensions_set"]
+    assert 0.3e-3 < stretch.min() and stretch.max() < 2e-3, stretch
     for pose in circle[1:]:
         cmd = c.step(pose)
         # The stretch is fixed at the first cycle (homing); 1e-12 m is rounding.
         assert np.abs(robot.inverse_kinematics(pose) - cmd["lengths"] - stretch).max() < 1e-12
         assert np.array_equal(cmd["steps"], robot.length_to_steps(cmd["lengths"]))
         assert cmd["status"] == cdpr.Status.FEASIBLE and not cmd["infeasible"]
+        assert not cmd["saturated"].any() and not cmd["pose_saturated"]
 
 
 def test_tension_controller_compensates_the_planned_stretch(robot, circle):
     c = cdpr.Controller(robot, "tension")
     cmd = c.step(circle[1], wrench_set=[0.5, 0.0, 0.0])
     f_set = cmd["tensions_set"]
-    # L_cmd = L - L F_set / EA (cdpr-math.md section 7), planned inside the limits by the margin.
+    # The commanded rest lengths carry F_set at the IK lengths by Hooke's law (cdpr-math.md section 7),
+    # to 1e-9 relative (closed form, rounding only); planned inside the limits by the 0.5 N margin.
     lengths = robot.inverse_kinematics(circle[1])
-    assert np.allclose(cmd["lengths"], lengths - lengths * f_set / robot.axial_stiffness, rtol=0, atol=1e-12)
-    assert (f_set >= robot.f_min + 0.5 - 1e-9).all()
+    assert np.allclose(hooke(robot, lengths, cmd["lengths"]), f_set, rtol=1e-9, atol=0)
+    assert (f_set >= robot.f_min + 0.5 - 1e-9).all() and (f_set <= robot.f_max - 0.5 + 1e-9).all()
     a = robot.structure_matrix(circle[1])
     assert np.abs(a @ f_set + [0.5, 0.0, 0.0]).max() < 1e-9
 
 
-def test_hybrid_controller_corrects_only_from_measured_errors(robot, circle):
-    c = cdpr.Controller(robot, "hybrid", force_gain=0.1)
-    assert c.settings["force_gain"] == 0.1
-    f_set = c.step(circle[0])["tensions_set"]
+def test_hybrid_force_loop_integrates_the_null_space_error_per_second(robot, circle):
+    pose = circle[0]
+    c = cdpr.Controller(robot, "hybrid")
+    assert c.settings["force_gain"] == 20.0  # 1/s, the core's default
+    f_set = c.step(pose)["tensions_set"]
     c.reset()
     for _ in range(5):
-        c.step(circle[0], measured_tensions=f_set)
+        c.step(pose, measured_tensions=f_set)
     # Measured equals planned: no force-loop correction accumulates.
     assert np.abs(c.length_correction).max() < 1e-12
+    # A constant error dF: the correction is the integral -g_f (L / EA) h (h . dF) dt (the error
+    # projected on the null space, so the platform does not move), exact while no bound is reached:
+    # 20 /s * 20 ms * 1 m / 10 kN * ~1 N is ~4e-5 m, below the 5 mm bound and the 10 mm/s rate bound.
+    # 1e-9 relative covers rounding over 20 sums.
     low = f_set - np.array([0.0, 0.0, 1.0, 0.0])
+    h = null_vector(robot, pose)
+    lengths = robot.inverse_kinematics(pose)
+    expect = -20.0 * 20e-3 * lengths / robot.axial_stiffness * h * (h @ (f_set - low))
     for _ in range(20):
-        cmd = c.step(circle[0], measured_tensions=low)
-    assert np.abs(c.length_correction).max() > 1e-7
-    c = cdpr.Controller(robot, "hybrid", tension_filter=0.0)  # flags see the raw measurement
-    slack = c.step(circle[0], measured_tensions=[0.0, 5.0, 5.0, 5.0])
-    assert slack["slack"].tolist() == [True, False, False, False]
-    over = c.step(circle[0], measured_tensions=[30.0, 5.0, 5.0, 5.0])
-    assert over["over_tension"][0]
-    c.reset()
-    assert np.abs(c.length_correction).max() == 0.0
+        cmd = c.step(pose, measured_tensions=low)
+    assert np.allclose(c.length_correction, expect, rtol=1e-9, atol=1e-15), (c.length_correction, expect)
+    assert np.abs(expect).max() > 1e-6
+    assert not cmd["saturated"].any()
+    # Per-second gains: ten steps of 2 ms give the same correction as twenty of 1 ms.
+    d = cdpr.Controller(robot, "hybrid")
+    for _ in range(10):
+        d.step(pose, measured_tensions=low, dt=2e-3)
+    assert np.allclose(d.length_correction, expect, rtol=1e-9, atol=1e-15)
+    # With a 0.1 um bound the correction saturates: flagged on every cable that moves, and held there.
+    e = cdpr.Controller(robot, "hybrid", max_length_correction=1e-7)
+    for _ in range(20):
+        sat = e.step(pose, measured_tensions=low)
+    assert sat["saturated"].all(), sat["saturated"]
+    assert np.allclose(np.abs(e.length_correction), 1e-7, rtol=1e-12, atol=0)
+    e.reset()
+    assert np.abs(e.length_correction).max() == 0.0
 
 
 def test_controller_errors(robot, circle):
@@ -61,9 +93,12 @@ def test_controller_errors(robot, circle):
         cdpr.Controller(robot, "pid")
     with pytest.raises(cdpr.InputError, match="unknown gain 'kp'"):
         cdpr.Controller(robot, kp=1.0)
-    with pytest.raises(cdpr.InputError, match="controller setting force_gain is out of range"):
-        cdpr.Controller(robot, force_gain=2.0)
-    with pytest.raises(cdpr.InputError, match="controller setting period is out of range"):
+    # The tension filter and supervision are the cycle's: simulate takes them, the controller says so.
+    with pytest.raises(cdpr.InputError, match=r"unknown gain 'tension_filter' \(a setting of the control cycle"):
+        cdpr.Controller(robot, tension_filter=0.0)
+    with pytest.raises(cdpr.InputError, match=r"controller setting `force_gain` = -1 is out of range"):
+        cdpr.Controller(robot, force_gain=-1.0)
+    with pytest.raises(cdpr.InputError, match=r"controller setting `period` = 0 is out of range"):
         cdpr.Controller(robot, period=0.0)
     c = cdpr.Controller(robot)
     with pytest.raises(cdpr.InputError, match=r"pose_set must have shape \(3,\), got \(2,\)"):
@@ -72,6 +107,8 @@ def test_controller_errors(robot, circle):
         c.step([2.0, 0.0, 0.0])
     with pytest.raises(cdpr.InputError, match="measured tensions contains NaN"):
         c.step(circle[0], measured_tensions=[np.nan, 1.0, 1.0, 1.0])
+    with pytest.raises(cdpr.InputError, match="dt -0.001 s must be finite and non-negative"):
+        c.step(circle[0], dt=-1e-3)
 
 
 def test_a_tension_margin_that_leaves_no_range_is_a_typed_error_naming_the_limits():
@@ -92,21 +129,40 @@ def test_simulate_returns_arrays_for_the_three_controllers(short_runs):
     assert list(short_runs) == ["position", "tension", "hybrid"]
     for name, run in short_runs.items():
         k = len(run["time"])
-        assert run["pose"].shape == (k, 3) and run["pose_set"].shape == (k, 3) and run["tensions"].shape == (k, 4)
+        for key in ("pose", "pose_set", "pose_est"):
+            assert run[key].shape == (k, 3), key
+        for key in ("tensions", "tensions_est", "tensions_set", "lengths", "slack", "over_tension", "saturated"):
+            assert run[key].shape == (k, 4), key
         assert np.allclose(run["error"], run["pose"][:, :2] - run["pose_set"][:, :2], rtol=0, atol=1e-15)
-        assert np.allclose(np.diff(run["time"])[:-1], 1e-3, rtol=0, atol=1e-12)
+        assert np.allclose(np.diff(run["time"]), 1e-3, rtol=0, atol=1e-12)
+        # The run follows the whole line (0.1 m) and ends there, without a safety stop.
+        assert run["outcome"] == "completed" and run["stop_reason"] is None, (name, run["stop_reason"])
+        assert set(run["phase"]) == {"follow"} and len(run["phase"]) == k
+        assert abs(run["progress"][-1] - 0.1) < 1e-9 and np.all(np.diff(run["progress"]) >= -1e-15)
         s = run["summary"]
         assert s["samples"] == k and s["max_error"] < 0.01, (name, s)  # millimetres, not centimetres
         assert s["slack_samples"] == 0 and s["infeasible_samples"] == 0, (name, s)
         assert (run["tensions"] > 0).all()
-    # Only the hybrid loop reads the tension sensors, but every run records them: the position run's
-    # readings follow the true tensions to the simulated sensor's calibration error (gain 3 %, offset
-    # 0.2 N: the plant's default model errors) once the load noise (1 count, about 0.2 N rms) averages
-    # out over some 2000 cycles; 0.05 N covers that average and the friction model's residue. Readings
-    # of zero (a sensor never read) would miss the true 6..12 N by far more.
-    pos = short_runs["position"]
-    bias = np.abs((pos["tensions_measured"] - pos["tensions"]).mean(axis=0))
-    assert (bias < 0.03 * pos["tensions"].max() + 0.2 + 0.05).all(), bias
+        # The pose estimate (encoders, stretch-corrected, through FK) stays within 1 mm of the true pose
+        # despite the plant's 2 mm anchor errors and 0.2 % drum error (about 0.4 mm observed).
+        assert np.abs(run["pose_est"][:, :2] - run["pose"][:, :2]).max() < 1e-3, name
+        # True vs estimated tensions: the summary's statistics are those of the arrays.
+        d = run["tensions_est"] - run["tensions"]
+        assert np.isclose(s["tension_error_max"], np.abs(d).max(), rtol=1e-12, atol=0)
+        assert np.isclose(s["tension_error_rms"], np.sqrt((d**2).mean()), rtol=1e-9, atol=0)
+    # Every controller estimates tensions from the servos' own loads (the cycle supervises them in all
+    # three). The simulated servos load their position loops with stiction, gear friction and rotor
+    # inertia, so the estimate carries errors of about a newton: 1.1 N rms over the four cables and at
+    # most 1.5 N of bias on a cable against true tensions of 6.6..12.7 N (observed, seed 0). The bounds
+    # below, 1.5 N rms and 2 N bias per cable, leave room for that; a sensor never read (zero) or one
+    # off in scale would miss the true 6..13 N by far more.
+    for name, run in short_runs.items():
+        d = run["tensions_est"] - run["tensions"]
+        assert run["summary"]["tension_error_rms"] < 1.5, (name, run["summary"])
+        assert (np.abs(d.mean(axis=0)) < 2.0).all(), (name, d.mean(axis=0))
+    # (Along this short line the estimate does not follow the true tensions' slow changes, about 1 N per
+    # cable: stiction and friction in the servos' loads, which change with the winches' direction,
+    # are of the same size; so no correlation is claimed, only the error bounds above.)
     assert not np.array_equal(short_runs["hybrid"]["lengths"], short_runs["tension"]["lengths"])
 
 
@@ -120,3 +176,30 @@ def test_simulate_is_deterministic_in_its_seed(robot, short_runs):
     assert quiet["summary"]["max_error"] <= again["summary"]["max_error"]
     with pytest.raises(cdpr.InputError, match="unknown controller kind"):
         cdpr.simulate(robot, line, control=["position", "pd"])
+
+
+def test_simulate_maps_cycle_gains_and_reports_a_safety_stop(robot):
+    # A tracking limit of 0.2 mm (the supervisor's, default 15 mm), passed as a keyword gain: the pose
+    # estimate leaves it within the first 0.2 s of the line, and the runner stops along the path
+    # (at least min_stop = 50 ms, decelerating at 0.5 m/s^2), then holds and ends the run.
+    line = cdpr.Path.line([-0.2, -0.1, 0.0], [-0.1, -0.1, 0.0])
+    run = cdpr.simulate(robot, line, control="hybrid", calibrate=False, tracking_limit=2e-4,
+                        speed=0.05, acceleration=0.2, jerk=2.0)
+    assert run["outcome"] == "safety_stop"
+    assert run["stop_reason"].startswith("tracking error") and "limit of 0.2 mm" in run["stop_reason"]
+    phase = np.array(run["phase"])
+    first = int(np.argmax(phase != "follow"))
+    # The trigger is the cycle the stop began; the phases run follow, stop, hold, in that order.
+    assert run["tracking"][first] and not run["tracking"][:first].any()
+    assert phase[first] == "stop" and phase[-1] == "hold"
+    assert (phase[:first] == "follow").all() and (phase[first:-1] == "stop").all()
+    assert 0.05 - 2e-3 <= (phase == "stop").sum() * 1e-3 <= 0.05 + 2e-3
+    # Stopped short of the end of the 0.1 m line, with the set pose at rest (below 1 um per cycle).
+    assert run["progress"][-1] < 0.05
+    assert np.abs(np.diff(run["pose_set"][-3:, :2], axis=0)).max() < 1e-6
+    with pytest.raises(cdpr.InputError, match="unknown gain 'kp'"):
+        cdpr.simulate(robot, line, control="position", kp=1.0)
+    with pytest.raises(cdpr.InputError, match=r"controller setting `tension_filter` = -1 is out of range"):
+        cdpr.simulate(robot, line, control="position", tension_filter=-1.0)
+    with pytest.raises(cdpr.InputError, match=r"cable 1: tension margin 10 N leaves no range inside \[1, 20\] N"):
+        cdpr.simulate(robot, line, control="position", calibrate=False, tension_margin=10)

@@ -200,7 +200,8 @@ class TrajectorySamples:
 @final
 class Controller:
     """A position, tension or hybrid controller (the seed's Fig. 4) for closing the loop around any
-    plant; call ``step`` once per control period."""
+    plant; call ``step`` once per control period. The bare controller: tension filtering and
+    supervision belong to the control cycle that ``simulate`` runs."""
 
     def __new__(
         cls,
@@ -209,15 +210,20 @@ class Controller:
         period: float = 1e-3,
         **gains: Union[float, bool],
     ) -> Controller:
-        """Gains (SI): tension_margin, force_gain, pose_gain, project_null_space, max_length_correction,
-        max_length_rate, max_pose_correction, tension_filter, slack_tension."""
+        """Gains (SI, per second where they have a time scale): tension_margin, force_gain (1/s),
+        pose_gain, project_null_space, max_length_correction, max_length_rate, max_pose_correction,
+        pose_time_constant (s), max_pose_rate (m/s). ``period``: the default ``dt`` of ``step``, s."""
     def step(
-        self, pose_set: _ArrayLike, measured_tensions: Optional[_ArrayLike] = None, wrench_set: Optional[_ArrayLike] = None
+        self,
+        pose_set: _ArrayLike,
+        measured_tensions: Optional[_ArrayLike] = None,
+        wrench_set: Optional[_ArrayLike] = None,
+        dt: Optional[float] = None,
     ) -> dict[str, Any]:
-        """One cycle: lengths (m), steps (int32), pose_command, tensions_set, tensions_used, status,
-        reason, slack, over_tension, saturated (bool per cable), infeasible."""
+        """One step of ``dt`` s (default ``period``): lengths (m), steps (int32), pose_command,
+        tensions_set, status, reason, saturated (bool per cable), pose_saturated, infeasible."""
     def reset(self) -> None:
-        """Forget the force-loop corrections, the tension filter and the homing pretension."""
+        """Forget the force- and position-loop corrections and the homing pretension."""
     @property
     def length_correction(self) -> _F64:
         """Accumulated force-loop length correction per cable, m."""
@@ -243,10 +249,15 @@ def simulate(
     calibrate: bool = True,
     **gains: Union[float, bool],
 ) -> dict[str, Any]:
-    """Closed-loop simulation on the core's physical plant along ``trajectory`` (default the seed
-    circle), for one controller (a dict of arrays: time, progress, pose_set, pose, error, tensions,
-    tensions_measured, tensions_set, lengths, slack, over_tension, infeasible, summary) or several
-    ('all' or a list; default all three: a dict of such dicts by name)."""
+    """Closed-loop simulation on cdpr-sim's plant through the one control cycle (tension estimates
+    from the servo loads, pose from the encoders, supervision, a controlled stop on a safety trigger)
+    along ``trajectory`` (default the seed circle), for one controller (a dict: time, progress (m
+    along the path), plan_index, phase (list of 'follow' / 'stop' / 'hold'), pose_set, pose (true),
+    pose_est, error, tensions (true), tensions_est, tensions_set, lengths, slack, over_tension,
+    saturated, infeasible, pose_saturated, tracking, outcome ('completed', 'interrupted',
+    'safety_stop' or 'unfinished'), stop_reason (str or None), summary) or several ('all' or a list;
+    default all three: a dict of such dicts by name). Gains: the controller's, plus tension_filter,
+    servo_lag, mass, inertia, slack_tension, grace, over_tension_factor, tracking_limit, stop_decel."""
 
 @final
 class Robot:
