@@ -3,6 +3,9 @@
 //! `main` parses the arguments and maps the outcome to an exit code (see [`exit`]); each subcommand is
 //! one module. Data (summaries, reports, tables) goes to stdout, logs and progress to stderr.
 
+// `!(x <= limit)` rejects NaN too; cables are indexed by number, as in the paper's equations.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};

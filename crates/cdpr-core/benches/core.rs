@@ -4,14 +4,16 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use cdpr_core::control::{ControlConfig, ControlInput, ControlKind, Controller};
+use cdpr_core::cycle::{Cycle, CycleConfig, Reading, SetPoint};
 use cdpr_core::fk::{FkSettings, forward};
 use cdpr_core::kinematics::{inverse, inverse_into};
 use cdpr_core::nalgebra::SVector;
-use cdpr_core::sim::{Plant, PlantConfig};
+use cdpr_core::sensing::TensionSensor;
+use cdpr_core::stretch::rest_length;
 use cdpr_core::tension::{Choice, DykstraSettings, closed_form, dykstra, exact, improved_closed_form, qp};
 use cdpr_core::workspace::{WrenchBox, planar_grid};
 use cdpr_core::{PlanarPose, seed};
-use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group, criterion_main};
 
 fn benches(c: &mut Criterion) {
     let robot = seed::robot();
@@ -51,31 +53,47 @@ fn benches(c: &mut Criterion) {
 
     // One full hybrid step: IK, structure matrix, tension distribution, stiffness and compliance,
     // force loop, IK at the corrected pose, winch steps.
-    let mut controller = Controller::<4>::new(ControlConfig::new(ControlKind::Hybrid, 1e-3)).unwrap();
-    let measured = exact(&a, &SVector::zeros(), &limits, Choice::ClampedClosedForm).unwrap().tensions
-        + SVector::from([0.3, -0.2, 0.1, -0.4]);
-    let input = ControlInput { pose_set: pose, wrench_set: SVector::from([0.5, -0.5, 0.0]), tensions: Some(measured) };
+    let mut controller = Controller::<4>::new(&robot, ControlConfig::new(ControlKind::Hybrid)).unwrap();
+    let f0 = exact(&a, &SVector::zeros(), &limits, Choice::ClampedClosedForm).unwrap().tensions;
+    let measured = f0 + SVector::from([0.3, -0.2, 0.1, -0.4]);
+    let input = ControlInput {
+        pose_set: pose,
+        wrench_set: SVector::from([0.5, -0.5, 0.0]),
+        tensions: Some(measured),
+        dt: 1e-3,
+    };
     c.bench_function("hybrid_step", |b| b.iter(|| controller.step(&robot, black_box(&input))));
 
-    // The simulator: one second of the seed plant at a 1 kHz control rate (1000 control periods of
-    // 10 integration steps, readings each period), position control commands held fixed.
-    let mut sim = c.benchmark_group("simulator");
-    sim.sample_size(20);
-    let plant0 = Plant::new(&robot, PlantConfig::seed(), pose).unwrap();
-    sim.bench_function("plant_1s_at_1khz", |b| {
-        b.iter_batched(
-            || plant0.clone(),
-            |mut p| {
-                for _ in 0..1000 {
-                    black_box(p.readings());
-                    p.advance(1e-3).unwrap();
-                }
-                p
-            },
-            BatchSize::SmallInput,
-        )
+    // One whole control cycle (issue 9: at most 1 us): tension estimate from four load readings,
+    // stretch-corrected forward kinematics warm-started at the last estimate, supervision of every
+    // cable and servo, the hybrid controller at the led set-point, goal speeds. The readings are those
+    // of servos holding the platform a few steps off the set pose, so FK has work to do every cycle.
+    let sensor = TensionSensor::nominal(&robot);
+    let readings: [Reading; 4] = std::array::from_fn(|i| {
+        let cab = robot.cable(i);
+        let steps = cab.winch.steps(i, rest_length(kin.lengths[i], f0[i], cab.ea)).unwrap() + 3;
+        Reading {
+            position: steps,
+            speed: 40,
+            load: (f0[i] / sensor.servos[i].newton_per_count) as i32,
+            status: 0,
+            goal: steps,
+        }
     });
-    sim.finish();
+    let set = SetPoint {
+        pose,
+        velocity: SVector::from([0.03, 0.04, 0.0]),
+        acceleration: SVector::from([0.01, -0.01, 0.0]),
+        wrench: SVector::zeros(),
+    };
+    let mut cycle = Cycle::new(&robot, CycleConfig::new(ControlKind::Hybrid, 1e-3), sensor, pose).unwrap();
+    let mut t = 0.0;
+    c.bench_function("cycle_hybrid", |b| {
+        b.iter(|| {
+            t += 1e-3;
+            cycle.step(&robot, t, black_box(&set), black_box(&readings))
+        })
+    });
 
     let mut slow = c.benchmark_group("grid");
     slow.sample_size(10).measurement_time(Duration::from_secs(10));

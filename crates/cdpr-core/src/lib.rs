@@ -13,6 +13,11 @@
 //! workspace grids. Without it the crate is `no_std` and allocates nothing, for embedded targets.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
+// `!(x <= limit)` is how the core says "fails unless a number and within the limit": NaN must fail
+// every check, which `x > limit` would let through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Tests index cables by number, as the paper's equations do.
+#![cfg_attr(test, allow(clippy::needless_range_loop))]
 
 pub mod control;
 pub mod cycle;

@@ -200,11 +200,9 @@ mod fit {
             a[(last, 3 * i)] = weight;
         }
         b[last] = weight * nominal.servos.iter().map(|s| s.newton_per_count).sum::<f64>();
-        let mut row = last + 1;
-        for i in (0..M).filter(|&i| unseen[i]) {
+        for (row, i) in (last + 1..).zip((0..M).filter(|&i| unseen[i])) {
             a[(row, 3 * i + 2)] = 1.0;
             b[row] = nominal.servos[i].friction;
-            row += 1;
         }
         let svd = a.svd(true, true);
         let smax = svd.singular_values.max();

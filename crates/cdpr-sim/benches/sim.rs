@@ -1,1 +1,57 @@
-fn main() {}
+//! Criterion benchmark of the simulator (issue 9: at least 300x real time at 1 kHz): one second of the
+//! seed plant driven by the one control cycle at 1 kHz, exactly as `simulate` runs it.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use cdpr_core::control::ControlKind;
+use cdpr_core::cycle::{Cycle, CycleConfig, PlanSample, Runner, RunnerConfig, SampledPlan};
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::seed;
+use cdpr_core::sensing::TensionSensor;
+use cdpr_sim::scenario::locate;
+use cdpr_sim::{Plant, PlantConfig, run_plan};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+
+fn benches(c: &mut Criterion) {
+    let robot = seed::robot();
+    let start = seed::circle_pose(0.0);
+    // One second along the seed circle's start at 50 mm/s (a plan the hybrid loop follows).
+    let mut plan = SampledPlan::new(1e-3);
+    plan.push(
+        "arc",
+        (0..1000).map(|k| {
+            let s = 0.05 * k as f64 * 1e-3;
+            let a = s / seed::CIRCLE_RADIUS;
+            PlanSample {
+                pose: seed::circle_pose(a),
+                velocity: SVector::from([-0.05 * a.sin(), 0.05 * a.cos(), 0.0]),
+                acceleration: SVector::zeros(),
+            }
+        }),
+    );
+    let plant0 = Plant::new(&robot, PlantConfig::seed(), start).unwrap();
+    let located = locate(&robot, &plant0.readings()).unwrap();
+    let mut g = c.benchmark_group("simulator");
+    g.sample_size(20).measurement_time(Duration::from_secs(6));
+    g.bench_function("hybrid_1s_at_1khz", |b| {
+        b.iter_batched(
+            || {
+                let cycle = Cycle::new(
+                    &robot,
+                    CycleConfig::new(ControlKind::Hybrid, 1e-3),
+                    TensionSensor::nominal(&robot),
+                    located,
+                )
+                .unwrap();
+                (plant0.clone(), Runner::new(cycle, RunnerConfig::default()).unwrap())
+            },
+            |(mut p, mut r)| black_box(run_plan(&robot, &mut p, &plan, &mut r, 1000).unwrap()),
+            BatchSize::SmallInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(sim, benches);
+criterion_main!(sim);

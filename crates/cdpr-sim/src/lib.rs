@@ -19,6 +19,9 @@
 //! [`run`] is the in-process shell around `cdpr_core::cycle::Runner`, the one loop that also drives
 //! servos.
 
+// `!(x >= 0.0)` rejects NaN too; cables are indexed by number, as in the paper's equations.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 mod plant;
 mod rng;
 mod run;

@@ -70,8 +70,8 @@ fn every_cable_is_supervised_for_slack_and_over_tension_after_the_grace_time() {
                 for g in 0..4 {
                     r[g].goal = out.goals.unwrap()[g];
                 }
-                if out.stop.is_some() {
-                    first = Some((k, out.stop.unwrap()));
+                if let Some(stop) = out.stop {
+                    first = Some((k, stop));
                     break;
                 }
             }
