@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Runs every test of the project: the Rust workspace, the embedded build of the core, and the Python side.
+# Runs every test of the project: formatting and lints, the Rust workspace, the embedded build of the core,
+# and the Python side.
 # Usage: bash scripts/test.sh        (from anywhere; needs rustup, cargo and python3 >= 3.9)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,6 +14,12 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r scripts/requirements-test.txt
 export CDPR_PYTHON="$venv/bin/python"
+
+echo "== cargo fmt --check"
+cargo fmt --all --check
+
+echo "== cargo clippy (every crate and target, warnings denied)"
+cargo clippy --workspace --all-targets -- -D warnings
 
 echo "== cargo test (workspace)"
 cargo test --workspace --exclude cdpr-py
