@@ -194,8 +194,12 @@ fn mock_runs_in_process_on_simulated_time_and_report_the_true_error() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let s = json_stdout(&out);
     assert_eq!(s["clock"], "simulated");
-    assert!(s["max_true_error_m"].as_f64().unwrap() < 0.03, "{s}");
-    assert!(s["tension_true_n"]["max"].as_f64().unwrap() < 30.0, "{s}");
+    // Position control on the seed plant: the 2 mm anchor errors and the stretch change along the arc
+    // bound the true error by ~3 mm (seen 1.0 mm on this fifth of a lap); the true tensions stay inside
+    // [f_min, f_max] = [1, 20] N here (seen 4.2-15.1 N; on the full lap they reach 24.9 N).
+    assert!(s["max_true_error_m"].as_f64().unwrap() < 0.003, "{s}");
+    let t = &s["tension_true_n"];
+    assert!(t["min"].as_f64().unwrap() > 1.0 && t["max"].as_f64().unwrap() < 20.0, "{s}");
 }
 
 #[test]
@@ -384,7 +388,9 @@ fn run_mock_and_simulate_report_the_same_true_error() {
         let mut a = vec!["run", "circle", "--mock", "-q"];
         a.extend(common);
         let (r, s) = (run(BIN, &a, Duration::from_secs(120)), run(BIN, &b, Duration::from_secs(120)));
-        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+        // A run may end in a safety stop (seed 7 at 1 kHz: a cable's estimate reads slack for 100 ms
+        // while its true tension does not, docs/paper-reproduction.md); then both must say so.
+        assert!(matches!(r.status.code(), Some(0) | Some(5)), "{}", stderr(&r));
         assert_eq!(s.status.code(), Some(0), "{}", stderr(&s));
         let (r, s) = (json_stdout(&r), json_stdout(&s));
         assert_eq!(r["outcome"], s["outcome"], "run {r}\nsimulate {s}");

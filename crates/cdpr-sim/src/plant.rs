@@ -127,7 +127,7 @@ pub struct PlantConfig {
 
 impl PlantConfig {
     /// The seed robot's plant with realistic unknown errors: anchors 2 mm off, drums 0.2 % large,
-    /// torque per duty +-3 %, duty offsets +-1 count, no-load speeds +-2 %. Platform: 0.115 kg (the
+    /// torque per duty +-3 %, duty offsets +-1 count, no-load speeds +-5 %. Platform: 0.115 kg (the
     /// plate, a pen and its holder; the robot file says 0.1 kg), inertia 25 % above the model's plate.
     pub fn seed() -> Self {
         PlantConfig {
@@ -144,7 +144,7 @@ impl PlantConfig {
                 drum_spread: 0.0,
                 load_gain_error: 0.03,
                 duty_offset_error: 1.0,
-                speed_error: 0.02,
+                speed_error: 0.05,
             },
             disturbance: 2.0,
             disturbance_period: 1e-3,
