@@ -185,7 +185,7 @@ pub fn check(robot: &SeedRobot, plan: &Plan, limits: &Limits, keep: Option<usize
                     let (lo, hi) = (rest - band, rest + band);
                     report.lengths_m[i].add(l);
                     report.tensions_n.add(td.tensions[i]);
-                    motor[i] = c.winch.direction as f64 * speeds[i] / c.winch.length_per_step();
+                    motor[i] = c.winch.motor_speed(speeds[i]);
                     report.max_motor_speed = report.max_motor_speed.max(motor[i].abs());
                     if bad.is_some() {
                         continue;

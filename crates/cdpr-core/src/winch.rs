@@ -51,6 +51,11 @@ impl Winch {
         self.length_per_rev() / (self.steps_per_rev as f64 * self.gear_ratio)
     }
 
+    /// Servo speed, steps/s (signed), for a cable speed `cable_speed` in m/s (positive: paying out).
+    pub fn motor_speed(&self, cable_speed: f64) -> f64 {
+        self.direction as f64 * cable_speed / self.length_per_step()
+    }
+
     /// Servo steps (not rounded) for a cable length `length` in m.
     pub fn steps_exact(&self, length: f64) -> f64 {
         self.zero_offset as f64 + self.direction as f64 * (length - self.reference_length) / self.length_per_step()
