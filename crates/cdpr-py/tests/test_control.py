@@ -152,14 +152,16 @@ def test_simulate_returns_arrays_for_the_three_controllers(short_runs):
         assert np.isclose(s["tension_error_rms"], np.sqrt((d**2).mean()), rtol=1e-9, atol=0)
     # Every controller estimates tensions from the servos' own loads (the cycle supervises them in all
     # three). The simulated servos load their position loops with stiction, gear friction and rotor
-    # inertia, so the estimate carries errors of about a newton: 1.1 N rms over the four cables and at
-    # most 1.5 N of bias on a cable against true tensions of 6.6..12.7 N (observed, seed 0). The bounds
-    # below, 1.5 N rms and 2 N bias per cable, leave room for that; a sensor never read (zero) or one
-    # off in scale would miss the true 6..13 N by far more.
+    # inertia, and their no-load speeds spread by +-5 %, which the nominal back-EMF term does not know
+    # (about 30 counts, 5 N, at full speed): moving at 50 mm/s the estimate carries errors of about 2 N,
+    # 1.95 N rms over the four cables and at most 2.7 N of bias on a cable against true tensions of
+    # 5.9..12.6 N (observed, seed 0; docs/paper-reproduction.md's sweep). The bounds below, 2.5 N rms and
+    # 3.5 N bias per cable, leave room for that; a sensor never read (zero) or one off in scale would
+    # miss the true 6..13 N by far more.
     for name, run in short_runs.items():
         d = run["tensions_est"] - run["tensions"]
-        assert run["summary"]["tension_error_rms"] < 1.5, (name, run["summary"])
-        assert (np.abs(d.mean(axis=0)) < 2.0).all(), (name, d.mean(axis=0))
+        assert run["summary"]["tension_error_rms"] < 2.5, (name, run["summary"])
+        assert (np.abs(d.mean(axis=0)) < 3.5).all(), (name, d.mean(axis=0))
     # (Along this short line the estimate does not follow the true tensions' slow changes, about 1 N per
     # cable: stiction and friction in the servos' loads, which change with the winches' direction,
     # are of the same size; so no correlation is claimed, only the error bounds above.)
