@@ -39,6 +39,8 @@ pub mod winch;
 pub mod workspace;
 
 #[cfg(feature = "std")]
+pub mod calibration;
+#[cfg(feature = "std")]
 pub mod description;
 
 pub use error::{CoreError, ModelError};
