@@ -132,13 +132,20 @@ fn sheet_problem(seed_value: u64) -> (PlanarRobot<4>, Vec<Sample<4>>) {
 
 #[test]
 fn sheet_calibration_predicts_the_circle_within_0_8_mm() {
-    let (truth, samples) = sheet_problem(1);
+    // Five data sets, so that one lucky draw cannot pass the test.
+    for seed_value in 1..=5 {
+        sheet_calibration_on(seed_value);
+    }
+}
+
+fn sheet_calibration_on(seed_value: u64) {
+    let (truth, samples) = sheet_problem(seed_value);
     let nominal = seed::robot();
     let fitted = fit(&nominal, &samples, &FitOptions::new(Frame::KnownPoints)).unwrap();
     let (before, before_median) = circle_errors(&truth, &nominal);
     let (after, after_median) = circle_errors(&truth, &fitted.robot);
     eprintln!(
-        "sheet: before max {:.3} median {:.3} mm, after max {:.3} median {:.3} mm; {:?}",
+        "sheet {seed_value}: before max {:.3} median {:.3} mm, after max {:.3} median {:.3} mm; {:?}",
         before * 1e3,
         before_median * 1e3,
         after * 1e3,
@@ -161,7 +168,13 @@ fn sheet_calibration_predicts_the_circle_within_0_8_mm() {
 
 #[test]
 fn home_self_calibration_improves_the_circle_1_8_fold() {
-    let mut rng = Lcg(2);
+    for seed_value in 1..=5 {
+        home_calibration_on(seed_value);
+    }
+}
+
+fn home_calibration_on(seed_value: u64) {
+    let mut rng = Lcg(seed_value);
     let truth = true_robot(&mut rng);
     let home = SVector::from([seed::CIRCLE_CENTRE[0], seed::CIRCLE_CENTRE[1], 0.0]);
     let mut samples = vec![sample(steps_at(&truth, &home, Some(&mut rng)), None)];
@@ -173,7 +186,7 @@ fn home_self_calibration_improves_the_circle_1_8_fold() {
     let (before, before_median) = circle_errors(&truth, &nominal);
     let (after, after_median) = circle_errors(&truth, &fitted.robot);
     eprintln!(
-        "home: before max {:.3} median {:.3} mm, after max {:.3} median {:.3} mm; {:?}",
+        "home {seed_value}: before max {:.3} median {:.3} mm, after max {:.3} median {:.3} mm; {:?}",
         before * 1e3,
         before_median * 1e3,
         after * 1e3,
@@ -261,4 +274,42 @@ fn bad_inputs_are_typed_errors() {
     assert!(matches!(fit(&robot, &samples, &nan_home), Err(CalibrationError::NotFinite { sample: None, .. })));
     // A drum scale of -100 % leaves no drum: the fitted robot cannot be built.
     assert!(matches!(adjusted_winch(0, &seed::WINCH, -1.0, 0.0), Err(CalibrationError::FittedRobot(_))));
+}
+
+#[test]
+fn jacobian_rows_match_finite_differences() {
+    let (_, samples) = sheet_problem(6);
+    let robot = seed::robot();
+    let options = FitOptions::new(Frame::Home(SVector::from([-0.1, -0.1, 0.0])));
+    let used: Vec<usize> = (0..20).collect();
+    let pose_cols = (0..20).map(|k| if k == 0 { None } else { Some(16 + 3 * (k - 1)) }).collect();
+    let problem =
+        Problem { robot: &robot, samples: &samples, used, pose_cols, home: Some(SVector::zeros()), options: &options };
+    let mut p = DVector::<f64>::zeros(problem.dim());
+    for i in 0..4 {
+        p[2 * i] = robot.cable(i).anchor.x + 1e-3;
+        p[2 * i + 1] = robot.cable(i).anchor.y - 1e-3;
+        p[8 + i] = 0.002;
+        p[12 + i] = 1e-3;
+    }
+    // Poses near the samples' own (forward kinematics on the nominal robot), so that the residuals and
+    // the cost stay small enough for finite differences to resolve.
+    let start = initial_poses(&robot, &samples, &FitOptions::default()).unwrap();
+    for k in 1..20 {
+        p.rows_mut(16 + 3 * (k - 1), 3).copy_from(&(start[k] + SVector::from([2e-4, -1e-4, 3e-3])));
+    }
+    let (normal, gradient) = normal_equations(&problem.rows(&p).unwrap(), problem.dim(), None);
+    // J^T r is half the gradient of the cost: compare it with central differences of the cost.
+    let h = 1e-7;
+    for j in 0..problem.dim() {
+        let mut e = DVector::<f64>::zeros(problem.dim());
+        e[j] = h;
+        let up = problem::cost_of(&problem.rows(&(&p + &e)).unwrap());
+        let down = problem::cost_of(&problem.rows(&(&p - &e)).unwrap());
+        let fd = (up - down) / (4.0 * h);
+        // Central differences with residuals of a few sigma: h^2 truncation and the cost's rounding over
+        // 2h both stay well below 1e-5 of the gradient's scale.
+        let tol = 1e-5 * (gradient[j].abs() + normal[(j, j)].sqrt());
+        assert!((fd - gradient[j]).abs() < tol, "parameter {j}: {fd} vs {}", gradient[j]);
+    }
 }
