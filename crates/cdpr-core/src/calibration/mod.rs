@@ -52,8 +52,9 @@ pub struct Sample<const M: usize> {
 pub enum Frame {
     /// The known points' priors fix it; at least three known points must take part in the fit.
     KnownPoints,
-    /// The first sample's pose is held at this pose (x, y, phi; m, rad) exactly and is not a parameter:
-    /// self-calibration from the homing pose.
+    /// The first sample's pose is held at this pose (x, y, phi; m, rad) exactly and is not a parameter
+    /// (its `known` pose, if any, is ignored): self-calibration from the homing pose. Other samples'
+    /// known poses still add their priors.
     Home(SVector<f64, 3>),
 }
 

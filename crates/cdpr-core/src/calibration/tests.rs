@@ -163,6 +163,9 @@ fn sheet_calibration_on(seed_value: u64) {
     for i in 0..4 {
         let ratio = fitted.robot.cable(i).winch.length_per_step() / nominal.cable(i).winch.length_per_step();
         assert!((ratio - 1.0 - r.drum_scale[i]).abs() < 1e-12);
+        // and its reference length is the nominal one plus the offset (to f64 rounding of 1 m).
+        let shift = fitted.robot.cable(i).winch.reference_length - nominal.cable(i).winch.reference_length;
+        assert!((shift - r.offset[i]).abs() < 1e-15);
     }
 }
 
