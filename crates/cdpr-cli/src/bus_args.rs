@@ -38,6 +38,6 @@ impl BusArgs {
             Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
             None => Target::Mock { realtime: false, start: robot.robot.centre_pose(), plant: PlantConfig::seed() },
         };
-        Rig::open(&target, self.baud, &robot.robot)
+        Rig::open(&target, self.baud, &robot.plant_base())
     }
 }

@@ -27,6 +27,7 @@ macro_rules! out {
 }
 
 mod bus_args;
+mod calibrate;
 mod check;
 mod config;
 mod control_loop;
@@ -86,6 +87,9 @@ enum Command {
     Config(config::ConfigArgs),
     /// The paper reproduced on the physical simulator: seed circle (Table 4) or near the edge (Table 5).
     Simulate(simulate::SimulateArgs),
+    /// Calibrate geometry (printed sheet or self-calibration) and load sensing; writes a robot file.
+    #[command(subcommand, after_help = exit::HELP)]
+    Calibrate(calibrate::CalibrateCommand),
 }
 
 fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
@@ -99,6 +103,7 @@ fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
         Command::Check(c) => check::run(c),
         Command::Workspace(a) => workspace::run(a),
         Command::Config(a) => config::run(a),
+        Command::Calibrate(c) => calibrate::run(c),
         Command::Simulate(a) => return simulate::run(a),
     };
     code.map(ExitCode::from)

@@ -67,6 +67,11 @@ pub trait Probe: Send {
     fn true_pose(&self) -> Option<SVector<f64, 3>>;
     /// The true cable tensions, N.
     fn tensions(&self) -> Option<SVector<f64, 4>>;
+    /// Hangs a known force (N, in the plane) on the platform, as a user hangs a calibration weight.
+    fn apply_force(&self, force: [f64; 2]);
+    /// Each servo's true tension per load count, N (what a perfect load calibration finds), for
+    /// judging a calibration in simulation.
+    fn true_gains(&self) -> Option<[f64; 4]>;
 }
 
 /// The virtual bus and a view of the plant behind it.
@@ -127,5 +132,13 @@ impl Probe for PlantProbe {
     }
     fn tensions(&self) -> Option<SVector<f64, 4>> {
         self.0.lock().ok().map(|p| p.tensions())
+    }
+    fn true_gains(&self) -> Option<[f64; 4]> {
+        self.0.lock().ok().map(|p| std::array::from_fn(|i| p.true_calibration(i).newton_per_count))
+    }
+    fn apply_force(&self, force: [f64; 2]) {
+        if let Ok(mut p) = self.0.lock() {
+            p.apply_force(cdpr_core::nalgebra::Vector3::new(force[0], force[1], 0.0));
+        }
     }
 }

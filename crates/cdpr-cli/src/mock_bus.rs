@@ -17,7 +17,9 @@ use crate::{mock, robot_arg, traj};
 /// `mock-bus` options.
 #[derive(Args, Debug)]
 pub struct MockBusArgs {
-    /// Robot: `seed` (default), `seed-literal`, or a TOML description file.
+    /// Robot: `seed` (default), `seed-literal`, or a TOML description file. The simulated plant is
+    /// the built-in robot (`seed-literal` for the literal wiring, else `seed`) with its seeded errors;
+    /// a file only places the start.
     #[arg(long, value_name = "FILE")]
     pub robot: Option<String>,
     /// Baud rate of the virtual servos (and of the wire emulation), bit/s.
@@ -79,7 +81,7 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     if !(a.disturbance >= 0.0 && a.disturbance.is_finite()) {
         return Err(crate::exit::coded(crate::exit::USAGE, "--disturbance must be finite and >= 0"));
     }
-    let m = mock::mock_bus(&loaded.robot, &start, a.baud, a.sim.plant(a.disturbance))?;
+    let m = mock::mock_bus(&loaded.plant_base(), &start, a.baud, a.sim.plant(a.disturbance))?;
     let mut signals = Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
     let opts = PtyOptions { link: a.link.clone(), emulate_wire: !a.no_wire, baud: Some(a.baud) };
     let server = PtyServer::start(m.bus, opts).context("starting the pty server")?;

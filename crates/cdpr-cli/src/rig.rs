@@ -178,8 +178,9 @@ fn bus_config(baud: u32) -> BusConfig {
 }
 
 impl Rig {
-    /// Opens `target` at `baud`. A port that cannot be opened exits with [`exit::BUS`].
-    pub fn open(target: &Target, baud: u32, robot: &SeedRobot) -> anyhow::Result<Rig> {
+    /// Opens `target` at `baud`; `--mock` builds its plant on `plant_base` (the built-in robot whose
+    /// truth the simulator keeps). A port that cannot be opened exits with [`exit::BUS`].
+    pub fn open(target: &Target, baud: u32, plant_base: &SeedRobot) -> anyhow::Result<Rig> {
         match target {
             Target::Port(path, options) => {
                 let mut config = bus_config(baud);
@@ -205,7 +206,7 @@ impl Rig {
                 })
             }
             Target::Mock { realtime, start, plant } => {
-                let m = mock::mock_bus(robot, start, baud, *plant).context("building the simulated robot")?;
+                let m = mock::mock_bus(plant_base, start, baud, *plant).context("building the simulated robot")?;
                 let (port, clock): (AnyPort, Box<dyn Clock>) = if *realtime {
                     (AnyPort(Box::new(cdpr_servo::link::VirtualLink::new(m.bus, true))), Box::new(WallClock::new()))
                 } else {

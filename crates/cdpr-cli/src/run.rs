@@ -9,7 +9,6 @@ use cdpr_core::control::ControlKind;
 use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
 use cdpr_core::fk::{FkSettings, pose_from_encoders};
 use cdpr_core::nalgebra::{SVector, Vector3};
-use cdpr_core::sensing::TensionSensor;
 use cdpr_core::trajectory::Circle;
 use cdpr_servo::{Feedback, Goal};
 use clap::{Args, Subcommand};
@@ -85,6 +84,9 @@ pub struct Common {
     pub quiet: bool,
     #[command(flatten)]
     pub plan: PlanLimits,
+    /// Refuse hybrid control on a robot file without a load calibration (else it warns).
+    #[arg(long)]
+    pub require_calibration: bool,
     /// Deceleration of a controlled stop (Ctrl-C, safety), m/s^2.
     #[arg(long, default_value_t = 0.5)]
     pub stop_decel: f64,
@@ -258,7 +260,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
             Target::Mock { realtime: c.realtime, start, plant: c.sim.plant(c.plan.disturbance) }
         }
     };
-    let mut rig = Rig::open(&target, c.baud, robot)?;
+    let mut rig = Rig::open(&target, c.baud, &loaded.plant_base())?;
 
     // Where the platform is now: FK on the encoder lengths (reading only; nothing is written yet).
     let ids = servo_ids();
@@ -303,10 +305,23 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         }
     };
 
+    // Hybrid control senses tension through the servos' loads: without a load calibration it runs on
+    // the SM30's nominal figures (a few newtons off, docs/calibration.md).
+    if kind == ControlKind::Hybrid && loaded.sensor.is_none() {
+        let msg = format!(
+            "{} has no load calibration: hybrid control runs on the SM30's nominal load-to-tension figures \
+             (run `cdpr-cli calibrate load` to fit the servos)",
+            loaded.name
+        );
+        if c.require_calibration {
+            return Err(exit::coded(exit::REFUSED, format!("--require-calibration: {msg}")));
+        }
+        eprintln!("cdpr-cli: warning: {msg}");
+    }
+
     // Pre-flight: refuse before anything reaches the bus.
     let mut cycle_config = CycleConfig::new(kind, period);
-    cycle_config.mass = c.plan.mass;
-    cycle_config.inertia = c.plan.mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS;
+    (cycle_config.mass, cycle_config.inertia) = loaded.platform(c.plan.mass);
     let limits = c.plan.preflight(robot, &cycle_config.control);
     let report = preflight::check(robot, &plan, &limits, None);
     if let Some(v) = &report.first_violation {
@@ -384,7 +399,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         f.goal_position = f.position;
     }
 
-    let cycle = Cycle::new(robot, cycle_config, TensionSensor::nominal(robot), current)
+    let cycle = Cycle::new(robot, cycle_config, loaded.sensor_or_nominal(), current)
         .map_err(|e| exit::coded(exit::USAGE, format!("controller settings: {e}")))?;
     let runner_config = RunnerConfig {
         stop_decel: c.stop_decel,

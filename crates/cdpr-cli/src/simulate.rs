@@ -53,7 +53,10 @@ pub struct SimulateArgs {
     /// Deceleration of a controlled stop (a safety trigger), m/s^2.
     #[arg(long, default_value_t = 0.5)]
     pub stop_decel: f64,
-    /// Robot: `seed`, `seed-literal` or a TOML description file.
+    /// The controller's model: `seed`, `seed-literal` or a TOML description file (for example the
+    /// output of `calibrate geometry`). Only the controller reads it: the simulated plant stays the
+    /// built-in robot (`seed-literal` for the literal wiring, else `seed`) with the unknown errors
+    /// that `--plant` and `--seed` draw, so a calibrated file is judged against the same truth.
     #[arg(long)]
     pub robot: Option<String>,
     /// Print JSON (one object, or an array for `--control all`) instead of a table.
@@ -115,6 +118,9 @@ struct Report {
     /// Over the curve itself.
     max_error_mm: f64,
     rms_error_mm: f64,
+    /// Largest distance of the cycle's pose estimate (FK of the encoders on the controller's model)
+    /// from the true pose, over the curve, mm: the model's own error.
+    max_estimate_error_mm: f64,
     tension_min_n: f64,
     tension_max_n: f64,
     tension_error_rms_n: f64,
@@ -143,7 +149,8 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     }
     args.plan.validate()?;
     let loaded = robot_arg::load(args.robot.as_deref())?;
-    let robot = loaded.robot;
+    let robot = loaded.robot.clone();
+    let base = loaded.plant_base();
     let curve = match args.curve {
         CurveArg::Circle => Curve::SeedCircle,
         CurveArg::Edge => Curve::Edge,
@@ -159,12 +166,13 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let sensor = if args.calibrate {
         calibrate(&robot, &plant, period).map_err(|e| anyhow::anyhow!("calibrating the tension sensors: {e}"))?
     } else {
-        TensionSensor::nominal(&robot)
+        loaded.sensor_or_nominal()
     };
+    let platform = loaded.platform(args.plan.mass);
     let shape = Shape::Circle(curve.circle());
     let mut reports = Vec::new();
     for kind in kinds {
-        let (record, plan) = simulate_one(args, &robot, &shape, kind, plant, sensor)
+        let (record, plan) = simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor)
             .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
         let report = report(args, curve, kind, &record, &plan);
         if let Some(dir) = &args.out {
@@ -190,22 +198,22 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
 /// One controller on a fresh plant: what `run circle --mock` does, in process.
 fn simulate_one(
     args: &SimulateArgs,
-    robot: &cdpr_core::SeedRobot,
+    (robot, base, platform): (&cdpr_core::SeedRobot, &cdpr_core::SeedRobot, (f64, f64)),
     shape: &Shape,
     kind: ControlKind,
     plant_config: cdpr_sim::PlantConfig,
     sensor: TensionSensor<4>,
 ) -> anyhow::Result<(Record<4>, traj::Plan)> {
     let period = 1.0 / args.rate;
-    let mut plant = Plant::new(robot, plant_config, shape.start()).context("the start pose of the simulated robot")?;
+    // The plant is the built-in robot with its seeded errors; `--robot` is only the controller's model.
+    let mut plant = Plant::new(base, plant_config, shape.start()).context("the start pose of the simulated robot")?;
     let steps = plant.readings().map(|r| r.position);
     let fk = pose_from_encoders(robot, &steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())?;
     anyhow::ensure!(fk.converged, "the encoder lengths fit no pose (FK residual {:.2} mm)", fk.residual * 1e3);
     let timing = args.plan.timing(args.speed);
     let plan = traj::build_plan(robot, Some(&fk.pose), shape, timing, args.plan.ramp(), period)?;
     let mut config = CycleConfig::new(kind, period);
-    config.mass = args.plan.mass;
-    config.inertia = args.plan.mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS;
+    (config.mass, config.inertia) = platform;
     let cycle = Cycle::new(robot, config, sensor, fk.pose).map_err(|e| anyhow::anyhow!("controller settings: {e}"))?;
     let mut runner = Runner::new(cycle, RunnerConfig { stop_decel: args.stop_decel, ..Default::default() })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -267,6 +275,11 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         rms_true_error_m: all.rms_error,
         max_error_mm: s.max_error * 1e3,
         rms_error_mm: s.rms_error * 1e3,
+        max_estimate_error_mm: range
+            .clone()
+            .map(|k| (rec.pose_est[k] - rec.pose_true[k]).fixed_rows::<2>(0).norm())
+            .fold(0.0, f64::max)
+            * 1e3,
         tension_min_n: s.tension_min,
         tension_max_n: s.tension_max,
         tension_error_rms_n: s.tension_error_rms,

@@ -26,6 +26,16 @@
 //! anchor_mm = [590.0, -670.0]      # x, y (planar) or x, y, z
 //! attachment_mm = [50.0, 50.0]
 //! pulley = { radius_mm = 15.0, axis = [0.0, 0.0, 1.0] }   # optional swivelling exit pulley
+//! # optional, written by `cdpr-cli calibrate load`: the servo's load reading to tension
+//! load = { newton_per_count = -0.181, offset_n = 0.05, friction_n = 0.2, back_emf_counts_per_step_s = 0.326 }
+//!
+//! [platform]                       # optional: what the controller takes the platform to weigh
+//! mass_kg = 0.1
+//! inertia_kg_m2 = 0.000167
+//!
+//! [calibration]                    # optional, written by `cdpr-cli calibrate`: how and when
+//! geometry = { method = "sheet 3x3", date = "2026-12-15", residual_rms_mm = [0.02, 0.03, 0.02, 0.02] }
+//! load = { method = "static holds with 0.5 kg", date = "2026-12-15" }
 //! ```
 //! Files use mm because the unit is written in every key; the model is SI.
 
@@ -169,6 +179,68 @@ pub struct Description {
     /// The cables, in order.
     #[serde(rename = "cable")]
     pub cables: Vec<CableDescription>,
+    /// The platform's mass and inertia as the controller takes them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub platform: Option<PlatformDescription>,
+    /// How the geometry and the load sensing were calibrated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationDescription>,
+}
+
+/// The platform as the controller takes it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformDescription {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Rotational inertia about the platform's normal, kg m^2.
+    pub inertia_kg_m2: f64,
+}
+
+/// One servo's load calibration (`cdpr_core::sensing::LoadCalibration`; the speed threshold and the
+/// winding sense follow from the winch).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoadDescription {
+    /// Tension per load count (0.1 % duty), N; its sign maps the servo's load sign to pulling.
+    pub newton_per_count: f64,
+    /// Tension at zero reading, N.
+    pub offset_n: f64,
+    /// Coulomb friction of gear and drum referred to the cable, N.
+    pub friction_n: f64,
+    /// Load counts per servo step/s taken by back-EMF.
+    pub back_emf_counts_per_step_s: f64,
+}
+
+/// A record of one calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationRecord {
+    /// How it was done (e.g. `sheet 3x3`, `self 50`, `static holds with 0.5 kg`).
+    pub method: String,
+    /// When (ISO 8601 date, UTC).
+    pub date: String,
+    /// Per-cable residual RMS of the fit, mm (geometry).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_rms_mm: Option<Vec<f64>>,
+    /// Largest error on known points left out of the fit, mm (geometry).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout_error_mm: Option<f64>,
+    /// Samples used.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+}
+
+/// The `[calibration]` table.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationDescription {
+    /// The geometry calibration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geometry: Option<CalibrationRecord>,
+    /// The load calibration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<CalibrationRecord>,
 }
 
 /// One cable's keys; all optional so that `[defaults]` can supply them.
@@ -194,6 +266,8 @@ pub struct CableDescription {
     pub pulley: Option<PulleyDescription>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub winch: Option<WinchDescription>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<LoadDescription>,
 }
 
 /// A swivelling exit pulley.
@@ -336,7 +410,44 @@ impl Description {
         defaults.anchor_mm = None;
         defaults.attachment_mm = None;
         let cables = full.into_iter().map(|c| strip_defaults(c, &defaults)).collect();
-        Description { name: Some(name.to_string()), pattern: P::NAME.to_string(), defaults, cables }
+        Description {
+            name: Some(name.to_string()),
+            pattern: P::NAME.to_string(),
+            defaults,
+            cables,
+            platform: None,
+            calibration: None,
+        }
+    }
+
+    /// The tension sensor the file's load calibrations give, if every cable has one: each servo's
+    /// nominal calibration (`TensionSensor::nominal`) with the file's gain, offset, friction and
+    /// back-EMF.
+    pub fn sensor<P: MotionPattern<N>, const N: usize, const M: usize>(
+        &self,
+        robot: &Robot<P, N, M>,
+    ) -> Option<crate::sensing::TensionSensor<M>> {
+        let mut sensor = crate::sensing::TensionSensor::nominal(robot);
+        for (i, s) in sensor.servos.iter_mut().enumerate() {
+            let l = self.cables.get(i)?.load.as_ref().or(self.defaults.load.as_ref())?;
+            s.newton_per_count = l.newton_per_count;
+            s.offset = l.offset_n;
+            s.friction = l.friction_n;
+            s.back_emf = l.back_emf_counts_per_step_s;
+        }
+        Some(sensor)
+    }
+
+    /// Sets every cable's load calibration from `sensor`.
+    pub fn set_sensor<const M: usize>(&mut self, sensor: &crate::sensing::TensionSensor<M>) {
+        for (c, s) in self.cables.iter_mut().zip(sensor.servos.iter()) {
+            c.load = Some(LoadDescription {
+                newton_per_count: s.newton_per_count,
+                offset_n: s.offset,
+                friction_n: s.friction,
+                back_emf_counts_per_step_s: s.back_emf,
+            });
+        }
     }
 }
 
@@ -372,6 +483,7 @@ fn describe<P: MotionPattern<N>, const N: usize>(c: &Cable) -> CableDescription 
             zero_offset_steps: Some(w.zero_offset),
             reference_length_mm: Some(mm(w.reference_length)),
         }),
+        load: None,
     }
 }
 
@@ -417,6 +529,36 @@ pub fn builtin(name: &str) -> Option<crate::SeedRobot> {
 mod tests {
     use super::*;
     use crate::{PlanarPose, SeedRobot, seed};
+
+    #[test]
+    fn load_calibrations_platform_and_calibration_records_round_trip() {
+        let robot = seed::robot();
+        let mut d = Description::of(&robot, "calibrated");
+        assert!(d.sensor(&robot).is_none(), "no load table: not calibrated");
+        let mut sensor = crate::sensing::TensionSensor::nominal(&robot);
+        sensor.servos[2].newton_per_count *= 1.03;
+        sensor.servos[2].offset = 0.25;
+        d.set_sensor(&sensor);
+        d.platform = Some(PlatformDescription { mass_kg: 0.12, inertia_kg_m2: 2e-4 });
+        d.calibration = Some(CalibrationDescription {
+            geometry: Some(CalibrationRecord {
+                method: "sheet 3x3".into(),
+                date: "2026-12-15".into(),
+                residual_rms_mm: Some(vec![0.02; 4]),
+                holdout_error_mm: Some(0.3),
+                samples: Some(59),
+            }),
+            load: None,
+        });
+        let back = Description::from_toml(&d.to_toml()).unwrap();
+        assert_eq!(back, d);
+        let built: SeedRobot = back.build().unwrap();
+        assert_eq!(back.sensor(&built), Some(sensor));
+        // One cable without its table: the file does not count as load-calibrated.
+        let mut partial = back.clone();
+        partial.cables[1].load = None;
+        assert!(partial.sensor(&built).is_none());
+    }
 
     #[test]
     fn bundled_robots_round_trip_through_toml() {

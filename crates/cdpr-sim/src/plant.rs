@@ -119,6 +119,8 @@ pub struct PlantConfig {
     pub disturbance: f64,
     /// How often a new disturbance is drawn, s (a property of the plant, not of the control rate).
     pub disturbance_period: f64,
+    /// Where the encoders were homed (`None`: the model's frame centre).
+    pub home: Option<SVector<f64, 3>>,
     /// Integration step, s.
     pub step: f64,
     /// Seed of every random draw.
@@ -126,7 +128,8 @@ pub struct PlantConfig {
 }
 
 impl PlantConfig {
-    /// The seed robot's plant with realistic unknown errors: anchors 2 mm off, drums 0.2 % large,
+    /// The seed robot's plant with realistic unknown errors: anchors 2 mm off, drums 0.2 % large plus
+    /// +-0.1 % each,
     /// torque per duty +-3 %, duty offsets +-1 count, no-load speeds +-5 %. Platform: 0.115 kg (the
     /// plate, a pen and its holder; the robot file says 0.1 kg), inertia 25 % above the model's plate.
     pub fn seed() -> Self {
@@ -141,13 +144,14 @@ impl PlantConfig {
             errors: ModelErrors {
                 anchor_error: 0.002,
                 drum_error: 0.002,
-                drum_spread: 0.0,
+                drum_spread: 0.001,
                 load_gain_error: 0.03,
                 duty_offset_error: 1.0,
                 speed_error: 0.05,
             },
             disturbance: 2.0,
             disturbance_period: 1e-3,
+            home: None,
             step: 1e-4,
             seed: 0,
         }
@@ -257,28 +261,41 @@ pub struct Plant<const M: usize> {
 }
 
 impl<const M: usize> Plant<M> {
-    /// A plant holding the platform at `start`, homed there: each cable carries the clamped
-    /// closed-form tension of the model and each servo reads the model's steps for the matching rest
-    /// length, as after the CLI's `home` with its pretension ramp.
+    /// A plant holding the platform at `start` under the model's clamped closed-form tensions. Its
+    /// encoders were homed once, at `config.home` (default: the frame's centre), as the CLI's `home`
+    /// does it: there each servo read the model's steps for the rest length of the planned pretension.
+    /// Elsewhere the encoders read what the true drums and the true geometry give, so the model's
+    /// forward kinematics of them is as far off as the unknown errors make it (never re-homed at the
+    /// start, which would hide the error there).
     pub fn new(model: &PlanarRobot<M>, config: PlantConfig, start: SVector<f64, 3>) -> Result<Self, CoreError> {
         config.validate()?;
-        let kin = inverse(model, &start)?;
-        let f = exact(&kin.structure, &SVector::zeros(), model.limits(), Choice::ClampedClosedForm)
-            .map(|r| r.tensions)
-            .unwrap_or_else(|_| model.limits().mean());
+        let home = config.home.unwrap_or_else(|| model.centre_pose());
+        let planned = |pose: &SVector<f64, 3>| -> Result<SVector<f64, M>, CoreError> {
+            let kin = inverse(model, pose)?;
+            Ok(exact(&kin.structure, &SVector::zeros(), model.limits(), Choice::ClampedClosedForm)
+                .map(|r| r.tensions)
+                .unwrap_or_else(|_| model.limits().mean()))
+        };
+        let kin_home = inverse(model, &home)?;
+        let f_home = planned(&home)?;
         let mut steps = [0i32; M];
         for i in 0..M {
-            steps[i] = model.cable(i).winch.steps(i, rest_length(kin.lengths[i], f[i], model.cable(i).ea))?;
+            steps[i] = model.cable(i).winch.steps(i, rest_length(kin_home.lengths[i], f_home[i], model.cable(i).ea))?;
         }
-        Self::homed(model, config, start, &steps, &f)
+        let f_start = planned(&start)?;
+        Self::homed(model, config, home, &steps, &f_home, start, &f_start)
     }
 
-    /// A plant at `start` whose servos read `steps` while each cable carries `tensions` (N).
-    pub fn homed(
+    /// A plant homed at `home` (its servos read `steps` there while each cable carried `home_tensions`),
+    /// now at `start` with each cable carrying `tensions` (N).
+    #[allow(clippy::too_many_arguments)]
+    fn homed(
         model: &PlanarRobot<M>,
         config: PlantConfig,
-        start: SVector<f64, 3>,
+        home: SVector<f64, 3>,
         steps: &[i32; M],
+        home_tensions: &SVector<f64, M>,
+        start: SVector<f64, 3>,
         tensions: &SVector<f64, M>,
     ) -> Result<Self, CoreError> {
         config.validate()?;
@@ -292,6 +309,7 @@ impl<const M: usize> Plant<M> {
             }
         }
         let truth = Robot::new(cables).map_err(|_| CoreError::Singular { what: "true robot geometry" })?;
+        let kin_home = inverse_unchecked(&truth, &home)?;
         let kin = inverse_unchecked(&truth, &start)?;
         let e = config.errors;
         let servos: [Servo; M] = core::array::from_fn(|i| {
@@ -324,7 +342,7 @@ impl<const M: usize> Plant<M> {
         let mut plant = Plant {
             config,
             direction: core::array::from_fn(|i| model.cable(i).winch.direction as f64),
-            rest_home: core::array::from_fn(|i| rest_length(kin.lengths[i], tensions[i], truth.cable(i).ea)),
+            rest_home: core::array::from_fn(|i| rest_length(kin_home.lengths[i], home_tensions[i], truth.cable(i).ea)),
             home_steps: core::array::from_fn(|i| steps[i] as f64),
             truth,
             servos,
@@ -337,8 +355,15 @@ impl<const M: usize> Plant<M> {
             time: 0.0,
             rng,
         };
-        // The servo loops hold the home tensions: each goal sits as far ahead of the position as the
-        // duty that holds its tension needs (no time passes).
+        // At the start the drums stand where the true rest lengths under the start tensions put them
+        // (the encoders counting from the homing), and the servo loops hold those tensions: each goal
+        // sits as far ahead of the position as the duty that holds its tension needs.
+        for i in 0..M {
+            let rest = rest_length(kin.lengths[i], tensions[i], plant.truth.cable(i).ea);
+            let s = &mut plant.servos[i];
+            s.theta = plant.home_steps[i] + (rest - plant.rest_home[i]) / s.per_step;
+            s.theta_before = s.theta;
+        }
         for i in 0..M {
             let d = plant.holding_duty(i, tensions[i]);
             let s = &mut plant.servos[i];

@@ -1,0 +1,164 @@
+//! `calibrate load`: each servo's load-to-tension gain, offset and friction from static holds with a
+//! known weight (`cdpr_core::sensing::fit`), guided, written into the robot file.
+//!
+//! The platform holds still under tension control at 3 x 3 poses over the middle of the workspace, at
+//! two pretension levels, with nothing hung on it and with the known weight pulling along +x and along
+//! +y over a pulley at the frame's edge (prompted on hardware, applied by the simulator with `--mock`).
+//! During each hold it circles the pose by 2 mm once a second, so that every winch moves both ways
+//! equally often and friction, stiction and back-EMF cancel in the mean of the loads. The statics
+//! `A F + w = 0` of all holds then fix the gains' ratios and the weight their scale.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use cdpr_core::description::CalibrationRecord;
+use cdpr_core::kinematics::inverse;
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::sensing::{Hold, TensionSensor, fit};
+use clap::Args;
+use serde::Serialize;
+
+use super::station::{Prompt, Station, at_tension};
+use super::{BusTarget, locate, today, write_robot};
+use crate::exit;
+use crate::robot_arg;
+
+/// `calibrate load` options.
+#[derive(Args, Debug)]
+pub struct LoadArgs {
+    #[command(flatten)]
+    pub bus: BusTarget,
+    /// The known weight, kg, hung over a pulley at the frame's edge (e.g. 0.5: 4.9 N).
+    #[arg(long)]
+    pub weight: f64,
+    /// Robot before calibration: `seed` (default), `seed-literal` or a description file.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<String>,
+    /// Write the calibrated robot file here.
+    #[arg(long, value_name = "FILE.toml")]
+    pub out: PathBuf,
+    /// Print the result as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Hold poses, m: a 3 x 3 grid over the middle of the seed workspace.
+const HOLD_POSES: [[f64; 2]; 9] = [
+    [-0.30, -0.35],
+    [-0.05, -0.35],
+    [0.20, -0.35],
+    [-0.30, -0.05],
+    [-0.05, -0.05],
+    [0.20, -0.05],
+    [-0.30, 0.25],
+    [-0.05, 0.25],
+    [0.20, 0.25],
+];
+
+#[derive(Serialize)]
+struct ServoResult {
+    servo: u8,
+    newton_per_count: f64,
+    offset_n: f64,
+    friction_n: f64,
+    nominal_newton_per_count: f64,
+    /// With --mock: the simulated servo's true gain (the simulator's truth, for judging the fit).
+    plant_newton_per_count: Option<f64>,
+}
+
+/// Runs `calibrate load`.
+pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
+    if !(a.weight > 0.0 && a.weight.is_finite()) {
+        return Err(exit::coded(exit::USAGE, format!("--weight {} must be a positive mass in kg", a.weight)));
+    }
+    let loaded = robot_arg::load(a.robot.as_deref())?;
+    let robot = loaded.robot.clone();
+    let mut rig = a.bus.open(&loaded)?;
+    let interrupts = crate::signals::install()?;
+    let start = locate(&mut rig, &robot)?;
+    let nominal = TensionSensor::nominal(&robot);
+    let force = a.weight * 9.81;
+    let prompt = rig.probe.is_none().then(Prompt::new);
+    let mut holds = Vec::new();
+    for level in [0.5, 1.0] {
+        let model = at_tension(&robot, level)?;
+        let mut st = Station::new(&mut rig, &robot, model, nominal, start, &interrupts)?;
+        for xy in HOLD_POSES {
+            let pose = SVector::from([xy[0], xy[1], 0.0]);
+            for dir in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]] {
+                let w = SVector::from([dir[0] * force, dir[1] * force, 0.0]);
+                let applied = [w[0], w[1]];
+                if !st.apply_force(applied) {
+                    // On hardware the user hangs (or removes) the weight while the robot holds.
+                    let what = match dir {
+                        [0.0, 0.0] => "remove the weight".to_string(),
+                        [1.0, _] => format!("hang {} kg pulling along +x", a.weight),
+                        _ => format!("hang {} kg pulling along +y", a.weight),
+                    };
+                    eprintln!("cdpr-cli: at ({:.0}, {:.0}) mm: {what}, then press Enter", xy[0] * 1e3, xy[1] * 1e3);
+                    let p = prompt.as_ref().expect("a prompt on hardware");
+                    st.hold_until(|| p.poll().is_some())?;
+                }
+                // Plan for the known load so the hold stays where it is meant to be.
+                st.move_to(pose, w, 0.5)?;
+                let avg = st.hold(pose, w, 2.0, Some((0.002, 1.0)))?;
+                if avg.tension_min < 0.3 {
+                    return Err(exit::coded(
+                        exit::SAFETY,
+                        format!("a cable went slack during the hold at ({:.0}, {:.0}) mm", xy[0] * 1e3, xy[1] * 1e3),
+                    ));
+                }
+                let kin = inverse(&robot, &pose).map_err(|e| anyhow::anyhow!("hold pose: {e}"))?;
+                // Averaged over motion both ways: no friction side to fit (approach 0).
+                holds.push(Hold { structure: kin.structure, wrench: w, loads: avg.loads, approach: [0.0; 4] });
+            }
+        }
+        st.apply_force([0.0, 0.0]);
+    }
+    let truth = rig.probe.as_ref().and_then(|p| p.true_gains());
+    let fitted =
+        fit(&holds, &nominal, 1e3).map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;
+    let results: Vec<ServoResult> = (0..4)
+        .map(|i| ServoResult {
+            servo: i as u8 + 1,
+            newton_per_count: fitted.servos[i].newton_per_count,
+            offset_n: fitted.servos[i].offset,
+            friction_n: fitted.servos[i].friction,
+            nominal_newton_per_count: nominal.servos[i].newton_per_count,
+            plant_newton_per_count: truth.map(|t| t[i]),
+        })
+        .collect();
+    let mut d = loaded.description.clone();
+    d.set_sensor(&fitted);
+    let record = CalibrationRecord {
+        method: format!("static holds with {} kg, 2 pretension levels, 9 poses", a.weight),
+        date: today(),
+        residual_rms_mm: None,
+        holdout_error_mm: None,
+        samples: Some(holds.len()),
+    };
+    d.calibration.get_or_insert_with(Default::default).load = Some(record);
+    write_robot(&d, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
+    if a.json {
+        outln!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({ "servos": results, "holds": holds.len(), "out": a.out })
+            )?
+        );
+    } else {
+        outln!("servo  N/count    (nominal)   offset N  friction N");
+        for r in &results {
+            outln!(
+                "{:5}  {:9.5}  ({:9.5})  {:8.3}  {:10.3}",
+                r.servo,
+                r.newton_per_count,
+                r.nominal_newton_per_count,
+                r.offset_n,
+                r.friction_n
+            );
+        }
+        outln!("written to {}", a.out.display());
+    }
+    Ok(exit::OK)
+}
