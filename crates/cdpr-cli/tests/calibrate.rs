@@ -47,7 +47,7 @@ fn a_sheet_calibration_beats_the_uncalibrated_model_on_the_circle() {
     );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let r = json_stdout(&out);
-    assert_eq!(r["samples"], 9);
+    assert_eq!(r["samples"], 9 + 50, "the 9 targets and 50 free poses");
     assert!(r["converged"].as_bool().unwrap(), "{r}");
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.contains("[calibration.geometry]") && text.contains("sheet 3x3"), "{text}");

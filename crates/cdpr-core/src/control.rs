@@ -217,6 +217,8 @@ pub struct Controller<const M: usize> {
     correction: SVector<f64, M>,
     /// The position loop's present correction (the first N entries; six cover every motion pattern).
     pose_dx: [f64; 6],
+    /// Corrections held as they are (see [`Controller::freeze`]).
+    frozen: bool,
     pretension_stretch: Option<SVector<f64, M>>,
 }
 
@@ -229,7 +231,14 @@ impl<const M: usize> Controller<M> {
     ) -> Result<Self, ConfigError> {
         config.validate()?;
         let limits = narrowed_limits(robot.limits(), config.tension_margin)?;
-        Ok(Controller { config, limits, correction: SVector::zeros(), pose_dx: [0.0; 6], pretension_stretch: None })
+        Ok(Controller {
+            config,
+            limits,
+            correction: SVector::zeros(),
+            pose_dx: [0.0; 6],
+            frozen: false,
+            pretension_stretch: None,
+        })
     }
 
     /// The configuration.
@@ -240,6 +249,13 @@ impl<const M: usize> Controller<M> {
     /// The accumulated force-loop length correction, m.
     pub fn length_correction(&self) -> &SVector<f64, M> {
         &self.correction
+    }
+
+    /// Holds the force- and position-loop corrections where they are (`true`) or lets them follow the
+    /// measured tensions again (`false`). A calibration sample is taken frozen: the hybrid loop brings
+    /// the tensions near the plan, then the drums stand still while the servos are read.
+    pub fn freeze(&mut self, frozen: bool) {
+        self.frozen = frozen;
     }
 
     /// Forgets all memory (corrections, homing pretension).
@@ -283,7 +299,12 @@ impl<const M: usize> Controller<M> {
             ControlKind::Tension => (input.pose_set, rest_lengths(robot, &kin_set.lengths, &f_set)),
             ControlKind::Hybrid => {
                 let mut pose = input.pose_set;
-                if let Some(f_real) = measured {
+                if self.frozen {
+                    // Held: the corrections stay as they are, so the drums stand still.
+                    for i in 0..N.min(6) {
+                        pose[i] += self.pose_dx[i];
+                    }
+                } else if let Some(f_real) = measured {
                     let (target, saturated) =
                         self.pose_correction(robot, &kin_set, &f_set, &f_real, &input.wrench_set)?;
                     pose += self.follow_pose_correction(robot, &target, input.dt);

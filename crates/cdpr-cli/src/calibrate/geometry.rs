@@ -11,12 +11,13 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use cdpr_core::calibration::{FitOptions, Frame, Sample, fit};
+use cdpr_core::control::ControlKind;
 use cdpr_core::description::{CalibrationRecord, Description};
 use cdpr_core::nalgebra::SVector;
 use cdpr_sim::Rng;
 use clap::Args;
 
-use super::station::{Averages, Prompt, Station, at_tension};
+use super::station::{Averages, Prompt, Station};
 use super::{BusTarget, locate, targets, today, write_robot};
 use crate::exit;
 use crate::robot_arg;
@@ -62,7 +63,7 @@ pub struct GeometryArgs {
 
 /// The set tension of the samples: half the limits about their mean (about 5 N on the seed): every
 /// cable taut, the stretch small.
-const TENSION_LEVEL: f64 = 0.5;
+const TENSION_LEVEL: f64 = 0.65;
 
 /// Runs `calibrate geometry`.
 pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
@@ -82,8 +83,11 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
     let simulated = rig.probe.is_some();
     let interrupts = crate::signals::install()?;
     let start = locate(&mut rig, &robot)?;
-    let model = at_tension(&robot, TENSION_LEVEL)?;
-    let mut st = Station::new(&mut rig, &robot, model, loaded.sensor_or_nominal(), start, &interrupts)?;
+    // Closed on the sensed tensions while moving (open loop on a geometry not yet calibrated leaves some
+    // cables newtons below plan), frozen for each sample so that the drums stand still.
+    let mut st =
+        Station::new(&mut rig, &robot, ControlKind::Hybrid, 3.0, loaded.sensor_or_nominal(), start, &interrupts)?;
+    st.set_level(TENSION_LEVEL)?;
     let mut rng = Rng::new(a.bus.sim.seed ^ 0x5EED_CA1B);
     let mut samples: Vec<Sample<4>> = Vec::new();
     let take = |avg: &Averages, known: Option<SVector<f64, 3>>| -> anyhow::Result<Sample<4>> {
@@ -133,6 +137,7 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
         _ => unreachable!("clap requires --sheet or --self"),
     };
     st.move_to(start, SVector::zeros(), 0.2)?;
+    st.set_level(1.0)?;
     drop(st);
 
     let mut options = FitOptions::new(frame);
@@ -205,9 +210,10 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
     Ok(exit::OK)
 }
 
-/// Visits `n` free poses drawn uniformly over the wrench-feasible workspace (phi = 0; +-2 N, 30 mm
-/// inside its edge) and samples each: the fit is only as good as the poses it has seen, so they cover
-/// where the robot will work, not only the sheet.
+/// Visits `n` free poses drawn uniformly over the wrench-feasible workspace (phi = 0; for +-4 N and
+/// 50 mm inside its edge, where every cable keeps its tension at the low set tension despite the
+/// geometry errors) and samples each: the fit is only as good as the poses it has seen, so they cover
+/// where the robot works, not only the sheet.
 fn visit_free(
     st: &mut Station,
     robot: &cdpr_core::SeedRobot,
@@ -217,11 +223,11 @@ fn visit_free(
     take: &dyn Fn(&Averages, Option<SVector<f64, 3>>) -> anyhow::Result<Sample<4>>,
 ) -> anyhow::Result<()> {
     let (lo, hi) = (robot.frame_min(), robot.frame_max());
-    let required = cdpr_core::workspace::WrenchBox::symmetric::<cdpr_core::PlanarPose>(2.0, 0.0);
+    let required = cdpr_core::workspace::WrenchBox::symmetric::<cdpr_core::PlanarPose>(4.0, 0.0);
     let inside = |p: &SVector<f64, 3>| {
         (0..8).all(|j| {
             let a = j as f64 * std::f64::consts::FRAC_PI_4;
-            let q = p + SVector::from([0.03 * a.cos(), 0.03 * a.sin(), 0.0]);
+            let q = p + SVector::from([0.05 * a.cos(), 0.05 * a.sin(), 0.0]);
             cdpr_core::kinematics::inverse(robot, &q).is_ok_and(|k| {
                 cdpr_core::workspace::feasibility(robot, &k, &required).feasible
                     && (0..4).all(|i| (robot.cable(i).length_min..=robot.cable(i).length_max).contains(&k.lengths[i]))

@@ -4,13 +4,14 @@
 //! The platform holds still under tension control at 3 x 3 poses over the middle of the workspace, at
 //! two pretension levels, with nothing hung on it and with the known weight pulling along +x and along
 //! +y over a pulley at the frame's edge (prompted on hardware, applied by the simulator with `--mock`).
-//! During each hold it circles the pose by 2 mm once a second, so that every winch moves both ways
+//! During each hold it circles the pose by 2 mm every two seconds, so that every winch moves both ways
 //! equally often and friction, stiction and back-EMF cancel in the mean of the loads. The statics
 //! `A F + w = 0` of all holds then fix the gains' ratios and the weight their scale.
 
 use std::path::PathBuf;
 
 use anyhow::Context as _;
+use cdpr_core::control::ControlKind;
 use cdpr_core::description::CalibrationRecord;
 use cdpr_core::kinematics::inverse;
 use cdpr_core::nalgebra::SVector;
@@ -18,7 +19,7 @@ use cdpr_core::sensing::{Hold, TensionSensor, fit};
 use clap::Args;
 use serde::Serialize;
 
-use super::station::{Prompt, Station, at_tension};
+use super::station::{Prompt, Station};
 use super::{BusTarget, locate, today, write_robot};
 use crate::exit;
 use crate::robot_arg;
@@ -80,9 +81,11 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
     let force = a.weight * 9.81;
     let prompt = rig.probe.is_none().then(Prompt::new);
     let mut holds = Vec::new();
-    for level in [0.5, 1.0] {
-        let model = at_tension(&robot, level)?;
-        let mut st = Station::new(&mut rig, &robot, model, nominal, start, &interrupts)?;
+    // The holds circle the pose, so the drums turn: 3.5 N keeps the estimate clear of slack.
+    // Closed loop: the holds circle anyway, and open loop would leave a cable near slack at a corner.
+    let mut st = Station::new(&mut rig, &robot, ControlKind::Hybrid, 3.5, nominal, start, &interrupts)?;
+    for level in [0.55, 0.75] {
+        st.set_level(level)?;
         for xy in HOLD_POSES {
             let pose = SVector::from([xy[0], xy[1], 0.0]);
             for dir in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]] {
@@ -101,8 +104,9 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
                 }
                 // Plan for the known load so the hold stays where it is meant to be.
                 st.move_to(pose, w, 0.5)?;
-                let avg = st.hold(pose, w, 2.0, Some((0.002, 1.0)))?;
-                if avg.tension_min < 0.3 {
+                let avg = st.hold(pose, w, 4.0, Some((0.002, 2.0)))?;
+                // Averaged over the hold, every cable must have carried a clear tension.
+                if avg.tensions.min() < 1.0 {
                     return Err(exit::coded(
                         exit::SAFETY,
                         format!("a cable went slack during the hold at ({:.0}, {:.0}) mm", xy[0] * 1e3, xy[1] * 1e3),
@@ -115,6 +119,8 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
         }
         st.apply_force([0.0, 0.0]);
     }
+    st.set_level(1.0)?;
+    drop(st);
     let truth = rig.probe.as_ref().and_then(|p| p.true_gains());
     let fitted =
         fit(&holds, &nominal, 1e3).map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;

@@ -19,9 +19,9 @@ use crate::signals::Interrupts;
 /// Control period of the calibration moves and holds, s.
 const PERIOD: f64 = 0.005;
 /// Peak speed of the moves between stations, m/s: slow, because the load reading's back-EMF share is
-/// only as good as the nominal no-load speed (+-5 % of it is 2 N of estimate at this speed, where the
-/// calibration tension is 5 N), and the supervisor judges slack by the estimate.
-const MOVE_SPEED: f64 = 0.015;
+/// only as good as the nominal no-load speed (+-5 % of it is 1 N of estimate at this speed, where the
+/// calibration tension is 2-5 N), and the supervisor judges slack by the estimate.
+const MOVE_SPEED: f64 = 0.008;
 
 /// What a hold measured, averaged over it.
 #[derive(Clone, Copy, Debug)]
@@ -38,9 +38,17 @@ pub struct Averages {
     pub tension_min: f64,
 }
 
-/// The platform under tension control at a low set tension, driven cycle by cycle.
+/// The platform under tension control at a low set tension, driven cycle by cycle: open loop
+/// (`ControlKind::Tension`: the drums stand still once there) or closed on the sensed tensions
+/// (`ControlKind::Hybrid`: the tensions stay near the plan even on a geometry not yet calibrated, where
+/// open loop leaves some cables newtons off it, but the force loop keeps the drums hunting).
 pub struct Station<'a> {
     rig: &'a mut Rig,
+    robot: SeedRobot,
+    floor: f64,
+    level: f64,
+    config: CycleConfig,
+    sensor: TensionSensor<4>,
     model: SeedRobot,
     cycle: Cycle<3, 4>,
     fb: [Feedback; 4],
@@ -54,27 +62,32 @@ pub struct Station<'a> {
 }
 
 /// `robot` with its tension limits scaled to a low set tension: the closed form then plans about
-/// `level` times the limits' mean, and never below 2 N (a tension the load reading resolves well above
-/// the supervisor's 0.5 N slack threshold, with its errors of about half a newton at rest).
-pub fn at_tension(robot: &SeedRobot, level: f64) -> anyhow::Result<SeedRobot> {
+/// `level` times the limits' mean, and never below `floor` N (a tension the load reading resolves
+/// above the supervisor's 0.5 N slack threshold: its errors are about half a newton at rest and up to
+/// two while the drums turn, friction and the back-EMF share of the duty being modelled only nominally).
+pub fn at_tension(robot: &SeedRobot, level: f64, floor: f64) -> anyhow::Result<SeedRobot> {
     let mut cables = *robot.cables();
+    if level == 1.0 {
+        return Ok(robot.clone());
+    }
     for c in cables.iter_mut() {
         let mean = 0.5 * (c.f_min + c.f_max);
         let half = 0.5 * (c.f_max - c.f_min);
         (c.f_min, c.f_max) = ((mean - half) * level, (mean + half) * level);
-        c.f_min = c.f_min.max(2.0);
+        c.f_min = c.f_min.max(floor);
     }
     SeedRobot::new(cables).map_err(|e| exit::coded(exit::USAGE, format!("pretension level {level}: {e}")))
 }
 
 impl<'a> Station<'a> {
-    /// Arms the servos where they are and starts tension control of `model` (the robot at its
-    /// calibration tension, see [`at_tension`]) with `sensor`, from the pose estimate `start`. The
-    /// supervisor keeps the cables' real limit, `f_max` of `robot` (not of the low-tension model).
+    /// Arms the servos where they are and starts tension control of `robot` at its own pretension
+    /// (as `home` left it), with `sensor`, from the pose estimate `start`; [`Station::set_level`] then
+    /// ramps the set tension down for the calibration. The supervisor keeps the cables' real limit.
     pub fn new(
         rig: &'a mut Rig,
         robot: &SeedRobot,
-        model: SeedRobot,
+        kind: ControlKind,
+        floor: f64,
         sensor: TensionSensor<4>,
         start: SVector<f64, 3>,
         interrupts: &'a Interrupts,
@@ -93,15 +106,55 @@ impl<'a> Station<'a> {
         for f in fb.iter_mut() {
             f.goal_position = f.position;
         }
-        let mut config = CycleConfig::new(ControlKind::Tension, PERIOD);
+        let mut config = CycleConfig::new(kind, PERIOD);
         // Calibration moves to where the model thinks the targets are; until it is calibrated the
         // estimate may be some millimetres off, so the tracking limit is wider here.
         config.supervision.tracking_limit = 0.03;
-        let f_max = |r: &SeedRobot| (0..4).map(|i| r.cable(i).f_max).fold(f64::INFINITY, f64::min);
-        config.supervision.over_tension_factor *= f_max(robot) / f_max(&model);
+        // Before the load calibration the estimate swings by newtons while the drums start and stop
+        // (friction, rotor inertia): a longer grace keeps those from reading as slack.
+        config.supervision.grace = 0.3;
+        let model = robot.clone();
         let cycle = Cycle::new(&model, config, sensor, start).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
         let t0 = rig.clock.now();
-        Ok(Station { rig, model, cycle, fb, goals, ids, t0, k: 0, pose: start, interrupts })
+        Ok(Station {
+            rig,
+            robot: robot.clone(),
+            floor,
+            level: 1.0,
+            config,
+            sensor,
+            model,
+            cycle,
+            fb,
+            goals,
+            ids,
+            t0,
+            k: 0,
+            pose: start,
+            interrupts,
+        })
+    }
+
+    /// Ramps the set tension to `level` of the robot's (see [`at_tension`]) over 2 s, holding the pose:
+    /// a step would pay cable out or wind it in at once, and the drums' jerk reads as tension.
+    pub fn set_level(&mut self, level: f64) -> anyhow::Result<()> {
+        let (from, n) = (self.level, 20);
+        for k in 1..=n {
+            let l = from + (level - from) * k as f64 / n as f64;
+            self.model = at_tension(&self.robot, l, if l < 1.0 { self.floor } else { 0.0 })?;
+            let mut config = self.config;
+            // The supervisor keeps the cables' real f_max, not the low-tension model's.
+            let f_max = |r: &SeedRobot| (0..4).map(|i| r.cable(i).f_max).fold(f64::INFINITY, f64::min);
+            config.supervision.over_tension_factor *= f_max(&self.robot) / f_max(&self.model);
+            self.cycle = Cycle::new(&self.model, config, self.sensor, *self.cycle.pose_estimate())
+                .map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
+            let pose = self.pose;
+            for _ in 0..(0.1 / PERIOD) as usize {
+                let _ = self.step(&SetPoint::still(pose))?;
+            }
+        }
+        self.level = level;
+        Ok(())
     }
 
     /// The platform's true pose in a simulated run (`--mock`), as a user's eye sees it.
@@ -174,6 +227,18 @@ impl<'a> Station<'a> {
         dither: Option<(f64, f64)>,
     ) -> anyhow::Result<Averages> {
         let n = (seconds / PERIOD).round().max(1.0) as usize;
+        // A still hold freezes the hybrid loop's corrections: the drums then stand still while read.
+        let freeze = dither.is_none();
+        if freeze {
+            // Let the force loop settle first (0.3 s is several of its time constants, 1/20 s).
+            for _ in 0..(0.3 / PERIOD) as usize {
+                let _ = self.step(&SetPoint { wrench, ..SetPoint::still(pose) })?;
+            }
+            self.cycle.freeze(true);
+            for _ in 0..(0.2 / PERIOD) as usize {
+                let _ = self.step(&SetPoint { wrench, ..SetPoint::still(pose) })?;
+            }
+        }
         let (mut steps, mut loads, mut f) = ([0.0f64; 4], [0.0f64; 4], SVector::<f64, 4>::zeros());
         let (mut speed_max, mut tension_min) = (0i32, f64::INFINITY);
         for k in 0..n {
@@ -193,6 +258,7 @@ impl<'a> Station<'a> {
             f += out.tensions_est;
             tension_min = tension_min.min(out.tensions_est.min());
         }
+        self.cycle.freeze(false);
         let m = n as f64;
         Ok(Averages {
             steps: steps.map(|s| s / m),

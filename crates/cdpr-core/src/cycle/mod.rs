@@ -231,6 +231,11 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         &self.controller
     }
 
+    /// Holds the controller's corrections as they are, or releases them ([`Controller::freeze`]).
+    pub fn freeze(&mut self, frozen: bool) {
+        self.controller.freeze(frozen);
+    }
+
     /// The present pose estimate.
     pub fn pose_estimate(&self) -> &SVector<f64, N> {
         &self.pose_est
