@@ -376,7 +376,7 @@ fn check_counts<const M: usize>(
 }
 
 /// A starting pose for every sample: the known pose, the home pose, or forward kinematics of its
-/// encoders on the nominal robot (from the previous sample's pose, else the frame centre, else a 5 x 5
+/// encoders on the nominal robot (from the frame centre, else the previous sample's pose, else a 5 x 5
 /// grid over the frame: from a far guess FK can stall in a local minimum).
 fn initial_poses<const M: usize>(
     robot: &PlanarRobot<M>,
@@ -390,8 +390,8 @@ fn initial_poses<const M: usize>(
             (Frame::Home(home), _) if k == 0 => home,
             (_, Some(known)) => known,
             _ => {
-                let mut guesses: Vec<SVector<f64, 3>> = poses.last().copied().into_iter().collect();
-                guesses.push(robot.centre_pose());
+                let mut guesses = vec![robot.centre_pose()];
+                guesses.extend(poses.last().copied());
                 let (lo, hi) = (robot.frame_min(), robot.frame_max());
                 for i in 0..25 {
                     let (u, v) = ((i % 5) as f64 / 4.0, (i / 5) as f64 / 4.0);
