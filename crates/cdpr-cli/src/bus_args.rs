@@ -36,7 +36,9 @@ impl BusArgs {
     pub fn open(&self, robot: &LoadedRobot) -> anyhow::Result<Rig> {
         let target = match &self.port {
             Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
-            None => Target::Mock { realtime: false, start: robot.robot.centre_pose(), plant: PlantConfig::seed() },
+            None => {
+                Target::Mock { realtime: false, start: robot.robot.centre_pose(), plant: Box::new(PlantConfig::seed()) }
+            }
         };
         Rig::open(&target, self.baud, &robot.plant_base())
     }

@@ -149,7 +149,7 @@ pub enum Target {
         /// Where the simulated platform starts (x, y, phi).
         start: SVector<f64, 3>,
         /// The simulated plant.
-        plant: PlantConfig,
+        plant: Box<PlantConfig>,
     },
 }
 
@@ -206,7 +206,7 @@ impl Rig {
                 })
             }
             Target::Mock { realtime, start, plant } => {
-                let m = mock::mock_bus(plant_base, start, baud, *plant).context("building the simulated robot")?;
+                let m = mock::mock_bus(plant_base, start, baud, **plant).context("building the simulated robot")?;
                 let (port, clock): (AnyPort, Box<dyn Clock>) = if *realtime {
                     (AnyPort(Box::new(cdpr_servo::link::VirtualLink::new(m.bus, true))), Box::new(WallClock::new()))
                 } else {

@@ -257,7 +257,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
                 Goal2::Shape(shape, _) => shape.start(),
                 Goal2::Pose(..) => robot.centre_pose(),
             });
-            Target::Mock { realtime: c.realtime, start, plant: c.sim.plant(c.plan.disturbance) }
+            Target::Mock { realtime: c.realtime, start, plant: Box::new(c.sim.plant(c.plan.disturbance)) }
         }
     };
     let mut rig = Rig::open(&target, c.baud, &loaded.plant_base())?;

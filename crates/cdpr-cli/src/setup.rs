@@ -208,8 +208,11 @@ mod tests {
 
     fn mock_rig() -> Rig {
         let robot = robot_arg::load(None).expect("the seed robot loads");
-        let target =
-            Target::Mock { realtime: false, start: robot.robot.centre_pose(), plant: cdpr_sim::PlantConfig::seed() };
+        let target = Target::Mock {
+            realtime: false,
+            start: robot.robot.centre_pose(),
+            plant: Box::new(cdpr_sim::PlantConfig::seed()),
+        };
         Rig::open(&target, 1_000_000, &robot.robot).expect("the mock opens")
     }
 

@@ -138,7 +138,6 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
     };
     st.move_to(start, SVector::zeros(), 0.2)?;
     st.set_level(1.0)?;
-    drop(st);
 
     let mut options = FitOptions::new(frame);
     if simulated {
@@ -210,6 +209,9 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
     Ok(exit::OK)
 }
 
+/// Turns a hold's averages into a sample (checking stillness and tautness).
+type TakeSample = dyn Fn(&Averages, Option<SVector<f64, 3>>) -> anyhow::Result<Sample<4>>;
+
 /// Visits `n` free poses drawn uniformly over the wrench-feasible workspace (phi = 0; for +-4 N and
 /// 50 mm inside its edge, where every cable keeps its tension at the low set tension despite the
 /// geometry errors) and samples each: the fit is only as good as the poses it has seen, so they cover
@@ -220,7 +222,7 @@ fn visit_free(
     n: usize,
     rng: &mut Rng,
     samples: &mut Vec<Sample<4>>,
-    take: &dyn Fn(&Averages, Option<SVector<f64, 3>>) -> anyhow::Result<Sample<4>>,
+    take: &TakeSample,
 ) -> anyhow::Result<()> {
     let (lo, hi) = (robot.frame_min(), robot.frame_max());
     let required = cdpr_core::workspace::WrenchBox::symmetric::<cdpr_core::PlanarPose>(4.0, 0.0);

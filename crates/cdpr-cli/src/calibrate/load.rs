@@ -120,7 +120,6 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
         st.apply_force([0.0, 0.0]);
     }
     st.set_level(1.0)?;
-    drop(st);
     let truth = rig.probe.as_ref().and_then(|p| p.true_gains());
     let fitted =
         fit(&holds, &nominal, 1e3).map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;

@@ -79,7 +79,7 @@ impl BusTarget {
             None => Target::Mock {
                 realtime: false,
                 start: self.start_pose(loaded),
-                plant: self.sim.plant(self.disturbance),
+                plant: Box::new(self.sim.plant(self.disturbance)),
             },
         };
         Rig::open(&target, self.baud, &loaded.plant_base())
