@@ -36,6 +36,19 @@ pub const PLATFORM_SIZE: f64 = 0.100;
 pub const PLATFORM_MASS: f64 = 0.1;
 /// The platform's inertia about z as the model knows it, kg m^2: a uniform plate, m (a^2 + b^2) / 12.
 pub const PLATFORM_INERTIA: f64 = PLATFORM_MASS * 2.0 * PLATFORM_SIZE * PLATFORM_SIZE / 12.0;
+/// Static-hold poses of the load calibration, m (x, y; phi = 0): a 3 x 3 grid over the middle of the
+/// seed workspace, where every cable carries a clear tension with a known weight hung on.
+pub const LOAD_HOLD_POSES: [[f64; 2]; 9] = [
+    [-0.30, -0.35],
+    [-0.05, -0.35],
+    [0.20, -0.35],
+    [-0.30, -0.05],
+    [-0.05, -0.05],
+    [0.20, -0.05],
+    [-0.30, 0.25],
+    [-0.05, 0.25],
+    [0.20, 0.25],
+];
 /// Circle of eq. 7: radius, m.
 pub const CIRCLE_RADIUS: f64 = 0.350;
 /// Circle of eq. 7: centre (x', y'), m.

@@ -138,19 +138,6 @@ impl core::fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// Static-hold poses of the calibration: a 3 x 3 grid over the middle of the seed workspace.
-const HOLD_POSES: [[f64; 2]; 9] = [
-    [-0.30, -0.35],
-    [-0.05, -0.35],
-    [0.20, -0.35],
-    [-0.30, -0.05],
-    [-0.05, -0.05],
-    [0.20, -0.05],
-    [-0.30, 0.25],
-    [-0.05, 0.25],
-    [0.20, 0.25],
-];
-
 /// Known forces of the calibration, N: none, and a 500 g weight (4.9 N) pulling along +x and +y over
 /// a pulley at the frame's edge.
 const HOLD_FORCES: [[f64; 2]; 3] = [[0.0, 0.0], [4.905, 0.0], [0.0, 4.905]];
@@ -162,7 +149,7 @@ const HOLD_FORCES: [[f64; 2]; 3] = [[0.0, 0.0], [4.905, 0.0], [0.0, 4.905]];
 /// open. The moves and holds run through the same cycle as every run.
 pub fn calibrate(robot: &SeedRobot, plant: &PlantConfig, period: f64) -> Result<TensionSensor<4>, ScenarioError> {
     let quiet = PlantConfig { disturbance: 0.0, ..*plant };
-    let first = SVector::from([HOLD_POSES[0][0], HOLD_POSES[0][1], 0.0]);
+    let first = SVector::from([cdpr_core::seed::LOAD_HOLD_POSES[0][0], cdpr_core::seed::LOAD_HOLD_POSES[0][1], 0.0]);
     let mut p = Plant::new(robot, quiet, first).map_err(ScenarioError::Core)?;
     let nominal = TensionSensor::nominal(robot);
     let mut holds = Vec::new();
@@ -183,7 +170,9 @@ pub fn calibrate(robot: &SeedRobot, plant: &PlantConfig, period: f64) -> Result<
         // Holding still at known poses: tracking is judged by the estimate, which calibration is for.
         config.supervision.tracking_limit = 0.05;
         let mut cycle = Cycle::new(&scaled, config, nominal, current).map_err(cfg_err)?;
-        for (xy, force) in HOLD_POSES.iter().flat_map(|xy| HOLD_FORCES.iter().map(move |f| (xy, f))) {
+        for (xy, force) in
+            cdpr_core::seed::LOAD_HOLD_POSES.iter().flat_map(|xy| HOLD_FORCES.iter().map(move |f| (xy, f)))
+        {
             let pose = SVector::from([xy[0], xy[1], 0.0]);
             let wrench = SVector::from([force[0], force[1], 0.0]);
             p.apply_force(Vector3::new(force[0], force[1], 0.0));

@@ -43,19 +43,6 @@ pub struct LoadArgs {
     pub json: bool,
 }
 
-/// Hold poses, m: a 3 x 3 grid over the middle of the seed workspace.
-const HOLD_POSES: [[f64; 2]; 9] = [
-    [-0.30, -0.35],
-    [-0.05, -0.35],
-    [0.20, -0.35],
-    [-0.30, -0.05],
-    [-0.05, -0.05],
-    [0.20, -0.05],
-    [-0.30, 0.25],
-    [-0.05, 0.25],
-    [0.20, 0.25],
-];
-
 #[derive(Serialize)]
 struct ServoResult {
     servo: u8,
@@ -86,7 +73,7 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
     let mut st = Station::new(&mut rig, &robot, ControlKind::Hybrid, 3.5, nominal, start, &interrupts)?;
     for level in [0.55, 0.75] {
         st.set_level(level)?;
-        for xy in HOLD_POSES {
+        for xy in cdpr_core::seed::LOAD_HOLD_POSES {
             let pose = SVector::from([xy[0], xy[1], 0.0]);
             for dir in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]] {
                 let w = SVector::from([dir[0] * force, dir[1] * force, 0.0]);

@@ -16,7 +16,7 @@ use cdpr_core::nalgebra::SVector;
 use cdpr_servo::Feedback;
 use clap::{Args, Subcommand};
 
-use crate::bus_args::serial_options;
+use crate::bus_args::{BusArgs, serial_options};
 use crate::exit;
 use crate::ids::servo_ids;
 use crate::mock::SimArgs;
@@ -46,18 +46,8 @@ pub fn run(c: &CalibrateCommand) -> anyhow::Result<u8> {
 /// Where the servos are, for the calibrations that move the robot.
 #[derive(Args, Debug, Clone)]
 pub struct BusTarget {
-    /// Serial device (USB-RS485 adapter) or the pty of `mock-bus`.
-    #[arg(long, value_name = "PATH", required_unless_present = "mock", conflicts_with = "mock")]
-    pub port: Option<String>,
-    /// The in-process simulated robot (placing and weights are simulated; the run is unattended).
-    #[arg(long)]
-    pub mock: bool,
-    /// Bus baud rate, bit/s.
-    #[arg(long, default_value_t = 1_000_000)]
-    pub baud: u32,
-    /// RS485 direction by RTS (`high` or `low`), for adapters without automatic switching.
-    #[arg(long, value_name = "high|low", value_parser = ["high", "low"], conflicts_with = "mock")]
-    pub rts: Option<String>,
+    #[command(flatten)]
+    pub bus: BusArgs,
     /// With --mock: where the simulated platform rests at the start (default: the frame's centre).
     #[arg(long, value_name = "X,Y[,PHI]", value_parser = crate::traj::parse_pose, allow_hyphen_values = true)]
     pub start: Option<SVector<f64, 3>>,
@@ -74,15 +64,16 @@ impl BusTarget {
         if !(self.disturbance >= 0.0 && self.disturbance.is_finite()) {
             return Err(exit::coded(exit::USAGE, "--disturbance must be finite and >= 0"));
         }
-        let target = match &self.port {
-            Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
+        let b = &self.bus;
+        let target = match &b.port {
+            Some(p) => Target::Port(p.clone(), serial_options(b.rts.as_deref(), b.baud)),
             None => Target::Mock {
                 realtime: false,
                 start: self.start_pose(loaded),
                 plant: Box::new(self.sim.plant(self.disturbance)),
             },
         };
-        Rig::open(&target, self.baud, &loaded.plant_base())
+        Rig::open(&target, b.baud, &loaded.plant_base())
     }
 
     /// The simulated platform's start pose.
