@@ -11,12 +11,18 @@
 //!   the frame, a length beyond the winch's range, an unknown method name, a path or profile the
 //!   trajectory module refuses, a controller or cycle setting out of range (`ConfigError::Field`,
 //!   named), a tension margin that leaves a cable no range inside its limits (`ConfigError::Limits`,
-//!   classed like the `CoreError` it carries);
-//! - `SingularError`: a matrix that must be invertible is singular at this pose.
+//!   classed like the `CoreError` it carries), calibration samples or settings the calibration cannot
+//!   use (too few, NaN, steps beyond the winch, a bad hold-out index, no starting pose: named by
+//!   sample index);
+//! - `SingularError`: a matrix that must be invertible is singular at this pose, or a calibration
+//!   whose samples and priors leave some parameter undetermined.
+//!
+//! A calibration whose fitted geometry makes no valid robot is a `ModelError`.
 //!
 //! Messages are the core's, prefixed with the argument and row they concern (`poses[17]: ...`).
 
 use cdpr_core::CoreError;
+use cdpr_core::calibration::CalibrationError;
 use cdpr_core::control::ConfigError;
 use cdpr_core::description::DescriptionError as CoreDescriptionError;
 use pyo3::create_exception;
@@ -60,6 +66,8 @@ pub enum Error {
     /// A controller or cycle setting the core refused (a field out of range, or a tension margin the
     /// robot's limits cannot take).
     Config(ConfigError),
+    /// The geometry calibration refused its samples or settings, or could not solve.
+    Calibration(CalibrationError),
 }
 
 impl Error {
@@ -78,6 +86,12 @@ impl From<cdpr_core::ModelError> for Error {
 impl From<ConfigError> for Error {
     fn from(e: ConfigError) -> Self {
         Error::Config(e)
+    }
+}
+
+impl From<CalibrationError> for Error {
+    fn from(e: CalibrationError) -> Self {
+        Error::Calibration(e)
     }
 }
 
@@ -103,6 +117,26 @@ fn core_class(e: &CoreError, message: String) -> PyErr {
     }
 }
 
+/// The exception class of a calibration error; the core's message names the sample index.
+fn calibration_class(e: &CalibrationError) -> PyErr {
+    let message = e.to_string();
+    match e {
+        CalibrationError::TooFewSamples { .. }
+        | CalibrationError::TooFewKnownPoints { .. }
+        | CalibrationError::NotFinite { .. }
+        | CalibrationError::BadOption { .. }
+        | CalibrationError::StepsOutOfRange { .. }
+        | CalibrationError::HoldoutIndex { .. }
+        | CalibrationError::HoldoutNotKnown { .. }
+        | CalibrationError::HomeSample { .. }
+        | CalibrationError::InitialPose { .. } => InputError::new_err(message),
+        // Inverse kinematics at a sample's starting pose: classed like the core error it carries.
+        CalibrationError::Kinematics { source, .. } => core_class(source, message),
+        CalibrationError::Singular => SingularError::new_err(message),
+        CalibrationError::FittedRobot(_) => ModelError::new_err(message),
+    }
+}
+
 impl From<Error> for PyErr {
     fn from(e: Error) -> PyErr {
         match e {
@@ -115,6 +149,7 @@ impl From<Error> for PyErr {
             // of range is a bad argument naming the field.
             Error::Config(ConfigError::Limits(error)) => core_class(&error, error.to_string()),
             Error::Config(field @ ConfigError::Field { .. }) => InputError::new_err(field.to_string()),
+            Error::Calibration(c) => calibration_class(&c),
         }
     }
 }

@@ -5,15 +5,17 @@
 //! machine's cores. SI units everywhere: m, N, N m, rad; a planar pose is (x, y, phi).
 //!
 //! Layout: [`robot`] (the `Robot` handle and its methods), [`trajectory`] (paths and sampling),
-//! [`control`] (`Controller` and `simulate`), [`batch`] (the generic batch algorithms,
-//! no Python), [`parallel`] (threads), [`arrays`] (dtype and shape checks, conversions), [`results`]
-//! (result objects), [`errors`] (the exception classes and the one mapping to them).
+//! [`control`] (`Controller` and `simulate`), [`calibration`] (`calibration.fit`, the geometry
+//! calibration), [`batch`] (the generic batch algorithms, no Python), [`parallel`] (threads),
+//! [`arrays`] (dtype and shape checks, conversions), [`results`] (result objects), [`errors`] (the
+//! exception classes and the one mapping to them).
 
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 
 mod arrays;
 mod batch;
+mod calibration;
 mod control;
 mod errors;
 mod parallel;
@@ -52,6 +54,8 @@ fn cdpr_core_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(seed_circle, m)?)?;
     m.add_function(wrap_pyfunction!(control::simulate, m)?)?;
     m.add_class::<control::PyController>()?;
+    m.add_function(wrap_pyfunction!(calibration::calibration_fit, m)?)?;
+    m.add("CALIBRATION_DEFAULTS", calibration::defaults(m.py())?)?;
     m.add("STATUS_NAMES", batch::STATUS_NAMES.to_vec())?;
     m.add("REASON_NAMES", batch::REASON_NAMES.to_vec())?;
     m.add("SEED_CIRCLE_RADIUS", cdpr_core::seed::CIRCLE_RADIUS)?;

@@ -236,9 +236,19 @@ fn vec_field<P: MotionPattern<N>, const N: usize, const M: usize>(
 }
 
 impl PyRobot {
+    /// A handle over `inner`, named `name` (its description's name, used by `to_toml`).
+    pub fn from_parts(inner: AnyRobot, name: Option<String>) -> Self {
+        PyRobot { inner, name }
+    }
+
     /// The robot inside.
     pub fn inner(&self) -> &AnyRobot {
         &self.inner
+    }
+
+    /// The name from the description, if any.
+    pub fn name_str(&self) -> Option<&str> {
+        self.name.as_deref()
     }
 }
 

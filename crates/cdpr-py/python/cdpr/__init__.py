@@ -11,6 +11,8 @@ convention: ``poses`` of shape (N, dof) (or any (..., dof)) give results of shap
 
 Errors are exceptions under :class:`CdprError` (a ``ValueError``): :class:`ModelError`
 (:class:`DescriptionError`), :class:`InputError` and :class:`SingularError`.
+
+Submodule :mod:`cdpr.calibration`: the geometry calibration (``cdpr.calibration.fit``).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ from ._core import (
 )
 
 from ._log import Log, read_log
+from . import calibration
 
 __version__: str = _core.__version__
 
@@ -120,6 +123,7 @@ __all__ = [
     "WorkspaceMap",
     "WrenchBox",
     "__version__",
+    "calibration",
     "read_log",
     "reason_names",
     "seed_circle",

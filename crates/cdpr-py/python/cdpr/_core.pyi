@@ -36,6 +36,8 @@ __all__ = [
     "seed_circle",
     "simulate",
     "Controller",
+    "calibration_fit",
+    "CALIBRATION_DEFAULTS",
     "STATUS_NAMES",
     "REASON_NAMES",
     "SEED_CIRCLE_RADIUS",
@@ -47,6 +49,8 @@ STATUS_NAMES: list[str]
 REASON_NAMES: list[str]
 SEED_CIRCLE_RADIUS: float
 SEED_CIRCLE_CENTRE: list[float]
+CALIBRATION_DEFAULTS: dict[str, Any]
+"""The core's calibration settings (FitOptions::new) by keyword of ``calibration_fit``."""
 __version__: str
 
 class CdprError(ValueError):
@@ -258,6 +262,27 @@ def simulate(
     'safety_stop' or 'unfinished'), stop_reason (str or None), summary) or several ('all' or a list;
     default all three: a dict of such dicts by name). Gains: the controller's, plus tension_filter,
     servo_lag, mass, inertia, slack_tension, grace, over_tension_factor, tracking_limit, stop_decel."""
+
+def calibration_fit(
+    robot: Robot,
+    steps: _ArrayLike,
+    tensions: _ArrayLike,
+    known: Optional[_ArrayLike] = None,
+    *,
+    frame: str = "known-points",
+    home: Optional[_ArrayLike] = None,
+    length_sigma: Optional[float] = None,
+    anchor_sigma: Optional[float] = None,
+    drum_sigma: Optional[float] = None,
+    offset_sigma: Optional[float] = None,
+    placement_sigma: Optional[float] = None,
+    rotation_sigma: Optional[float] = None,
+    outlier_sigmas: Optional[float] = None,
+    holdout: Optional[Sequence[int]] = None,
+    max_iterations: Optional[int] = None,
+) -> Tuple[Robot, dict[str, Any]]:
+    """The native geometry calibration behind ``cdpr.calibration.fit`` (which documents it); None
+    for a setting means the core's default (``CALIBRATION_DEFAULTS``)."""
 
 @final
 class Robot:
