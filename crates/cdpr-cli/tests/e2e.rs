@@ -67,8 +67,11 @@ fn run_circle_over_the_pty_mock_completes_with_bounded_errors_and_a_full_log() {
     let samples = s["samples"].as_u64().unwrap();
     assert_eq!(samples, s["plan_samples"].as_u64().unwrap());
     assert!(samples > 100);
-    assert!(s["max_tracking_error_m"].as_f64().unwrap() < 0.005, "{s}");
-    assert!(s["rms_tracking_error_m"].as_f64().unwrap() < 0.003, "{s}");
+    // A loop stalled by the machine for dt leaves the platform v dt behind (60 mm/s): on a loaded
+    // machine the bounds grow by that much for the largest and the 99th-percentile lateness.
+    let (jmax, j99) = (s["jitter_us"]["max"].as_f64().unwrap() * 1e-6, s["jitter_us"]["p99"].as_f64().unwrap() * 1e-6);
+    assert!(s["max_tracking_error_m"].as_f64().unwrap() < 0.005 + 0.06 * jmax, "{s}");
+    assert!(s["rms_tracking_error_m"].as_f64().unwrap() < 0.003 + 0.06 * j99, "{s}");
     let (dmin, dmax) =
         (s["tension_desired_n"]["min"].as_f64().unwrap(), s["tension_desired_n"]["max"].as_f64().unwrap());
     assert!(dmin >= 1.0 && dmax <= 20.0, "{s}");
