@@ -72,6 +72,8 @@ pub trait Probe: Send {
     /// Each servo's true tension per load count, N (what a perfect load calibration finds), for
     /// judging a calibration in simulation.
     fn true_gains(&self) -> Option<[f64; 4]>;
+    /// Each servo's true back-EMF, load counts per step/s.
+    fn true_back_emf(&self) -> Option<[f64; 4]>;
 }
 
 /// The virtual bus and a view of the plant behind it.
@@ -135,6 +137,9 @@ impl Probe for PlantProbe {
     }
     fn true_gains(&self) -> Option<[f64; 4]> {
         self.0.lock().ok().map(|p| std::array::from_fn(|i| p.true_calibration(i).newton_per_count))
+    }
+    fn true_back_emf(&self) -> Option<[f64; 4]> {
+        self.0.lock().ok().map(|p| std::array::from_fn(|i| p.true_calibration(i).back_emf))
     }
     fn apply_force(&self, force: [f64; 2]) {
         if let Ok(mut p) = self.0.lock() {

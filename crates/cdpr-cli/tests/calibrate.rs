@@ -83,6 +83,10 @@ fn the_load_calibration_recovers_the_servos_gains() {
         // The plant's gains are drawn within +-3 % of nominal; averaged over motion both ways, the
         // statics and the 4.9 N weight fix them within 2 % (issue 10).
         assert!((f / t - 1.0).abs() < 0.02, "servo {}: fitted {f}, true {t}", s["servo"]);
+        // Its no-load speeds within +-5 %: the sweeps at two speeds fix each back-EMF within 2 % (seen:
+        // about 1 % low, the gear's torque-proportional friction that the model keeps constant).
+        let (b, bt) = (s["back_emf_counts_per_step_s"].as_f64().unwrap(), s["plant_back_emf"].as_f64().unwrap());
+        assert!((b / bt - 1.0).abs() < 0.02, "servo {}: back-EMF fitted {b}, true {bt}", s["servo"]);
     }
     // The file now carries the calibration: hybrid control takes it without a warning.
     let out = run(

@@ -108,15 +108,15 @@ impl<const M: usize> TensionSensor<M> {
 }
 
 #[cfg(feature = "std")]
-pub use fit::{CalibrationError, Hold, fit};
+pub use fit::{CalibrationError, Hold, fit, fit_motion};
 
 #[cfg(feature = "std")]
 mod fit {
     use super::*;
     use nalgebra::{DMatrix, DVector};
 
-    /// One static hold: the platform held still at a known pose with a known external wrench, the
-    /// averaged servo loads, and from which side each winch approached (for friction).
+    /// One hold: the platform held still (or moved at a steady speed) at a known pose with a known
+    /// external wrench, the averaged servo loads and speeds, and the sense of each winch's friction.
     #[derive(Debug, Clone, PartialEq)]
     pub struct Hold<const N: usize, const M: usize> {
         /// Structure matrix at the hold pose.
@@ -125,8 +125,12 @@ mod fit {
         pub wrench: SVector<f64, N>,
         /// Averaged load readings, counts.
         pub loads: [f64; M],
-        /// +1 if the winch last wound in before the hold, -1 if it paid out, 0 if unknown.
+        /// +1 if the winch wound in (during a moving hold, or last before a still one), -1 if it paid
+        /// out, 0 if unknown or both ways alike.
         pub approach: [f64; M],
+        /// Averaged speed readings, steps/s (0 for a still hold): a steady sweep both ways at two
+        /// speeds separates the back-EMF, which grows with speed, from the friction, which does not.
+        pub speeds: [f64; M],
     }
 
     /// Why a calibration could not be fitted.
@@ -158,7 +162,7 @@ mod fit {
 
     impl std::error::Error for CalibrationError {}
 
-    /// Fits gain, offset and friction of every servo by linear least squares on the statics
+    /// Fits gain, offset, friction and back-EMF of every servo by linear least squares on the statics
     /// `A_k F_k + w_k = 0` of all holds. With no applied wrench the statics fix the tensions only up to
     /// a common scale, so the sum of the gains is held at the nominal sum, with weight `1 / prior`
     /// relative to the statics rows (e.g. `prior = 1e-3`); with known wrenches in the holds, a larger
@@ -168,8 +172,10 @@ mod fit {
         nominal: &TensionSensor<M>,
         prior: f64,
     ) -> Result<TensionSensor<M>, CalibrationError> {
-        // Unknowns per servo: n_i, offset_i, friction_i.
-        let unknowns = 3 * M;
+        // Unknowns per servo: n_i, offset_i, friction_i; the loads are taken at rest or averaged over
+        // motion both ways (`speeds` are not used here: see [`fit_motion`]).
+        const U: usize = 3;
+        let unknowns = U * M;
         let needed = unknowns.div_ceil(N).max(2);
         if holds.len() < needed {
             return Err(CalibrationError::TooFewHolds { holds: holds.len(), needed });
@@ -185,9 +191,9 @@ mod fit {
                 let row = k * N + r;
                 for i in 0..M {
                     let c = h.structure[(r, i)];
-                    a[(row, 3 * i)] = c * h.loads[i];
-                    a[(row, 3 * i + 1)] = c;
-                    a[(row, 3 * i + 2)] = -c * h.approach[i];
+                    a[(row, U * i)] = c * h.loads[i];
+                    a[(row, U * i + 1)] = c;
+                    a[(row, U * i + 2)] = -c * h.approach[i];
                 }
                 b[row] = -h.wrench[r];
             }
@@ -197,11 +203,11 @@ mod fit {
         let weight = prior.max(1e-12).recip() * a.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1.0);
         let last = holds.len() * N;
         for i in 0..M {
-            a[(last, 3 * i)] = weight;
+            a[(last, U * i)] = weight;
         }
         b[last] = weight * nominal.servos.iter().map(|s| s.newton_per_count).sum::<f64>();
         for (row, i) in (last + 1..).zip((0..M).filter(|&i| unseen[i])) {
-            a[(row, 3 * i + 2)] = 1.0;
+            a[(row, U * i + 2)] = 1.0;
             b[row] = nominal.servos[i].friction;
         }
         let svd = a.svd(true, true);
@@ -212,9 +218,55 @@ mod fit {
         let x = svd.solve(&b, 1e-12 * smax).map_err(|_| CalibrationError::Degenerate)?;
         let mut out = *nominal;
         for i in 0..M {
-            out.servos[i].newton_per_count = x[3 * i];
-            out.servos[i].offset = x[3 * i + 1];
-            out.servos[i].friction = x[3 * i + 2];
+            out.servos[i].newton_per_count = x[U * i];
+            out.servos[i].offset = x[U * i + 1];
+            out.servos[i].friction = x[U * i + 2];
+        }
+        Ok(out)
+    }
+
+    /// Fits each servo's back-EMF and friction from moving holds (steady sweeps both ways at two or more
+    /// speeds), with the gains and offsets of `sensor` (from [`fit`] on still holds) kept: the statics
+    /// `A (n load + offset - c speed - friction sense) + w = 0` are linear in `c = n back_emf` and the
+    /// friction. Keeping the gains keeps them free of the friction that grows with the motor's torque,
+    /// which a constant friction term cannot follow while the drums turn.
+    pub fn fit_motion<const N: usize, const M: usize>(
+        holds: &[Hold<N, M>],
+        sensor: &TensionSensor<M>,
+    ) -> Result<TensionSensor<M>, CalibrationError> {
+        let needed = (2 * M).div_ceil(N).max(4);
+        if holds.len() < needed {
+            return Err(CalibrationError::TooFewHolds { holds: holds.len(), needed });
+        }
+        let mut a = DMatrix::<f64>::zeros(holds.len() * N, 2 * M);
+        let mut b = DVector::<f64>::zeros(holds.len() * N);
+        for (k, h) in holds.iter().enumerate() {
+            for r in 0..N {
+                let row = k * N + r;
+                let mut still = h.wrench[r];
+                for i in 0..M {
+                    let c = h.structure[(r, i)];
+                    let s = &sensor.servos[i];
+                    still += c * (s.newton_per_count * h.loads[i] + s.offset);
+                    a[(row, 2 * i)] = c * h.speeds[i];
+                    a[(row, 2 * i + 1)] = c * h.approach[i];
+                }
+                b[row] = still;
+            }
+        }
+        let svd = a.svd(true, true);
+        let smax = svd.singular_values.max();
+        if !(smax > 0.0) || svd.singular_values.iter().any(|s| *s < 1e-8 * smax) {
+            return Err(CalibrationError::Degenerate);
+        }
+        let x = svd.solve(&b, 1e-12 * smax).map_err(|_| CalibrationError::Degenerate)?;
+        let mut out = *sensor;
+        for i in 0..M {
+            let n = out.servos[i].newton_per_count;
+            if n != 0.0 {
+                out.servos[i].back_emf = x[2 * i] / n;
+            }
+            out.servos[i].friction = x[2 * i + 1];
         }
         Ok(out)
     }
@@ -245,5 +297,59 @@ mod tests {
         // so the same effort means 0.5 N less tension; paying out, 0.5 N more.
         assert!((c.tension(-50, -100) - (still - 0.5)).abs() < 1e-12);
         assert!((c.tension(-50, 100) - (still + 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn moving_holds_give_back_the_back_emf_and_the_friction() {
+        // Servos with a known calibration (gains and offsets as a still-hold fit found them), back-EMF
+        // 4 % above nominal and 0.6 N of friction; sweeps both ways along x and y at 10 and 25 mm/s
+        // through one pose, where the statics balance no external wrench. The loads each servo then
+        // reports follow the calibration model exactly, so the fit must return its parameters to 1e-9
+        // (only rounding: the statics are exact and the problem is well posed with two speeds).
+        let robot = crate::seed::robot();
+        let nominal = TensionSensor::nominal(&robot);
+        let mut truth = nominal;
+        for s in truth.servos.iter_mut() {
+            s.back_emf *= 1.04;
+            s.friction = 0.6;
+        }
+        let pose = crate::seed::circle_pose(1.0);
+        let kin = crate::kinematics::inverse(&robot, &pose).unwrap();
+        let f = crate::tension::exact(
+            &kin.structure,
+            &SVector::zeros(),
+            robot.limits(),
+            crate::tension::Choice::ClampedClosedForm,
+        )
+        .unwrap()
+        .tensions;
+        let mut holds = std::vec::Vec::new();
+        for speed in [0.01, 0.025] {
+            for dir in [[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]] {
+                let v = SVector::from([speed * dir[0], speed * dir[1], 0.0]);
+                let cable_speed = kin.cable_speeds::<crate::PlanarPose>(&v);
+                let mut loads = [0.0; 4];
+                let mut speeds = [0.0; 4];
+                let mut approach = [0.0; 4];
+                for i in 0..4 {
+                    let c = &truth.servos[i];
+                    speeds[i] = robot.cable(i).winch.motor_speed(cable_speed[i]);
+                    let moving_in = speeds[i] * c.winding;
+                    approach[i] = moving_in.signum();
+                    // Invert F = n (load - b speed) + offset - friction sense for the load.
+                    loads[i] =
+                        (f[i] - c.offset + c.friction * approach[i]) / c.newton_per_count + c.back_emf * speeds[i];
+                }
+                holds.push(Hold { structure: kin.structure, wrench: SVector::zeros(), loads, approach, speeds });
+            }
+        }
+        let fitted = fit_motion(&holds, &nominal).unwrap();
+        for i in 0..4 {
+            let (a, b) = (fitted.servos[i], truth.servos[i]);
+            assert!((a.back_emf / b.back_emf - 1.0).abs() < 1e-9, "servo {i}: {} vs {}", a.back_emf, b.back_emf);
+            assert!((a.friction - b.friction).abs() < 1e-9, "servo {i}: {} vs {}", a.friction, b.friction);
+        }
+        // Too few sweeps: a typed error, not a guess.
+        assert!(fit_motion(&holds[..2], &nominal).is_err());
     }
 }

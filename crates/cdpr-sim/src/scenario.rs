@@ -219,6 +219,7 @@ pub fn calibrate(robot: &SeedRobot, plant: &PlantConfig, period: f64) -> Result<
                 loads: sum.map(|s| s / samples as f64),
                 // Averaged over motion both ways: no friction side to fit.
                 approach: [0.0; 4],
+                speeds: [0.0; 4],
             });
         }
     }

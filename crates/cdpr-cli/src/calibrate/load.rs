@@ -5,8 +5,11 @@
 //! two pretension levels, with nothing hung on it and with the known weight pulling along +x and along
 //! +y over a pulley at the frame's edge (prompted on hardware, applied by the simulator with `--mock`).
 //! During each hold it circles the pose by 2 mm every two seconds, so that every winch moves both ways
-//! equally often and friction, stiction and back-EMF cancel in the mean of the loads. The statics
-//! `A F + w = 0` of all holds then fix the gains' ratios and the weight their scale.
+//! equally often and friction, stiction and back-EMF cancel in the mean of the loads. Then steady
+//! sweeps through the middle pose, both ways along x and y at 10 and 25 mm/s, add moving holds, whose
+//! loads carry each servo's friction (flipping with the direction) and back-EMF (growing with the
+//! speed). The statics `A F + w = 0` of all holds fix the gains' ratios, the weight their scale, and
+//! the sweeps the friction and the back-EMF.
 
 use std::path::PathBuf;
 
@@ -15,7 +18,7 @@ use cdpr_core::control::ControlKind;
 use cdpr_core::description::CalibrationRecord;
 use cdpr_core::kinematics::inverse;
 use cdpr_core::nalgebra::SVector;
-use cdpr_core::sensing::{Hold, TensionSensor, fit};
+use cdpr_core::sensing::{Hold, TensionSensor, fit, fit_motion};
 use clap::Args;
 use serde::Serialize;
 
@@ -52,6 +55,10 @@ struct ServoResult {
     nominal_newton_per_count: f64,
     /// With --mock: the simulated servo's true gain (the simulator's truth, for judging the fit).
     plant_newton_per_count: Option<f64>,
+    back_emf_counts_per_step_s: f64,
+    nominal_back_emf: f64,
+    /// With --mock: the simulated servo's true back-EMF.
+    plant_back_emf: Option<f64>,
 }
 
 /// Runs `calibrate load`.
@@ -68,6 +75,7 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
     let force = a.weight * 9.81;
     let prompt = rig.probe.is_none().then(Prompt::new);
     let mut holds = Vec::new();
+    let mut moving = Vec::new();
     // The holds circle the pose, so the drums turn: 3.5 N keeps the estimate clear of slack.
     // Closed loop: the holds circle anyway, and open loop would leave a cable near slack at a corner.
     let mut st = Station::new(&mut rig, &robot, ControlKind::Hybrid, 3.5, nominal, start, &interrupts)?;
@@ -101,15 +109,50 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
                 }
                 let kin = inverse(&robot, &pose).map_err(|e| anyhow::anyhow!("hold pose: {e}"))?;
                 // Averaged over motion both ways: no friction side to fit (approach 0).
-                holds.push(Hold { structure: kin.structure, wrench: w, loads: avg.loads, approach: [0.0; 4] });
+                holds.push(Hold {
+                    structure: kin.structure,
+                    wrench: w,
+                    loads: avg.loads,
+                    approach: [0.0; 4],
+                    speeds: [0.0; 4],
+                });
+            }
+        }
+        // Moving holds: steady sweeps through the middle pose, both ways along x and y, at two speeds,
+        // with nothing hung on. Friction flips with the direction at any speed; the back-EMF grows with
+        // the speed: the two speeds tell them apart.
+        st.apply_force([0.0, 0.0]);
+        let mid = cdpr_core::seed::LOAD_HOLD_POSES[4];
+        let centre = SVector::from([mid[0], mid[1], 0.0]);
+        let kin = inverse(&robot, &centre).map_err(|e| anyhow::anyhow!("sweep pose: {e}"))?;
+        for speed in [0.01, 0.025] {
+            for axis in [SVector::from([0.05, 0.0, 0.0]), SVector::from([0.0, 0.05, 0.0])] {
+                for sense in [1.0, -1.0] {
+                    let avg = st.sweep(centre - axis * sense, centre + axis * sense, speed, SVector::zeros())?;
+                    let approach = std::array::from_fn(|i| {
+                        // Winding in when the speed's sign, times the winch's sense, says so.
+                        let winding = -(robot.cable(i).winch.direction as f64);
+                        let v = avg.speeds[i] * winding;
+                        if v.abs() < 5.0 { 0.0 } else { v.signum() }
+                    });
+                    moving.push(Hold {
+                        structure: kin.structure,
+                        wrench: SVector::zeros(),
+                        loads: avg.loads,
+                        approach,
+                        speeds: avg.speeds,
+                    });
+                }
             }
         }
         st.apply_force([0.0, 0.0]);
     }
     st.set_level(1.0)?;
     let truth = rig.probe.as_ref().and_then(|p| p.true_gains());
-    let fitted =
-        fit(&holds, &nominal, 1e3).map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;
+    let truth_emf = rig.probe.as_ref().and_then(|p| p.true_back_emf());
+    let fitted = fit(&holds, &nominal, 1e3)
+        .and_then(|still| fit_motion(&moving, &still))
+        .map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;
     let results: Vec<ServoResult> = (0..4)
         .map(|i| ServoResult {
             servo: i as u8 + 1,
@@ -118,12 +161,15 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
             friction_n: fitted.servos[i].friction,
             nominal_newton_per_count: nominal.servos[i].newton_per_count,
             plant_newton_per_count: truth.map(|t| t[i]),
+            back_emf_counts_per_step_s: fitted.servos[i].back_emf,
+            nominal_back_emf: nominal.servos[i].back_emf,
+            plant_back_emf: truth_emf.map(|t| t[i]),
         })
         .collect();
     let mut d = loaded.description.clone();
     d.set_sensor(&fitted);
     let record = CalibrationRecord {
-        method: format!("static holds with {} kg, 2 pretension levels, 9 poses", a.weight),
+        method: format!("holds with {} kg at 9 poses and 2 pretension levels, sweeps at 10 and 25 mm/s", a.weight),
         date: today(),
         residual_rms_mm: None,
         holdout_error_mm: None,
@@ -139,15 +185,17 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
             )?
         );
     } else {
-        outln!("servo  N/count    (nominal)   offset N  friction N");
+        outln!("servo  N/count    (nominal)   offset N  friction N  back-EMF counts/(step/s) (nominal)");
         for r in &results {
             outln!(
-                "{:5}  {:9.5}  ({:9.5})  {:8.3}  {:10.3}",
+                "{:5}  {:9.5}  ({:9.5})  {:8.3}  {:10.3}  {:8.4} ({:.4})",
                 r.servo,
                 r.newton_per_count,
                 r.nominal_newton_per_count,
                 r.offset_n,
-                r.friction_n
+                r.friction_n,
+                r.back_emf_counts_per_step_s,
+                r.nominal_back_emf
             );
         }
         outln!("written to {}", a.out.display());

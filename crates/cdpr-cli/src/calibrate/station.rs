@@ -30,6 +30,8 @@ pub struct Averages {
     pub steps: [f64; 4],
     /// Load readings, counts.
     pub loads: [f64; 4],
+    /// Speed readings, steps/s.
+    pub speeds: [f64; 4],
     /// Estimated tensions, N.
     pub tensions: SVector<f64, 4>,
     /// The largest |speed| reading during the hold, steps/s (stillness check).
@@ -240,6 +242,7 @@ impl<'a> Station<'a> {
             }
         }
         let (mut steps, mut loads, mut f) = ([0.0f64; 4], [0.0f64; 4], SVector::<f64, 4>::zeros());
+        let mut speeds = [0.0f64; 4];
         let (mut speed_max, mut tension_min) = (0i32, f64::INFINITY);
         for k in 0..n {
             let set = match dither {
@@ -253,6 +256,7 @@ impl<'a> Station<'a> {
             for i in 0..4 {
                 steps[i] += self.fb[i].position as f64;
                 loads[i] += self.fb[i].load as f64;
+                speeds[i] += self.fb[i].speed as f64;
                 speed_max = speed_max.max(self.fb[i].speed.abs());
             }
             f += out.tensions_est;
@@ -263,6 +267,62 @@ impl<'a> Station<'a> {
         Ok(Averages {
             steps: steps.map(|s| s / m),
             loads: loads.map(|l| l / m),
+            speeds: speeds.map(|v| v / m),
+            tensions: f / m,
+            speed_max,
+            tension_min,
+        })
+    }
+
+    /// Moves from `from` to `to` at the steady path speed `speed` (m/s; smooth ramps of 0.3 s at both
+    /// ends) and averages the readings over the steady middle: a moving hold, whose loads carry the
+    /// back-EMF and the friction of the motion.
+    pub fn sweep(
+        &mut self,
+        from: SVector<f64, 3>,
+        to: SVector<f64, 3>,
+        speed: f64,
+        wrench: SVector<f64, 3>,
+    ) -> anyhow::Result<Averages> {
+        self.move_to(from, wrench, 0.5)?;
+        let d = (to - from).fixed_rows::<2>(0).norm();
+        let ramp = 0.3;
+        let total = d / speed + ramp;
+        let n = (total / PERIOD).round() as usize;
+        let (mut steps, mut loads, mut speeds, mut f, mut k_avg) =
+            ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4], SVector::<f64, 4>::zeros(), 0usize);
+        let (mut speed_max, mut tension_min) = (0i32, f64::INFINITY);
+        for k in 0..=n {
+            // Distance along the sweep at time t of a trapezoid with ramps of `ramp` s.
+            let t = k as f64 * PERIOD;
+            let s = if t < ramp {
+                0.5 * speed * t * t / ramp
+            } else if t > total - ramp {
+                let r = total - t;
+                d - 0.5 * speed * r * r / ramp
+            } else {
+                speed * (t - 0.5 * ramp)
+            };
+            let pose = from + (to - from) * (s / d).clamp(0.0, 1.0);
+            let out = self.step(&SetPoint { wrench, ..SetPoint::still(pose) })?;
+            // The steady middle half, past the servos' lag.
+            if t > 0.25 * total && t < 0.75 * total {
+                for i in 0..4 {
+                    steps[i] += self.fb[i].position as f64;
+                    loads[i] += self.fb[i].load as f64;
+                    speeds[i] += self.fb[i].speed as f64;
+                    speed_max = speed_max.max(self.fb[i].speed.abs());
+                }
+                f += out.tensions_est;
+                tension_min = tension_min.min(out.tensions_est.min());
+                k_avg += 1;
+            }
+        }
+        let m = k_avg.max(1) as f64;
+        Ok(Averages {
+            steps: steps.map(|s| s / m),
+            loads: loads.map(|l| l / m),
+            speeds: speeds.map(|v| v / m),
             tensions: f / m,
             speed_max,
             tension_min,
