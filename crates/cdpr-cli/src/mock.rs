@@ -12,6 +12,7 @@ use std::sync::{Arc, Mutex};
 use anyhow::Context as _;
 use cdpr_core::SeedRobot;
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::sensing::LoadCalibration;
 use cdpr_servo::register::{self, PHASE_MULTI_TURN};
 use cdpr_servo::{ServoPhysics, VirtualBus, VirtualServo};
 use cdpr_sim::{Plant, PlantConfig};
@@ -69,11 +70,9 @@ pub trait Probe: Send {
     fn tensions(&self) -> Option<SVector<f64, 4>>;
     /// Hangs a known force (N, in the plane) on the platform, as a user hangs a calibration weight.
     fn apply_force(&self, force: [f64; 2]);
-    /// Each servo's true tension per load count, N (what a perfect load calibration finds), for
-    /// judging a calibration in simulation.
-    fn true_gains(&self) -> Option<[f64; 4]>;
-    /// Each servo's true back-EMF, load counts per step/s.
-    fn true_back_emf(&self) -> Option<[f64; 4]>;
+    /// Each servo's true load calibration (what a perfect load calibration finds), for judging a
+    /// calibration in simulation.
+    fn true_calibration(&self) -> Option<[LoadCalibration; 4]>;
 }
 
 /// The virtual bus and a view of the plant behind it.
@@ -135,11 +134,8 @@ impl Probe for PlantProbe {
     fn tensions(&self) -> Option<SVector<f64, 4>> {
         self.0.lock().ok().map(|p| p.tensions())
     }
-    fn true_gains(&self) -> Option<[f64; 4]> {
-        self.0.lock().ok().map(|p| std::array::from_fn(|i| p.true_calibration(i).newton_per_count))
-    }
-    fn true_back_emf(&self) -> Option<[f64; 4]> {
-        self.0.lock().ok().map(|p| std::array::from_fn(|i| p.true_calibration(i).back_emf))
+    fn true_calibration(&self) -> Option<[LoadCalibration; 4]> {
+        self.0.lock().ok().map(|p| std::array::from_fn(|i| p.true_calibration(i)))
     }
     fn apply_force(&self, force: [f64; 2]) {
         if let Ok(mut p) = self.0.lock() {

@@ -112,7 +112,7 @@ impl ControlConfig {
 
     /// Checks that every value is finite and in range; names the first bad field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let checks: [(&'static str, f64, bool); 9] = [
+        let checks: [(&'static str, f64, bool); 8] = [
             ("pose_time_constant", self.pose_time_constant, self.pose_time_constant >= 0.0),
             ("max_pose_rate", self.max_pose_rate, self.max_pose_rate >= 0.0),
             ("tension_margin", self.tension_margin, self.tension_margin >= 0.0),
@@ -121,7 +121,6 @@ impl ControlConfig {
             ("max_length_correction", self.max_length_correction, self.max_length_correction >= 0.0),
             ("max_length_rate", self.max_length_rate, self.max_length_rate >= 0.0),
             ("max_pose_correction", self.max_pose_correction, self.max_pose_correction >= 0.0),
-            ("force_gain", self.force_gain, self.force_gain >= 0.0),
         ];
         for (name, v, ok) in checks {
             if !v.is_finite() || !ok {

@@ -350,8 +350,18 @@ impl Description {
     pub fn load<P: MotionPattern<N>, const N: usize, const M: usize>(
         path: &Path,
     ) -> Result<Robot<P, N, M>, DescriptionError> {
+        Self::read(path).map(|(_, robot)| robot)
+    }
+
+    /// Reads a file once and returns both the description (with what the robot model does not hold:
+    /// load calibrations, platform, calibration records) and the robot; every error names the file.
+    pub fn read<P: MotionPattern<N>, const N: usize, const M: usize>(
+        path: &Path,
+    ) -> Result<(Self, Robot<P, N, M>), DescriptionError> {
         let p = path.display().to_string();
-        Self::from_path(path)?.build().map_err(|e| e.with_path(&p))
+        let d = Self::from_path(path)?;
+        let robot = d.build().map_err(|e| e.with_path(&p))?;
+        Ok((d, robot))
     }
 
     fn cable(&self, i: usize, c: &CableDescription) -> Result<Cable, DescriptionError> {

@@ -148,8 +148,7 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
         st.apply_force([0.0, 0.0]);
     }
     st.set_level(1.0)?;
-    let truth = rig.probe.as_ref().and_then(|p| p.true_gains());
-    let truth_emf = rig.probe.as_ref().and_then(|p| p.true_back_emf());
+    let truth = rig.probe.as_ref().and_then(|p| p.true_calibration());
     let fitted = fit(&holds, &nominal, 1e3)
         .and_then(|still| fit_motion(&moving, &still))
         .map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;
@@ -160,10 +159,10 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
             offset_n: fitted.servos[i].offset,
             friction_n: fitted.servos[i].friction,
             nominal_newton_per_count: nominal.servos[i].newton_per_count,
-            plant_newton_per_count: truth.map(|t| t[i]),
+            plant_newton_per_count: truth.map(|t| t[i].newton_per_count),
             back_emf_counts_per_step_s: fitted.servos[i].back_emf,
             nominal_back_emf: nominal.servos[i].back_emf,
-            plant_back_emf: truth_emf.map(|t| t[i]),
+            plant_back_emf: truth.map(|t| t[i].back_emf),
         })
         .collect();
     let mut d = loaded.description.clone();

@@ -40,6 +40,55 @@ pub struct Averages {
     pub tension_min: f64,
 }
 
+/// Sums of what the servos and the cycle report over a hold, averaged into [`Averages`].
+struct Accumulator {
+    steps: [f64; 4],
+    loads: [f64; 4],
+    speeds: [f64; 4],
+    tensions: SVector<f64, 4>,
+    speed_max: i32,
+    tension_min: f64,
+    n: usize,
+}
+
+impl Accumulator {
+    fn new() -> Self {
+        Accumulator {
+            steps: [0.0; 4],
+            loads: [0.0; 4],
+            speeds: [0.0; 4],
+            tensions: SVector::zeros(),
+            speed_max: 0,
+            tension_min: f64::INFINITY,
+            n: 0,
+        }
+    }
+
+    fn add(&mut self, fb: &[Feedback; 4], out: &Output<3, 4>) {
+        for (i, f) in fb.iter().enumerate() {
+            self.steps[i] += f.position as f64;
+            self.loads[i] += f.load as f64;
+            self.speeds[i] += f.speed as f64;
+            self.speed_max = self.speed_max.max(f.speed.abs());
+        }
+        self.tensions += out.tensions_est;
+        self.tension_min = self.tension_min.min(out.tensions_est.min());
+        self.n += 1;
+    }
+
+    fn averages(&self) -> Averages {
+        let m = self.n.max(1) as f64;
+        Averages {
+            steps: self.steps.map(|s| s / m),
+            loads: self.loads.map(|l| l / m),
+            speeds: self.speeds.map(|v| v / m),
+            tensions: self.tensions / m,
+            speed_max: self.speed_max,
+            tension_min: self.tension_min,
+        }
+    }
+}
+
 /// The platform under tension control at a low set tension, driven cycle by cycle: open loop
 /// (`ControlKind::Tension`: the drums stand still once there) or closed on the sensed tensions
 /// (`ControlKind::Hybrid`: the tensions stay near the plan even on a geometry not yet calibrated, where
@@ -241,9 +290,7 @@ impl<'a> Station<'a> {
                 let _ = self.step(&SetPoint { wrench, ..SetPoint::still(pose) })?;
             }
         }
-        let (mut steps, mut loads, mut f) = ([0.0f64; 4], [0.0f64; 4], SVector::<f64, 4>::zeros());
-        let mut speeds = [0.0f64; 4];
-        let (mut speed_max, mut tension_min) = (0i32, f64::INFINITY);
+        let mut acc = Accumulator::new();
         for k in 0..n {
             let set = match dither {
                 Some((r, turn)) => {
@@ -253,25 +300,10 @@ impl<'a> Station<'a> {
                 None => pose,
             };
             let out = self.step(&SetPoint { wrench, ..SetPoint::still(set) })?;
-            for i in 0..4 {
-                steps[i] += self.fb[i].position as f64;
-                loads[i] += self.fb[i].load as f64;
-                speeds[i] += self.fb[i].speed as f64;
-                speed_max = speed_max.max(self.fb[i].speed.abs());
-            }
-            f += out.tensions_est;
-            tension_min = tension_min.min(out.tensions_est.min());
+            acc.add(&self.fb, &out);
         }
         self.cycle.freeze(false);
-        let m = n as f64;
-        Ok(Averages {
-            steps: steps.map(|s| s / m),
-            loads: loads.map(|l| l / m),
-            speeds: speeds.map(|v| v / m),
-            tensions: f / m,
-            speed_max,
-            tension_min,
-        })
+        Ok(acc.averages())
     }
 
     /// Moves from `from` to `to` at the steady path speed `speed` (m/s; smooth ramps of 0.3 s at both
@@ -289,9 +321,7 @@ impl<'a> Station<'a> {
         let ramp = 0.3;
         let total = d / speed + ramp;
         let n = (total / PERIOD).round() as usize;
-        let (mut steps, mut loads, mut speeds, mut f, mut k_avg) =
-            ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4], SVector::<f64, 4>::zeros(), 0usize);
-        let (mut speed_max, mut tension_min) = (0i32, f64::INFINITY);
+        let mut acc = Accumulator::new();
         for k in 0..=n {
             // Distance along the sweep at time t of a trapezoid with ramps of `ramp` s.
             let t = k as f64 * PERIOD;
@@ -307,26 +337,10 @@ impl<'a> Station<'a> {
             let out = self.step(&SetPoint { wrench, ..SetPoint::still(pose) })?;
             // The steady middle half, past the servos' lag.
             if t > 0.25 * total && t < 0.75 * total {
-                for i in 0..4 {
-                    steps[i] += self.fb[i].position as f64;
-                    loads[i] += self.fb[i].load as f64;
-                    speeds[i] += self.fb[i].speed as f64;
-                    speed_max = speed_max.max(self.fb[i].speed.abs());
-                }
-                f += out.tensions_est;
-                tension_min = tension_min.min(out.tensions_est.min());
-                k_avg += 1;
+                acc.add(&self.fb, &out);
             }
         }
-        let m = k_avg.max(1) as f64;
-        Ok(Averages {
-            steps: steps.map(|s| s / m),
-            loads: loads.map(|l| l / m),
-            speeds: speeds.map(|v| v / m),
-            tensions: f / m,
-            speed_max,
-            tension_min,
-        })
+        Ok(acc.averages())
     }
 
     /// The supervised hold while the user does something (hangs a weight, reads a prompt): the loop
