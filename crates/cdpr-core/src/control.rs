@@ -20,7 +20,7 @@
 //!   (the correction persists from cycle to cycle), which gives the force loop integral action: applied
 //!   once per cycle only, it would leave `(EA / L) e / (1 + g_f)` of tension error for a length error e.
 //!   The law is the integral `d(dL)/dt = -g_f (L / EA) dF` with `g_f` in 1/s.
-
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
@@ -70,27 +70,27 @@ pub struct ControlConfig {
     /// Which controller.
     pub kind: ControlKind,
     /// Planned tensions are kept this far inside [f_min, f_max], N (cdpr-math.md section 7).
-    pub tension_margin: f64,
+    pub tension_margin: Real,
     /// Force-loop integral gain g_f, 1/s: the correction grows at `g_f (L / EA) dF` per second.
-    pub force_gain: f64,
+    pub force_gain: Real,
     /// Position-loop gain g_x (dimensionless): the fraction of the compliance correction `K^-1 dW` applied.
-    pub pose_gain: f64,
+    pub pose_gain: Real,
     /// Project the force error on the null space of A before turning it into lengths, so that the force
     /// loop changes only the internal force and never moves the platform (cdpr-math.md section 7).
     pub project_null_space: bool,
     /// Bound on the accumulated force-loop length correction per cable, m.
-    pub max_length_correction: f64,
+    pub max_length_correction: Real,
     /// Bound on the rate of the force-loop correction per cable, m/s.
-    pub max_length_rate: f64,
+    pub max_length_rate: Real,
     /// Bound on the position-loop correction of the position, m (rotations: this over the
     /// robot's characteristic length, rad).
-    pub max_pose_correction: f64,
+    pub max_pose_correction: Real,
     /// Time constant with which the position-loop correction follows `K^-1 dW`, s. The servo's load
     /// reading carries the torque that accelerates its rotor, so a pose loop faster than the servo
     /// would chase its own accelerations; 0 applies the correction at once.
-    pub pose_time_constant: f64,
+    pub pose_time_constant: Real,
     /// Bound on the rate of the position-loop correction, m/s (rotations: over the reach).
-    pub max_pose_rate: f64,
+    pub max_pose_rate: Real,
 }
 
 impl ControlConfig {
@@ -112,7 +112,7 @@ impl ControlConfig {
 
     /// Checks that every value is finite and in range; names the first bad field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let checks: [(&'static str, f64, bool); 8] = [
+        let checks: [(&'static str, Real, bool); 8] = [
             ("pose_time_constant", self.pose_time_constant, self.pose_time_constant >= 0.0),
             ("max_pose_rate", self.max_pose_rate, self.max_pose_rate >= 0.0),
             ("tension_margin", self.tension_margin, self.tension_margin >= 0.0),
@@ -139,7 +139,7 @@ pub enum ConfigError {
         /// Field name, as in [`ControlConfig`] (and the cycle's configurations).
         name: &'static str,
         /// The value given.
-        value: f64,
+        value: Real,
     },
     /// The robot's tension limits cannot take the setting (a margin that leaves no range).
     Limits(CoreError),
@@ -155,7 +155,7 @@ impl core::fmt::Display for ConfigError {
 }
 
 /// `limits` narrowed by `margin` on both sides, or the first cable whose range is too narrow for it.
-pub fn narrowed_limits<const M: usize>(limits: &Limits<M>, margin: f64) -> Result<Limits<M>, ConfigError> {
+pub fn narrowed_limits<const M: usize>(limits: &Limits<M>, margin: Real) -> Result<Limits<M>, ConfigError> {
     limits.try_narrowed(margin).map_err(ConfigError::Limits)
 }
 
@@ -163,13 +163,13 @@ pub fn narrowed_limits<const M: usize>(limits: &Limits<M>, margin: f64) -> Resul
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControlInput<const N: usize, const M: usize> {
     /// Set pose X_set.
-    pub pose_set: SVector<f64, N>,
+    pub pose_set: SVector<Real, N>,
     /// Planned external wrench W_set on the platform (N, N m), e.g. the inertial wrench `-M a`.
-    pub wrench_set: SVector<f64, N>,
+    pub wrench_set: SVector<Real, N>,
     /// Measured cable tensions F_real, N, if the robot senses them (the hybrid loop needs them).
-    pub tensions: Option<SVector<f64, M>>,
+    pub tensions: Option<SVector<Real, M>>,
     /// Time since the previous cycle, s (the integral and rate bounds of the force loop use it).
-    pub dt: f64,
+    pub dt: Real,
 }
 
 /// What the controller flags about its own command (bit i = cable i).
@@ -195,13 +195,13 @@ impl Flags {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Command<const N: usize, const M: usize> {
     /// Commanded cable (rest) lengths L_new, m.
-    pub lengths: SVector<f64, M>,
+    pub lengths: SVector<Real, M>,
     /// The same as winch goals, servo steps.
     pub steps: [i32; M],
     /// The pose the IK was evaluated at, X_new.
-    pub pose_command: SVector<f64, N>,
+    pub pose_command: SVector<Real, N>,
     /// Planned tensions F_set, N.
-    pub tensions_set: SVector<f64, M>,
+    pub tensions_set: SVector<Real, M>,
     /// Status of the tension distribution at the set pose.
     pub tension_status: TensionStatus,
     /// Saturation and infeasibility.
@@ -213,12 +213,12 @@ pub struct Command<const N: usize, const M: usize> {
 pub struct Controller<const M: usize> {
     config: ControlConfig,
     limits: Limits<M>,
-    correction: SVector<f64, M>,
+    correction: SVector<Real, M>,
     /// The position loop's present correction (the first N entries; six cover every motion pattern).
-    pose_dx: [f64; 6],
+    pose_dx: [Real; 6],
     /// Corrections held as they are (see [`Controller::freeze`]).
     frozen: bool,
-    pretension_stretch: Option<SVector<f64, M>>,
+    pretension_stretch: Option<SVector<Real, M>>,
 }
 
 impl<const M: usize> Controller<M> {
@@ -246,7 +246,7 @@ impl<const M: usize> Controller<M> {
     }
 
     /// The accumulated force-loop length correction, m.
-    pub fn length_correction(&self) -> &SVector<f64, M> {
+    pub fn length_correction(&self) -> &SVector<Real, M> {
         &self.correction
     }
 
@@ -327,14 +327,14 @@ impl<const M: usize> Controller<M> {
     fn follow_pose_correction<P: MotionPattern<N>, const N: usize>(
         &mut self,
         robot: &Robot<P, N, M>,
-        target: &SVector<f64, N>,
-        dt: f64,
-    ) -> SVector<f64, N> {
+        target: &SVector<Real, N>,
+        dt: Real,
+    ) -> SVector<Real, N> {
         let tau = self.config.pose_time_constant;
         let alpha = if tau > 0.0 { dt / (tau + dt) } else { 1.0 };
         let ell = robot.characteristic_length();
         let max = self.config.max_pose_rate * dt;
-        let mut out = SVector::<f64, N>::zeros();
+        let mut out = SVector::<Real, N>::zeros();
         for i in 0..N.min(6) {
             let scale = if P::AXES[i] < 3 { 1.0 } else { ell };
             let step = ((target[i] - self.pose_dx[i]) * alpha * scale).clamp(-max, max) / scale;
@@ -349,26 +349,29 @@ impl<const M: usize> Controller<M> {
         &self,
         robot: &Robot<P, N, M>,
         kin: &Kinematics<N, M>,
-        f_set: &SVector<f64, M>,
-        f_real: &SVector<f64, M>,
-        w_set: &SVector<f64, N>,
-    ) -> Result<(SVector<f64, N>, bool), CoreError> {
+        f_set: &SVector<Real, M>,
+        f_real: &SVector<Real, M>,
+        w_set: &SVector<Real, N>,
+    ) -> Result<(SVector<Real, N>, bool), CoreError> {
         let w_real = -(kin.structure * f_real);
         let k = cartesian(robot, kin, f_set).total();
         // A regularisation of 1e-9 of K's scale keeps the solve defined at near-singular poses.
-        let eps = 1e-9 * k.diagonal().iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let eps = 1e-9 * k.diagonal().iter().fold(0.0 as Real, |m, d| m.max(d.abs()));
         let twist = compliance_solve(&k, &(w_set - w_real), eps)? * self.config.pose_gain;
         // Bound the correction: translations by max_pose_correction, rotations by it over the reach.
         let ell = robot.characteristic_length();
         let size =
-            (0..N).fold(0.0f64, |m, i| m.max(if P::AXES[i] < 3 { twist[i].abs() } else { twist[i].abs() * ell }));
+            (0..N).fold(0.0 as Real, |m, i| m.max(if P::AXES[i] < 3 { twist[i].abs() } else { twist[i].abs() * ell }));
         let saturated = size > self.config.max_pose_correction;
         let scale = if saturated { self.config.max_pose_correction / size } else { 1.0 };
         let twist = twist * scale;
         // The compliance gives a twist; pose coordinates differ from it only for Euler angles.
         let t = P::rate_map(&kin.pose);
-        let dx =
-            if t == SMatrix::<f64, N, N>::identity() { twist } else { crate::math::solve(&t, &twist).unwrap_or(twist) };
+        let dx = if t == SMatrix::<Real, N, N>::identity() {
+            twist
+        } else {
+            crate::math::solve(&t, &twist).unwrap_or(twist)
+        };
         Ok((dx, saturated))
     }
 
@@ -377,11 +380,11 @@ impl<const M: usize> Controller<M> {
     fn force_loop<const N: usize>(
         &mut self,
         kin: &Kinematics<N, M>,
-        f_set: &SVector<f64, M>,
-        f_real: &SVector<f64, M>,
-        ea: &SVector<f64, M>,
-        null: Option<&SVector<f64, M>>,
-        dt: f64,
+        f_set: &SVector<Real, M>,
+        f_real: &SVector<Real, M>,
+        ea: &SVector<Real, M>,
+        null: Option<&SVector<Real, M>>,
+        dt: Real,
     ) -> u32 {
         let mut df = f_set - f_real;
         if self.config.project_null_space {
@@ -410,9 +413,9 @@ impl<const M: usize> Controller<M> {
 /// when redundancy one gave one.
 fn plan_tensions<const N: usize, const M: usize>(
     kin: &Kinematics<N, M>,
-    w: &SVector<f64, N>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
-) -> (SVector<f64, M>, TensionStatus, Option<SVector<f64, M>>) {
+) -> (SVector<Real, M>, TensionStatus, Option<SVector<Real, M>>) {
     let (r, h) = match exact_with_null(&kin.structure, w, limits, Choice::ClampedClosedForm) {
         Ok(rh) => rh,
         Err(_) => (dykstra(&kin.structure, w, limits, &limits.mean(), &Default::default()), None),
@@ -425,7 +428,7 @@ fn plan_tensions<const N: usize, const M: usize>(
 }
 
 /// The part of `df` in the null space of A: what lengths can change without moving the platform.
-fn project_null<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, df: &SVector<f64, M>) -> SVector<f64, M> {
+fn project_null<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>, df: &SVector<Real, M>) -> SVector<Real, M> {
     if let Some(h) = null_vector(a) {
         return h * h.dot(df);
     }
@@ -443,12 +446,12 @@ mod tests {
     use crate::seed;
     use crate::tension::{exact, null_vector};
 
-    fn input(pose: SVector<f64, 3>, tensions: Option<SVector<f64, 4>>) -> ControlInput<3, 4> {
+    fn input(pose: SVector<Real, 3>, tensions: Option<SVector<Real, 4>>) -> ControlInput<3, 4> {
         ControlInput { pose_set: pose, wrench_set: SVector::zeros(), tensions, dt: 1e-3 }
     }
 
     /// Hooke's law on a rest length: the tension a cable of rest length `l0` carries at length `l`.
-    fn hooke(ea: f64, l: f64, l0: f64) -> f64 {
+    fn hooke(ea: Real, l: Real, l0: Real) -> Real {
         (ea * (l - l0) / l0).max(0.0)
     }
 
@@ -520,21 +523,21 @@ mod tests {
     /// method on finite differences of the cable wrench (independent of the controller's stiffness).
     fn equilibrium(
         robot: &crate::SeedRobot,
-        rest: &SVector<f64, 4>,
-        w: &SVector<f64, 3>,
-        x0: SVector<f64, 3>,
-    ) -> SVector<f64, 3> {
-        let residual = |x: &SVector<f64, 3>| {
+        rest: &SVector<Real, 4>,
+        w: &SVector<Real, 3>,
+        x0: SVector<Real, 3>,
+    ) -> SVector<Real, 3> {
+        let residual = |x: &SVector<Real, 3>| {
             let k = inverse(robot, x).unwrap();
-            let f = SVector::<f64, 4>::from_fn(|i, _| hooke(robot.cable(i).ea, k.lengths[i], rest[i]));
+            let f = SVector::<Real, 4>::from_fn(|i, _| hooke(robot.cable(i).ea, k.lengths[i], rest[i]));
             k.structure * f + w
         };
         let mut x = x0;
         for _ in 0..20 {
             let r = residual(&x);
-            let mut jac = SMatrix::<f64, 3, 3>::zeros();
+            let mut jac = SMatrix::<Real, 3, 3>::zeros();
             for j in 0..3 {
-                let mut dx = SVector::<f64, 3>::zeros();
+                let mut dx = SVector::<Real, 3>::zeros();
                 dx[j] = 1e-7;
                 jac.set_column(j, &((residual(&(x + dx)) - residual(&(x - dx))) / 2e-7));
             }
@@ -577,11 +580,11 @@ mod tests {
         let robot = seed::robot();
         let mut c = Controller::new(&robot, ControlConfig::new(ControlKind::Hybrid)).unwrap();
         let p = seed::circle_pose(0.0);
-        assert!(c.step(&robot, &input(p, Some(SVector::repeat(f64::NAN)))).is_err());
+        assert!(c.step(&robot, &input(p, Some(SVector::repeat(Real::NAN)))).is_err());
         assert!(c.step(&robot, &input(SVector::from([5.0, 0.0, 0.0]), None)).is_err());
-        assert!(c.step(&robot, &ControlInput { dt: f64::NAN, ..input(p, None) }).is_err());
+        assert!(c.step(&robot, &ControlInput { dt: Real::NAN, ..input(p, None) }).is_err());
         let mut bad = ControlConfig::new(ControlKind::Hybrid);
-        bad.force_gain = f64::NAN;
+        bad.force_gain = Real::NAN;
         assert!(matches!(Controller::<4>::new(&robot, bad), Err(ConfigError::Field { name: "force_gain", .. })));
         // The seed's tensions lie in [1, 20] N: a 10 N margin leaves nothing, and says so.
         let mut wide = ControlConfig::new(ControlKind::Hybrid);

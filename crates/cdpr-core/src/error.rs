@@ -1,5 +1,6 @@
 //! Error types of the core: invalid robot models and invalid inputs to the algorithms.
 
+use crate::Real;
 use core::fmt;
 
 /// A robot model that cannot be built. Cable numbers in messages count from 1, as in the paper.
@@ -19,7 +20,7 @@ pub enum ModelError {
         /// Field name.
         field: &'static str,
         /// The offending value, in the field's unit.
-        value: f64,
+        value: Real,
         /// The unit the value is printed in.
         unit: &'static str,
     },
@@ -30,11 +31,11 @@ pub enum ModelError {
         /// Name of the lower bound.
         lower: &'static str,
         /// Its value.
-        lower_value: f64,
+        lower_value: Real,
         /// Name of the upper bound.
         upper: &'static str,
         /// Its value.
-        upper_value: f64,
+        upper_value: Real,
         /// The unit both are printed in.
         unit: &'static str,
     },
@@ -59,7 +60,7 @@ pub enum ModelError {
         /// Cable index (0-based).
         cable: usize,
         /// Steps the length range needs at its far end.
-        needed: f64,
+        needed: Real,
         /// Largest step count the servo can report.
         limit: i32,
     },
@@ -123,11 +124,11 @@ pub enum CoreError {
         /// The coordinate that is out of range (0 = x, 1 = y, 2 = z).
         axis: usize,
         /// Its value, m.
-        value: f64,
+        value: Real,
         /// Lower end of the frame on that axis, m.
-        min: f64,
+        min: Real,
         /// Upper end, m.
-        max: f64,
+        max: Real,
     },
     /// A cable has (nearly) zero length, so its direction is undefined.
     ZeroLength {
@@ -156,23 +157,23 @@ pub enum CoreError {
         /// Cable index (0-based).
         cable: usize,
         /// Steps asked for.
-        steps: f64,
+        steps: Real,
     },
     /// Narrowing the tension limits by the margin leaves a cable no range (f_min + margin >= f_max - margin).
     TensionMargin {
         /// Cable index (0-based), the first one without a range.
         cable: usize,
         /// Its lower tension limit, N.
-        f_min: f64,
+        f_min: Real,
         /// Its upper tension limit, N.
-        f_max: f64,
+        f_max: Real,
         /// The margin asked for on each side, N.
-        margin: f64,
+        margin: Real,
     },
     /// A tension margin that is negative, NaN or infinite.
     NegativeMargin {
         /// The margin given, N.
-        margin: f64,
+        margin: Real,
     },
 }
 

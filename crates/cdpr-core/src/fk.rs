@@ -4,7 +4,7 @@
 //! `(J^T J + mu diag(J^T J)) dx = -J^T rho` (the diagonal scaling keeps metres and radians comparable),
 //! accepted when the residual falls (cdpr-math.md section 5). Warm-start from the previous estimate in a
 //! control loop; with redundant cables and noisy lengths it converges to the least-squares pose.
-
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
@@ -18,27 +18,27 @@ use crate::stretch::geometric_lengths;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FkSettings {
     /// Stop when an accepted step is shorter than this (m and rad, infinity norm).
-    pub step_tolerance: f64,
+    pub step_tolerance: Real,
     /// Stop when the residual norm is below this, m.
-    pub residual_tolerance: f64,
+    pub residual_tolerance: Real,
     /// Iteration cap (accepted and rejected steps together).
     pub max_iterations: u32,
     /// Initial damping.
-    pub mu: f64,
+    pub mu: Real,
     /// A stationary point whose length residual exceeds this (m) is a local minimum, not the pose:
     /// reported as not converged. The default, 10 mm, sits above what model errors of a real build give
     /// (anchors a few mm off leave ~2 mm of residual) and below the local minima seen on the seed robot
     /// from a cold start (27-87 mm).
-    pub max_residual: f64,
+    pub max_residual: Real,
 }
 
 impl Default for FkSettings {
     fn default() -> Self {
         // The reference's settings (section 5): mu0 = 1e-6 and 1e-10 on the step; the residual floor
-        // sits near f64 rounding of metre-scale lengths.
+        // sits near the rounding of metre-scale lengths (in f32: a micrometre step, 10 nm residual).
         FkSettings {
-            step_tolerance: 1e-10,
-            residual_tolerance: 1e-13,
+            step_tolerance: crate::tol(1e-10, 1e-6),
+            residual_tolerance: crate::tol(1e-13, 1e-8),
             max_iterations: 60,
             mu: 1e-6,
             max_residual: 1e-2,
@@ -50,9 +50,9 @@ impl Default for FkSettings {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FkResult<const N: usize> {
     /// The pose estimate (the last accepted iterate).
-    pub pose: SVector<f64, N>,
+    pub pose: SVector<Real, N>,
     /// Norm of the length residual at `pose`, m.
-    pub residual: f64,
+    pub residual: Real,
     /// Iterations used.
     pub iterations: u32,
     /// False when the cap was reached, the damping blew up (a singular or unreachable set of lengths),
@@ -63,8 +63,8 @@ pub struct FkResult<const N: usize> {
 /// Forward kinematics of `robot` for measured `lengths` (m), starting at `guess`.
 pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    lengths: &SVector<f64, M>,
-    guess: &SVector<f64, N>,
+    lengths: &SVector<Real, M>,
+    guess: &SVector<Real, N>,
     settings: &FkSettings,
 ) -> Result<FkResult<N>, CoreError> {
     if !all_finite(lengths) {
@@ -73,7 +73,7 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
     if !all_finite(guess) {
         return Err(CoreError::NotFinite { what: "forward-kinematics guess" });
     }
-    let eval = |x: &SVector<f64, N>| -> Option<(SVector<f64, M>, SMatrix<f64, M, N>)> {
+    let eval = |x: &SVector<Real, N>| -> Option<(SVector<Real, M>, SMatrix<Real, M, N>)> {
         let k = inverse_unchecked(robot, x).ok()?;
         Some((k.lengths - lengths, -(k.structure.transpose() * P::rate_map(x))))
     };
@@ -138,14 +138,14 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
 pub fn pose_from_encoders<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     steps: &[i32; M],
-    tensions: &SVector<f64, M>,
-    guess: &SVector<f64, N>,
+    tensions: &SVector<Real, M>,
+    guess: &SVector<Real, N>,
     settings: &FkSettings,
 ) -> Result<FkResult<N>, CoreError> {
     if !all_finite(tensions) {
         return Err(CoreError::NotFinite { what: "tensions for the encoder stretch" });
     }
-    let rest = SVector::<f64, M>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
+    let rest = SVector::<Real, M>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
     forward(robot, &geometric_lengths(robot, &rest, tensions), guess, settings)
 }
 
@@ -162,8 +162,8 @@ mod tests {
 
         #[test]
         fn round_trip_recovers_the_pose(
-            x in -0.7f64..0.5, y in -0.5f64..0.7, phi in -0.5f64..0.5,
-            dx in -0.05f64..0.05, dy in -0.05f64..0.05, dphi in -0.1f64..0.1,
+            x in -(0.7 as Real)..0.5, y in -(0.5 as Real)..0.7, phi in -(0.5 as Real)..0.5,
+            dx in -(0.05 as Real)..0.05, dy in -(0.05 as Real)..0.05, dphi in -(0.1 as Real)..0.1,
         ) {
             let robot = seed::robot();
             let pose = SVector::from([x, y, phi]);
@@ -181,7 +181,7 @@ mod tests {
     fn cold_start_from_the_frame_centre_converges_on_the_seed_circle() {
         let robot = seed::robot();
         for deg in (0..360).step_by(10) {
-            let pose = seed::circle_pose((deg as f64).to_radians());
+            let pose = seed::circle_pose((deg as Real).to_radians());
             let k = inverse(&robot, &pose).unwrap();
             let r = forward(&robot, &k.lengths, &robot.centre_pose(), &FkSettings::default()).unwrap();
             assert!(r.converged && (r.pose - pose).abs().max() < 1e-9, "s = {deg}: {:?}", r);
@@ -204,7 +204,7 @@ mod tests {
         let bad = SVector::from([-1.0, -1.0, -1.0, -1.0]);
         let r = forward(&robot, &bad, &pose, &FkSettings::default()).unwrap();
         assert!(r.residual > 1.0 && !r.converged);
-        assert!(forward(&robot, &SVector::repeat(f64::NAN), &pose, &FkSettings::default()).is_err());
+        assert!(forward(&robot, &SVector::repeat(Real::NAN), &pose, &FkSettings::default()).is_err());
     }
 
     #[test]

@@ -4,12 +4,12 @@
 //! column i of `A = C^T` is `[t_i ; (R b_i) x t_i]` on the pattern's axes. With a pulley, the exit point C_i
 //! replaces a_i in `t_i` and `L_i = l_free + r * wrap` (cdpr-math.md section 8). Either way
 //! `dL/dt = -A^T T(x) dx/dt`.
-
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
 )]
 
+use crate::Real;
 use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::error::CoreError;
@@ -22,19 +22,19 @@ use crate::robot::Robot;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Kinematics<const N: usize, const M: usize> {
     /// The pose this was computed for.
-    pub pose: SVector<f64, N>,
+    pub pose: SVector<Real, N>,
     /// Cable lengths L_i, m (pulley-corrected where pulleys are configured).
-    pub lengths: SVector<f64, M>,
+    pub lengths: SVector<Real, M>,
     /// Unit vectors t_i, world frame, from the attachment towards the exit point.
-    pub units: [Vector3<f64>; M],
+    pub units: [Vector3<Real>; M],
     /// Arms r_i = R b_i, world frame, m.
-    pub arms: [Vector3<f64>; M],
+    pub arms: [Vector3<Real>; M],
     /// Exit points (the anchors, or the pulley exit points), world frame, m.
-    pub exits: [Vector3<f64>; M],
+    pub exits: [Vector3<Real>; M],
     /// Straight free length from exit point to attachment, m (equals `lengths` without pulleys).
-    pub free_lengths: SVector<f64, M>,
+    pub free_lengths: SVector<Real, M>,
     /// Structure matrix A = C^T (n x m).
-    pub structure: SMatrix<f64, N, M>,
+    pub structure: SMatrix<Real, N, M>,
 }
 
 impl<const N: usize, const M: usize> Kinematics<N, M> {
@@ -52,7 +52,7 @@ impl<const N: usize, const M: usize> Kinematics<N, M> {
     }
 
     /// Cable speeds dL/dt, m/s, for a pose-coordinate rate `pose_rate` (`-A^T T(x) x'`).
-    pub fn cable_speeds<P: MotionPattern<N>>(&self, pose_rate: &SVector<f64, N>) -> SVector<f64, M> {
+    pub fn cable_speeds<P: MotionPattern<N>>(&self, pose_rate: &SVector<Real, N>) -> SVector<Real, M> {
         -(self.structure.transpose() * (P::rate_map(&self.pose) * pose_rate))
     }
 }
@@ -60,19 +60,19 @@ impl<const N: usize, const M: usize> Kinematics<N, M> {
 /// Checks that a pose is finite and that its position lies inside the frame (the anchors' bounding box).
 pub fn check_pose<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    pose: &SVector<f64, N>,
+    pose: &SVector<Real, N>,
 ) -> Result<(), CoreError> {
     check_finite(pose)?;
     check_frame(robot, &P::placement(pose).0)
 }
 
-fn check_finite<const N: usize>(pose: &SVector<f64, N>) -> Result<(), CoreError> {
+fn check_finite<const N: usize>(pose: &SVector<Real, N>) -> Result<(), CoreError> {
     if all_finite(pose) { Ok(()) } else { Err(CoreError::NotFinite { what: "pose" }) }
 }
 
 fn check_frame<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    p: &Vector3<f64>,
+    p: &Vector3<Real>,
 ) -> Result<(), CoreError> {
     let (lo, hi) = (robot.frame_min(), robot.frame_max());
     // Planar patterns live in z = 0 whatever the anchors' heights; spatial ones are bounded on all axes.
@@ -90,7 +90,7 @@ fn check_frame<P: MotionPattern<N>, const N: usize, const M: usize>(
 #[inline]
 pub fn inverse<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    pose: &SVector<f64, N>,
+    pose: &SVector<Real, N>,
 ) -> Result<Kinematics<N, M>, CoreError> {
     let mut k = Kinematics::zeros();
     inverse_into(robot, pose, &mut k)?;
@@ -102,7 +102,7 @@ pub fn inverse<P: MotionPattern<N>, const N: usize, const M: usize>(
 #[inline]
 pub fn inverse_into<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    pose: &SVector<f64, N>,
+    pose: &SVector<Real, N>,
     out: &mut Kinematics<N, M>,
 ) -> Result<(), CoreError> {
     check_finite(pose)?;
@@ -116,8 +116,8 @@ pub fn inverse_into<P: MotionPattern<N>, const N: usize, const M: usize>(
 #[inline]
 pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    pose: &SVector<f64, N>,
-) -> Result<SVector<f64, M>, CoreError> {
+    pose: &SVector<Real, N>,
+) -> Result<SVector<Real, M>, CoreError> {
     check_finite(pose)?;
     let (p, rot) = P::placement(pose);
     check_frame(robot, &p)?;
@@ -127,7 +127,7 @@ pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
         return Ok(k.lengths);
     }
     let (anchors, attachments) = (robot.anchors(), robot.attachments());
-    let l = SVector::<f64, M>::from_fn(|i, _| (anchors[i] - p - rot * attachments[i]).norm());
+    let l = SVector::<Real, M>::from_fn(|i, _| (anchors[i] - p - rot * attachments[i]).norm());
     check_lengths(&l).map(|()| l)
 }
 
@@ -135,7 +135,7 @@ pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
 /// and the simulator use it on intermediate poses that may stray outside the frame.
 pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    pose: &SVector<f64, N>,
+    pose: &SVector<Real, N>,
 ) -> Result<Kinematics<N, M>, CoreError> {
     check_finite(pose)?;
     let (p, rot) = P::placement(pose);
@@ -147,9 +147,9 @@ pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
 #[inline(always)]
 fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    pose: &SVector<f64, N>,
-    p: &Vector3<f64>,
-    rot: &nalgebra::Matrix3<f64>,
+    pose: &SVector<Real, N>,
+    p: &Vector3<Real>,
+    rot: &nalgebra::Matrix3<Real>,
     k: &mut Kinematics<N, M>,
 ) -> Result<(), CoreError> {
     k.pose = *pose;
@@ -195,7 +195,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
 
 /// Checked after the loop so that the loop has no early exit; below 1 um a cable's direction is
 /// numerical noise, and such a pose is a collision with the anchor.
-fn check_lengths<const M: usize>(free_lengths: &SVector<f64, M>) -> Result<(), CoreError> {
+fn check_lengths<const M: usize>(free_lengths: &SVector<Real, M>) -> Result<(), CoreError> {
     match free_lengths.iter().position(|&f| !(f > 1e-6)) {
         Some(cable) => Err(CoreError::ZeroLength { cable }),
         None => Ok(()),
@@ -209,7 +209,7 @@ mod tests {
     use crate::pulley::Pulley;
     use crate::seed;
 
-    fn pose(x: f64, y: f64, phi: f64) -> SVector<f64, 3> {
+    fn pose(x: Real, y: Real, phi: Real) -> SVector<Real, 3> {
         SVector::from([x, y, phi])
     }
 
@@ -269,7 +269,7 @@ mod tests {
         let plain = inverse(&seed::robot(), &x).unwrap();
         for i in 0..4 {
             assert!(k.lengths[i] > k.free_lengths[i]);
-            assert!(k.lengths[i] < k.free_lengths[i] + core::f64::consts::PI * 0.015);
+            assert!(k.lengths[i] < k.free_lengths[i] + crate::consts::PI * 0.015);
             // and it is close to the point-anchor length (within a few pulley radii).
             assert!((k.lengths[i] - plain.lengths[i]).abs() < 0.05);
         }
@@ -287,8 +287,8 @@ mod tests {
     #[test]
     fn bad_poses_are_errors_not_panics() {
         let robot = seed::robot();
-        assert!(matches!(inverse(&robot, &pose(f64::NAN, 0.0, 0.0)), Err(CoreError::NotFinite { .. })));
-        assert!(matches!(inverse(&robot, &pose(0.0, f64::INFINITY, 0.0)), Err(CoreError::NotFinite { .. })));
+        assert!(matches!(inverse(&robot, &pose(Real::NAN, 0.0, 0.0)), Err(CoreError::NotFinite { .. })));
+        assert!(matches!(inverse(&robot, &pose(0.0, Real::INFINITY, 0.0)), Err(CoreError::NotFinite { .. })));
         assert!(matches!(inverse(&robot, &pose(2.0, 0.0, 0.0)), Err(CoreError::OutsideFrame { axis: 0, .. })));
     }
 }

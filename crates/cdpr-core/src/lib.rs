@@ -19,6 +19,11 @@
 // Tests index cables by number, as the paper's equations do.
 #![cfg_attr(test, allow(clippy::needless_range_loop))]
 
+#[cfg(all(feature = "f32", feature = "std"))]
+compile_error!(
+    "cdpr-core-f32 is the embedded build: its description files, calibration and QP oracle stay in cdpr-core (f64)"
+);
+
 pub mod control;
 pub mod cycle;
 pub mod error;
@@ -44,6 +49,38 @@ pub mod calibration;
 pub mod description;
 
 pub use error::{CoreError, ModelError};
+
+/// The scalar of every computation: `f64` in `cdpr-core`, `f32` in `cdpr-core-f32` (the same source
+/// built with the `f32` feature, for microcontrollers whose FPU, if any, is single precision).
+#[cfg(not(feature = "f32"))]
+pub type Real = f64;
+/// The scalar of every computation: `f64` in `cdpr-core`, `f32` in `cdpr-core-f32` (the same source
+/// built with the `f32` feature, for microcontrollers whose FPU, if any, is single precision).
+#[cfg(feature = "f32")]
+pub type Real = f32;
+
+/// Mathematical constants in [`Real`].
+pub mod consts {
+    #[cfg(feature = "f32")]
+    pub use core::f32::consts::*;
+    #[cfg(not(feature = "f32"))]
+    pub use core::f64::consts::*;
+}
+
+/// A tolerance by precision: `f64` iterations converge to `double`, `f32` ones only to `single`
+/// (an f32 carries about 7 digits, so a step of 1e-10 m on a 1 m cable is below its resolution).
+pub(crate) const fn tol(double: f64, single: f32) -> Real {
+    #[cfg(not(feature = "f32"))]
+    {
+        let _ = single;
+        double
+    }
+    #[cfg(feature = "f32")]
+    {
+        let _ = double;
+        single
+    }
+}
 pub use kinematics::Kinematics;
 pub use pattern::{MotionPattern, PlanarPoint, PlanarPose, SpatialPoint, SpatialPose};
 pub use robot::{Cable, Robot};

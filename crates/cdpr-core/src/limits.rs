@@ -2,7 +2,7 @@
 //!
 //! It sits apart from [`crate::tension`] so that the robot model can hold its limits without depending on
 //! the tension methods (which depend on kinematics, which depends on the robot).
-
+use crate::Real;
 use nalgebra::SVector;
 
 use crate::error::CoreError;
@@ -15,25 +15,25 @@ use crate::math::clamp_to;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits<const M: usize> {
     /// Lower limits f_min, N.
-    pub f_min: SVector<f64, M>,
+    pub f_min: SVector<Real, M>,
     /// Upper limits f_max, N.
-    pub f_max: SVector<f64, M>,
+    pub f_max: SVector<Real, M>,
 }
 
 impl<const M: usize> Limits<M> {
     /// The same limits for every cable.
-    pub fn uniform(f_min: f64, f_max: f64) -> Self {
+    pub fn uniform(f_min: Real, f_max: Real) -> Self {
         Limits { f_min: SVector::repeat(f_min), f_max: SVector::repeat(f_max) }
     }
 
     /// The mean tension f_m = (f_min + f_max) / 2.
-    pub fn mean(&self) -> SVector<f64, M> {
+    pub fn mean(&self) -> SVector<Real, M> {
         (self.f_min + self.f_max) * 0.5
     }
 
     /// The smallest distance of `f` to the bounds, N; negative when a bound is violated.
-    pub fn margin(&self, f: &SVector<f64, M>) -> f64 {
-        (0..M).fold(f64::INFINITY, |m, i| m.min(f[i] - self.f_min[i]).min(self.f_max[i] - f[i]))
+    pub fn margin(&self, f: &SVector<Real, M>) -> Real {
+        (0..M).fold(Real::INFINITY, |m, i| m.min(f[i] - self.f_min[i]).min(self.f_max[i] - f[i]))
     }
 
     /// True when every bound is finite and every cable's range `[f_min, f_max]` is non-empty.
@@ -46,7 +46,7 @@ impl<const M: usize> Limits<M> {
     /// Errors: a margin that is NaN, infinite or negative ([`CoreError::NegativeMargin`]), and the first
     /// cable whose range is not wider than `2 margin` ([`CoreError::TensionMargin`]): narrowing it would
     /// put f_min above f_max.
-    pub fn try_narrowed(&self, margin: f64) -> Result<Self, CoreError> {
+    pub fn try_narrowed(&self, margin: Real) -> Result<Self, CoreError> {
         if !margin.is_finite() || margin < 0.0 {
             return Err(CoreError::NegativeMargin { margin });
         }
@@ -64,13 +64,13 @@ impl<const M: usize> Limits<M> {
     ///
     /// A margin of half a range or more crosses that cable's bounds. That does not panic anywhere: the
     /// tension methods report such limits as [`crate::tension::TensionStatus::InvalidInput`].
-    pub fn narrowed(&self, margin: f64) -> Self {
+    pub fn narrowed(&self, margin: Real) -> Self {
         Limits { f_min: self.f_min.add_scalar(margin), f_max: self.f_max.add_scalar(-margin) }
     }
 
-    /// `f` clamped into the box. Never panics (unlike `f64::clamp`): with crossed bounds a cable gets its
+    /// `f` clamped into the box. Never panics (unlike the float `clamp`): with crossed bounds a cable gets its
     /// f_max, and a NaN bound is ignored.
-    pub fn clamp(&self, f: &SVector<f64, M>) -> SVector<f64, M> {
+    pub fn clamp(&self, f: &SVector<Real, M>) -> SVector<Real, M> {
         SVector::from_fn(|i, _| clamp_to(f[i], self.f_min[i], self.f_max[i]))
     }
 }
@@ -107,7 +107,7 @@ mod tests {
     #[test]
     fn bad_margins_are_errors() {
         let l = Limits::<4>::uniform(1.0, 20.0);
-        for m in [-0.1, f64::NAN, f64::INFINITY] {
+        for m in [-0.1, Real::NAN, Real::INFINITY] {
             assert!(matches!(l.try_narrowed(m), Err(CoreError::NegativeMargin { .. })), "{m}");
         }
         assert!(l.try_narrowed(-0.1).unwrap_err().to_string().contains("tension margin -0.1 N"));
@@ -119,10 +119,10 @@ mod tests {
         assert!(!crossed.is_valid());
         let f = crossed.clamp(&SVector::repeat(5.0));
         // Crossed bounds give f_max (10 N), exactly.
-        assert_eq!(f, SVector::<f64, 4>::repeat(10.0));
-        let nan = Limits::<4>::uniform(f64::NAN, 20.0);
+        assert_eq!(f, SVector::<Real, 4>::repeat(10.0));
+        let nan = Limits::<4>::uniform(Real::NAN, 20.0);
         assert!(!nan.is_valid());
-        assert_eq!(nan.clamp(&SVector::repeat(25.0)), SVector::<f64, 4>::repeat(20.0));
+        assert_eq!(nan.clamp(&SVector::repeat(25.0)), SVector::<Real, 4>::repeat(20.0));
         assert!(Limits::<4>::uniform(1.0, 20.0).is_valid());
     }
 }

@@ -8,15 +8,17 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
+use crate::Real;
+
 // With std the platform's libm (vectorised, hardware sqrt) is used; without it the `libm` crate.
 macro_rules! float_fns {
     ($($name:ident($($arg:ident),*)),* $(,)?) => {$(
         #[inline]
-        pub fn $name($($arg: f64),*) -> f64 {
+        pub fn $name($($arg: Real),*) -> Real {
             #[cfg(feature = "std")]
             { float_fns!(@std $name $($arg),*) }
             #[cfg(not(feature = "std"))]
-            { libm::$name($($arg),*) }
+            { libm::Libm::<Real>::$name($($arg),*) }
         }
     )*};
     (@std sqrt $x:ident) => { $x.sqrt() };
@@ -25,25 +27,27 @@ macro_rules! float_fns {
     (@std atan $x:ident) => { $x.atan() };
     (@std atan2 $y:ident, $x:ident) => { $y.atan2($x) };
     (@std round $x:ident) => { $x.round() };
+    (@std ceil $x:ident) => { $x.ceil() };
+    (@std cbrt $x:ident) => { $x.cbrt() };
 }
 
-float_fns!(sqrt(x), sin(x), cos(x), atan(x), atan2(y, x), round(x));
+float_fns!(sqrt(x), sin(x), cos(x), atan(x), atan2(y, x), round(x), ceil(x), cbrt(x));
 
-/// `x` clamped to `[lo, hi]` without `f64::clamp`'s panic: with crossed bounds (lo > hi) it gives `hi`,
+/// `x` clamped to `[lo, hi]` without the float `clamp`'s panic: with crossed bounds (lo > hi) it gives `hi`,
 /// and a NaN bound is ignored. For bounds computed from inputs, where a panic would be a crash.
 #[inline]
-pub fn clamp_to(x: f64, lo: f64, hi: f64) -> f64 {
+pub fn clamp_to(x: Real, lo: Real, hi: Real) -> Real {
     x.max(lo).min(hi)
 }
 
 /// `x^n` by repeated multiplication (n is a matrix size here, so small).
 #[inline]
-pub fn powi(x: f64, n: usize) -> f64 {
+pub fn powi(x: Real, n: usize) -> Real {
     (0..n).fold(1.0, |p, _| p * x)
 }
 
 #[inline]
-pub fn acos(x: f64) -> f64 {
+pub fn acos(x: Real) -> Real {
     let x = x.clamp(-1.0, 1.0);
     #[cfg(feature = "std")]
     {
@@ -51,25 +55,25 @@ pub fn acos(x: f64) -> f64 {
     }
     #[cfg(not(feature = "std"))]
     {
-        libm::acos(x)
+        libm::Libm::<Real>::acos(x)
     }
 }
 
 /// The cross-product matrix: `skew(a) * b == a x b`.
 #[inline]
-pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+pub fn skew(a: &Vector3<Real>) -> Matrix3<Real> {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
 /// True when every entry is finite.
 #[inline]
-pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> bool {
+pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<Real, R, C>) -> bool {
     m.iter().all(|v| v.is_finite())
 }
 
 /// Infinity norm of a vector.
 #[inline]
-pub fn norm_inf<const R: usize>(v: &SVector<f64, R>) -> f64 {
+pub fn norm_inf<const R: usize>(v: &SVector<Real, R>) -> Real {
     v.iter().fold(0.0, |acc, x| acc.max(x.abs()))
 }
 
@@ -78,14 +82,14 @@ pub fn norm_inf<const R: usize>(v: &SVector<f64, R>) -> f64 {
 /// generic Cholesky at n = 3; it runs in every tension distribution.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SpdFactor<const N: usize> {
-    l: SMatrix<f64, N, N>,
-    inv_d: SVector<f64, N>,
+    l: SMatrix<Real, N, N>,
+    inv_d: SVector<Real, N>,
 }
 
 impl<const N: usize> SpdFactor<N> {
     /// Solves `S x = b` by forward substitution, scaling and back substitution.
     #[inline]
-    pub fn solve(&self, b: &SVector<f64, N>) -> SVector<f64, N> {
+    pub fn solve(&self, b: &SVector<Real, N>) -> SVector<Real, N> {
         let mut y = *b;
         for i in 0..N {
             let mut v = y[i];
@@ -111,15 +115,15 @@ impl<const N: usize> SpdFactor<N> {
 /// L D L^T factor of a symmetric positive definite matrix, `None` if it is not (numerically) positive
 /// definite. Used for `A A^T`, whose failure means the structure matrix lost rank.
 #[inline]
-pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<SpdFactor<N>> {
+pub fn spd_factor<const N: usize>(s: &SMatrix<Real, N, N>) -> Option<SpdFactor<N>> {
     // A relative pivot floor keeps near-singular matrices from passing as positive definite.
-    let scale = s.diagonal().iter().fold(0.0f64, |a, d| a.max(d.abs()));
+    let scale = s.diagonal().iter().fold(0.0 as Real, |a, d| a.max(d.abs()));
     if !(scale > 0.0) || !scale.is_finite() {
         return None;
     }
-    let mut l = SMatrix::<f64, N, N>::identity();
-    let mut d = SVector::<f64, N>::zeros();
-    let mut inv_d = SVector::<f64, N>::zeros();
+    let mut l = SMatrix::<Real, N, N>::identity();
+    let mut d = SVector::<Real, N>::zeros();
+    let mut inv_d = SVector::<Real, N>::zeros();
     for j in 0..N {
         let mut dj = s[(j, j)];
         for k in 0..j {
@@ -143,13 +147,13 @@ pub fn spd_factor<const N: usize>(s: &SMatrix<f64, N, N>) -> Option<SpdFactor<N>
 
 /// Solves `S x = b` for symmetric positive definite `S`; `None` if `S` is not positive definite.
 #[inline]
-pub fn spd_solve<const N: usize>(s: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+pub fn spd_solve<const N: usize>(s: &SMatrix<Real, N, N>, b: &SVector<Real, N>) -> Option<SVector<Real, N>> {
     Some(spd_factor(s)?.solve(b))
 }
 
 /// Determinant of a small square matrix: closed forms for n <= 3, else LU with partial pivoting.
 /// (nalgebra's own needs trait bounds that generic const sizes cannot state.)
-pub fn det<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
+pub fn det<const N: usize>(m: &SMatrix<Real, N, N>) -> Real {
     match N {
         0 => 1.0,
         1 => m[(0, 0)],
@@ -186,10 +190,10 @@ pub fn det<const N: usize>(m: &SMatrix<f64, N, N>) -> f64 {
 
 /// Solves `m x = b` by Gaussian elimination with partial pivoting. `None` when a pivot falls below
 /// `1e-13` times the largest entry of `m`, i.e. the matrix is singular to working precision.
-pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> Option<SVector<f64, N>> {
+pub fn solve<const N: usize>(m: &SMatrix<Real, N, N>, b: &SVector<Real, N>) -> Option<SVector<Real, N>> {
     let mut a = *m;
     let mut x = *b;
-    let scale = m.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    let scale = m.iter().fold(0.0 as Real, |s, v| s.max(v.abs()));
     if !(scale > 0.0) || !scale.is_finite() || !x.iter().all(|v| v.is_finite()) {
         return None;
     }
@@ -222,15 +226,15 @@ pub fn solve<const N: usize>(m: &SMatrix<f64, N, N>, b: &SVector<f64, N>) -> Opt
 
 /// Calls `f` with the unit normal of every hyperplane spanned by n - 1 linearly independent columns.
 pub fn for_each_facet_normal<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    mut f: impl FnMut(&SVector<f64, N>),
+    a: &SMatrix<Real, N, M>,
+    mut f: impl FnMut(&SVector<Real, N>),
 ) {
     // n - 1 columns span a hyperplane only if there are that many (and n >= 1); otherwise there is none.
     if N == 0 || M < N - 1 {
         return;
     }
     let k = N - 1;
-    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = a.iter().fold(0.0 as Real, |m, x| m.max(x.abs()));
     let mut idx = [0usize; N];
     for (i, v) in idx.iter_mut().enumerate().take(k) {
         *v = i;
@@ -264,7 +268,7 @@ pub fn for_each_facet_normal<const N: usize, const M: usize>(
 }
 
 /// The vector orthogonal to the given n - 1 columns: entry i is det([columns, e_i]).
-fn generalised_cross<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, cols: &[usize]) -> SVector<f64, N> {
+fn generalised_cross<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>, cols: &[usize]) -> SVector<Real, N> {
     if N == 2 {
         let v = a.column(cols[0]);
         return SVector::from_fn(|i, _| if i == 0 { -v[1] } else { v[0] });
@@ -274,7 +278,7 @@ fn generalised_cross<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>, col
         let c = Vector3::new(u[0], u[1], u[2]).cross(&Vector3::new(v[0], v[1], v[2]));
         return SVector::from_fn(|i, _| c[i]);
     }
-    let mut m = SMatrix::<f64, N, N>::zeros();
+    let mut m = SMatrix::<Real, N, N>::zeros();
     for (j, &c) in cols.iter().enumerate() {
         m.set_column(j, &a.column(c));
     }

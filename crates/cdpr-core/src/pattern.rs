@@ -4,7 +4,7 @@
 //! spatial wrench `(f_x, f_y, f_z, m_x, m_y, m_z)`, the `N` components it controls (`AXES`). The structure
 //! matrix column of cable i is then `[t_i ; r_i x t_i]` restricted to `AXES`, with `r_i = R b_i` the arm in
 //! world coordinates (the seed's eq. 5 written with `b_i` holds only for R = I).
-
+use crate::Real;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::math::{cos, sin};
@@ -19,26 +19,26 @@ pub trait MotionPattern<const N: usize>: Copy + Default + core::fmt::Debug + 'st
     const PLANAR: bool;
 
     /// Platform position p (m) and rotation R of a pose.
-    fn placement(pose: &SVector<f64, N>) -> (Vector3<f64>, Matrix3<f64>);
+    fn placement(pose: &SVector<Real, N>) -> (Vector3<Real>, Matrix3<Real>);
 
     /// The matrix T(x) that maps pose-coordinate rates to the controlled twist components, so that the
     /// cable speeds are `dL/dt = -A^T T(x) dx/dt`. Identity for all but the ZYZ Euler-angle pose.
-    fn rate_map(pose: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+    fn rate_map(pose: &SVector<Real, N>) -> SMatrix<Real, N, N> {
         let _ = pose;
         SMatrix::identity()
     }
 
     /// Selects this pattern's components from a spatial 6-vector.
     #[inline]
-    fn select(v6: &SVector<f64, 6>) -> SVector<f64, N> {
+    fn select(v6: &SVector<Real, 6>) -> SVector<Real, N> {
         SVector::from_fn(|i, _| v6[Self::AXES[i]])
     }
 
     /// Structure-matrix column for a cable of unit vector `t` and world arm `r`.
     #[inline]
-    fn column(t: &Vector3<f64>, r: &Vector3<f64>) -> SVector<f64, N> {
+    fn column(t: &Vector3<Real>, r: &Vector3<Real>) -> SVector<Real, N> {
         let m = r.cross(t);
-        Self::select(&SVector::<f64, 6>::new(t.x, t.y, t.z, m.x, m.y, m.z))
+        Self::select(&SVector::<Real, 6>::new(t.x, t.y, t.z, m.x, m.y, m.z))
     }
 }
 
@@ -51,7 +51,7 @@ impl MotionPattern<3> for PlanarPose {
     const AXES: [usize; 3] = [0, 1, 5];
     const PLANAR: bool = true;
     #[inline]
-    fn placement(pose: &SVector<f64, 3>) -> (Vector3<f64>, Matrix3<f64>) {
+    fn placement(pose: &SVector<Real, 3>) -> (Vector3<Real>, Matrix3<Real>) {
         let (s, c) = (sin(pose[2]), cos(pose[2]));
         (Vector3::new(pose[0], pose[1], 0.0), Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0))
     }
@@ -65,7 +65,7 @@ impl MotionPattern<2> for PlanarPoint {
     const NAME: &'static str = "planar-point";
     const AXES: [usize; 2] = [0, 1];
     const PLANAR: bool = true;
-    fn placement(pose: &SVector<f64, 2>) -> (Vector3<f64>, Matrix3<f64>) {
+    fn placement(pose: &SVector<Real, 2>) -> (Vector3<Real>, Matrix3<Real>) {
         (Vector3::new(pose[0], pose[1], 0.0), Matrix3::identity())
     }
 }
@@ -78,7 +78,7 @@ impl MotionPattern<3> for SpatialPoint {
     const NAME: &'static str = "spatial-point";
     const AXES: [usize; 3] = [0, 1, 2];
     const PLANAR: bool = false;
-    fn placement(pose: &SVector<f64, 3>) -> (Vector3<f64>, Matrix3<f64>) {
+    fn placement(pose: &SVector<Real, 3>) -> (Vector3<Real>, Matrix3<Real>) {
         (Vector3::new(pose[0], pose[1], pose[2]), Matrix3::identity())
     }
 }
@@ -91,7 +91,7 @@ pub struct SpatialPose;
 
 impl SpatialPose {
     /// The seed's eq. 1: R = Rz(alpha) Ry(beta) Rz(gamma).
-    pub fn rotation(alpha: f64, beta: f64, gamma: f64) -> Matrix3<f64> {
+    pub fn rotation(alpha: Real, beta: Real, gamma: Real) -> Matrix3<Real> {
         let (sa, ca) = (sin(alpha), cos(alpha));
         let (sb, cb) = (sin(beta), cos(beta));
         let (sg, cg) = (sin(gamma), cos(gamma));
@@ -113,14 +113,14 @@ impl MotionPattern<6> for SpatialPose {
     const NAME: &'static str = "spatial-pose";
     const AXES: [usize; 6] = [0, 1, 2, 3, 4, 5];
     const PLANAR: bool = false;
-    fn placement(pose: &SVector<f64, 6>) -> (Vector3<f64>, Matrix3<f64>) {
+    fn placement(pose: &SVector<Real, 6>) -> (Vector3<Real>, Matrix3<Real>) {
         (Vector3::new(pose[0], pose[1], pose[2]), Self::rotation(pose[3], pose[4], pose[5]))
     }
     /// omega = alpha' e_z + beta' Rz(alpha) e_y + gamma' Rz(alpha) Ry(beta) e_z.
-    fn rate_map(pose: &SVector<f64, 6>) -> SMatrix<f64, 6, 6> {
+    fn rate_map(pose: &SVector<Real, 6>) -> SMatrix<Real, 6, 6> {
         let (sa, ca) = (sin(pose[3]), cos(pose[3]));
         let (sb, cb) = (sin(pose[4]), cos(pose[4]));
-        let mut t = SMatrix::<f64, 6, 6>::identity();
+        let mut t = SMatrix::<Real, 6, 6>::identity();
         let e = Matrix3::new(0.0, -sa, ca * sb, 0.0, ca, sa * sb, 1.0, 0.0, cb);
         t.fixed_view_mut::<3, 3>(3, 3).copy_from(&e);
         t
@@ -145,8 +145,8 @@ mod tests {
     #[test]
     fn zyz_rate_map_gives_the_angular_velocity() {
         // omega from finite differences of R: [omega]x = dR/dt R^T.
-        let x = SVector::<f64, 6>::from([0.0, 0.0, 0.0, 0.4, 0.9, -0.2]);
-        let xd = SVector::<f64, 6>::from([0.0, 0.0, 0.0, 0.3, -0.5, 0.8]);
+        let x = SVector::<Real, 6>::from([0.0, 0.0, 0.0, 0.4, 0.9, -0.2]);
+        let xd = SVector::<Real, 6>::from([0.0, 0.0, 0.0, 0.3, -0.5, 0.8]);
         let h = 1e-6;
         let (_, r1) = SpatialPose::placement(&(x + xd * h));
         let (_, r0) = SpatialPose::placement(&(x - xd * h));

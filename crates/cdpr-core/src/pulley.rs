@@ -3,7 +3,7 @@
 //! After Pott (ARK 2012) and the ISW implementation (cdpr-math.md section 8): the pulley of radius r
 //! swivels about an axis through the nominal anchor a, along which the cable arrives. The seed's exit
 //! device (a pulley below a turntable that follows the platform) is this model with a vertical axis.
-
+use crate::Real;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::math::{acos, atan, atan2, cos, sin, sqrt};
@@ -12,26 +12,26 @@ use crate::math::{acos, atan, atan2, cos, sin, sqrt};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pulley {
     /// Pulley radius, m.
-    pub radius: f64,
+    pub radius: Real,
     /// Orientation of the pulley frame in the world; its z axis is the swivel axis, pointing along the
     /// incoming cable away from the winch.
-    pub frame: Matrix3<f64>,
+    pub frame: Matrix3<Real>,
 }
 
 /// Where a cable leaves its pulley.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PulleyExit {
     /// Exit point C in the world, m.
-    pub exit: Vector3<f64>,
+    pub exit: Vector3<Real>,
     /// Free length from C to the attachment, m.
-    pub free_length: f64,
+    pub free_length: Real,
     /// Wrap angle on the pulley, rad.
-    pub wrap: f64,
+    pub wrap: Real,
 }
 
 impl Pulley {
     /// A pulley whose swivel axis is `axis` (world frame, any length > 0).
-    pub fn with_axis(radius: f64, axis: Vector3<f64>) -> Option<Self> {
+    pub fn with_axis(radius: Real, axis: Vector3<Real>) -> Option<Self> {
         let z = axis.try_normalize(1e-12)?;
         // Any x axis perpendicular to z will do: the swivel angle is measured from it but drops out.
         let helper = if z.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
@@ -41,13 +41,13 @@ impl Pulley {
     }
 
     /// The swivel axis (unit vector, world frame).
-    pub fn axis(&self) -> Vector3<f64> {
+    pub fn axis(&self) -> Vector3<Real> {
         self.frame.column(2).into_owned()
     }
 
     /// Exit point and lengths for an attachment point `b` (world) and anchor `a` on the swivel axis.
     /// Returns `None` if `b` lies inside the pulley circle, where no tangent exists.
-    pub fn exit(&self, anchor: &Vector3<f64>, b: &Vector3<f64>) -> Option<PulleyExit> {
+    pub fn exit(&self, anchor: &Vector3<Real>, b: &Vector3<Real>) -> Option<PulleyExit> {
         let r = self.radius;
         let v = self.frame.transpose() * (b - anchor);
         let gamma = atan2(v.y, v.x);

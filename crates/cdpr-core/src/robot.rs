@@ -2,12 +2,12 @@
 //!
 //! A [`Robot`] is immutable after [`Robot::new`]; the algorithms take it by reference together with
 //! explicit per-call inputs (the Model/Data split of Pinocchio).
-
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
 )]
 
+use crate::Real;
 use core::marker::PhantomData;
 
 use nalgebra::{SVector, Vector3};
@@ -23,21 +23,21 @@ use crate::winch::Winch;
 pub struct Cable {
     /// Anchor a_i, the exit point on the frame, world frame, m. With a pulley it is the point on the
     /// swivel axis where the cable meets the pulley.
-    pub anchor: Vector3<f64>,
+    pub anchor: Vector3<Real>,
     /// Attachment b_i on the platform, platform frame, m.
-    pub attachment: Vector3<f64>,
+    pub attachment: Vector3<Real>,
     /// Optional swivelling exit pulley.
     pub pulley: Option<Pulley>,
     /// Smallest allowed tension, N.
-    pub f_min: f64,
+    pub f_min: Real,
     /// Largest allowed tension, N.
-    pub f_max: f64,
+    pub f_max: Real,
     /// Shortest allowed length, m.
-    pub length_min: f64,
+    pub length_min: Real,
     /// Longest allowed length, m.
-    pub length_max: f64,
+    pub length_max: Real,
     /// Axial stiffness EA, N (cable stiffness is EA / L).
-    pub ea: f64,
+    pub ea: Real,
     /// The winch that winds this cable.
     pub winch: Winch,
 }
@@ -47,12 +47,12 @@ pub struct Cable {
 pub struct Robot<P: MotionPattern<N>, const N: usize, const M: usize> {
     cables: [Cable; M],
     limits: Limits<M>,
-    frame_min: Vector3<f64>,
-    frame_max: Vector3<f64>,
-    characteristic_length: f64,
+    frame_min: Vector3<Real>,
+    frame_max: Vector3<Real>,
+    characteristic_length: Real,
     /// Anchors and attachments packed for the IK loop, and whether any cable has a pulley.
-    anchors: [Vector3<f64>; M],
-    attachments: [Vector3<f64>; M],
+    anchors: [Vector3<Real>; M],
+    attachments: [Vector3<Real>; M],
     pulleys: bool,
     _pattern: PhantomData<P>,
 }
@@ -71,7 +71,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
         }
         let mut frame_min = cables[0].anchor;
         let mut frame_max = cables[0].anchor;
-        let mut reach = 0.0f64;
+        let mut reach = 0.0 as Real;
         for c in &cables {
             frame_min = frame_min.inf(&c.anchor);
             frame_max = frame_max.sup(&c.anchor);
@@ -101,12 +101,12 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
     }
 
     /// All anchors, world frame, m.
-    pub fn anchors(&self) -> &[Vector3<f64>; M] {
+    pub fn anchors(&self) -> &[Vector3<Real>; M] {
         &self.anchors
     }
 
     /// All attachments, platform frame, m.
-    pub fn attachments(&self) -> &[Vector3<f64>; M] {
+    pub fn attachments(&self) -> &[Vector3<Real>; M] {
         &self.attachments
     }
 
@@ -126,22 +126,22 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
     }
 
     /// Lower corner of the frame (the anchors' bounding box), m.
-    pub fn frame_min(&self) -> Vector3<f64> {
+    pub fn frame_min(&self) -> Vector3<Real> {
         self.frame_min
     }
 
     /// Upper corner of the frame, m.
-    pub fn frame_max(&self) -> Vector3<f64> {
+    pub fn frame_max(&self) -> Vector3<Real> {
         self.frame_max
     }
 
     /// Length, m, that converts moments to forces in mixed-unit margins: the platform's reach.
-    pub fn characteristic_length(&self) -> f64 {
+    pub fn characteristic_length(&self) -> Real {
         self.characteristic_length
     }
 
     /// Axial stiffness EA of every cable, N.
-    pub fn axial_stiffness(&self) -> SVector<f64, M> {
+    pub fn axial_stiffness(&self) -> SVector<Real, M> {
         SVector::from_fn(|i, _| self.cables[i].ea)
     }
 
@@ -158,7 +158,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
     }
 
     /// The anchors' centroid with zero orientation: a cold-start guess for forward kinematics.
-    pub fn centre_pose(&self) -> SVector<f64, N> {
+    pub fn centre_pose(&self) -> SVector<Real, N> {
         let c = (self.frame_min + self.frame_max) * 0.5;
         SVector::from_fn(|i, _| match P::AXES[i] {
             a @ 0..=2 => c[a],

@@ -20,7 +20,7 @@
 //! - lengths 0.25 m to 1.85 m, centred on the winch zero so that the range fits the servo's
 //!   +-32767-step multi-turn register (1.6 m is 64 200 steps on the 32 mm drum);
 //! - exit points are the Table 3 points themselves (no pulley radius), as in the paper's model.
-
+use crate::Real;
 use nalgebra::{SVector, Vector3};
 
 use crate::SeedRobot;
@@ -28,17 +28,17 @@ use crate::robot::Cable;
 use crate::winch::Winch;
 
 /// Frame anchors A1..A4 of Table 3, m.
-pub const ANCHORS: [[f64; 2]; 4] = [[0.590, -0.670], [0.670, 0.850], [-0.590, 0.430], [-0.940, -0.580]];
+pub const ANCHORS: [[Real; 2]; 4] = [[0.590, -0.670], [0.670, 0.850], [-0.590, 0.430], [-0.940, -0.580]];
 /// Platform size a = b of the simulation (section 4.1), m.
-pub const PLATFORM_SIZE: f64 = 0.100;
+pub const PLATFORM_SIZE: Real = 0.100;
 /// The platform's mass as the model knows it, kg: the 100 x 100 mm plate with a pen, rounded up
 /// (acrylic 5 mm: 0.06 kg; a marker pen and its holder ~0.04 kg). The simulator's plant differs.
-pub const PLATFORM_MASS: f64 = 0.1;
+pub const PLATFORM_MASS: Real = 0.1;
 /// The platform's inertia about z as the model knows it, kg m^2: a uniform plate, m (a^2 + b^2) / 12.
-pub const PLATFORM_INERTIA: f64 = PLATFORM_MASS * 2.0 * PLATFORM_SIZE * PLATFORM_SIZE / 12.0;
+pub const PLATFORM_INERTIA: Real = PLATFORM_MASS * 2.0 * PLATFORM_SIZE * PLATFORM_SIZE / 12.0;
 /// Static-hold poses of the load calibration, m (x, y; phi = 0): a 3 x 3 grid over the middle of the
 /// seed workspace, where every cable carries a clear tension with a known weight hung on.
-pub const LOAD_HOLD_POSES: [[f64; 2]; 9] = [
+pub const LOAD_HOLD_POSES: [[Real; 2]; 9] = [
     [-0.30, -0.35],
     [-0.05, -0.35],
     [0.20, -0.35],
@@ -50,14 +50,14 @@ pub const LOAD_HOLD_POSES: [[f64; 2]; 9] = [
     [0.20, 0.25],
 ];
 /// Circle of eq. 7: radius, m.
-pub const CIRCLE_RADIUS: f64 = 0.350;
+pub const CIRCLE_RADIUS: Real = 0.350;
 /// Circle of eq. 7: centre (x', y'), m.
-pub const CIRCLE_CENTRE: [f64; 2] = [-0.125, -0.110];
+pub const CIRCLE_CENTRE: [Real; 2] = [-0.125, -0.110];
 
 /// Attachments of the crossed wiring, m (platform frame).
-pub const CROSSED_ATTACHMENTS: [[f64; 2]; 4] = [[0.05, 0.05], [0.05, -0.05], [-0.05, -0.05], [-0.05, 0.05]];
+pub const CROSSED_ATTACHMENTS: [[Real; 2]; 4] = [[0.05, 0.05], [0.05, -0.05], [-0.05, -0.05], [-0.05, 0.05]];
 /// Attachments of Table 3 as printed, m (platform frame).
-pub const LITERAL_ATTACHMENTS: [[f64; 2]; 4] = [[0.05, -0.05], [0.05, 0.05], [-0.05, 0.05], [-0.05, -0.05]];
+pub const LITERAL_ATTACHMENTS: [[Real; 2]; 4] = [[0.05, -0.05], [0.05, 0.05], [-0.05, 0.05], [-0.05, -0.05]];
 
 /// The seed robot's winch: 32 mm drum on a 1 mm lead screw, 4096 steps per turn, zero at 1.05 m.
 pub const WINCH: Winch = Winch {
@@ -71,7 +71,7 @@ pub const WINCH: Winch = Winch {
     reference_length: 1.05,
 };
 
-fn build(attachments: &[[f64; 2]; 4]) -> SeedRobot {
+fn build(attachments: &[[Real; 2]; 4]) -> SeedRobot {
     let cables = core::array::from_fn(|i| Cable {
         anchor: Vector3::new(ANCHORS[i][0], ANCHORS[i][1], 0.0),
         attachment: Vector3::new(attachments[i][0], attachments[i][1], 0.0),
@@ -101,7 +101,7 @@ pub fn literal() -> SeedRobot {
 }
 
 /// The pose on the seed circle (eq. 7) at angle `s` (rad), with phi = 0.
-pub fn circle_pose(s: f64) -> SVector<f64, 3> {
+pub fn circle_pose(s: Real) -> SVector<Real, 3> {
     SVector::from([
         CIRCLE_CENTRE[0] + CIRCLE_RADIUS * crate::math::cos(s),
         CIRCLE_CENTRE[1] + CIRCLE_RADIUS * crate::math::sin(s),
@@ -126,7 +126,7 @@ mod tests {
         ];
         let robot = robot();
         for (s, l) in table {
-            let k = inverse(&robot, &circle_pose(f64::to_radians(s))).unwrap();
+            let k = inverse(&robot, &circle_pose(Real::to_radians(s))).unwrap();
             for i in 0..4 {
                 assert!((k.lengths[i] * 1e3 - l[i]).abs() < 0.01, "s = {s}, L{}", i + 1);
             }
@@ -135,7 +135,7 @@ mod tests {
 
     #[test]
     fn literal_wiring_lengths_at_144_match_the_reference() {
-        let k = inverse(&literal(), &circle_pose(f64::to_radians(144.0))).unwrap();
+        let k = inverse(&literal(), &circle_pose(Real::to_radians(144.0))).unwrap();
         let expect = [1187.965, 1246.238, 313.361, 789.750];
         for i in 0..4 {
             assert!((k.lengths[i] * 1e3 - expect[i]).abs() < 0.01); // 3-decimal reference

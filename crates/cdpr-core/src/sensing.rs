@@ -14,24 +14,24 @@
 //! servo, so [`fit`] estimates n, offset and friction from static holds at known poses, where the
 //! robot's statics give the tensions (up to the internal force, which a known applied wrench or the
 //! nominal gain fixes).
-
+use crate::Real;
 use nalgebra::SVector;
 
 /// Calibration of one servo's tension reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadCalibration {
     /// Tension per load count (0.1 % duty), N. Its sign maps the servo's load sign to pulling.
-    pub newton_per_count: f64,
+    pub newton_per_count: Real,
     /// Tension at zero reading, N.
-    pub offset: f64,
+    pub offset: Real,
     /// Coulomb friction of gear and drum, referred to the cable, N.
-    pub friction: f64,
+    pub friction: Real,
     /// Load counts per servo step/s of speed taken by back-EMF.
-    pub back_emf: f64,
+    pub back_emf: Real,
     /// Speeds below this (steps/s) count as standing still (no friction term).
-    pub still_speed: f64,
+    pub still_speed: Real,
     /// +1 if positive servo speed winds the cable in, -1 if it pays out.
-    pub winding: f64,
+    pub winding: Real,
 }
 
 /// SM30 figures behind the nominal calibration (feetech-protocol.md section 8, all at 12 V): stall
@@ -39,44 +39,46 @@ pub struct LoadCalibration {
 /// k_t ~ 0.8 N m / A at the output. The nominal calibration uses only the two figures a user has,
 /// the stall torque at full duty and the no-load speed: torque is linear in `duty - speed / no-load`.
 pub mod sm30 {
+    use crate::Real;
+
     /// Supply voltage, V.
-    pub const SUPPLY: f64 = 12.0;
+    pub const SUPPLY: Real = 12.0;
     /// Winding resistance, ohm.
-    pub const RESISTANCE: f64 = 3.16;
+    pub const RESISTANCE: Real = 3.16;
     /// Torque constant at the output shaft, N m / A.
-    pub const TORQUE_CONSTANT: f64 = 0.8;
+    pub const TORQUE_CONSTANT: Real = 0.8;
     /// Stall torque, N m.
-    pub const STALL_TORQUE: f64 = 2.94;
+    pub const STALL_TORQUE: Real = 2.94;
     /// Rated speed assumed for the SM30 at 12 V, rad/s (45 rpm; the maker publishes no figure).
-    pub const MAX_SPEED: f64 = 4.7;
+    pub const MAX_SPEED: Real = 4.7;
 }
 
 impl LoadCalibration {
     /// The nominal calibration for an SM30 on a drum of effective radius `radius` (m); `direction` is
     /// the winch's direction (+1: increasing steps pay out).
-    pub fn nominal(radius: f64, direction: i32) -> Self {
+    pub fn nominal(radius: Real, direction: i32) -> Self {
         // Full duty (1000 counts) at stall gives the stall torque at the drum radius.
         let n = sm30::STALL_TORQUE / (1000.0 * radius);
         // Back-EMF: at the no-load speed the whole duty goes to back-EMF; speed in steps/s.
-        let steps_per_rad = 4096.0 / (2.0 * core::f64::consts::PI);
+        let steps_per_rad = 4096.0 / (2.0 * crate::consts::PI);
         let back_emf = 1000.0 / (sm30::MAX_SPEED * steps_per_rad);
         LoadCalibration {
             // Paying out (direction +1) means positive steps unwind: a cable pulling the drum towards
             // paying out is resisted by negative motor effort in the servo's sense.
-            newton_per_count: -(direction as f64) * n,
+            newton_per_count: -(direction as Real) * n,
             offset: 0.0,
             friction: 0.0,
             back_emf,
             still_speed: 5.0,
-            winding: -(direction as f64),
+            winding: -(direction as Real),
         }
     }
 
     /// Tension, N, for a load reading (0.1 % duty, signed) and a speed reading (steps/s, signed).
-    pub fn tension(&self, load: i32, speed: i32) -> f64 {
-        let speed = speed as f64;
+    pub fn tension(&self, load: i32, speed: i32) -> Real {
+        let speed = speed as Real;
         // Back-EMF takes part of the duty in the direction of motion (servo coordinates).
-        let effort = load as f64 - self.back_emf * speed;
+        let effort = load as Real - self.back_emf * speed;
         let moving_in = speed * self.winding;
         let friction = if moving_in.abs() < self.still_speed { 0.0 } else { self.friction * moving_in.signum() };
         self.newton_per_count * effort + self.offset - friction
@@ -96,13 +98,13 @@ impl<const M: usize> TensionSensor<M> {
         TensionSensor {
             servos: core::array::from_fn(|i| {
                 let w = &robot.cable(i).winch;
-                LoadCalibration::nominal(w.length_per_rev() / (2.0 * core::f64::consts::PI * w.gear_ratio), w.direction)
+                LoadCalibration::nominal(w.length_per_rev() / (2.0 * crate::consts::PI * w.gear_ratio), w.direction)
             }),
         }
     }
 
     /// Tensions, N, from each servo's load and speed readings.
-    pub fn tensions(&self, loads: &[i32; M], speeds: &[i32; M]) -> SVector<f64, M> {
+    pub fn tensions(&self, loads: &[i32; M], speeds: &[i32; M]) -> SVector<Real, M> {
         SVector::from_fn(|i, _| self.servos[i].tension(loads[i], speeds[i]))
     }
 }
@@ -120,17 +122,17 @@ mod fit {
     #[derive(Debug, Clone, PartialEq)]
     pub struct Hold<const N: usize, const M: usize> {
         /// Structure matrix at the hold pose.
-        pub structure: nalgebra::SMatrix<f64, N, M>,
+        pub structure: nalgebra::SMatrix<Real, N, M>,
         /// Known external wrench on the platform, N and N m (0 when nothing is applied).
-        pub wrench: SVector<f64, N>,
+        pub wrench: SVector<Real, N>,
         /// Averaged load readings, counts.
-        pub loads: [f64; M],
+        pub loads: [Real; M],
         /// +1 if the winch wound in (during a moving hold, or last before a still one), -1 if it paid
         /// out, 0 if unknown or both ways alike.
-        pub approach: [f64; M],
+        pub approach: [Real; M],
         /// Averaged speed readings, steps/s (0 for a still hold): a steady sweep both ways at two
         /// speeds separates the back-EMF, which grows with speed, from the friction, which does not.
-        pub speeds: [f64; M],
+        pub speeds: [Real; M],
     }
 
     /// Why a calibration could not be fitted.
@@ -170,7 +172,7 @@ mod fit {
     pub fn fit<const N: usize, const M: usize>(
         holds: &[Hold<N, M>],
         nominal: &TensionSensor<M>,
-        prior: f64,
+        prior: Real,
     ) -> Result<TensionSensor<M>, CalibrationError> {
         // Unknowns per servo: n_i, offset_i, friction_i; the loads are taken at rest or averaged over
         // motion both ways (`speeds` are not used here: see [`fit_motion`]).
@@ -184,8 +186,8 @@ mod fit {
         // to fit: one more row holds its friction at the nominal value.
         let unseen: [bool; M] = core::array::from_fn(|i| holds.iter().all(|h| h.approach[i] == 0.0));
         let rows = holds.len() * N + 1 + unseen.iter().filter(|u| **u).count();
-        let mut a = DMatrix::<f64>::zeros(rows, unknowns);
-        let mut b = DVector::<f64>::zeros(rows);
+        let mut a = DMatrix::<Real>::zeros(rows, unknowns);
+        let mut b = DVector::<Real>::zeros(rows);
         for (k, h) in holds.iter().enumerate() {
             for r in 0..N {
                 let row = k * N + r;
@@ -200,12 +202,12 @@ mod fit {
         }
         // The statics alone admit F = 0 (all gains zero); one heavily weighted row holds the sum of
         // the gains at the nominal sum, which fixes the scale and leaves the ratios to the statics.
-        let weight = prior.max(1e-12).recip() * a.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1.0);
+        let weight = prior.max(1e-12).recip() * a.iter().fold(0.0 as Real, |m, x| m.max(x.abs())).max(1.0);
         let last = holds.len() * N;
         for i in 0..M {
             a[(last, U * i)] = weight;
         }
-        b[last] = weight * nominal.servos.iter().map(|s| s.newton_per_count).sum::<f64>();
+        b[last] = weight * nominal.servos.iter().map(|s| s.newton_per_count).sum::<Real>();
         for (row, i) in (last + 1..).zip((0..M).filter(|&i| unseen[i])) {
             a[(row, U * i + 2)] = 1.0;
             b[row] = nominal.servos[i].friction;
@@ -238,8 +240,8 @@ mod fit {
         if holds.len() < needed {
             return Err(CalibrationError::TooFewHolds { holds: holds.len(), needed });
         }
-        let mut a = DMatrix::<f64>::zeros(holds.len() * N, 2 * M);
-        let mut b = DVector::<f64>::zeros(holds.len() * N);
+        let mut a = DMatrix::<Real>::zeros(holds.len() * N, 2 * M);
+        let mut b = DVector::<Real>::zeros(holds.len() * N);
         for (k, h) in holds.iter().enumerate() {
             for r in 0..N {
                 let row = k * N + r;

@@ -5,7 +5,7 @@
 //! fixed tensions (cdpr-math.md section 6). Displacements are small twists: translation dp and rotation
 //! dtheta about the world axes, restricted to the pattern's axes (for the planar pose this is exactly
 //! (dx, dy, dphi)). Exit pulleys are treated as fixed points here; their motion changes K by O(r / L).
-
+use crate::Real;
 use nalgebra::{Matrix3, SMatrix, SVector};
 
 use crate::error::CoreError;
@@ -18,14 +18,14 @@ use crate::robot::Robot;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stiffness<const N: usize> {
     /// Elastic part `A diag(EA / L) A^T`.
-    pub elastic: SMatrix<f64, N, N>,
+    pub elastic: SMatrix<Real, N, N>,
     /// Geometric part from the tensions turning with the cables.
-    pub geometric: SMatrix<f64, N, N>,
+    pub geometric: SMatrix<Real, N, N>,
 }
 
 impl<const N: usize> Stiffness<N> {
     /// The total stiffness K = K_e + K_g.
-    pub fn total(&self) -> SMatrix<f64, N, N> {
+    pub fn total(&self) -> SMatrix<Real, N, N> {
         self.elastic + self.geometric
     }
 }
@@ -34,7 +34,7 @@ impl<const N: usize> Stiffness<N> {
 pub fn cable_stiffness<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     kin: &Kinematics<N, M>,
-) -> SVector<f64, M> {
+) -> SVector<Real, M> {
     SVector::from_fn(|i, _| robot.cable(i).ea / kin.lengths[i])
 }
 
@@ -42,16 +42,16 @@ pub fn cable_stiffness<P: MotionPattern<N>, const N: usize, const M: usize>(
 pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     kin: &Kinematics<N, M>,
-    tensions: &SVector<f64, M>,
+    tensions: &SVector<Real, M>,
 ) -> Stiffness<N> {
     let k = cable_stiffness(robot, kin);
     let a = &kin.structure;
-    let elastic = a * SMatrix::<f64, M, M>::from_diagonal(&k) * a.transpose();
+    let elastic = a * SMatrix::<Real, M, M>::from_diagonal(&k) * a.transpose();
     let planar = P::AXES.len() == 3 && P::AXES[0] == 0 && P::AXES[1] == 1 && P::AXES[2] == 5;
     if planar && kin.units.iter().chain(kin.arms.iter()).all(|v| v.z == 0.0) {
         return Stiffness { elastic, geometric: planar_geometric(kin, tensions) };
     }
-    let mut g6 = SMatrix::<f64, 6, 6>::zeros();
+    let mut g6 = SMatrix::<Real, 6, 6>::zeros();
     for i in 0..M {
         let (t, r, l, f) = (kin.units[i], kin.arms[i], kin.free_lengths[i], tensions[i]);
         let p = Matrix3::identity() - t * t.transpose();
@@ -75,8 +75,11 @@ pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
 /// `sum_i (f_i / L_i) [[P, P E r], [r^T E^T P, r^T E^T P E r]] + f_i [[0, 0], [0, r^T t]]` with
 /// `P = I - t t^T` and `E` the rotation by +90 degrees. Equal to the general form, at a fraction of
 /// its cost (the hybrid loop evaluates it every cycle).
-fn planar_geometric<const N: usize, const M: usize>(kin: &Kinematics<N, M>, f: &SVector<f64, M>) -> SMatrix<f64, N, N> {
-    let mut g = SMatrix::<f64, N, N>::zeros();
+fn planar_geometric<const N: usize, const M: usize>(
+    kin: &Kinematics<N, M>,
+    f: &SVector<Real, M>,
+) -> SMatrix<Real, N, N> {
+    let mut g = SMatrix::<Real, N, N>::zeros();
     for i in 0..M {
         let (t, r) = (kin.units[i], kin.arms[i]);
         let c = f[i] / kin.free_lengths[i];
@@ -101,11 +104,11 @@ fn planar_geometric<const N: usize, const M: usize>(kin: &Kinematics<N, M>, f: &
 /// Compliance solve `dX = (K + eps I)^-1 dW`, with `eps` a small regularisation (0 for none).
 /// Errors when K is singular to working precision (a pose at a singularity, or slack cables).
 pub fn compliance_solve<const N: usize>(
-    k: &SMatrix<f64, N, N>,
-    dw: &SVector<f64, N>,
-    eps: f64,
-) -> Result<SVector<f64, N>, CoreError> {
-    let reg = k + SMatrix::<f64, N, N>::identity() * eps;
+    k: &SMatrix<Real, N, N>,
+    dw: &SVector<Real, N>,
+    eps: Real,
+) -> Result<SVector<Real, N>, CoreError> {
+    let reg = k + SMatrix::<Real, N, N>::identity() * eps;
     solve(&reg, dw).ok_or(CoreError::Singular { what: "Cartesian stiffness" })
 }
 
@@ -118,17 +121,17 @@ mod tests {
 
     /// K from finite differences of the net cable wrench -A f(x), with tensions from linear springs
     /// at fixed rest lengths: f(x) = f0 + EA/L0 (L(x) - L0).
-    fn fd_stiffness(robot: &crate::SeedRobot, x: SVector<f64, 3>, f0: SVector<f64, 4>) -> SMatrix<f64, 3, 3> {
+    fn fd_stiffness(robot: &crate::SeedRobot, x: SVector<Real, 3>, f0: SVector<Real, 4>) -> SMatrix<Real, 3, 3> {
         let k0 = inverse(robot, &x).unwrap();
         let stiff = cable_stiffness(robot, &k0);
-        let wrench = |x: &SVector<f64, 3>| {
+        let wrench = |x: &SVector<Real, 3>| {
             let k = inverse_unchecked(robot, x).unwrap();
             let f = f0 + stiff.component_mul(&(k.lengths - k0.lengths));
             -(k.structure * f)
         };
         let h = 1e-7;
         SMatrix::from_fn(|r, c| {
-            let mut e = SVector::<f64, 3>::zeros();
+            let mut e = SVector::<Real, 3>::zeros();
             e[c] = h;
             (wrench(&(x + e))[r] - wrench(&(x - e))[r]) / (2.0 * h)
         })
@@ -187,7 +190,7 @@ mod tests {
         let kin = inverse(&robot, &SVector::from([-0.1, 0.2, 0.4])).unwrap();
         let f = SVector::from([3.0, 7.0, 11.0, 5.0]);
         let fast = planar_geometric(&kin, &f);
-        let mut g6 = SMatrix::<f64, 6, 6>::zeros();
+        let mut g6 = SMatrix::<Real, 6, 6>::zeros();
         for i in 0..4 {
             let (t, r, l) = (kin.units[i], kin.arms[i], kin.free_lengths[i]);
             let p = Matrix3::identity() - t * t.transpose();
@@ -199,7 +202,7 @@ mod tests {
                 v += m * f[i];
             }
         }
-        let general = SMatrix::<f64, 3, 3>::from_fn(|r, c| g6[([0, 1, 5][r], [0, 1, 5][c])]);
+        let general = SMatrix::<Real, 3, 3>::from_fn(|r, c| g6[([0, 1, 5][r], [0, 1, 5][c])]);
         // Same arithmetic in another order: agreement to rounding.
         assert!((fast - general).abs().max() < 1e-12 * general.abs().max());
     }
@@ -214,6 +217,6 @@ mod tests {
         let dx = compliance_solve(&k, &dw, 0.0).unwrap();
         // K is well conditioned here (cond ~ 1e4), so the round trip holds to ~1e-12 relative.
         assert!((k * dx - dw).norm() < 1e-9);
-        assert!(compliance_solve(&SMatrix::<f64, 3, 3>::zeros(), &dw, 0.0).is_err());
+        assert!(compliance_solve(&SMatrix::<Real, 3, 3>::zeros(), &dw, 0.0).is_err());
     }
 }

@@ -4,7 +4,7 @@
 //! A cable of rest (unstretched) length `L0` and axial stiffness `EA` carries `F = EA (L - L0) / L0`
 //! when stretched to the geometric length `L`, so `L = L0 (1 + F / EA)` and `L0 = L EA / (EA + F)`.
 //! A negative tension (an estimate below zero) stretches nothing: a slack cable is not compressed.
-
+use crate::Real;
 use nalgebra::SVector;
 
 use crate::pattern::MotionPattern;
@@ -12,31 +12,31 @@ use crate::robot::Robot;
 
 /// Geometric length, m, of a cable of rest length `rest` (m) under tension `tension` (N).
 #[inline]
-pub fn geometric_length(rest: f64, tension: f64, ea: f64) -> f64 {
+pub fn geometric_length(rest: Real, tension: Real, ea: Real) -> Real {
     rest * (1.0 + tension.max(0.0) / ea)
 }
 
 /// Rest length, m, that a cable of geometric length `length` (m) has under tension `tension` (N).
 #[inline]
-pub fn rest_length(length: f64, tension: f64, ea: f64) -> f64 {
+pub fn rest_length(length: Real, tension: Real, ea: Real) -> Real {
     length * ea / (ea + tension.max(0.0))
 }
 
 /// [`geometric_length`] of every cable of `robot`.
 pub fn geometric_lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    rest: &SVector<f64, M>,
-    tensions: &SVector<f64, M>,
-) -> SVector<f64, M> {
+    rest: &SVector<Real, M>,
+    tensions: &SVector<Real, M>,
+) -> SVector<Real, M> {
     SVector::from_fn(|i, _| geometric_length(rest[i], tensions[i], robot.cable(i).ea))
 }
 
 /// [`rest_length`] of every cable of `robot`.
 pub fn rest_lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    lengths: &SVector<f64, M>,
-    tensions: &SVector<f64, M>,
-) -> SVector<f64, M> {
+    lengths: &SVector<Real, M>,
+    tensions: &SVector<Real, M>,
+) -> SVector<Real, M> {
     SVector::from_fn(|i, _| rest_length(lengths[i], tensions[i], robot.cable(i).ea))
 }
 

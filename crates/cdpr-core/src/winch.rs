@@ -3,13 +3,13 @@
 //! The seed's drum rides on a fixed lead screw (Fig. 2): each revolution it turns once and advances one
 //! pitch, so the exit point stays fixed and the wound length is exactly proportional to the angle,
 //! `dL = theta * sqrt(r^2 + (p / 2 pi)^2)` with `r = (d_drum + d_cable) / 2` (cdpr-math.md section 8).
-
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
 )]
 
-use core::f64::consts::PI;
+use crate::Real;
+use crate::consts::PI;
 
 use crate::error::{CoreError, ModelError};
 use crate::math::sqrt;
@@ -21,72 +21,72 @@ pub const MAX_STEPS: i32 = 32767;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Winch {
     /// Drum diameter at the groove bottom, m.
-    pub drum_diameter: f64,
+    pub drum_diameter: Real,
     /// Cable diameter, m; the cable's centre line winds at radius (drum + cable) / 2.
-    pub cable_diameter: f64,
+    pub cable_diameter: Real,
     /// Lead-screw pitch, m per drum revolution.
-    pub pitch: f64,
+    pub pitch: Real,
     /// Servo steps per servo revolution (4096 for the SM30's magnetic encoder).
     pub steps_per_rev: u32,
     /// Servo revolutions per drum revolution (1 for a drum on the servo horn).
-    pub gear_ratio: f64,
+    pub gear_ratio: Real,
     /// +1 if increasing steps pay cable out (lengthen it), -1 if they wind it in.
     pub direction: i32,
     /// Servo reading, steps, at which the cable has `reference_length`.
     pub zero_offset: i32,
     /// Cable length, m, at `zero_offset` steps; homing sets it.
-    pub reference_length: f64,
+    pub reference_length: Real,
 }
 
 impl Winch {
     /// Cable length wound per drum revolution, m (helix length, not just the circumference).
-    pub fn length_per_rev(&self) -> f64 {
+    pub fn length_per_rev(&self) -> Real {
         let r = 0.5 * (self.drum_diameter + self.cable_diameter);
         let lead = self.pitch / (2.0 * PI);
         2.0 * PI * sqrt(r * r + lead * lead)
     }
 
     /// Cable length per servo step, m.
-    pub fn length_per_step(&self) -> f64 {
-        self.length_per_rev() / (self.steps_per_rev as f64 * self.gear_ratio)
+    pub fn length_per_step(&self) -> Real {
+        self.length_per_rev() / (self.steps_per_rev as Real * self.gear_ratio)
     }
 
     /// Servo speed, steps/s (signed), for a cable speed `cable_speed` in m/s (positive: paying out).
-    pub fn motor_speed(&self, cable_speed: f64) -> f64 {
-        self.direction as f64 * cable_speed / self.length_per_step()
+    pub fn motor_speed(&self, cable_speed: Real) -> Real {
+        self.direction as Real * cable_speed / self.length_per_step()
     }
 
     /// Servo steps (not rounded) for a cable length `length` in m.
-    pub fn steps_exact(&self, length: f64) -> f64 {
-        self.zero_offset as f64 + self.direction as f64 * (length - self.reference_length) / self.length_per_step()
+    pub fn steps_exact(&self, length: Real) -> Real {
+        self.zero_offset as Real + self.direction as Real * (length - self.reference_length) / self.length_per_step()
     }
 
     /// Servo goal in whole steps for a cable length, or an error if it leaves the multi-turn range.
     /// The quantisation error is at most half a step (`length_per_step() / 2`).
-    pub fn steps(&self, cable: usize, length: f64) -> Result<i32, CoreError> {
+    pub fn steps(&self, cable: usize, length: Real) -> Result<i32, CoreError> {
         if !length.is_finite() {
             return Err(CoreError::NotFinite { what: "cable length" });
         }
         let s = crate::math::round(self.steps_exact(length));
-        if s.abs() > MAX_STEPS as f64 {
+        if s.abs() > MAX_STEPS as Real {
             return Err(CoreError::StepsOutOfRange { cable, steps: s });
         }
         Ok(s as i32)
     }
 
     /// Cable length, m, for a servo reading in steps.
-    pub fn length(&self, steps: i32) -> f64 {
-        self.length_exact(steps as f64)
+    pub fn length(&self, steps: i32) -> Real {
+        self.length_exact(steps as Real)
     }
 
     /// Cable length, m, for a (possibly fractional) step count.
-    pub fn length_exact(&self, steps: f64) -> f64 {
-        self.reference_length + self.direction as f64 * (steps - self.zero_offset as f64) * self.length_per_step()
+    pub fn length_exact(&self, steps: Real) -> Real {
+        self.reference_length + self.direction as Real * (steps - self.zero_offset as Real) * self.length_per_step()
     }
 
     /// Checks the winch parameters of cable `cable` and that lengths in `[l_min, l_max]` fit the
     /// servo's multi-turn range.
-    pub fn validate(&self, cable: usize, l_min: f64, l_max: f64) -> Result<(), ModelError> {
+    pub fn validate(&self, cable: usize, l_min: Real, l_max: Real) -> Result<(), ModelError> {
         let c = Some(cable);
         for (field, v) in [
             ("drum_diameter", self.drum_diameter),
@@ -102,7 +102,7 @@ impl Winch {
         for (field, v, unit) in [
             ("drum_diameter", self.drum_diameter * 1e3, "mm"),
             ("gear_ratio", self.gear_ratio, ""),
-            ("steps_per_rev", self.steps_per_rev as f64, ""),
+            ("steps_per_rev", self.steps_per_rev as Real, ""),
         ] {
             if !(v > 0.0) {
                 return Err(ModelError::NotPositive { cable: c, field, value: v, unit });
@@ -118,7 +118,7 @@ impl Winch {
         }
         for l in [l_min, l_max] {
             let s = self.steps_exact(l);
-            if s.abs() > MAX_STEPS as f64 {
+            if s.abs() > MAX_STEPS as Real {
                 return Err(ModelError::StepRange { cable, needed: s, limit: MAX_STEPS });
             }
         }
@@ -130,7 +130,7 @@ impl Winch {
 mod tests {
     use super::*;
 
-    fn drum(d: f64, p: f64) -> Winch {
+    fn drum(d: Real, p: Real) -> Winch {
         Winch {
             drum_diameter: d,
             cable_diameter: 0.0,
@@ -158,12 +158,12 @@ mod tests {
             for s in [-30000, -1, 0, 100, 4096, 30000] {
                 let l = w.length(s);
                 assert_eq!(w.steps(0, l).unwrap(), s);
-                // Exact inverse up to rounding of f64 arithmetic (~1e-16 relative).
-                assert!((w.steps_exact(l) - s as f64).abs() < 1e-9);
+                // Exact inverse up to rounding of Real arithmetic (~1e-16 relative).
+                assert!((w.steps_exact(l) - s as Real).abs() < 1e-9);
             }
         }
         w.direction = 1;
-        // One drum revolution is 4096 steps and one helix length (to f64 rounding of metre values).
+        // One drum revolution is 4096 steps and one helix length (to Real rounding of metre values).
         assert!((w.length(4196) - w.length(100) - w.length_per_rev()).abs() < 1e-14);
     }
 
@@ -171,7 +171,7 @@ mod tests {
     fn out_of_range_lengths_are_errors() {
         let w = drum(0.032, 0.001);
         assert!(matches!(w.steps(2, 10.0), Err(CoreError::StepsOutOfRange { cable: 2, .. })));
-        assert!(matches!(w.steps(0, f64::NAN), Err(CoreError::NotFinite { .. })));
+        assert!(matches!(w.steps(0, Real::NAN), Err(CoreError::NotFinite { .. })));
         assert!(matches!(w.validate(1, 0.2, 9.0), Err(ModelError::StepRange { cable: 1, .. })));
     }
 }

@@ -6,7 +6,7 @@
 //! `|n^T (-w - A f_m)| <= sum_k (Delta_k / 2) |n^T a_k|` on every such normal is exact for any m and n
 //! (hyperplane shifting, cdpr-math.md section 3). Moments are divided by the robot's characteristic length
 //! so that margins are in newtons.
-
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::Kinematics;
@@ -19,25 +19,25 @@ use crate::tension::{Limits, null_vector, wrench_set_margin};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WrenchBox<const N: usize> {
     /// Lower corner (N, N m).
-    pub lower: SVector<f64, N>,
+    pub lower: SVector<Real, N>,
     /// Upper corner (N, N m).
-    pub upper: SVector<f64, N>,
+    pub upper: SVector<Real, N>,
 }
 
 impl<const N: usize> WrenchBox<N> {
     /// A single wrench.
-    pub fn point(w: SVector<f64, N>) -> Self {
+    pub fn point(w: SVector<Real, N>) -> Self {
         WrenchBox { lower: w, upper: w }
     }
 
     /// `+-force` on each force axis and `+-moment` on each moment axis of pattern `P`.
-    pub fn symmetric<P: MotionPattern<N>>(force: f64, moment: f64) -> Self {
+    pub fn symmetric<P: MotionPattern<N>>(force: Real, moment: Real) -> Self {
         let upper = SVector::from_fn(|i, _| if P::AXES[i] < 3 { force } else { moment });
         WrenchBox { lower: -upper, upper }
     }
 
     /// Vertex k (0 <= k < 2^N) of the box; degenerate axes repeat vertices, which is harmless.
-    pub fn vertex(&self, k: usize) -> SVector<f64, N> {
+    pub fn vertex(&self, k: usize) -> SVector<Real, N> {
         SVector::from_fn(|i, _| if (k >> i) & 1 == 1 { self.upper[i] } else { self.lower[i] })
     }
 
@@ -47,7 +47,7 @@ impl<const N: usize> WrenchBox<N> {
     }
 
     /// The distinct vertices, visited in order.
-    pub fn for_each_vertex(&self, mut f: impl FnMut(SVector<f64, N>)) {
+    pub fn for_each_vertex(&self, mut f: impl FnMut(SVector<Real, N>)) {
         let wide: [bool; N] = core::array::from_fn(|i| self.upper[i] != self.lower[i]);
         'outer: for k in 0..(1usize << N) {
             for (i, &w) in wide.iter().enumerate() {
@@ -62,7 +62,7 @@ impl<const N: usize> WrenchBox<N> {
 
 /// Wrench closure: every wrench can be balanced by non-negative tensions. For m = n + 1 the null vector
 /// has entries of one sign; otherwise no facet normal of the column cone has all columns on one side.
-pub fn wrench_closure<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> bool {
+pub fn wrench_closure<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>) -> bool {
     if spd_factor(&(a * a.transpose())).is_none() {
         return false;
     }
@@ -70,7 +70,7 @@ pub fn wrench_closure<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) ->
         // Relative to |h| = 1; entries this small put the pose on the closure boundary.
         return null_vector(a).is_some_and(|h| h.iter().all(|&x| x > 1e-12));
     }
-    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = a.iter().fold(0.0 as Real, |m, x| m.max(x.abs()));
     let mut closure = true;
     for_each_facet_normal(a, |n| {
         let (mut pos, mut neg) = (false, false);
@@ -85,7 +85,7 @@ pub fn wrench_closure<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) ->
 }
 
 /// The tension factor min h / max h for redundancy one (Pham et al. 2009); 0 when not wrench-closure.
-pub fn tension_factor<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> f64 {
+pub fn tension_factor<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>) -> Real {
     match null_vector(a) {
         Some(h) if h.iter().all(|&x| x > 0.0) => h.min() / h.max(),
         _ => 0.0,
@@ -97,12 +97,12 @@ pub fn tension_factor<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) ->
 /// feasible. `row_scale` multiplies each wrench row (1 for forces, 1 / length for moments).
 /// Returns `-inf` when A has rank below n.
 pub fn capacity_margin<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
+    a: &SMatrix<Real, N, M>,
     limits: &Limits<M>,
     required: &WrenchBox<N>,
-    row_scale: &SVector<f64, N>,
-) -> f64 {
-    let a_s = SMatrix::<f64, N, M>::from_fn(|r, c| a[(r, c)] * row_scale[r]);
+    row_scale: &SVector<Real, N>,
+) -> Real {
+    let a_s = SMatrix::<Real, N, M>::from_fn(|r, c| a[(r, c)] * row_scale[r]);
     // The tensions must supply -w for every required w; the vertices of the box suffice (Z is convex).
     wrench_set_margin(&a_s, limits, |emit| {
         required.for_each_vertex(|w| emit(-SVector::from_fn(|i, _| w[i] * row_scale[i])))
@@ -110,7 +110,7 @@ pub fn capacity_margin<const N: usize, const M: usize>(
 }
 
 /// Rows scales for pattern `P`: 1 for forces, 1 / `length` for moments.
-pub fn row_scale<P: MotionPattern<N>, const N: usize>(length: f64) -> SVector<f64, N> {
+pub fn row_scale<P: MotionPattern<N>, const N: usize>(length: Real) -> SVector<Real, N> {
     SVector::from_fn(|i, _| if P::AXES[i] < 3 { 1.0 } else { 1.0 / length })
 }
 
@@ -120,7 +120,7 @@ pub struct Feasibility {
     /// Every wrench of the box can be balanced within the limits.
     pub feasible: bool,
     /// Capacity margin, N (moments divided by the robot's characteristic length).
-    pub margin: f64,
+    pub margin: Real,
     /// The pose is wrench-closure.
     pub closure: bool,
 }
@@ -149,11 +149,11 @@ mod grid {
     #[derive(Debug, Clone, PartialEq)]
     pub struct Grid {
         /// x coordinates of the columns, m.
-        pub xs: Vec<f64>,
+        pub xs: Vec<Real>,
         /// y coordinates of the rows, m.
-        pub ys: Vec<f64>,
+        pub ys: Vec<Real>,
         /// Capacity margin per point, N; `-inf` outside the frame or at singular poses.
-        pub margin: Vec<f64>,
+        pub margin: Vec<Real>,
     }
 
     impl Grid {
@@ -163,8 +163,8 @@ mod grid {
         }
 
         /// Fraction of feasible points.
-        pub fn feasible_fraction(&self) -> f64 {
-            self.margin.iter().filter(|m| **m >= 0.0).count() as f64 / self.margin.len().max(1) as f64
+        pub fn feasible_fraction(&self) -> Real {
+            self.margin.iter().filter(|m| **m >= 0.0).count() as Real / self.margin.len().max(1) as Real
         }
     }
 
@@ -173,18 +173,18 @@ mod grid {
     #[allow(clippy::too_many_arguments)]
     pub fn planar_grid<const M: usize>(
         robot: &PlanarRobot<M>,
-        x: (f64, f64),
-        y: (f64, f64),
+        x: (Real, Real),
+        y: (Real, Real),
         nx: usize,
         ny: usize,
-        phi: f64,
+        phi: Real,
         required: &WrenchBox<3>,
     ) -> Grid {
-        let lin = |(a, b): (f64, f64), n: usize| -> Vec<f64> {
-            (0..n).map(|i| if n == 1 { a } else { a + (b - a) * i as f64 / (n - 1) as f64 }).collect()
+        let lin = |(a, b): (Real, Real), n: usize| -> Vec<Real> {
+            (0..n).map(|i| if n == 1 { a } else { a + (b - a) * i as Real / (n - 1) as Real }).collect()
         };
         let (xs, ys) = (lin(x, nx), lin(y, ny));
-        let mut margin = vec![f64::NEG_INFINITY; nx * ny];
+        let mut margin = vec![Real::NEG_INFINITY; nx * ny];
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(ny.max(1));
         let rows_per = ny.div_ceil(threads.max(1)).max(1);
         std::thread::scope(|s| {
@@ -220,7 +220,7 @@ mod tests {
         /// The facet test and the per-vertex lambda-interval test are two exact answers to one question.
         #[test]
         fn capacity_margin_agrees_with_the_exact_method_on_every_vertex(
-            x in -0.8f64..0.55, y in -0.6f64..0.8, phi in -0.4f64..0.4, force in 0.0f64..12.0, moment in 0.0f64..0.3,
+            x in -(0.8 as Real)..0.55, y in -(0.6 as Real)..0.8, phi in -(0.4 as Real)..0.4, force in (0.0 as Real)..12.0, moment in (0.0 as Real)..0.3,
         ) {
             let robot = seed::robot();
             let Ok(k) = inverse(&robot, &SVector::from([x, y, phi])) else { return Ok(()) };
@@ -236,14 +236,14 @@ mod tests {
         }
 
         #[test]
-        fn general_closure_test_agrees_with_the_null_vector(x in -0.9f64..0.65, y in -0.65f64..0.85, phi in -1.5f64..1.5) {
+        fn general_closure_test_agrees_with_the_null_vector(x in -(0.9 as Real)..0.65, y in -(0.65 as Real)..0.85, phi in -(1.5 as Real)..1.5) {
             let robot = seed::literal();
             let Ok(k) = inverse(&robot, &SVector::from([x, y, phi])) else { return Ok(()) };
             let h = null_vector(&k.structure).unwrap();
             let mut by_facets = true;
             // The facet form of the test, which serves m > n + 1, applied to m = n + 1 for comparison.
             for_each_facet_normal(&k.structure, |n| {
-                let d: [f64; 4] = core::array::from_fn(|c| n.dot(&k.structure.column(c)));
+                let d: [Real; 4] = core::array::from_fn(|c| n.dot(&k.structure.column(c)));
                 by_facets &= d.iter().any(|&v| v > 1e-12) && d.iter().any(|&v| v < -1e-12);
             });
             prop_assume!(h.min().abs() > 1e-9); // away from the closure boundary
@@ -256,12 +256,12 @@ mod tests {
         let robot = seed::robot();
         let required = WrenchBox::symmetric::<PlanarPose>(2.0, 0.0);
         for deg in 0..360 {
-            let k = inverse(&robot, &seed::circle_pose((deg as f64).to_radians())).unwrap();
+            let k = inverse(&robot, &seed::circle_pose((deg as Real).to_radians())).unwrap();
             let f = feasibility(&robot, &k, &required);
             assert!(f.closure && f.feasible, "s = {deg}: margin {}", f.margin);
         }
         // The literal wiring fails at s = 200 (inside the lost arc) even for w = 0.
-        let k = inverse(&seed::literal(), &seed::circle_pose(200f64.to_radians())).unwrap();
+        let k = inverse(&seed::literal(), &seed::circle_pose((200 as Real).to_radians())).unwrap();
         let f = feasibility(&seed::literal(), &k, &WrenchBox::point(SVector::zeros()));
         assert!(!f.closure && !f.feasible);
     }

@@ -16,7 +16,6 @@
 //! the cycle measures its own time step from the times it is given, so one tuning holds at any rate.
 //! No allocation, `no_std`. The shells around it (the simulator, the CLI on a bus) only move readings
 //! in and goals out; [`Runner`] adds the plan's time scaling and the stop/hold phases.
-
 #[cfg(feature = "std")]
 mod plan;
 mod runner;
@@ -24,6 +23,7 @@ mod supervisor;
 #[cfg(test)]
 mod tests;
 
+use crate::Real;
 #[cfg(feature = "std")]
 pub use plan::{SampledPlan, Segment};
 pub use runner::{Outcome, Phase, Plan, PlanSample, RunOutput, Runner, RunnerConfig};
@@ -56,18 +56,18 @@ pub struct Reading {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SetPoint<const N: usize> {
     /// Set pose.
-    pub pose: SVector<f64, N>,
+    pub pose: SVector<Real, N>,
     /// Its rate (m/s, rad/s).
-    pub velocity: SVector<f64, N>,
+    pub velocity: SVector<Real, N>,
     /// Its second rate (m/s^2, rad/s^2).
-    pub acceleration: SVector<f64, N>,
+    pub acceleration: SVector<Real, N>,
     /// A known external wrench on the platform besides inertia (a hung weight, a tool), N and N m.
-    pub wrench: SVector<f64, N>,
+    pub wrench: SVector<Real, N>,
 }
 
 impl<const N: usize> SetPoint<N> {
     /// A still set-point at `pose`.
-    pub fn still(pose: SVector<f64, N>) -> Self {
+    pub fn still(pose: SVector<Real, N>) -> Self {
         SetPoint { pose, velocity: SVector::zeros(), acceleration: SVector::zeros(), wrench: SVector::zeros() }
     }
 }
@@ -80,16 +80,16 @@ pub struct CycleConfig {
     /// Supervision thresholds.
     pub supervision: SupervisorConfig,
     /// The platform's mass, kg, as the robot file gives it (for the inertial wrench `-M a`).
-    pub mass: f64,
+    pub mass: Real,
     /// The platform's rotational inertia, kg m^2, as the robot file gives it.
-    pub inertia: f64,
+    pub inertia: Real,
     /// The servos' lag, s: goals are computed for the set pose this much ahead, plus one period (the
     /// goal speed makes each servo reach a goal one period after it is sent).
-    pub servo_lag: f64,
+    pub servo_lag: Real,
     /// Time constant of the low-pass filter on estimated tensions, s (0 = none).
-    pub tension_filter: f64,
+    pub tension_filter: Real,
     /// Period assumed for the first cycle, s (later cycles measure theirs).
-    pub period: f64,
+    pub period: Real,
     /// Forward-kinematics settings of the pose estimate.
     pub fk: FkSettings,
 }
@@ -97,7 +97,7 @@ pub struct CycleConfig {
 impl CycleConfig {
     /// Defaults for a controller kind at a nominal period: the seed platform (0.1 kg, a 100 mm plate),
     /// a 10 ms servo lag and tension filter.
-    pub fn new(kind: ControlKind, period: f64) -> Self {
+    pub fn new(kind: ControlKind, period: Real) -> Self {
         CycleConfig {
             control: ControlConfig::new(kind),
             supervision: SupervisorConfig::default(),
@@ -106,7 +106,7 @@ impl CycleConfig {
             servo_lag: 0.01,
             tension_filter: 0.05,
             period,
-            fk: FkSettings { max_iterations: 20, step_tolerance: 1e-9, ..FkSettings::default() },
+            fk: FkSettings { max_iterations: 20, step_tolerance: crate::tol(1e-9, 1e-6), ..FkSettings::default() },
         }
     }
 
@@ -114,7 +114,7 @@ impl CycleConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.control.validate()?;
         self.supervision.validate()?;
-        let checks: [(&'static str, f64, bool); 5] = [
+        let checks: [(&'static str, Real, bool); 5] = [
             ("mass", self.mass, self.mass >= 0.0),
             ("inertia", self.inertia, self.inertia >= 0.0),
             ("servo_lag", self.servo_lag, self.servo_lag >= 0.0),
@@ -164,19 +164,19 @@ pub struct Output<const N: usize, const M: usize> {
     /// period instead of jumping to it, so its own loop sees a ramp, not a staircase (0 = no move).
     pub speeds: [i32; M],
     /// Commanded rest lengths, m (the last valid ones when `goals` is `None`).
-    pub lengths: SVector<f64, M>,
+    pub lengths: SVector<Real, M>,
     /// Planned tensions, N.
-    pub tensions_set: SVector<f64, M>,
+    pub tensions_set: SVector<Real, M>,
     /// Estimated (filtered) tensions, N.
-    pub tensions_est: SVector<f64, M>,
+    pub tensions_est: SVector<Real, M>,
     /// Pose estimate from the encoders.
-    pub pose_est: SVector<f64, N>,
+    pub pose_est: SVector<Real, N>,
     /// The pose the goals were computed for (led set pose plus the position-loop correction).
-    pub pose_command: SVector<f64, N>,
+    pub pose_command: SVector<Real, N>,
     /// Distance of the pose estimate from the set pose (m; rotations over the characteristic length).
-    pub tracking_error: f64,
+    pub tracking_error: Real,
     /// Time step the cycle measured, s.
-    pub dt: f64,
+    pub dt: Real,
     /// Flags of this cycle.
     pub flags: Flags,
     /// A reason to stop, if supervision or the controller found one this cycle.
@@ -190,9 +190,9 @@ pub struct Cycle<const N: usize, const M: usize> {
     controller: Controller<M>,
     sensor: TensionSensor<M>,
     supervisor: Supervisor<M>,
-    filtered: Option<SVector<f64, M>>,
-    pose_est: SVector<f64, N>,
-    last_t: Option<f64>,
+    filtered: Option<SVector<Real, M>>,
+    pose_est: SVector<Real, N>,
+    last_t: Option<Real>,
     sent: Option<[i32; M]>,
     last: Option<Command<N, M>>,
 }
@@ -204,7 +204,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         robot: &Robot<P, N, M>,
         config: CycleConfig,
         sensor: TensionSensor<M>,
-        start: SVector<f64, N>,
+        start: SVector<Real, N>,
     ) -> Result<Self, ConfigError> {
         config.validate()?;
         let controller = Controller::new(robot, config.control)?;
@@ -237,7 +237,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
     }
 
     /// The present pose estimate.
-    pub fn pose_estimate(&self) -> &SVector<f64, N> {
+    pub fn pose_estimate(&self) -> &SVector<Real, N> {
         &self.pose_est
     }
 
@@ -245,7 +245,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
     pub fn step<P: MotionPattern<N>>(
         &mut self,
         robot: &Robot<P, N, M>,
-        t: f64,
+        t: Real,
         set: &SetPoint<N>,
         readings: &[Reading; M],
     ) -> Output<N, M> {
@@ -287,7 +287,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         let tracking_error = if set.pose.iter().all(|x| x.is_finite()) {
             pose_distance(robot, &self.pose_est, &set.pose)
         } else {
-            f64::INFINITY
+            Real::INFINITY
         };
 
         // 3. Supervision of every cable and servo, every cycle.
@@ -307,7 +307,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         let lead = self.config.servo_lag + dt;
         let pose_set = set.pose + set.velocity * lead + set.acceleration * (0.5 * lead * lead);
         let a = set.acceleration;
-        let inertial = SVector::<f64, N>::from_fn(|i, _| {
+        let inertial = SVector::<Real, N>::from_fn(|i, _| {
             let m = if P::AXES[i] < 3 { self.config.mass } else { self.config.inertia };
             -m * a[i]
         });
@@ -328,8 +328,8 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
                 // next goal is due a period from now, and a late one only makes the servo wait there.
                 let period = self.config.period;
                 for (i, v) in speeds.iter_mut().enumerate() {
-                    let d = (cmd.steps[i] as i64 - readings[i].goal as i64).unsigned_abs() as f64;
-                    *v = if d == 0.0 { 0 } else { libm::ceil(d / period).clamp(1.0, 32767.0) as i32 };
+                    let d = (cmd.steps[i] as i64 - readings[i].goal as i64).unsigned_abs() as Real;
+                    *v = if d == 0.0 { 0 } else { crate::math::ceil(d / period).clamp(1.0, 32767.0) as i32 };
                 }
                 self.sent = Some(cmd.steps);
                 self.last = Some(cmd);
@@ -342,7 +342,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         };
         let (lengths, tensions_set, pose_command) = match &self.last {
             Some(c) => (c.lengths, c.tensions_set, c.pose_command),
-            None => (SVector::repeat(f64::NAN), SVector::repeat(f64::NAN), pose_set),
+            None => (SVector::repeat(Real::NAN), SVector::repeat(Real::NAN), pose_set),
         };
         if hybrid && !sensed {
             stop = stop.or(Some(StopReason::NoTensionEstimate));
@@ -367,10 +367,10 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
 /// times the robot's characteristic length.
 pub fn pose_distance<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    a: &SVector<f64, N>,
-    b: &SVector<f64, N>,
-) -> f64 {
-    let (mut t, mut r) = (0.0f64, 0.0f64);
+    a: &SVector<Real, N>,
+    b: &SVector<Real, N>,
+) -> Real {
+    let (mut t, mut r) = ((0.0 as Real), (0.0 as Real));
     for i in 0..N {
         let d = a[i] - b[i];
         if P::AXES[i] < 3 {

@@ -1,5 +1,6 @@
 //! A plan held in memory (std): samples at one period in named segments (`ramp`, `circle`, ...).
 
+use crate::Real;
 use std::vec::Vec;
 
 use super::runner::{Plan, PlanSample};
@@ -17,7 +18,7 @@ pub struct Segment {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SampledPlan<const N: usize> {
     /// Sample period, s.
-    pub period: f64,
+    pub period: Real,
     /// Samples, sample k at `t = k * period`.
     pub samples: Vec<PlanSample<N>>,
     /// Segments in order.
@@ -26,7 +27,7 @@ pub struct SampledPlan<const N: usize> {
 
 impl<const N: usize> SampledPlan<N> {
     /// An empty plan at `period`.
-    pub fn new(period: f64) -> Self {
+    pub fn new(period: Real) -> Self {
         SampledPlan { period, samples: Vec::new(), segments: Vec::new() }
     }
 
@@ -45,13 +46,13 @@ impl<const N: usize> SampledPlan<N> {
     }
 
     /// Duration, s.
-    pub fn duration(&self) -> f64 {
-        self.samples.len().saturating_sub(1) as f64 * self.period
+    pub fn duration(&self) -> Real {
+        self.samples.len().saturating_sub(1) as Real * self.period
     }
 }
 
 impl<const N: usize> Plan<N> for SampledPlan<N> {
-    fn period(&self) -> f64 {
+    fn period(&self) -> Real {
         self.period
     }
     fn len(&self) -> usize {

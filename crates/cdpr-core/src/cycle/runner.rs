@@ -1,6 +1,7 @@
 //! The run around the cycle: where on the plan to be (time scaling from 1 to 0 on a stop), the
 //! phases follow, stop and hold, and how the run ends. Every shell drives the same runner.
 
+use crate::Real;
 use core::fmt;
 
 use nalgebra::SVector;
@@ -14,17 +15,17 @@ use crate::robot::Robot;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanSample<const N: usize> {
     /// Pose.
-    pub pose: SVector<f64, N>,
+    pub pose: SVector<Real, N>,
     /// Its rate.
-    pub velocity: SVector<f64, N>,
+    pub velocity: SVector<Real, N>,
     /// Its second rate.
-    pub acceleration: SVector<f64, N>,
+    pub acceleration: SVector<Real, N>,
 }
 
 /// A planned motion sampled at a fixed period (a ramp to the start, then the trajectory).
 pub trait Plan<const N: usize> {
     /// Sample period, s.
-    fn period(&self) -> f64;
+    fn period(&self) -> Real;
     /// Number of samples (at least one).
     fn len(&self) -> usize;
     /// Sample `k` (`k < len()`).
@@ -34,11 +35,17 @@ pub trait Plan<const N: usize> {
         self.len() == 0
     }
     /// The plan at fractional sample index `u`, linearly interpolated and clamped to the ends.
-    fn at(&self, u: f64) -> PlanSample<N> {
+    fn at(&self, u: Real) -> PlanSample<N> {
         let last = self.len().saturating_sub(1);
-        let u = if u.is_finite() { u.clamp(0.0, last as f64) } else { 0.0 };
+        let u = if u.is_finite() { u.clamp(0.0, last as Real) } else { 0.0 };
         let k = (u as usize).min(last);
-        let f = u - k as f64;
+        self.between(k, u - k as Real)
+    }
+    /// The plan a fraction `f` (in [0, 1)) of the way from sample `k` to the next, clamped to the end.
+    fn between(&self, k: usize, f: Real) -> PlanSample<N> {
+        let last = self.len().saturating_sub(1);
+        let k = k.min(last);
+        let f = if f.is_finite() { f.clamp(0.0, 1.0) } else { 0.0 };
         let a = self.sample(k);
         if k == last || f == 0.0 {
             return a;
@@ -110,9 +117,9 @@ impl fmt::Display for Outcome {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunnerConfig {
     /// Deceleration of a controlled stop along the path, m/s^2.
-    pub stop_decel: f64,
+    pub stop_decel: Real,
     /// Shortest stop, s (a stop from rest still takes this long).
-    pub min_stop: f64,
+    pub min_stop: Real,
     /// After an interrupt, hold (supervised) until the shell ends the run; otherwise end after the stop.
     pub hold_after_interrupt: bool,
 }
@@ -131,7 +138,7 @@ pub struct RunOutput<const N: usize, const M: usize> {
     /// The set-point this cycle used (time-scaled).
     pub set: SetPoint<N>,
     /// Fractional plan index of the set-point.
-    pub progress: f64,
+    pub progress: Real,
     /// The phase of this cycle.
     pub phase: Phase,
     /// A stop began this cycle, for this reason (`None` for an interrupt).
@@ -145,9 +152,12 @@ pub struct RunOutput<const N: usize, const M: usize> {
 pub struct Runner<const N: usize, const M: usize> {
     cycle: Cycle<N, M>,
     config: RunnerConfig,
-    u: f64,
-    rate: f64,
-    stop_rate: f64,
+    /// Where on the plan: sample `k` plus a fraction. Kept apart so that a long plan advances as
+    /// finely at its end as at its start (a single f32 index near 10 000 moves in steps of 1e-3).
+    k: usize,
+    frac: Real,
+    rate: Real,
+    stop_rate: Real,
     phase: Phase,
     started: bool,
     stopping: Option<Option<StopReason>>,
@@ -168,7 +178,8 @@ impl<const N: usize, const M: usize> Runner<N, M> {
         Ok(Runner {
             cycle,
             config,
-            u: 0.0,
+            k: 0,
+            frac: 0.0,
             rate: 1.0,
             stop_rate: 0.0,
             phase: Phase::Follow,
@@ -197,11 +208,11 @@ impl<const N: usize, const M: usize> Runner<N, M> {
     pub fn step<P: MotionPattern<N>, L: Plan<N> + ?Sized>(
         &mut self,
         robot: &Robot<P, N, M>,
-        t: f64,
+        t: Real,
         plan: &L,
         readings: &[Reading; M],
     ) -> RunOutput<N, M> {
-        let last = plan.len().saturating_sub(1) as f64;
+        let last = plan.len().saturating_sub(1);
         let period = plan.period();
         let dt_plan = self.cycle.last_t.map_or(0.0, |l| if t.is_finite() && t > l { t - l } else { 0.0 });
         // Time scaling: the plan advances with the clock (a late cycle does not slow it), times the rate.
@@ -216,10 +227,19 @@ impl<const N: usize, const M: usize> Runner<N, M> {
                 }
                 Phase::Hold => self.rate = 0.0,
             }
-            self.u = (self.u + self.rate * dt_plan / period).min(last);
+            self.frac += self.rate * dt_plan / period;
+            if self.frac >= 1.0 {
+                let whole = self.frac as usize;
+                self.k = self.k.saturating_add(whole);
+                self.frac -= whole as Real;
+            }
+            if self.k >= last {
+                self.k = last;
+                self.frac = 0.0;
+            }
         }
         self.started = true;
-        let s = plan.at(self.u);
+        let s = plan.between(self.k, self.frac);
         let set = SetPoint {
             pose: s.pose,
             velocity: s.velocity * self.rate,
@@ -240,7 +260,7 @@ impl<const N: usize, const M: usize> Runner<N, M> {
             stop_began = Some(reason);
             if self.phase == Phase::Follow {
                 let v = crate::math::sqrt(
-                    (0..N).filter(|&i| P::AXES[i] < 3).map(|i| s.velocity[i] * s.velocity[i]).sum::<f64>(),
+                    (0..N).filter(|&i| P::AXES[i] < 3).map(|i| s.velocity[i] * s.velocity[i]).sum::<Real>(),
                 );
                 let t_stop = (v / self.config.stop_decel).max(self.config.min_stop);
                 self.stop_rate = 1.0 / t_stop;
@@ -249,7 +269,7 @@ impl<const N: usize, const M: usize> Runner<N, M> {
         }
         let phase = self.phase;
         match (phase, self.stopping) {
-            (Phase::Follow, _) if self.u >= last => done = Some(Outcome::Completed),
+            (Phase::Follow, _) if self.k >= last => done = Some(Outcome::Completed),
             (Phase::Hold, Some(None)) if self.config.hold_after_interrupt => {
                 // Held after an interrupt: a safety trigger still ends the run.
                 if let Some(r) = out.stop {
@@ -260,6 +280,6 @@ impl<const N: usize, const M: usize> Runner<N, M> {
             (Phase::Hold, Some(Some(r))) => done = Some(Outcome::SafetyStop(r)),
             _ => {}
         }
-        RunOutput { cycle: out, set, progress: self.u, phase, stop_began, done }
+        RunOutput { cycle: out, set, progress: self.k as Real + self.frac, phase, stop_began, done }
     }
 }

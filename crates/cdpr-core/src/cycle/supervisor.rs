@@ -1,6 +1,7 @@
 //! Supervision of every cable and servo, every cycle: slack, over-tension, alarms, goals not held,
 //! tracking error and a lost pose estimate, each against one threshold defined here.
 
+use crate::Real;
 use core::fmt;
 
 use nalgebra::SVector;
@@ -27,15 +28,15 @@ pub fn alarm_names(bits: u8) -> impl Iterator<Item = &'static str> {
 pub struct SupervisorConfig {
     /// An estimated tension below this is slack, N. 0.5 N: a 0.5 mm steel wire of 1.5 m keeps less than
     /// half of its axial stiffness below ~0.75 N because of sag (Ernst, cdpr-math.md section 6).
-    pub slack_tension: f64,
+    pub slack_tension: Real,
     /// Slack, over-tension or a lost pose estimate lasting this long stops the robot, s. The servo's
     /// load reading carries the torque that accelerates its rotor (a few newtons at a path corner for
     /// tens of milliseconds), which a stop on one reading would mistake for a cable's tension.
-    pub grace: f64,
+    pub grace: Real,
     /// An estimated tension above `f_max` times this for the grace time stops the robot.
-    pub over_tension_factor: f64,
+    pub over_tension_factor: Real,
     /// A pose estimate further than this from the set pose stops the robot, m.
-    pub tracking_limit: f64,
+    pub tracking_limit: Real,
     /// A servo reporting another goal than the one sent this many cycles in a row stops the robot.
     pub goal_mismatch_cycles: u32,
     /// Reported goals within this many steps of the sent one count as held (0: exact, as the
@@ -59,12 +60,12 @@ impl Default for SupervisorConfig {
 impl SupervisorConfig {
     /// Checks every field; names the first bad one.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let checks: [(&'static str, f64, bool); 5] = [
+        let checks: [(&'static str, Real, bool); 5] = [
             ("slack_tension", self.slack_tension, self.slack_tension >= 0.0),
             ("grace", self.grace, self.grace >= 0.0),
             ("over_tension_factor", self.over_tension_factor, self.over_tension_factor >= 1.0),
             ("tracking_limit", self.tracking_limit, self.tracking_limit > 0.0),
-            ("goal_tolerance", self.goal_tolerance as f64, self.goal_tolerance >= 0),
+            ("goal_tolerance", self.goal_tolerance as Real, self.goal_tolerance >= 0),
         ];
         for (name, value, ok) in checks {
             if !value.is_finite() || !ok {
@@ -86,18 +87,18 @@ pub enum StopReason {
         /// Cable index (0-based).
         cable: usize,
         /// Its estimated tension, N.
-        tension: f64,
+        tension: Real,
         /// How long it has been slack, s.
-        seconds: f64,
+        seconds: Real,
     },
     /// A cable's estimated tension exceeded `f_max` times the factor.
     OverTension {
         /// Cable index (0-based).
         cable: usize,
         /// Its estimated tension, N.
-        tension: f64,
+        tension: Real,
         /// The limit, N.
-        limit: f64,
+        limit: Real,
     },
     /// A servo reports an alarm.
     Alarm {
@@ -119,14 +120,14 @@ pub enum StopReason {
     /// The pose estimate is too far from the set pose.
     Tracking {
         /// The error, m.
-        error: f64,
+        error: Real,
         /// The limit, m.
-        limit: f64,
+        limit: Real,
     },
     /// Forward kinematics has not converged for the grace time.
     EstimateLost {
         /// How long, s.
-        seconds: f64,
+        seconds: Real,
     },
     /// The hybrid loop needs tensions and the readings give none (a calibration gives non-finite values).
     NoTensionEstimate,
@@ -172,10 +173,10 @@ impl fmt::Display for StopReason {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Supervisor<const M: usize> {
     config: SupervisorConfig,
-    slack_for: [f64; M],
-    over_for: [f64; M],
+    slack_for: [Real; M],
+    over_for: [Real; M],
     mismatch_for: [u32; M],
-    lost_for: f64,
+    lost_for: Real,
 }
 
 fn bit(i: usize) -> u32 {
@@ -199,11 +200,11 @@ impl<const M: usize> Supervisor<M> {
     pub fn check<P: MotionPattern<N>, const N: usize>(
         &mut self,
         robot: &Robot<P, N, M>,
-        dt: f64,
-        tensions: &SVector<f64, M>,
+        dt: Real,
+        tensions: &SVector<Real, M>,
         readings: &[Reading; M],
         sent: Option<&[i32; M]>,
-        tracking_error: f64,
+        tracking_error: Real,
         estimate_lost: bool,
         flags: &mut Flags,
     ) -> Option<StopReason> {

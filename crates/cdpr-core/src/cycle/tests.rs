@@ -1,5 +1,6 @@
 //! The cycle's own facts: supervision of every cable and servo, and no panic from any input.
 
+use crate::Real;
 use nalgebra::SVector;
 use proptest::prelude::*;
 
@@ -13,7 +14,7 @@ use crate::tension::{Choice, exact};
 
 /// Readings of servos holding the platform still at `pose` under its closed-form tensions, as the
 /// nominal calibration reads them (load = tension / gain).
-fn still_readings(pose: SVector<f64, 3>) -> [Reading; 4] {
+fn still_readings(pose: SVector<Real, 3>) -> [Reading; 4] {
     let robot = seed::robot();
     let k = inverse(&robot, &pose).unwrap();
     let f = exact(&k.structure, &SVector::zeros(), robot.limits(), Choice::ClampedClosedForm).unwrap().tensions;
@@ -60,13 +61,14 @@ fn every_cable_is_supervised_for_slack_and_over_tension_after_the_grace_time() {
             let mut c = cycle(ControlKind::Tension);
             let mut r = still_readings(p);
             // 0: no load at all (slack); x3: 3 x ~10 N > 1.2 f_max = 24 N on the cables that carry > 8 N.
-            r[cable].load = (r[cable].load as f64 * load_scale) as i32;
-            if !slack && (r[cable].load as f64 * TensionSensor::nominal(&robot).servos[cable].newton_per_count) < 24.0 {
+            r[cable].load = (r[cable].load as Real * load_scale) as i32;
+            if !slack && (r[cable].load as Real * TensionSensor::nominal(&robot).servos[cable].newton_per_count) < 24.0
+            {
                 r[cable].load = (25.0 / TensionSensor::nominal(&robot).servos[cable].newton_per_count) as i32;
             }
             let mut first = None;
             for k in 0..400 {
-                let out = c.step(&robot, k as f64 * 1e-3, &SetPoint::still(p), &r);
+                let out = c.step(&robot, k as Real * 1e-3, &SetPoint::still(p), &r);
                 for g in 0..4 {
                     r[g].goal = out.goals.unwrap()[g];
                 }
@@ -114,7 +116,7 @@ fn a_goal_not_held_is_caught_in_three_cycles() {
     let mut r = still_readings(p);
     let held = r[1].goal;
     for k in 0..10 {
-        let out = c.step(&robot, k as f64 * 1e-3, &SetPoint::still(p), &r);
+        let out = c.step(&robot, k as Real * 1e-3, &SetPoint::still(p), &r);
         if let Some(reason) = out.stop {
             assert!(matches!(reason, StopReason::GoalNotHeld { cable: 1, .. }), "{reason}");
             // The first comparison is at the second cycle; three mismatches in a row stop.
@@ -166,7 +168,7 @@ fn an_interrupt_decelerates_then_holds_and_the_hold_stays_supervised() {
         if k == 200 {
             r[0].status = 0x04; // overheat while holding
         }
-        let out = runner.step(&robot, k as f64 * 1e-3, &plan, &r);
+        let out = runner.step(&robot, k as Real * 1e-3, &plan, &r);
         phases.push(out.phase);
         for g in 0..4 {
             r[g].goal = out.cycle.goals.unwrap()[g];
@@ -193,11 +195,11 @@ proptest! {
         load in proptest::array::uniform4(-1100i32..1100),
         status in proptest::array::uniform4(0u8..=255),
         goal in proptest::array::uniform4(-40000i32..40000),
-        pose in proptest::array::uniform3(prop_oneof![-2.0f64..2.0, Just(f64::NAN), Just(f64::INFINITY)]),
-        acc in prop_oneof![-10.0f64..10.0, Just(f64::NAN)],
-        t in prop_oneof![0.0f64..10.0, Just(f64::NAN), Just(-1.0)],
-        gain in prop_oneof![0.0f64..1000.0, Just(f64::NAN), Just(-1.0)],
-        margin in prop_oneof![0.0f64..12.0, Just(f64::NAN)],
+        pose in proptest::array::uniform3(prop_oneof![-(2.0 as Real)..2.0, Just(Real::NAN), Just(Real::INFINITY)]),
+        acc in prop_oneof![-(10.0 as Real)..10.0, Just(Real::NAN)],
+        t in prop_oneof![(0.0 as Real)..10.0, Just(Real::NAN), Just(-1.0)],
+        gain in prop_oneof![(0.0 as Real)..1000.0, Just(Real::NAN), Just(-1.0)],
+        margin in prop_oneof![(0.0 as Real)..12.0, Just(Real::NAN)],
         kind in 0usize..3,
     ) {
         let robot = seed::robot();
@@ -219,7 +221,7 @@ proptest! {
             wrench: SVector::zeros(),
         };
         for k in 0..3 {
-            let out = c.step(&robot, t + k as f64 * 1e-3, &set, &readings);
+            let out = c.step(&robot, t + k as Real * 1e-3, &set, &readings);
             if !set.pose.iter().all(|x| x.is_finite()) || !acc.is_finite() {
                 prop_assert!(out.stop.is_some());
             }

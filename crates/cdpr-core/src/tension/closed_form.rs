@@ -1,5 +1,6 @@
 //! The closed form (Pott, Bruckmann, Mikelsons 2009) and the improved closed form (Pott 2014).
 
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use super::{BOUND_TOL, Infeasibility, Limits, TensionResult, TensionStatus, masked_projection};
@@ -8,8 +9,8 @@ use super::{BOUND_TOL, Infeasibility, Limits, TensionResult, TensionStatus, mask
 /// Feasible when it lies in the box; otherwise the status names the most violated cable and the
 /// tensions are clamped into the box.
 pub fn closed_form<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
 ) -> TensionResult<M> {
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
@@ -27,8 +28,8 @@ pub fn closed_form<const N: usize, const M: usize>(
 /// Improved closed form: closed form on the free cables; while a cable violates a bound, fix the most
 /// violated one at that bound and repeat with the rest. Infeasible when fewer than n cables stay free.
 pub fn improved_closed_form<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
 ) -> TensionResult<M> {
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
@@ -63,10 +64,10 @@ pub fn improved_closed_form<const N: usize, const M: usize>(
 }
 
 fn finish<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
-    f: SVector<f64, M>,
+    f: SVector<Real, M>,
     iterations: u32,
 ) -> TensionResult<M> {
     match limits.worst_violation(&f, BOUND_TOL) {

@@ -5,7 +5,7 @@
 //! projection ignores); the box correction cannot (cdpr-math.md section 2.7). After the sweeps an
 //! active-set polish solves the KKT system exactly on the cables Dykstra found free, so a converged
 //! result is the exact optimum and its residual is rounding-level.
-
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use super::{Infeasibility, Limits, TensionResult, TensionStatus};
@@ -15,7 +15,7 @@ use crate::math::{norm_inf, spd_factor};
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DykstraSettings {
     /// Both the feasibility gap and the step must fall below this, N.
-    pub tolerance: f64,
+    pub tolerance: Real,
     /// Sweep cap; at the cap the result is NotConverged (or Infeasible, when certified).
     pub max_sweeps: u32,
 }
@@ -23,16 +23,16 @@ pub struct DykstraSettings {
 impl Default for DykstraSettings {
     fn default() -> Self {
         // 1e-7 N identifies the active set reliably; the polish then makes the answer exact.
-        DykstraSettings { tolerance: 1e-7, max_sweeps: 2000 }
+        DykstraSettings { tolerance: crate::tol(1e-7, 1e-4), max_sweeps: 2000 }
     }
 }
 
 /// Tensions nearest to `reference` within the limits that balance `w`.
 pub fn dykstra<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
-    reference: &SVector<f64, M>,
+    reference: &SVector<Real, M>,
     settings: &DykstraSettings,
 ) -> TensionResult<M> {
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
@@ -41,9 +41,9 @@ pub fn dykstra<const N: usize, const M: usize>(
     let Some(chol) = spd_factor(&(a * a.transpose())) else {
         return TensionResult::rank_deficient(a, w, limits);
     };
-    let project_affine = |z: &SVector<f64, M>| z - a.transpose() * chol.solve(&(a * z + w));
+    let project_affine = |z: &SVector<Real, M>| z - a.transpose() * chol.solve(&(a * z + w));
     let mut x = *reference;
-    let mut q = SVector::<f64, M>::zeros();
+    let mut q = SVector::<Real, M>::zeros();
     let mut sweeps = 0;
     let mut converged = false;
     while sweeps < settings.max_sweeps {
@@ -92,15 +92,16 @@ const POLISH_EVERY: u32 = 16;
 /// Dykstra found) and a backtracking line search. Returns the exact optimum, or `None` if the
 /// residual does not vanish within the iteration cap (an infeasible or not yet identified problem).
 fn polish<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
-    reference: &SVector<f64, M>,
+    reference: &SVector<Real, M>,
     chol: &crate::math::SpdFactor<N>,
-    x: &SVector<f64, M>,
-) -> Option<SVector<f64, M>> {
-    let f_of = |nu: &SVector<f64, N>| limits.clamp(&(reference - a.transpose() * nu));
-    let dual = |nu: &SVector<f64, N>, f: &SVector<f64, M>| 0.5 * (f - reference).norm_squared() + nu.dot(&(a * f + w));
+    x: &SVector<Real, M>,
+) -> Option<SVector<Real, M>> {
+    let f_of = |nu: &SVector<Real, N>| limits.clamp(&(reference - a.transpose() * nu));
+    let dual =
+        |nu: &SVector<Real, N>, f: &SVector<Real, M>| 0.5 * (f - reference).norm_squared() + nu.dot(&(a * f + w));
     // Multipliers that best explain the iterate's offset from the reference.
     let mut nu = chol.solve(&(a * (reference - x)));
     let tol = 1e-11 * (1.0 + w.norm());
@@ -110,7 +111,7 @@ fn polish<const N: usize, const M: usize>(
         if g.norm() < tol {
             return Some(f);
         }
-        let mut h = SMatrix::<f64, N, N>::zeros();
+        let mut h = SMatrix::<Real, N, N>::zeros();
         let u = reference - a.transpose() * nu;
         for j in 0..M {
             if u[j] > limits.f_min[j] && u[j] < limits.f_max[j] {
@@ -138,12 +139,12 @@ fn polish<const N: usize, const M: usize>(
 /// where the dual's kink stalls Newton): fix the cables `x` has at a bound, solve the rest exactly, and
 /// accept the result if it satisfies the KKT conditions to 1e-9 N.
 fn active_set_solve<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
-    reference: &SVector<f64, M>,
-    x: &SVector<f64, M>,
-) -> Option<SVector<f64, M>> {
+    reference: &SVector<Real, M>,
+    x: &SVector<Real, M>,
+) -> Option<SVector<Real, M>> {
     let mut free = [true; M];
     let mut fixed = *x;
     for j in 0..M {

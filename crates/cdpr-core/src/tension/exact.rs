@@ -3,12 +3,12 @@
 //! All solutions of `A f = -w` are `f = f0 + lambda h` with `f0 = -A^+ w` and `h` the unit null vector from
 //! cofactors, `h_i = (-1)^(i+1) det(A without column i)`. Each cable bounds lambda; the pose and wrench
 //! are feasible exactly when the interval [lambda_lo, lambda_hi] is non-empty (cdpr-math.md section 2.3).
-
 #![allow(
     clippy::neg_cmp_op_on_partial_ord,
     reason = "`!(x > y)` is also true for NaN: that is how these checks refuse NaN, and why they are written so"
 )]
 
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use super::{Infeasibility, Limits, TensionResult, TensionStatus};
@@ -28,11 +28,11 @@ pub enum Choice {
 
 /// Unit null vector of `A` (n x (n+1)) by cofactors, signed so that its entries sum to a positive
 /// number; `None` if `A` has rank below n.
-pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> Option<SVector<f64, M>> {
+pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>) -> Option<SVector<Real, M>> {
     if M != N + 1 {
         return None;
     }
-    let mut h = SVector::<f64, M>::zeros();
+    let mut h = SVector::<Real, M>::zeros();
     if N == 3 {
         // The planar pose (and spatial point) with four cables: cofactors as triple products.
         let c = |j: usize| nalgebra::Vector3::new(a[(0, j)], a[(1, j)], a[(2, j)]);
@@ -43,7 +43,7 @@ pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> Op
         h[2] = c0.dot(&x13);
         h[3] = -c0.dot(&x12);
     } else {
-        let mut sub = SMatrix::<f64, N, N>::zeros();
+        let mut sub = SMatrix::<Real, N, N>::zeros();
         for i in 0..M {
             for (k, j) in (0..M).filter(|&j| j != i).enumerate() {
                 sub.set_column(k, &a.column(j));
@@ -54,7 +54,7 @@ pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> Op
     }
     let norm = h.norm();
     // Relative to the size of A's entries: below this, the cofactors are rounding noise.
-    let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = a.iter().fold(0.0 as Real, |m, x| m.max(x.abs()));
     if !(norm > 1e-12 * crate::math::powi(scale, N)) || !norm.is_finite() {
         return None;
     }
@@ -67,8 +67,8 @@ pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<f64, N, M>) -> Op
 
 /// The exact tension distribution for redundancy one. Errors only if the robot's redundancy is not one.
 pub fn exact<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
     choice: Choice,
 ) -> Result<TensionResult<M>, CoreError> {
@@ -77,11 +77,11 @@ pub fn exact<const N: usize, const M: usize>(
 
 /// [`exact`], also handing back the unit null vector it used (the hybrid loop projects on it).
 pub(crate) fn exact_with_null<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
     choice: Choice,
-) -> Result<(TensionResult<M>, Option<SVector<f64, M>>), CoreError> {
+) -> Result<(TensionResult<M>, Option<SVector<Real, M>>), CoreError> {
     if M != N + 1 {
         return Err(CoreError::Redundancy { needed: 1, actual: M.saturating_sub(N) });
     }
@@ -120,19 +120,20 @@ pub(crate) fn exact_with_null<const N: usize, const M: usize>(
 
 /// Entries of h this small (relative to |h| = 1) fix the cable's tension at f0: the pose is on the
 /// wrench-closure boundary for that cable.
-const H_EPS: f64 = 1e-12;
+const H_EPS: Real = 1e-12;
 
 struct Interval {
-    lo: f64,
-    hi: f64,
+    lo: Real,
+    hi: Real,
     lo_cable: usize,
     hi_cable: usize,
     fixed_violation: Option<usize>,
 }
 
 /// Intersects every cable's bounds on lambda for `f = f0 + lambda h`.
-fn interval<const M: usize>(h: &SVector<f64, M>, f0: &SVector<f64, M>, limits: &Limits<M>) -> Interval {
-    let mut iv = Interval { lo: f64::NEG_INFINITY, hi: f64::INFINITY, lo_cable: 0, hi_cable: 0, fixed_violation: None };
+fn interval<const M: usize>(h: &SVector<Real, M>, f0: &SVector<Real, M>, limits: &Limits<M>) -> Interval {
+    let mut iv =
+        Interval { lo: Real::NEG_INFINITY, hi: Real::INFINITY, lo_cable: 0, hi_cable: 0, fixed_violation: None };
     for i in 0..M {
         if h[i].abs() <= H_EPS {
             if f0[i] < limits.f_min[i] - super::BOUND_TOL || f0[i] > limits.f_max[i] + super::BOUND_TOL {
@@ -159,10 +160,10 @@ fn interval<const M: usize>(h: &SVector<f64, M>, f0: &SVector<f64, M>, limits: &
 /// The feasible interval [lambda_lo, lambda_hi] for the unit null vector, `None` if empty or singular.
 /// Exposed for workspace tests and plots (cdpr-math.md section 4 lists it for the seed circle).
 pub fn lambda_interval<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
-) -> Option<(f64, f64)> {
+) -> Option<(Real, Real)> {
     let h = null_vector(a)?;
     let f0 = -(a.transpose() * spd_solve(&(a * a.transpose()), w)?);
     let iv = interval(&h, &f0, limits);

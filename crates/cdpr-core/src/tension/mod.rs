@@ -8,7 +8,7 @@
 //! Methods: [`closed_form`] (Pott 2009), [`improved_closed_form`] (Pott 2014), [`exact`] for redundancy one
 //! (clamped closed form, minimum norm, midpoint), [`dykstra`] for any redundancy (no_std), and with `std`
 //! [`qp`] (Clarabel), the oracle of the tests.
-
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use crate::kinematics::Kinematics;
@@ -34,13 +34,13 @@ pub(crate) use wrench_set::{outside_wrench_set, wrench_set_margin};
 // below belong to the tension methods because they report an `Infeasibility`.
 impl<const M: usize> Limits<M> {
     /// The most violated bound of `f` beyond `tol`, if any.
-    pub fn worst_violation(&self, f: &SVector<f64, M>, tol: f64) -> Option<Infeasibility> {
+    pub fn worst_violation(&self, f: &SVector<Real, M>, tol: Real) -> Option<Infeasibility> {
         self.worst_bound(f, tol).map(|b| b.kind)
     }
 
     /// The most violated bound of `f` beyond `tol`: which cable, which bound and its value.
-    pub(crate) fn worst_bound(&self, f: &SVector<f64, M>, tol: f64) -> Option<Bound> {
-        let mut worst: Option<(f64, Bound)> = None;
+    pub(crate) fn worst_bound(&self, f: &SVector<Real, M>, tol: Real) -> Option<Bound> {
+        let mut worst: Option<(Real, Bound)> = None;
         for i in 0..M {
             let below = (
                 self.f_min[i] - f[i],
@@ -65,7 +65,7 @@ impl<const M: usize> Limits<M> {
 pub(crate) struct Bound {
     pub kind: Infeasibility,
     pub cable: usize,
-    pub value: f64,
+    pub value: Real,
 }
 
 /// Why no tensions within the limits were found.
@@ -120,11 +120,11 @@ pub struct TensionResult<const M: usize> {
     /// Outcome.
     pub status: TensionStatus,
     /// Tensions, N (within the limits in every case; see `status` and `residual`).
-    pub tensions: SVector<f64, M>,
+    pub tensions: SVector<Real, M>,
     /// Equilibrium residual |A f + w| (N and N m mixed, as in A).
-    pub residual: f64,
+    pub residual: Real,
     /// Smallest distance to the bounds, N; negative if a bound is violated.
-    pub margin: f64,
+    pub margin: Real,
     /// Iterations (sweeps, clamps or solver iterations) the method took.
     pub iterations: u32,
 }
@@ -136,10 +136,10 @@ impl<const M: usize> TensionResult<M> {
     }
 
     pub(crate) fn new<const N: usize>(
-        a: &SMatrix<f64, N, M>,
-        w: &SVector<f64, N>,
+        a: &SMatrix<Real, N, M>,
+        w: &SVector<Real, N>,
         limits: &Limits<M>,
-        tensions: SVector<f64, M>,
+        tensions: SVector<Real, M>,
         status: TensionStatus,
         iterations: u32,
     ) -> Self {
@@ -154,8 +154,8 @@ impl<const M: usize> TensionResult<M> {
 
     /// A result for a singular structure matrix: the mean tensions as a safe set-point.
     pub(crate) fn rank_deficient<const N: usize>(
-        a: &SMatrix<f64, N, M>,
-        w: &SVector<f64, N>,
+        a: &SMatrix<Real, N, M>,
+        w: &SVector<Real, N>,
         limits: &Limits<M>,
     ) -> Self {
         Self::new(a, w, limits, limits.mean(), TensionStatus::RankDeficient, 0)
@@ -164,12 +164,12 @@ impl<const M: usize> TensionResult<M> {
     /// `Some(result)` saying InvalidInput when any input is not finite or the limits are crossed; every
     /// method starts with this.
     pub(crate) fn reject_non_finite<const N: usize>(
-        a: &SMatrix<f64, N, M>,
-        w: &SVector<f64, N>,
+        a: &SMatrix<Real, N, M>,
+        w: &SVector<Real, N>,
         limits: &Limits<M>,
     ) -> Option<Self> {
         // x * 0 is 0 for finite x and NaN for NaN or infinities: one sum tests them all, branch-free.
-        fn probe<'a>(it: impl Iterator<Item = &'a f64>) -> f64 {
+        fn probe<'a>(it: impl Iterator<Item = &'a Real>) -> Real {
             it.fold(0.0, |acc, x| acc + x * 0.0)
         }
         let sum = probe(a.iter()) + probe(w.iter()) + probe(limits.f_min.iter()) + probe(limits.f_max.iter());
@@ -184,15 +184,15 @@ impl<const M: usize> TensionResult<M> {
         TensionResult {
             status: TensionStatus::InvalidInput,
             tensions: f,
-            residual: f64::NAN,
-            margin: f64::NAN,
+            residual: Real::NAN,
+            margin: Real::NAN,
             iterations: 0,
         }
     }
 }
 
-/// Bound violations below this (N) count as rounding, not infeasibility.
-pub(crate) const BOUND_TOL: f64 = 1e-9;
+/// Bound violations below this (N) count as rounding, not infeasibility (f32 tensions near 20 N carry ~2e-6).
+pub(crate) const BOUND_TOL: Real = crate::tol(1e-9, 1e-4);
 
 /// The methods, by name, for callers that choose at run time (the CLI and the Python bindings).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -213,7 +213,7 @@ pub enum Method {
 /// Tension distribution at a pose computed by [`crate::kinematics::inverse`], by any method.
 pub fn distribute<const N: usize, const M: usize>(
     kin: &Kinematics<N, M>,
-    w: &SVector<f64, N>,
+    w: &SVector<Real, N>,
     limits: &Limits<M>,
     method: Method,
 ) -> TensionResult<M> {
@@ -232,7 +232,7 @@ pub fn distribute<const N: usize, const M: usize>(
     }
 }
 
-fn choice_reference<const M: usize>(choice: Choice, limits: &Limits<M>) -> SVector<f64, M> {
+fn choice_reference<const M: usize>(choice: Choice, limits: &Limits<M>) -> SVector<Real, M> {
     match choice {
         Choice::MinNorm => SVector::zeros(),
         Choice::ClampedClosedForm | Choice::Midpoint => limits.mean(),
@@ -244,12 +244,12 @@ fn choice_reference<const M: usize>(choice: Choice, limits: &Limits<M>) -> SVect
 /// columns do not span R^n. This one routine is the closed form, each step of the improved closed form
 /// and the active-set polish after Dykstra.
 pub(crate) fn masked_projection<const N: usize, const M: usize>(
-    a: &SMatrix<f64, N, M>,
-    w: &SVector<f64, N>,
+    a: &SMatrix<Real, N, M>,
+    w: &SVector<Real, N>,
     free: &[bool; M],
-    fixed: &SVector<f64, M>,
-    reference: &SVector<f64, M>,
-) -> Option<(SVector<f64, M>, SVector<f64, N>)> {
+    fixed: &SVector<Real, M>,
+    reference: &SVector<Real, M>,
+) -> Option<(SVector<Real, M>, SVector<Real, N>)> {
     let mut af = *a;
     let mut rhs = *w;
     for j in 0..M {

@@ -1,5 +1,6 @@
 //! Tension distribution against the reference values (cdpr-math.md section 4) and against each other.
 
+use crate::Real;
 use nalgebra::{SMatrix, SVector};
 use proptest::prelude::*;
 
@@ -10,26 +11,26 @@ use crate::seed;
 /// Wrench closure for redundancy one: the null vector (normalised to a positive sum) has positive
 /// entries. The workspace module's general facet test is checked against this one in its own tests; the
 /// copy here keeps the tension module's tests from depending on the workspace module.
-fn wrench_closure(a: &SMatrix<f64, 3, 4>) -> bool {
+fn wrench_closure(a: &SMatrix<Real, 3, 4>) -> bool {
     // 1e-12 relative to |h| = 1, the workspace module's threshold for the closure boundary.
     null_vector(a).is_some_and(|h| h.iter().all(|&x| x > 1e-12))
 }
 
-fn seed_a(s_deg: f64) -> SMatrix<f64, 3, 4> {
+fn seed_a(s_deg: Real) -> SMatrix<Real, 3, 4> {
     inverse(&seed::robot(), &seed::circle_pose(s_deg.to_radians())).unwrap().structure
 }
 
-fn w(fx: f64, fy: f64, mz_nmm: f64) -> SVector<f64, 3> {
+fn w(fx: Real, fy: Real, mz_nmm: Real) -> SVector<Real, 3> {
     SVector::from([fx, fy, mz_nmm * 1e-3])
 }
 
-fn close(actual: &SVector<f64, 4>, expect: [f64; 4], tol: f64) -> bool {
+fn close(actual: &SVector<Real, 4>, expect: [Real; 4], tol: Real) -> bool {
     (0..4).all(|i| (actual[i] - expect[i]).abs() < tol)
 }
 
 /// The reference prints tensions to 3 or 4 decimals: compare within 6e-4 N (half a unit of the 3rd
 /// decimal plus rounding of the anchors' own 3-digit values).
-const REF_TOL: f64 = 6e-4;
+const REF_TOL: Real = 6e-4;
 
 const LIMITS: Limits<4> = Limits {
     f_min: SVector::from_array_storage(nalgebra::ArrayStorage([[1.0; 4]])),
@@ -120,7 +121,7 @@ fn seed_s0_reference_wrenches() {
 
 #[test]
 fn literal_wiring_is_not_wrench_closure_at_144() {
-    let k = inverse(&seed::literal(), &seed::circle_pose(144f64.to_radians())).unwrap();
+    let k = inverse(&seed::literal(), &seed::circle_pose((144 as Real).to_radians())).unwrap();
     let h = null_vector(&k.structure).unwrap();
     // Reference unit h = (-0.5470, 0.6180, -0.4015, 0.3970), up to sign (ours sums positive).
     let sign = if h[1] > 0.0 { 1.0 } else { -1.0 };
@@ -131,7 +132,7 @@ fn literal_wiring_is_not_wrench_closure_at_144() {
 }
 
 /// Every method's verdict at one pose and wrench.
-fn verdicts(a: &SMatrix<f64, 3, 4>, wr: &SVector<f64, 3>, limits: &Limits<4>) -> [bool; 7] {
+fn verdicts(a: &SMatrix<Real, 3, 4>, wr: &SVector<Real, 3>, limits: &Limits<4>) -> [bool; 7] {
     let z = SVector::zeros();
     [
         closed_form(a, wr, limits).is_feasible(),
@@ -151,18 +152,18 @@ fn seed_circle_closure_crossed_everywhere_literal_lost_between_131_and_316() {
     let zero = SVector::zeros();
     let mut lost = Vec::new();
     for tenth in 0..3600 {
-        let s = (tenth as f64 / 10.0).to_radians();
+        let s = (tenth as Real / 10.0).to_radians();
         let pose = seed::circle_pose(s);
-        assert!(wrench_closure(&inverse(&crossed, &pose).unwrap().structure), "crossed at {}", tenth as f64 / 10.0);
+        assert!(wrench_closure(&inverse(&crossed, &pose).unwrap().structure), "crossed at {}", tenth as Real / 10.0);
         let a = inverse(&literal, &pose).unwrap().structure;
         if !wrench_closure(&a) {
             lost.push(tenth);
             // Without closure and with w = 0 no positive tensions exist: every method must say so.
-            assert_eq!(verdicts(&a, &zero, &LIMITS), [false; 7], "s = {}", tenth as f64 / 10.0);
+            assert_eq!(verdicts(&a, &zero, &LIMITS), [false; 7], "s = {}", tenth as Real / 10.0);
         }
     }
     // One contiguous arc from about 130.5 to 316.5 degrees (the reference samples at 0.01 degrees).
-    let (first, last) = (lost[0] as f64 / 10.0, *lost.last().unwrap() as f64 / 10.0);
+    let (first, last) = (lost[0] as Real / 10.0, *lost.last().unwrap() as Real / 10.0);
     assert_eq!(lost.len(), lost.last().unwrap() - lost[0] + 1, "the arc is contiguous");
     assert!((first - 130.5).abs() <= 0.6 && (last - 316.5).abs() <= 0.6, "arc [{first}, {last}]");
 }
@@ -178,14 +179,14 @@ fn improved_closed_form_recovers_where_closed_form_fails() {
 
 #[test]
 fn rank_deficient_and_non_finite_inputs_are_reported() {
-    let a = SMatrix::<f64, 3, 4>::from_row_slice(&[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let a = SMatrix::<Real, 3, 4>::from_row_slice(&[1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
     let z = SVector::zeros();
     assert_eq!(closed_form(&a, &z, &LIMITS).status, TensionStatus::RankDeficient);
     assert_eq!(improved_closed_form(&a, &z, &LIMITS).status, TensionStatus::RankDeficient);
     assert_eq!(exact(&a, &z, &LIMITS, Choice::MinNorm).unwrap().status, TensionStatus::RankDeficient);
     let d = dykstra(&a, &z, &LIMITS, &z.insert_row(0, 0.0), &DykstraSettings::default());
     assert_eq!(d.status, TensionStatus::RankDeficient);
-    let nan = SVector::from([f64::NAN, 0.0, 0.0]);
+    let nan = SVector::from([Real::NAN, 0.0, 0.0]);
     let good = seed_a(0.0);
     assert_eq!(closed_form(&good, &nan, &LIMITS).status, TensionStatus::InvalidInput);
     assert_eq!(improved_closed_form(&good, &nan, &LIMITS).status, TensionStatus::InvalidInput);
@@ -193,7 +194,7 @@ fn rank_deficient_and_non_finite_inputs_are_reported() {
     let d = dykstra(&good, &nan, &LIMITS, &SVector::zeros(), &DykstraSettings::default());
     assert_eq!(d.status, TensionStatus::InvalidInput);
     assert_eq!(qp(&good, &nan, &LIMITS, &SVector::zeros()).status, TensionStatus::InvalidInput);
-    let wrong = SMatrix::<f64, 2, 4>::zeros();
+    let wrong = SMatrix::<Real, 2, 4>::zeros();
     assert!(matches!(
         exact(&wrong, &SVector::zeros(), &LIMITS, Choice::MinNorm),
         Err(crate::CoreError::Redundancy { needed: 1, actual: 2 })
@@ -201,8 +202,15 @@ fn rank_deficient_and_non_finite_inputs_are_reported() {
 }
 
 /// A random pose in the seed frame (inside the anchors' box, away from its edges) and a random wrench.
-fn pose_and_wrench() -> impl Strategy<Value = (SVector<f64, 3>, SVector<f64, 3>)> {
-    (-0.6f64..0.45, -0.45f64..0.65, -0.4f64..0.4, -15.0f64..15.0, -15.0f64..15.0, -0.6f64..0.6)
+fn pose_and_wrench() -> impl Strategy<Value = (SVector<Real, 3>, SVector<Real, 3>)> {
+    (
+        -(0.6 as Real)..0.45,
+        -(0.45 as Real)..0.65,
+        -(0.4 as Real)..0.4,
+        -(15.0 as Real)..15.0,
+        -(15.0 as Real)..15.0,
+        -(0.6 as Real)..0.6,
+    )
         .prop_map(|(x, y, phi, fx, fy, mz)| (SVector::from([x, y, phi]), SVector::from([fx, fy, mz])))
 }
 
@@ -292,6 +300,6 @@ fn crossed_limits_are_invalid_input_for_every_method_not_a_panic() {
     assert!(matches!(LIMITS.try_narrowed(10.0), Err(crate::CoreError::TensionMargin { cable: 0, .. })));
 }
 
-fn z4() -> SVector<f64, 4> {
+fn z4() -> SVector<Real, 4> {
     SVector::zeros()
 }

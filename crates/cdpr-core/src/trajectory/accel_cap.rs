@@ -5,7 +5,7 @@
 //! if `|dL_i/ds| A + |d^2 L_i/ds^2| V^2 <= a_i` at every point. This module first lowers V until the
 //! second term takes at most half of a_i, then takes the largest A that fits: a uniform (conservative)
 //! bound, valid for the trapezoid and the S-curve alike.
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, positive};
@@ -21,11 +21,11 @@ use crate::robot::Robot;
 pub struct AccelCap {
     /// Path speed, m/s: the speed asked for, or lower where the cables' curvature `d^2 L/ds^2` would
     /// use more than half of an acceleration limit at that speed.
-    pub speed: f64,
+    pub speed: Real,
     /// Largest path acceleration, m/s^2, at that speed (infinite if no cable moves with the path).
-    pub acceleration: f64,
+    pub acceleration: Real,
     /// Arc length where the acceleration is limited, m.
-    pub s: f64,
+    pub s: Real,
     /// The cable that limits it there (0-based).
     pub cable: usize,
 }
@@ -35,14 +35,14 @@ pub struct AccelCap {
 fn derivatives<P, Pa, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     path: &Pa,
-    s: f64,
-    h: f64,
-) -> Result<(SVector<f64, M>, SVector<f64, M>), TrajectoryError>
+    s: Real,
+    h: Real,
+) -> Result<(SVector<Real, M>, SVector<Real, M>), TrajectoryError>
 where
     P: MotionPattern<N>,
     Pa: Path<N> + ?Sized,
 {
-    let d1 = |s: f64| -> Result<SVector<f64, M>, TrajectoryError> {
+    let d1 = |s: Real| -> Result<SVector<Real, M>, TrajectoryError> {
         let kin = inverse(robot, &path.pose(s)).map_err(|error| TrajectoryError::Kinematics { s, error })?;
         Ok(kin.cable_speeds::<P>(&path.tangent(s)))
     };
@@ -57,8 +57,8 @@ where
 pub fn motor_accel_cap<P, Pa, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     path: &Pa,
-    speed: f64,
-    cable_accel_max: &SVector<f64, M>,
+    speed: Real,
+    cable_accel_max: &SVector<Real, M>,
 ) -> Result<AccelCap, TrajectoryError>
 where
     P: MotionPattern<N>,
@@ -69,13 +69,13 @@ where
         positive("cable acceleration limit", a)?;
     }
     let length = path.length();
-    let step = CAP_STEP.min(length / MIN_SAMPLES as f64);
+    let step = CAP_STEP.min(length / MIN_SAMPLES as Real);
     // `as u32` saturates (and maps NaN to 0), so the clamp below bounds every length.
-    let n = (libm::ceil(length / step) as u32).clamp(MIN_SAMPLES, MAX_SAMPLES);
-    let h = length / n as f64;
+    let n = (crate::math::ceil(length / step) as u32).clamp(MIN_SAMPLES, MAX_SAMPLES);
+    let h = length / n as Real;
     // Pass 1: the speed at which the centripetal-like term v^2 |L''| takes half of a limit.
     for k in 0..=n {
-        let (_, d2) = derivatives(robot, path, length * (k as f64 / n as f64), h)?;
+        let (_, d2) = derivatives(robot, path, length * (k as Real / n as Real), h)?;
         for i in 0..M {
             let c = d2[i].abs();
             if c > 0.0 {
@@ -84,9 +84,9 @@ where
         }
     }
     // Pass 2: the largest path acceleration that fits in what is left of each limit.
-    let mut cap = AccelCap { speed: v, acceleration: f64::INFINITY, s: 0.0, cable: 0 };
+    let mut cap = AccelCap { speed: v, acceleration: Real::INFINITY, s: 0.0, cable: 0 };
     for k in 0..=n {
-        let s = length * (k as f64 / n as f64);
+        let s = length * (k as Real / n as Real);
         let (d1, d2) = derivatives(robot, path, s, h)?;
         for i in 0..M {
             let room = cable_accel_max[i] - v * v * d2[i].abs();

@@ -4,7 +4,7 @@
 //! Speeds are `dL/dt = -A^T T(x) x'` at each sample; accelerations are central differences of those
 //! speeds over a short time step (cdpr-math.md section 9 gives `L'' = -A^T x' s'' - (d/ds A^T x') s'^2`,
 //! which this approximates without the derivative of the structure matrix).
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, positive};
@@ -17,14 +17,14 @@ use crate::robot::Robot;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CablePeaks<const M: usize> {
     /// Shortest length of each cable, m.
-    pub length_min: SVector<f64, M>,
+    pub length_min: SVector<Real, M>,
     /// Longest length of each cable, m.
-    pub length_max: SVector<f64, M>,
+    pub length_max: SVector<Real, M>,
     /// Largest |dL/dt| of each cable, m/s.
-    pub speed: SVector<f64, M>,
+    pub speed: SVector<Real, M>,
     /// Largest |d^2 L/dt^2| of each cable, m/s^2 (central differences over 0.1 ms, or half a period
     /// if shorter; at a jump of the path acceleration it is the mean over that step).
-    pub acceleration: SVector<f64, M>,
+    pub acceleration: SVector<Real, M>,
 }
 
 /// Samples `trajectory` every `period` (s) and returns each cable's length range, peak speed and peak
@@ -33,7 +33,7 @@ pub struct CablePeaks<const M: usize> {
 pub fn cable_peaks<P, T, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     trajectory: &T,
-    period: f64,
+    period: Real,
 ) -> Result<CablePeaks<M>, TrajectoryError>
 where
     P: MotionPattern<N>,
@@ -41,14 +41,14 @@ where
 {
     let period = positive("sampling period", period)?;
     let h = (0.5 * period).min(1e-4);
-    let speeds_at = |t: f64| -> Result<(SVector<f64, M>, SVector<f64, M>), TrajectoryError> {
+    let speeds_at = |t: Real| -> Result<(SVector<Real, M>, SVector<Real, M>), TrajectoryError> {
         let s = trajectory.sample(t);
         let kin = inverse(robot, &s.pose).map_err(|error| TrajectoryError::Kinematics { s: s.s, error })?;
         Ok((kin.lengths, kin.cable_speeds::<P>(&s.velocity)))
     };
     let mut peaks = CablePeaks {
-        length_min: SVector::repeat(f64::INFINITY),
-        length_max: SVector::repeat(f64::NEG_INFINITY),
+        length_min: SVector::repeat(Real::INFINITY),
+        length_max: SVector::repeat(Real::NEG_INFINITY),
         speed: SVector::zeros(),
         acceleration: SVector::zeros(),
     };
@@ -80,7 +80,7 @@ mod tests {
         // d^2 L_i / ds^2 = sin^2(angle between cable and path) / L_i <= 1 / L_i. Hence
         // |L_i''| <= |L_i'| A + V^2 / L_i <= A + V^2 / L_min,i, and |L_i'| <= the cable speed cap.
         let robot = seed::robot();
-        let (x0, x1) = (seed::circle_pose(0.0), seed::circle_pose(core::f64::consts::PI));
+        let (x0, x1) = (seed::circle_pose(0.0), seed::circle_pose(crate::consts::PI));
         let lim = MotionLimits { speed: 0.3, acceleration: 0.8, jerk: 8.0 };
         let v_cable = 0.1;
         let traj = pose_move(&robot, x0, x1, ProfileKind::SCurve, &lim, &SVector::repeat(v_cable)).unwrap();

@@ -1,5 +1,6 @@
 //! Errors of the trajectory module: invalid paths, limits and periods, and (std) unreadable path files.
 
+use crate::Real;
 use core::fmt;
 
 use crate::error::CoreError;
@@ -17,7 +18,7 @@ pub enum TrajectoryError {
         /// Which input, e.g. `"acceleration"`.
         what: &'static str,
         /// The value given, in the input's SI unit.
-        value: f64,
+        value: Real,
     },
     /// The path has zero length (position part), so there is nothing to time along.
     ZeroLength,
@@ -51,14 +52,14 @@ pub enum TrajectoryError {
     /// A profile's distance differs from the path's length.
     DistanceMismatch {
         /// Path length, m.
-        path: f64,
+        path: Real,
         /// Profile distance, m.
-        profile: f64,
+        profile: Real,
     },
     /// Inverse kinematics failed at a point of the path (outside the frame, zero cable length, ...).
     Kinematics {
         /// Arc length along the path where it failed, m.
-        s: f64,
+        s: Real,
         /// The kinematics error.
         error: CoreError,
     },
@@ -106,7 +107,7 @@ impl std::error::Error for TrajectoryError {
 }
 
 /// Checks that `value` is finite and strictly positive.
-pub(crate) fn positive(what: &'static str, value: f64) -> Result<f64, TrajectoryError> {
+pub(crate) fn positive(what: &'static str, value: Real) -> Result<Real, TrajectoryError> {
     if !value.is_finite() {
         return Err(TrajectoryError::NotFinite { what });
     }
@@ -114,7 +115,7 @@ pub(crate) fn positive(what: &'static str, value: f64) -> Result<f64, Trajectory
 }
 
 /// Checks that `value` is finite.
-pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, TrajectoryError> {
+pub(crate) fn finite(what: &'static str, value: Real) -> Result<Real, TrajectoryError> {
     if value.is_finite() { Ok(value) } else { Err(TrajectoryError::NotFinite { what }) }
 }
 

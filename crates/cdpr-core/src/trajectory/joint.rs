@@ -5,7 +5,7 @@
 //! motor. The lengths in between are not those of any pose on the straight line: on the seed robot the
 //! move across the circle's diameter is off by up to 59.5 mm, enough to slacken or overload cables, so
 //! prefer [`pose_move`](super::pose_move) unless the move is short.
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, finite};
@@ -18,8 +18,8 @@ use crate::robot::Robot;
 /// A synchronised per-motor move between two sets of cable lengths (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointMove<const M: usize> {
-    from: SVector<f64, M>,
-    to: SVector<f64, M>,
+    from: SVector<Real, M>,
+    to: SVector<Real, M>,
     /// The normalised profile, distance 1.
     profile: Profile,
 }
@@ -31,15 +31,15 @@ impl<const M: usize> JointMove<M> {
     /// `min_i limit_i / |L1_i - L0_i|` over the cables that move, so at least one cable meets each of
     /// its limits and none exceeds any. Errors if no cable moves or an input is not finite/positive.
     pub fn new(
-        from: SVector<f64, M>,
-        to: SVector<f64, M>,
+        from: SVector<Real, M>,
+        to: SVector<Real, M>,
         kind: ProfileKind,
         limits: &[MotionLimits; M],
     ) -> Result<Self, TrajectoryError> {
         for v in from.iter().chain(to.iter()) {
             finite("cable length", *v)?;
         }
-        let mut unit = MotionLimits { speed: f64::INFINITY, acceleration: f64::INFINITY, jerk: f64::INFINITY };
+        let mut unit = MotionLimits { speed: Real::INFINITY, acceleration: Real::INFINITY, jerk: Real::INFINITY };
         for i in 0..M {
             let d = (to[i] - from[i]).abs();
             // Validate every cable's limits, moving or not, so that bad input never passes silently.
@@ -66,57 +66,57 @@ impl<const M: usize> JointMove<M> {
     /// the ends only (see the module docs for what happens in between).
     pub fn between_poses<P: MotionPattern<N>, const N: usize>(
         robot: &Robot<P, N, M>,
-        from: &SVector<f64, N>,
-        to: &SVector<f64, N>,
+        from: &SVector<Real, N>,
+        to: &SVector<Real, N>,
         kind: ProfileKind,
         limits: &[MotionLimits; M],
     ) -> Result<Self, TrajectoryError> {
-        let ik = |x: &SVector<f64, N>, s: f64| {
+        let ik = |x: &SVector<Real, N>, s: Real| {
             inverse(robot, x).map(|k| k.lengths).map_err(|error| TrajectoryError::Kinematics { s, error })
         };
         Self::new(ik(from, 0.0)?, ik(to, 1.0)?, kind, limits)
     }
 
     /// Times for [`JointMove::lengths`] every `period` (s), the last exactly at the end.
-    pub fn sample_times(&self, period: f64) -> Result<SampleTimes, TrajectoryError> {
+    pub fn sample_times(&self, period: Real) -> Result<SampleTimes, TrajectoryError> {
         SampleTimes::new(self.duration(), period)
     }
 
     /// Total time, s (the same for every motor).
-    pub fn duration(&self) -> f64 {
+    pub fn duration(&self) -> Real {
         self.profile.duration()
     }
 
     /// Start lengths, m.
-    pub fn from(&self) -> SVector<f64, M> {
+    pub fn from(&self) -> SVector<Real, M> {
         self.from
     }
 
     /// End lengths, m.
-    pub fn to(&self) -> SVector<f64, M> {
+    pub fn to(&self) -> SVector<Real, M> {
         self.to
     }
 
     /// The normalised progress u(t) in [0, 1] (1 at and after the end).
-    pub fn fraction(&self, t: f64) -> f64 {
+    pub fn fraction(&self, t: Real) -> Real {
         let t = if t.is_nan() { 0.0 } else { t };
         self.profile.at(t).s
     }
 
     /// Cable lengths at time `t` (s, clamped), m; exactly `to` at the end.
-    pub fn lengths(&self, t: f64) -> SVector<f64, M> {
+    pub fn lengths(&self, t: Real) -> SVector<Real, M> {
         let u = self.fraction(t);
         self.from * (1.0 - u) + self.to * u
     }
 
     /// Cable speeds dL/dt at time `t`, m/s.
-    pub fn speeds(&self, t: f64) -> SVector<f64, M> {
+    pub fn speeds(&self, t: Real) -> SVector<Real, M> {
         let t = if t.is_nan() { 0.0 } else { t };
         (self.to - self.from) * self.profile.at(t).v
     }
 
     /// Cable accelerations d^2 L/dt^2 at time `t`, m/s^2.
-    pub fn accelerations(&self, t: f64) -> SVector<f64, M> {
+    pub fn accelerations(&self, t: Real) -> SVector<Real, M> {
         let t = if t.is_nan() { 0.0 } else { t };
         (self.to - self.from) * self.profile.at(t).a
     }
@@ -130,7 +130,7 @@ mod tests {
     /// Largest |L_joint(t) - L_IK(x(t))| (mm) over a move between two circle angles, where x(t) is
     /// the straight pose line timed with the same normalised profile (so "the same time" means the
     /// same fraction u), and the cable where it occurs.
-    fn inconsistency_mm(deg0: f64, deg1: f64, kind: ProfileKind) -> (f64, usize) {
+    fn inconsistency_mm(deg0: Real, deg1: Real, kind: ProfileKind) -> (Real, usize) {
         let robot = seed::robot();
         let (x0, x1) = (seed::circle_pose(deg0.to_radians()), seed::circle_pose(deg1.to_radians()));
         let l0 = inverse(&robot, &x0).unwrap().lengths;
@@ -181,7 +181,7 @@ mod tests {
         assert_eq!(mv.lengths(mv.duration()), to);
         let n = 5000;
         for k in 0..=n {
-            let t = mv.duration() * k as f64 / n as f64;
+            let t = mv.duration() * k as Real / n as Real;
             // 1e-12 relative: rounding of the scaled limits.
             assert!(mv.speeds(t).abs().max() <= lim.speed * (1.0 + 1e-12));
             assert!(mv.accelerations(t).abs().max() <= lim.acceleration * (1.0 + 1e-12));

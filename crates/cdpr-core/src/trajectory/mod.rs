@@ -35,7 +35,6 @@
 //! }
 //! # Ok::<(), cdpr_core::trajectory::TrajectoryError>(())
 //! ```
-
 mod accel_cap;
 mod check;
 mod error;

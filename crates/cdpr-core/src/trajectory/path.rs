@@ -2,7 +2,7 @@
 //!
 //! A path maps arc length `s` (m, along the platform's position, cdpr-math.md section 9) to a pose, so
 //! that a 1-D profile `s(t)` times it: `x(t) = x(s(t))`, `x' = x_s s'`, `x'' = x_s s'' + x_ss s'^2`.
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, finite, positive};
@@ -16,43 +16,43 @@ use crate::pattern::MotionPattern;
 /// [`Line::with_rotation_length`], which weights the rotation so that turns in place can be timed).
 pub trait Path<const N: usize> {
     /// Arc length of the position part, m. Always positive for a constructed path.
-    fn length(&self) -> f64;
+    fn length(&self) -> Real;
     /// Pose at arc length `s` (m), in the motion pattern's coordinates (m and rad).
-    fn pose(&self, s: f64) -> SVector<f64, N>;
+    fn pose(&self, s: Real) -> SVector<Real, N>;
     /// d pose / d s at `s`: unit length on the position part (m/m), orientation part in rad/m.
-    fn tangent(&self, s: f64) -> SVector<f64, N>;
+    fn tangent(&self, s: Real) -> SVector<Real, N>;
     /// d^2 pose / d s^2 at `s` (1/m on the position part: curvature times the normal), for
     /// feed-forward acceleration. Zero on straight pieces; polyline corners are not included.
-    fn d2(&self, s: f64) -> SVector<f64, N>;
+    fn d2(&self, s: Real) -> SVector<Real, N>;
 }
 
 #[cfg(feature = "std")]
 impl<T: Path<N> + ?Sized, const N: usize> Path<N> for Box<T> {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         (**self).length()
     }
-    fn pose(&self, s: f64) -> SVector<f64, N> {
+    fn pose(&self, s: Real) -> SVector<Real, N> {
         (**self).pose(s)
     }
-    fn tangent(&self, s: f64) -> SVector<f64, N> {
+    fn tangent(&self, s: Real) -> SVector<Real, N> {
         (**self).tangent(s)
     }
-    fn d2(&self, s: f64) -> SVector<f64, N> {
+    fn d2(&self, s: Real) -> SVector<Real, N> {
         (**self).d2(s)
     }
 }
 
 impl<T: Path<N> + ?Sized, const N: usize> Path<N> for &T {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         (**self).length()
     }
-    fn pose(&self, s: f64) -> SVector<f64, N> {
+    fn pose(&self, s: Real) -> SVector<Real, N> {
         (**self).pose(s)
     }
-    fn tangent(&self, s: f64) -> SVector<f64, N> {
+    fn tangent(&self, s: Real) -> SVector<Real, N> {
         (**self).tangent(s)
     }
-    fn d2(&self, s: f64) -> SVector<f64, N> {
+    fn d2(&self, s: Real) -> SVector<Real, N> {
         (**self).d2(s)
     }
 }
@@ -65,17 +65,17 @@ pub fn position_dims<P: MotionPattern<N>, const N: usize>() -> usize {
 
 /// Length of a pose step `d` with `k` position coordinates, the rotation weighted by `rho` (m/rad):
 /// `sqrt(|d_pos|^2 + rho^2 |d_rot|^2)`.
-pub(crate) fn step_length<const N: usize>(d: &SVector<f64, N>, k: usize, rho: f64) -> f64 {
+pub(crate) fn step_length<const N: usize>(d: &SVector<Real, N>, k: usize, rho: Real) -> Real {
     let p = position_norm(d, k);
     if rho == 0.0 {
         return p;
     }
-    let r = rho * sqrt(d.iter().skip(k).map(|x| x * x).sum::<f64>());
+    let r = rho * sqrt(d.iter().skip(k).map(|x| x * x).sum::<Real>());
     sqrt(p * p + r * r)
 }
 
 /// Checks a rotation length (m/rad): finite and not negative.
-pub(crate) fn check_rotation_length(rho: f64) -> Result<f64, TrajectoryError> {
+pub(crate) fn check_rotation_length(rho: Real) -> Result<Real, TrajectoryError> {
     if rho.is_finite() && rho >= 0.0 {
         Ok(rho)
     } else {
@@ -84,8 +84,8 @@ pub(crate) fn check_rotation_length(rho: f64) -> Result<f64, TrajectoryError> {
 }
 
 /// Euclidean norm of the first `k` coordinates of `v`.
-pub(crate) fn position_norm<const N: usize>(v: &SVector<f64, N>, k: usize) -> f64 {
-    sqrt(v.iter().take(k).map(|x| x * x).sum::<f64>())
+pub(crate) fn position_norm<const N: usize>(v: &SVector<Real, N>, k: usize) -> Real {
+    sqrt(v.iter().take(k).map(|x| x * x).sum::<Real>())
 }
 
 /// The circle of the seed's eq. 7, `X = R cos(theta) + x'`, `Y = R sin(theta) + y'`, with
@@ -93,12 +93,12 @@ pub(crate) fn position_norm<const N: usize>(v: &SVector<f64, N>, k: usize) -> f6
 /// (N = 3, `(x, y, phi)`) and planar points (N = 2, `(x, y)`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Circle {
-    centre: [f64; 2],
-    radius: f64,
-    start: f64,
-    direction: f64,
-    laps: f64,
-    phi: f64,
+    centre: [Real; 2],
+    radius: Real,
+    start: Real,
+    direction: Real,
+    laps: Real,
+    phi: Real,
 }
 
 impl Circle {
@@ -107,12 +107,12 @@ impl Circle {
     /// fractional, must be positive), with the platform held at orientation `phi` (rad; ignored by
     /// planar points).
     pub fn new(
-        centre: [f64; 2],
-        radius: f64,
-        start: f64,
+        centre: [Real; 2],
+        radius: Real,
+        start: Real,
         direction: i32,
-        laps: f64,
-        phi: f64,
+        laps: Real,
+        phi: Real,
     ) -> Result<Self, TrajectoryError> {
         finite("circle centre", centre[0])?;
         finite("circle centre", centre[1])?;
@@ -123,7 +123,7 @@ impl Circle {
         if direction != 1 && direction != -1 {
             return Err(TrajectoryError::Direction { value: direction });
         }
-        Ok(Circle { centre, radius, start, direction: direction as f64, laps, phi })
+        Ok(Circle { centre, radius, start, direction: direction as Real, laps, phi })
     }
 
     /// The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one counter-clockwise lap
@@ -140,64 +140,64 @@ impl Circle {
     }
 
     /// Radius, m.
-    pub fn radius(&self) -> f64 {
+    pub fn radius(&self) -> Real {
         self.radius
     }
 
     /// The eq. 7 angle theta (rad, not wrapped) at arc length `s` (m, clamped to the path).
-    pub fn angle(&self, s: f64) -> f64 {
+    pub fn angle(&self, s: Real) -> Real {
         let s = clamp_to(s, 0.0, self.arc_length());
         self.start + self.direction * s / self.radius
     }
 
     /// Arc length (m) at which the eq. 7 angle has turned by `angle` (rad) from the start.
-    pub fn arc_at(&self, angle: f64) -> f64 {
+    pub fn arc_at(&self, angle: Real) -> Real {
         angle * self.radius
     }
 
-    fn arc_length(&self) -> f64 {
-        2.0 * core::f64::consts::PI * self.radius * self.laps
+    fn arc_length(&self) -> Real {
+        2.0 * crate::consts::PI * self.radius * self.laps
     }
 
     /// (cos theta, sin theta) at `s`.
-    fn cs(&self, s: f64) -> (f64, f64) {
+    fn cs(&self, s: Real) -> (Real, Real) {
         let th = self.angle(s);
         (cos(th), sin(th))
     }
 }
 
 impl Path<3> for Circle {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         self.arc_length()
     }
-    fn pose(&self, s: f64) -> SVector<f64, 3> {
+    fn pose(&self, s: Real) -> SVector<Real, 3> {
         let (c, sn) = self.cs(s);
         SVector::from([self.centre[0] + self.radius * c, self.centre[1] + self.radius * sn, self.phi])
     }
-    fn tangent(&self, s: f64) -> SVector<f64, 3> {
+    fn tangent(&self, s: Real) -> SVector<Real, 3> {
         let (c, sn) = self.cs(s);
         SVector::from([-self.direction * sn, self.direction * c, 0.0])
     }
-    fn d2(&self, s: f64) -> SVector<f64, 3> {
+    fn d2(&self, s: Real) -> SVector<Real, 3> {
         let (c, sn) = self.cs(s);
         SVector::from([-c / self.radius, -sn / self.radius, 0.0])
     }
 }
 
 impl Path<2> for Circle {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         self.arc_length()
     }
-    fn pose(&self, s: f64) -> SVector<f64, 2> {
-        let p: SVector<f64, 3> = Path::<3>::pose(self, s);
+    fn pose(&self, s: Real) -> SVector<Real, 2> {
+        let p: SVector<Real, 3> = Path::<3>::pose(self, s);
         SVector::from([p[0], p[1]])
     }
-    fn tangent(&self, s: f64) -> SVector<f64, 2> {
-        let p: SVector<f64, 3> = Path::<3>::tangent(self, s);
+    fn tangent(&self, s: Real) -> SVector<Real, 2> {
+        let p: SVector<Real, 3> = Path::<3>::tangent(self, s);
         SVector::from([p[0], p[1]])
     }
-    fn d2(&self, s: f64) -> SVector<f64, 2> {
-        let p: SVector<f64, 3> = Path::<3>::d2(self, s);
+    fn d2(&self, s: Real) -> SVector<Real, 2> {
+        let p: SVector<Real, 3> = Path::<3>::d2(self, s);
         SVector::from([p[0], p[1]])
     }
 }
@@ -207,15 +207,15 @@ impl Path<2> for Circle {
 /// with [`Line::with_rotation_length`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Line<const N: usize> {
-    from: SVector<f64, N>,
-    to: SVector<f64, N>,
-    length: f64,
+    from: SVector<Real, N>,
+    to: SVector<Real, N>,
+    length: Real,
 }
 
 impl<const N: usize> Line<N> {
     /// The line from `from` to `to` (poses of pattern `P`, m and rad). Errors on non-finite poses and
     /// on a zero-length position part.
-    pub fn new<P: MotionPattern<N>>(from: SVector<f64, N>, to: SVector<f64, N>) -> Result<Self, TrajectoryError> {
+    pub fn new<P: MotionPattern<N>>(from: SVector<Real, N>, to: SVector<Real, N>) -> Result<Self, TrajectoryError> {
         Self::with_rotation_length::<P>(from, to, 0.0)
     }
 
@@ -224,9 +224,9 @@ impl<const N: usize> Line<N> {
     /// rotation (a turn in place) is a path too. With rho the platform's reach, `ds/dt` bounds the
     /// speed of its attachment points to within a factor sqrt(2). `rho = 0` is [`Line::new`].
     pub fn with_rotation_length<P: MotionPattern<N>>(
-        from: SVector<f64, N>,
-        to: SVector<f64, N>,
-        rotation_length: f64,
+        from: SVector<Real, N>,
+        to: SVector<Real, N>,
+        rotation_length: Real,
     ) -> Result<Self, TrajectoryError> {
         if !from.iter().chain(to.iter()).all(|v| v.is_finite()) {
             return Err(TrajectoryError::NotFinite { what: "line end" });
@@ -241,29 +241,29 @@ impl<const N: usize> Line<N> {
     }
 
     /// Start pose.
-    pub fn from(&self) -> SVector<f64, N> {
+    pub fn from(&self) -> SVector<Real, N> {
         self.from
     }
 
     /// End pose.
-    pub fn to(&self) -> SVector<f64, N> {
+    pub fn to(&self) -> SVector<Real, N> {
         self.to
     }
 }
 
 impl<const N: usize> Path<N> for Line<N> {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         self.length
     }
-    fn pose(&self, s: f64) -> SVector<f64, N> {
+    fn pose(&self, s: Real) -> SVector<Real, N> {
         let u = clamp_to(s, 0.0, self.length) / self.length;
         // Written as a blend so that u = 1 gives `to` exactly.
         self.from * (1.0 - u) + self.to * u
     }
-    fn tangent(&self, _s: f64) -> SVector<f64, N> {
+    fn tangent(&self, _s: Real) -> SVector<Real, N> {
         (self.to - self.from) / self.length
     }
-    fn d2(&self, _s: f64) -> SVector<f64, N> {
+    fn d2(&self, _s: Real) -> SVector<Real, N> {
         SVector::zeros()
     }
 }
@@ -271,9 +271,9 @@ impl<const N: usize> Path<N> for Line<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::consts::PI;
     use crate::pattern::{PlanarPoint, PlanarPose};
     use crate::seed;
-    use core::f64::consts::PI;
 
     #[test]
     fn seed_circle_points_are_eq7() {
@@ -281,10 +281,10 @@ mod tests {
         // 2 pi R laps, to rounding.
         assert!((Path::<3>::length(&c) - 2.0 * PI * 0.35).abs() < 1e-15);
         for deg in [0.0, 72.0, 144.0, 216.0, 288.0, 360.0] {
-            let s = c.arc_at(f64::to_radians(deg));
-            let p: SVector<f64, 3> = c.pose(s);
+            let s = c.arc_at(Real::to_radians(deg));
+            let p: SVector<Real, 3> = c.pose(s);
             // Same formula evaluated along a different route (s / R): rounding only, 1e-15 m.
-            assert!((p - seed::circle_pose(f64::to_radians(deg))).norm() < 1e-12, "{deg} deg");
+            assert!((p - seed::circle_pose(Real::to_radians(deg))).norm() < 1e-12, "{deg} deg");
         }
     }
 
@@ -306,22 +306,22 @@ mod tests {
     #[test]
     fn circle_direction_and_start_angle() {
         let cw = Circle::new([0.0, 0.0], 0.5, PI / 2.0, -1, 0.25, 0.0).unwrap();
-        let p0: SVector<f64, 2> = cw.pose(0.0);
-        let p1: SVector<f64, 2> = cw.pose(Path::<2>::length(&cw));
+        let p0: SVector<Real, 2> = cw.pose(0.0);
+        let p1: SVector<Real, 2> = cw.pose(Path::<2>::length(&cw));
         // Quarter turn clockwise from the top ends on the +x axis (exact trig up to 1e-16).
         assert!((p0 - SVector::from([0.0, 0.5])).norm() < 1e-15);
         assert!((p1 - SVector::from([0.5, 0.0])).norm() < 1e-15);
-        let t: SVector<f64, 2> = cw.tangent(0.0);
+        let t: SVector<Real, 2> = cw.tangent(0.0);
         assert!((t - SVector::from([1.0, 0.0])).norm() < 1e-15);
         // Clamping: beyond the end stays at the end.
-        let p2: SVector<f64, 2> = cw.pose(10.0);
+        let p2: SVector<Real, 2> = cw.pose(10.0);
         assert_eq!(p1, p2);
     }
 
     #[test]
     fn bad_circles_are_errors() {
         assert!(matches!(Circle::new([0.0, 0.0], -1.0, 0.0, 1, 1.0, 0.0), Err(TrajectoryError::NotPositive { .. })));
-        assert!(matches!(Circle::new([f64::NAN, 0.0], 1.0, 0.0, 1, 1.0, 0.0), Err(TrajectoryError::NotFinite { .. })));
+        assert!(matches!(Circle::new([Real::NAN, 0.0], 1.0, 0.0, 1, 1.0, 0.0), Err(TrajectoryError::NotFinite { .. })));
         assert!(matches!(Circle::new([0.0, 0.0], 1.0, 0.0, 0, 1.0, 0.0), Err(TrajectoryError::Direction { value: 0 })));
         assert!(matches!(Circle::new([0.0, 0.0], 1.0, 0.0, 1, 0.0, 0.0), Err(TrajectoryError::NotPositive { .. })));
     }

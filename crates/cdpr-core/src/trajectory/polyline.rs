@@ -5,7 +5,7 @@
 //! no mutable cursor. Corners are not blended: the tangent jumps at a waypoint, so a polyline should be
 //! fine (as a flattened curve is) or be driven slowly through its corners, which
 //! [`ScaledTrajectory`](super::ScaledTrajectory) does (junction speed from a corner deviation).
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::TrajectoryError;
@@ -17,9 +17,9 @@ use crate::pattern::MotionPattern;
 /// total. `out` must have one entry per waypoint. Zero-length segments are allowed (they are skipped
 /// when sampling) unless the orientation changes across them, which would be a jump.
 pub fn cumulative_lengths<P: MotionPattern<N>, const N: usize>(
-    points: &[SVector<f64, N>],
-    out: &mut [f64],
-) -> Result<f64, TrajectoryError> {
+    points: &[SVector<Real, N>],
+    out: &mut [Real],
+) -> Result<Real, TrajectoryError> {
     cumulative_lengths_with_rotation::<P, N>(points, 0.0, out)
 }
 
@@ -27,10 +27,10 @@ pub fn cumulative_lengths<P: MotionPattern<N>, const N: usize>(
 /// (m/rad, >= 0) as in [`Line::with_rotation_length`](super::Line::with_rotation_length), so that
 /// turns in place between waypoints are allowed.
 pub fn cumulative_lengths_with_rotation<P: MotionPattern<N>, const N: usize>(
-    points: &[SVector<f64, N>],
-    rotation_length: f64,
-    out: &mut [f64],
-) -> Result<f64, TrajectoryError> {
+    points: &[SVector<Real, N>],
+    rotation_length: Real,
+    out: &mut [Real],
+) -> Result<Real, TrajectoryError> {
     let rho = check_rotation_length(rotation_length)?;
     if points.len() < 2 {
         return Err(TrajectoryError::TooFewPoints { points: points.len() });
@@ -61,16 +61,16 @@ pub fn cumulative_lengths_with_rotation<P: MotionPattern<N>, const N: usize>(
 /// A polyline over caller-owned waypoints and their cumulative arc lengths (no allocation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Polyline<'a, const N: usize> {
-    points: &'a [SVector<f64, N>],
-    cumulative: &'a [f64],
+    points: &'a [SVector<Real, N>],
+    cumulative: &'a [Real],
 }
 
 impl<'a, const N: usize> Polyline<'a, N> {
     /// Builds a polyline for pattern `P`, filling `cumulative` (one entry per waypoint) with
     /// [`cumulative_lengths`].
     pub fn new<P: MotionPattern<N>>(
-        points: &'a [SVector<f64, N>],
-        cumulative: &'a mut [f64],
+        points: &'a [SVector<Real, N>],
+        cumulative: &'a mut [Real],
     ) -> Result<Self, TrajectoryError> {
         cumulative_lengths::<P, N>(points, cumulative)?;
         Ok(Polyline { points, cumulative })
@@ -79,9 +79,9 @@ impl<'a, const N: usize> Polyline<'a, N> {
     /// Builds a polyline whose arc length also counts rotation, weighted by `rotation_length` (m/rad),
     /// filling `cumulative` with [`cumulative_lengths_with_rotation`].
     pub fn with_rotation_length<P: MotionPattern<N>>(
-        points: &'a [SVector<f64, N>],
-        rotation_length: f64,
-        cumulative: &'a mut [f64],
+        points: &'a [SVector<Real, N>],
+        rotation_length: Real,
+        cumulative: &'a mut [Real],
     ) -> Result<Self, TrajectoryError> {
         cumulative_lengths_with_rotation::<P, N>(points, rotation_length, cumulative)?;
         Ok(Polyline { points, cumulative })
@@ -90,7 +90,7 @@ impl<'a, const N: usize> Polyline<'a, N> {
     /// Builds a polyline from cumulative lengths computed before (e.g. stored with the waypoints).
     /// Checks their shape (one per waypoint, starting at 0, never decreasing, positive total) but not
     /// that they match the waypoints.
-    pub fn with_cumulative(points: &'a [SVector<f64, N>], cumulative: &'a [f64]) -> Result<Self, TrajectoryError> {
+    pub fn with_cumulative(points: &'a [SVector<Real, N>], cumulative: &'a [Real]) -> Result<Self, TrajectoryError> {
         if points.len() < 2 {
             return Err(TrajectoryError::TooFewPoints { points: points.len() });
         }
@@ -113,18 +113,18 @@ impl<'a, const N: usize> Polyline<'a, N> {
     }
 
     /// The waypoints.
-    pub fn points(&self) -> &'a [SVector<f64, N>] {
+    pub fn points(&self) -> &'a [SVector<Real, N>] {
         self.points
     }
 
     /// Arc length at each waypoint, m.
-    pub fn cumulative(&self) -> &'a [f64] {
+    pub fn cumulative(&self) -> &'a [Real] {
         self.cumulative
     }
 
     /// The segment (index of its first waypoint) holding arc length `s`, never a zero-length one,
     /// and `s` clamped.
-    fn segment(&self, s: f64) -> (usize, f64) {
+    fn segment(&self, s: Real) -> (usize, Real) {
         let n = self.cumulative.len();
         let total = self.cumulative[n - 1];
         let s = if s.is_nan() { 0.0 } else { clamp_to(s, 0.0, total) };
@@ -141,20 +141,20 @@ impl<'a, const N: usize> Polyline<'a, N> {
 }
 
 impl<const N: usize> Path<N> for Polyline<'_, N> {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         self.cumulative[self.cumulative.len() - 1]
     }
-    fn pose(&self, s: f64) -> SVector<f64, N> {
+    fn pose(&self, s: Real) -> SVector<Real, N> {
         let (i, s) = self.segment(s);
         let (c0, c1) = (self.cumulative[i], self.cumulative[i + 1]);
         let u = ((s - c0) / (c1 - c0)).clamp(0.0, 1.0);
         self.points[i] * (1.0 - u) + self.points[i + 1] * u
     }
-    fn tangent(&self, s: f64) -> SVector<f64, N> {
+    fn tangent(&self, s: Real) -> SVector<Real, N> {
         let (i, _) = self.segment(s);
         (self.points[i + 1] - self.points[i]) / (self.cumulative[i + 1] - self.cumulative[i])
     }
-    fn d2(&self, _s: f64) -> SVector<f64, N> {
+    fn d2(&self, _s: Real) -> SVector<Real, N> {
         SVector::zeros()
     }
 }
@@ -164,22 +164,22 @@ impl<const N: usize> Path<N> for Polyline<'_, N> {
 #[cfg(feature = "std")]
 #[derive(Debug, Clone, PartialEq)]
 pub struct OwnedPolyline<const N: usize> {
-    points: Vec<SVector<f64, N>>,
-    cumulative: Vec<f64>,
+    points: Vec<SVector<Real, N>>,
+    cumulative: Vec<Real>,
 }
 
 #[cfg(feature = "std")]
 impl<const N: usize> OwnedPolyline<N> {
     /// Builds the polyline of pattern `P` through `points`.
-    pub fn new<P: MotionPattern<N>>(points: Vec<SVector<f64, N>>) -> Result<Self, TrajectoryError> {
+    pub fn new<P: MotionPattern<N>>(points: Vec<SVector<Real, N>>) -> Result<Self, TrajectoryError> {
         Self::with_rotation_length::<P>(points, 0.0)
     }
 
     /// Builds the polyline of pattern `P` through `points`, counting rotation in the arc length with
     /// weight `rotation_length` (m/rad), so that turns in place between waypoints are allowed.
     pub fn with_rotation_length<P: MotionPattern<N>>(
-        points: Vec<SVector<f64, N>>,
-        rotation_length: f64,
+        points: Vec<SVector<Real, N>>,
+        rotation_length: Real,
     ) -> Result<Self, TrajectoryError> {
         let mut cumulative = vec![0.0; points.len()];
         cumulative_lengths_with_rotation::<P, N>(&points, rotation_length, &mut cumulative)?;
@@ -192,7 +192,7 @@ impl<const N: usize> OwnedPolyline<N> {
     }
 
     /// The waypoints.
-    pub fn points(&self) -> &[SVector<f64, N>] {
+    pub fn points(&self) -> &[SVector<Real, N>] {
         &self.points
     }
 }
@@ -200,7 +200,7 @@ impl<const N: usize> OwnedPolyline<N> {
 #[cfg(feature = "std")]
 impl OwnedPolyline<3> {
     /// A planar-pose polyline through planar points `xy` (m) at constant orientation `phi` (rad).
-    pub fn planar_pose(xy: &[[f64; 2]], phi: f64) -> Result<Self, TrajectoryError> {
+    pub fn planar_pose(xy: &[[Real; 2]], phi: Real) -> Result<Self, TrajectoryError> {
         Self::new::<crate::pattern::PlanarPose>(xy.iter().map(|p| SVector::from([p[0], p[1], phi])).collect())
     }
 }
@@ -208,23 +208,23 @@ impl OwnedPolyline<3> {
 #[cfg(feature = "std")]
 impl OwnedPolyline<2> {
     /// A planar-point polyline through `xy` (m).
-    pub fn planar_point(xy: &[[f64; 2]]) -> Result<Self, TrajectoryError> {
+    pub fn planar_point(xy: &[[Real; 2]]) -> Result<Self, TrajectoryError> {
         Self::new::<crate::pattern::PlanarPoint>(xy.iter().map(|p| SVector::from(*p)).collect())
     }
 }
 
 #[cfg(feature = "std")]
 impl<const N: usize> Path<N> for OwnedPolyline<N> {
-    fn length(&self) -> f64 {
+    fn length(&self) -> Real {
         self.as_polyline().length()
     }
-    fn pose(&self, s: f64) -> SVector<f64, N> {
+    fn pose(&self, s: Real) -> SVector<Real, N> {
         self.as_polyline().pose(s)
     }
-    fn tangent(&self, s: f64) -> SVector<f64, N> {
+    fn tangent(&self, s: Real) -> SVector<Real, N> {
         self.as_polyline().tangent(s)
     }
-    fn d2(&self, s: f64) -> SVector<f64, N> {
+    fn d2(&self, s: Real) -> SVector<Real, N> {
         self.as_polyline().d2(s)
     }
 }
@@ -234,7 +234,7 @@ mod tests {
     use super::*;
     use crate::pattern::{PlanarPoint, PlanarPose};
 
-    fn p3(x: f64, y: f64, phi: f64) -> SVector<f64, 3> {
+    fn p3(x: Real, y: Real, phi: Real) -> SVector<Real, 3> {
         SVector::from([x, y, phi])
     }
 
@@ -255,7 +255,7 @@ mod tests {
         // Interior points lie on the right segment; phi follows the arc length on segment 1.
         assert!((pl.pose(0.15) - p3(0.15, 0.0, 0.15)).norm() < 1e-15);
         assert!((pl.pose(0.5) - p3(0.3, 0.2, 0.3)).norm() < 1e-15);
-        assert_eq!(pl.pose(f64::NAN), pts[0]); // NaN is clamped to the start, not propagated
+        assert_eq!(pl.pose(Real::NAN), pts[0]); // NaN is clamped to the start, not propagated
         assert_eq!(pl.pose(-1.0), pts[0]);
     }
 
@@ -284,7 +284,7 @@ mod tests {
         let turning = Polyline::with_rotation_length::<PlanarPose>(&turn, 0.1, &mut c3).unwrap();
         assert!((turning.cumulative()[1] - 0.05).abs() < 1e-15 && (turning.length() - 1.05).abs() < 1e-15);
         assert_eq!(turning.pose(0.025), p3(0.0, 0.0, 0.25));
-        let nan = [p3(0.0, 0.0, 0.0), p3(f64::NAN, 0.0, 0.0)];
+        let nan = [p3(0.0, 0.0, 0.0), p3(Real::NAN, 0.0, 0.0)];
         assert!(matches!(Polyline::new::<PlanarPose>(&nan, &mut cum[..2]), Err(TrajectoryError::NotFinite { .. })));
         assert!(matches!(
             Polyline::with_cumulative(&pts, &[0.0, -1.0]),
@@ -297,7 +297,7 @@ mod tests {
     fn owned_polyline_matches_the_borrowed_one() {
         let xy = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1]];
         let owned = OwnedPolyline::planar_point(&xy).unwrap();
-        let pts: [SVector<f64, 2>; 3] = [xy[0].into(), xy[1].into(), xy[2].into()];
+        let pts: [SVector<Real, 2>; 3] = [xy[0].into(), xy[1].into(), xy[2].into()];
         let mut cum = [0.0; 3];
         let borrowed = Polyline::new::<PlanarPoint>(&pts, &mut cum).unwrap();
         for s in [0.0, 0.05, 0.1, 0.15, 0.2] {

@@ -3,8 +3,8 @@
 //! Formulas of cdpr-math.md section 9. Both profiles start and end at rest (speed and acceleration
 //! zero), reach exactly the distance at the duration, and never exceed the given limits; when the
 //! distance is too short for the cruise speed, the cruise speed is lowered in closed form.
-
 use super::error::{TrajectoryError, positive};
+use crate::Real;
 use crate::math::sqrt;
 
 /// Limits of a 1-D motion: speed (m/s), acceleration (m/s^2) and jerk (m/s^3). For a path they act on
@@ -12,11 +12,11 @@ use crate::math::sqrt;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotionLimits {
     /// Largest speed, m/s.
-    pub speed: f64,
+    pub speed: Real,
     /// Largest acceleration and deceleration, m/s^2.
-    pub acceleration: f64,
+    pub acceleration: Real,
     /// Largest jerk, m/s^3 (S-curve only).
-    pub jerk: f64,
+    pub jerk: Real,
 }
 
 impl MotionLimits {
@@ -24,8 +24,8 @@ impl MotionLimits {
     pub const REFERENCE: MotionLimits = MotionLimits { speed: 0.2, acceleration: 1.0, jerk: 10.0 };
 
     /// The same limits with the speed lowered to at most `speed` (m/s).
-    pub fn with_speed_at_most(self, speed: f64) -> Self {
-        // Not f64::min, which would replace a NaN limit by `speed` and hide it from validation.
+    pub fn with_speed_at_most(self, speed: Real) -> Self {
+        // Not Real::min, which would replace a NaN limit by `speed` and hide it from validation.
         MotionLimits { speed: if speed < self.speed { speed } else { self.speed }, ..self }
     }
 }
@@ -46,27 +46,27 @@ pub enum ProfileKind {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ProfileState {
     /// Distance travelled, m.
-    pub s: f64,
+    pub s: Real,
     /// Speed, m/s.
-    pub v: f64,
+    pub v: Real,
     /// Acceleration, m/s^2.
-    pub a: f64,
+    pub a: Real,
 }
 
 /// The trapezoidal rest-to-rest profile over a distance D: accelerate at A to the cruise speed,
 /// cruise, decelerate at A. If D < V^2 / A it is a triangle with peak speed sqrt(D A).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Trapezoid {
-    distance: f64,
-    cruise: f64,
-    accel: f64,
-    t_acc: f64,
-    t_cruise: f64,
+    distance: Real,
+    cruise: Real,
+    accel: Real,
+    t_acc: Real,
+    t_cruise: Real,
 }
 
 impl Trapezoid {
     /// Plans distance `distance` (m, > 0) under `limits` (speed and acceleration > 0, finite).
-    pub fn new(distance: f64, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
+    pub fn new(distance: Real, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
         let d = positive("distance", distance)?;
         let v = positive("speed", limits.speed)?;
         let a = positive("acceleration", limits.acceleration)?;
@@ -78,32 +78,32 @@ impl Trapezoid {
     }
 
     /// Total time, s: D/V + V/A, or 2 sqrt(D/A) for the triangle.
-    pub fn duration(&self) -> f64 {
+    pub fn duration(&self) -> Real {
         2.0 * self.t_acc + self.t_cruise
     }
 
     /// Distance, m.
-    pub fn distance(&self) -> f64 {
+    pub fn distance(&self) -> Real {
         self.distance
     }
 
     /// Speed reached, m/s (the limit, or sqrt(D A) for a triangle).
-    pub fn peak_speed(&self) -> f64 {
+    pub fn peak_speed(&self) -> Real {
         self.cruise
     }
 
     /// Time spent accelerating, s (the same is spent decelerating).
-    pub fn accel_time(&self) -> f64 {
+    pub fn accel_time(&self) -> Real {
         self.t_acc
     }
 
     /// Time at cruise speed, s.
-    pub fn cruise_time(&self) -> f64 {
+    pub fn cruise_time(&self) -> Real {
         self.t_cruise
     }
 
     /// State at time `t` (s, clamped to [0, duration]).
-    pub fn at(&self, t: f64) -> ProfileState {
+    pub fn at(&self, t: Real) -> ProfileState {
         let t_end = self.duration();
         if t.is_nan() || t <= 0.0 {
             return ProfileState::default();
@@ -129,17 +129,17 @@ impl Trapezoid {
 /// jerk +J for T_j, constant acceleration for T_a, jerk -J for T_j, cruise for T_v, and the mirror.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SCurve {
-    distance: f64,
-    cruise: f64,
-    jerk: f64,
-    t_j: f64,
-    t_a: f64,
-    t_v: f64,
+    distance: Real,
+    cruise: Real,
+    jerk: Real,
+    t_j: Real,
+    t_a: Real,
+    t_v: Real,
 }
 
 impl SCurve {
     /// Plans distance `distance` (m, > 0) under `limits` (speed, acceleration and jerk > 0, finite).
-    pub fn new(distance: f64, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
+    pub fn new(distance: Real, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
         let d = positive("distance", distance)?;
         let v = positive("speed", limits.speed)?;
         let a = positive("acceleration", limits.acceleration)?;
@@ -154,57 +154,57 @@ impl SCurve {
         // With v >= A^2/J: d_acc = v^2/(2A) + v A/(2J), a quadratic in v.
         // With v < A^2/J (A never reached): d_acc = v sqrt(v/J), so v = (D^2 J / 4)^(1/3).
         let v_quad = 0.5 * a * (-a / j + sqrt(a * a / (j * j) + 4.0 * d / a));
-        let v = if v_quad >= a * a / j { v_quad } else { libm::cbrt(d * d * j * 0.25) };
+        let v = if v_quad >= a * a / j { v_quad } else { crate::math::cbrt(d * d * j * 0.25) };
         let (t_j, t_a) = Self::accel_times(v, a, j);
         Ok(SCurve { distance: d, cruise: v, jerk: j, t_j, t_a, t_v: 0.0 })
     }
 
     /// (T_j, T_a) for cruise speed v: T_j = A/J, T_a = v/A - A/J if v J >= A^2, else T_j = sqrt(v/J).
-    fn accel_times(v: f64, a: f64, j: f64) -> (f64, f64) {
+    fn accel_times(v: Real, a: Real, j: Real) -> (Real, Real) {
         if v * j >= a * a { (a / j, (v / a - a / j).max(0.0)) } else { (sqrt(v / j), 0.0) }
     }
 
     /// Total time, s: 2 (T_a + 2 T_j) + T_v.
-    pub fn duration(&self) -> f64 {
+    pub fn duration(&self) -> Real {
         2.0 * self.accel_duration() + self.t_v
     }
 
     /// Distance, m.
-    pub fn distance(&self) -> f64 {
+    pub fn distance(&self) -> Real {
         self.distance
     }
 
     /// Cruise speed, m/s (the limit, or lower for short distances).
-    pub fn peak_speed(&self) -> f64 {
+    pub fn peak_speed(&self) -> Real {
         self.cruise
     }
 
     /// Peak acceleration J T_j, m/s^2.
-    pub fn peak_acceleration(&self) -> f64 {
+    pub fn peak_acceleration(&self) -> Real {
         self.jerk * self.t_j
     }
 
     /// Jerk phase duration T_j, s.
-    pub fn jerk_time(&self) -> f64 {
+    pub fn jerk_time(&self) -> Real {
         self.t_j
     }
 
     /// Constant-acceleration duration T_a, s.
-    pub fn constant_accel_time(&self) -> f64 {
+    pub fn constant_accel_time(&self) -> Real {
         self.t_a
     }
 
     /// Cruise duration T_v, s.
-    pub fn cruise_time(&self) -> f64 {
+    pub fn cruise_time(&self) -> Real {
         self.t_v
     }
 
-    fn accel_duration(&self) -> f64 {
+    fn accel_duration(&self) -> Real {
         self.t_a + 2.0 * self.t_j
     }
 
     /// The acceleration phase at time tau in [0, T_acc] from rest.
-    fn accel_phase(&self, tau: f64) -> ProfileState {
+    fn accel_phase(&self, tau: Real) -> ProfileState {
         let (j, t_j, v) = (self.jerk, self.t_j, self.cruise);
         let t_acc = self.accel_duration();
         if tau <= t_j {
@@ -222,7 +222,7 @@ impl SCurve {
     }
 
     /// State at time `t` (s, clamped to [0, duration]).
-    pub fn at(&self, t: f64) -> ProfileState {
+    pub fn at(&self, t: Real) -> ProfileState {
         let t_end = self.duration();
         if t.is_nan() || t <= 0.0 {
             return ProfileState::default();
@@ -254,7 +254,7 @@ pub enum Profile {
 
 impl Profile {
     /// Plans `distance` (m) with the shape `kind` under `limits`.
-    pub fn new(kind: ProfileKind, distance: f64, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
+    pub fn new(kind: ProfileKind, distance: Real, limits: &MotionLimits) -> Result<Self, TrajectoryError> {
         Ok(match kind {
             ProfileKind::Trapezoid => Profile::Trapezoid(Trapezoid::new(distance, limits)?),
             ProfileKind::SCurve => Profile::SCurve(SCurve::new(distance, limits)?),
@@ -262,7 +262,7 @@ impl Profile {
     }
 
     /// Total time, s.
-    pub fn duration(&self) -> f64 {
+    pub fn duration(&self) -> Real {
         match self {
             Profile::Trapezoid(p) => p.duration(),
             Profile::SCurve(p) => p.duration(),
@@ -270,7 +270,7 @@ impl Profile {
     }
 
     /// Distance, m.
-    pub fn distance(&self) -> f64 {
+    pub fn distance(&self) -> Real {
         match self {
             Profile::Trapezoid(p) => p.distance(),
             Profile::SCurve(p) => p.distance(),
@@ -278,7 +278,7 @@ impl Profile {
     }
 
     /// Highest speed reached, m/s.
-    pub fn peak_speed(&self) -> f64 {
+    pub fn peak_speed(&self) -> Real {
         match self {
             Profile::Trapezoid(p) => p.peak_speed(),
             Profile::SCurve(p) => p.peak_speed(),
@@ -286,7 +286,7 @@ impl Profile {
     }
 
     /// State at time `t` (s, clamped to [0, duration]).
-    pub fn at(&self, t: f64) -> ProfileState {
+    pub fn at(&self, t: Real) -> ProfileState {
         match self {
             Profile::Trapezoid(p) => p.at(t),
             Profile::SCurve(p) => p.at(t),
@@ -303,12 +303,12 @@ mod tests {
     fn check(p: &Profile, lim: &MotionLimits, jerk_limited: bool) {
         let t_end = p.duration();
         let n = 20_000;
-        let dt = t_end / n as f64;
+        let dt = t_end / n as Real;
         assert_eq!(p.at(0.0), ProfileState::default());
         assert_eq!(p.at(t_end).s, p.distance()); // exactly D at T, by construction
         let mut prev = p.at(0.0);
         for k in 1..=n {
-            let st = p.at(k as f64 * dt);
+            let st = p.at(k as Real * dt);
             // The limits hold to rounding; 1e-12 relative covers the closed-form lowering of V.
             assert!(st.v <= lim.speed * (1.0 + 1e-12) && st.v >= -1e-15, "v {}", st.v);
             assert!(st.a.abs() <= lim.acceleration * (1.0 + 1e-12), "a {}", st.a);
@@ -316,7 +316,7 @@ mod tests {
             // Consistency: ds/dt matches the finite difference of s; the error of the mean-value speed
             // against the midpoint speed is dt^2 * max|jerk| / 24 (or dt * A for a trapezoid's corners).
             let fd_v = (st.s - prev.s) / dt;
-            let mid = p.at((k as f64 - 0.5) * dt);
+            let mid = p.at((k as Real - 0.5) * dt);
             let tol = if jerk_limited { dt * dt * lim.jerk / 24.0 + 1e-9 } else { dt * lim.acceleration };
             assert!((fd_v - mid.v).abs() <= tol, "fd speed {fd_v} vs {} at step {k}", mid.v);
             if jerk_limited {
@@ -363,7 +363,7 @@ mod tests {
             check(&Profile::SCurve(s), &lim, true);
         }
         let tiny = SCurve::new(0.001, &lim).unwrap();
-        assert!((tiny.peak_speed() - libm::cbrt(0.001 * 0.001 * 10.0 / 4.0)).abs() < 1e-15);
+        assert!((tiny.peak_speed() - crate::math::cbrt(0.001 * 0.001 * 10.0 / 4.0)).abs() < 1e-15);
         assert!(tiny.peak_acceleration() < lim.acceleration);
         // Long distances that just reach V are continuous with the short-distance branch.
         let edge = SCurve::new(0.06, &lim).unwrap();
@@ -386,9 +386,9 @@ mod tests {
         for (lim, d) in [
             (MotionLimits { speed: -1.0, ..good }, 1.0),
             (MotionLimits { acceleration: 0.0, ..good }, 1.0),
-            (MotionLimits { jerk: f64::NAN, ..good }, 1.0),
+            (MotionLimits { jerk: Real::NAN, ..good }, 1.0),
             (good, 0.0),
-            (good, f64::INFINITY),
+            (good, Real::INFINITY),
         ] {
             assert!(SCurve::new(d, &lim).is_err());
         }
@@ -397,10 +397,10 @@ mod tests {
             Err(TrajectoryError::NotPositive { what: "speed", .. })
         ));
         assert!(matches!(
-            SCurve::new(1.0, &MotionLimits { jerk: f64::NAN, ..good }),
+            SCurve::new(1.0, &MotionLimits { jerk: Real::NAN, ..good }),
             Err(TrajectoryError::NotFinite { what: "jerk" })
         ));
         // The trapezoid ignores the jerk.
-        assert!(Trapezoid::new(1.0, &MotionLimits { jerk: f64::NAN, ..good }).is_ok());
+        assert!(Trapezoid::new(1.0, &MotionLimits { jerk: Real::NAN, ..good }).is_ok());
     }
 }

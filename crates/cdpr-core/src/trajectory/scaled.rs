@@ -9,7 +9,7 @@
 //! (the acceleration jumps at grid points), like a trapezoid; for a jerk-limited profile use
 //! [`Trajectory::with_motor_limits`](super::Trajectory::with_motor_limits) with an S-curve (a uniform
 //! slowdown to the slowest point).
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, positive};
@@ -22,17 +22,17 @@ use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 
 /// A path timed under the motors' speed-limit curve. `S` is the storage of the two grid tables
-/// (speeds m/s, times s): arrays or `&mut [f64]` without an allocator, `Vec<f64>` with one.
+/// (speeds m/s, times s): arrays or `&mut [Real]` without an allocator, `Vec<Real>` with one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScaledTrajectory<Pa, S, const N: usize> {
     path: Pa,
     speeds: S,
     times: S,
-    step: f64,
+    step: Real,
     cap: SpeedCap,
 }
 
-impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajectory<Pa, S, N> {
+impl<Pa: Path<N>, S: AsRef<[Real]> + AsMut<[Real]>, const N: usize> ScaledTrajectory<Pa, S, N> {
     /// Plans `path` for `robot` with path limits `limits` (speed m/s and acceleration m/s^2; the
     /// jerk is not used) and cable speed limits `cable_speed_max` (m/s, one per cable), on a grid of
     /// `speeds.len()` equally spaced arc lengths, ends included. `speeds` and `times` must have the
@@ -50,8 +50,8 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
         robot: &Robot<P, N, M>,
         path: Pa,
         limits: &MotionLimits,
-        cable_speed_max: &SVector<f64, M>,
-        corner_deviation: f64,
+        cable_speed_max: &SVector<Real, M>,
+        corner_deviation: Real,
         mut speeds: S,
         mut times: S,
     ) -> Result<Self, TrajectoryError> {
@@ -71,22 +71,22 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
         }
         // A `Path` of the caller's own may report any length; the grid needs a positive, finite one.
         let length = positive("path length", path.length())?;
-        let step = length / (n - 1) as f64;
+        let step = length / (n - 1) as Real;
         let dims = position_dims::<P, N>();
         // The speed limit at each grid point; `t` holds it for now.
-        let mut slowest = SpeedCap { speed: f64::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
+        let mut slowest = SpeedCap { speed: Real::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
         for (k, slot) in t.iter_mut().enumerate() {
-            let here = point_cap(robot, &path, step * k as f64, cable_speed_max)?;
+            let here = point_cap(robot, &path, step * k as Real, cable_speed_max)?;
             if here.speed < slowest.speed {
                 slowest = here;
             }
             // Normal acceleration v^2 kappa <= A on the curved parts.
-            let kappa = position_norm(&path.d2(step * k as f64), dims);
-            let v_curve = if kappa > 0.0 { sqrt(a_max / kappa) } else { f64::INFINITY };
+            let kappa = position_norm(&path.d2(step * k as Real), dims);
+            let v_curve = if kappa > 0.0 { sqrt(a_max / kappa) } else { Real::INFINITY };
             *slot = here.speed.min(v_max).min(v_curve);
         }
         for k in 0..n - 1 {
-            let v_corner = corner_speed(&path, dims, step * k as f64, step, a_max, delta);
+            let v_corner = corner_speed(&path, dims, step * k as Real, step, a_max, delta);
             t[k] = t[k].min(v_corner);
             t[k + 1] = t[k + 1].min(v_corner);
         }
@@ -130,18 +130,18 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
     }
 
     /// Grid speeds, m/s, at arc lengths `k * step`.
-    pub fn speeds(&self) -> &[f64] {
+    pub fn speeds(&self) -> &[Real] {
         self.speeds.as_ref()
     }
 
     /// Total time, s.
-    pub fn duration(&self) -> f64 {
+    pub fn duration(&self) -> Real {
         let t = self.times.as_ref();
         t[t.len() - 1]
     }
 
     /// The arc-length state at time `t` (s, clamped): constant acceleration within each segment.
-    pub fn state(&self, t: f64) -> ProfileState {
+    pub fn state(&self, t: Real) -> ProfileState {
         let (v, times) = (self.speeds.as_ref(), self.times.as_ref());
         let n = v.len();
         let length = self.path.length();
@@ -155,37 +155,44 @@ impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> ScaledTrajecto
         let k = (times.partition_point(|&x| x <= t).max(1) - 1).min(n - 2);
         let a = (v[k + 1] * v[k + 1] - v[k] * v[k]) / (2.0 * self.step);
         let tau = t - times[k];
-        let s0 = self.step * k as f64;
+        let s0 = self.step * k as Real;
         let s = clamp_to(s0 + v[k] * tau + 0.5 * a * tau * tau, s0, (s0 + self.step).min(length));
         ProfileState { s, v: (v[k] + a * tau).max(0.0), a }
     }
 
     /// The set-point at time `t` (s, clamped); exactly the end pose, at rest, at the duration.
-    pub fn sample(&self, t: f64) -> Sample<N> {
+    pub fn sample(&self, t: Real) -> Sample<N> {
         let t = if t.is_nan() { 0.0 } else { clamp_to(t, 0.0, self.duration()) };
         sample_path(&self.path, t, &self.state(t))
     }
 
     /// Samples every `period` (s), as [`Trajectory::sampler`](super::Trajectory::sampler) does.
-    pub fn sampler(&self, period: f64) -> Result<Sampler<'_, Self, N>, TrajectoryError> {
+    pub fn sampler(&self, period: Real) -> Result<Sampler<'_, Self, N>, TrajectoryError> {
         Sampler::new(self, period)
     }
 }
 
 /// The corner speed limit on the grid segment [s, s + step]: infinite unless the tangent turns there by
 /// more than twice what the curvature at its ends explains (plus 1e-6 rad of rounding).
-fn corner_speed<Pa: Path<N>, const N: usize>(path: &Pa, dims: usize, s: f64, step: f64, a: f64, delta: f64) -> f64 {
+fn corner_speed<Pa: Path<N>, const N: usize>(
+    path: &Pa,
+    dims: usize,
+    s: Real,
+    step: Real,
+    a: Real,
+    delta: Real,
+) -> Real {
     let (t0, t1) = (path.tangent(s), path.tangent(s + step));
     let (n0, n1) = (position_norm(&t0, dims), position_norm(&t1, dims));
     // Turns in place have no position tangent; nothing to corner.
     if !(n0 > 1e-9 && n1 > 1e-9) {
-        return f64::INFINITY;
+        return Real::INFINITY;
     }
-    let dot = t0.iter().zip(t1.iter()).take(dims).map(|(a, b)| a * b).sum::<f64>() / (n0 * n1);
+    let dot = t0.iter().zip(t1.iter()).take(dims).map(|(a, b)| a * b).sum::<Real>() / (n0 * n1);
     let turn = acos(dot);
     let kappa = position_norm(&path.d2(s), dims).max(position_norm(&path.d2(s + step), dims));
     if turn <= 2.0 * kappa * step + 1e-6 {
-        return f64::INFINITY;
+        return Real::INFINITY;
     }
     let c = cos(0.5 * turn);
     let radius = delta * c / (1.0 - c);
@@ -193,11 +200,11 @@ fn corner_speed<Pa: Path<N>, const N: usize>(path: &Pa, dims: usize, s: f64, ste
     sqrt(a * radius).max(0.05 * sqrt(a * step))
 }
 
-impl<Pa: Path<N>, S: AsRef<[f64]> + AsMut<[f64]>, const N: usize> Timed<N> for ScaledTrajectory<Pa, S, N> {
-    fn duration(&self) -> f64 {
+impl<Pa: Path<N>, S: AsRef<[Real]> + AsMut<[Real]>, const N: usize> Timed<N> for ScaledTrajectory<Pa, S, N> {
+    fn duration(&self) -> Real {
         ScaledTrajectory::duration(self)
     }
-    fn sample(&self, t: f64) -> Sample<N> {
+    fn sample(&self, t: Real) -> Sample<N> {
         ScaledTrajectory::sample(self, t)
     }
 }
@@ -236,7 +243,7 @@ mod tests {
         let n = 20_000;
         let mut prev = scaled.state(0.0);
         for k in 1..=n {
-            let t = scaled.duration() * k as f64 / n as f64;
+            let t = scaled.duration() * k as Real / n as Real;
             let st = scaled.state(t);
             // Path limits: speed and acceleration to rounding.
             assert!(st.v <= limits.speed * (1.0 + 1e-12) && st.a.abs() <= limits.acceleration * (1.0 + 1e-9));
@@ -258,13 +265,13 @@ mod tests {
         let delta = 5e-5;
         // A 100 mm square: three 90 degree corners at s = 0.1, 0.2, 0.3 m.
         let pts = [[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1], [0.0, 0.0]]
-            .map(|p| SVector::<f64, 3>::from([p[0] - 0.1, p[1] - 0.1, 0.0]));
+            .map(|p| SVector::<Real, 3>::from([p[0] - 0.1, p[1] - 0.1, 0.0]));
         let mut cum = [0.0; 5];
         let square = crate::trajectory::Polyline::new::<PlanarPose>(&pts, &mut cum).unwrap();
         let (mut v, mut t) = ([0.0; 401], [0.0; 401]); // 1 mm steps
         let traj = ScaledTrajectory::new(&robot, &square, &lim, &vmax, delta, &mut v[..], &mut t[..]).unwrap();
         // grbl's junction speed for 90 degrees: c = cos 45, R = delta c / (1 - c).
-        let c = core::f64::consts::FRAC_1_SQRT_2;
+        let c = crate::consts::FRAC_1_SQRT_2;
         let v_j = sqrt(lim.acceleration * delta * c / (1.0 - c));
         for corner in [0.1, 0.2, 0.3] {
             let k = (corner / 1e-3) as usize;

@@ -4,7 +4,7 @@
 //! speed limit v_i while `ds/dt <= v_i / |dL_i/ds|`. The cap is the minimum of that over cables and over
 //! dense samples of the path; planning the whole profile at or below it (a uniform slowdown to the
 //! slowest point) keeps every cable within its limit, and keeps the S-curve jerk-limited.
-
+use crate::Real;
 use nalgebra::SVector;
 
 use super::error::{TrajectoryError, positive};
@@ -17,7 +17,7 @@ use crate::winch::Winch;
 /// Sampling step of the cap along the path, m: 1 mm, or finer so that a path has at least
 /// [`MIN_SAMPLES`] samples. Between samples |dL/ds| changes by O(step^2 / R^2) relative at its maxima
 /// (its derivative vanishes there), about 4e-6 for 1 mm on the seed circle.
-pub const CAP_STEP: f64 = 1e-3;
+pub const CAP_STEP: Real = 1e-3;
 // Sample counts are u32, not usize: 1_000_000 does not fit the 16-bit usize of an AVR, and the counts
 // index nothing (they only space the samples).
 /// Fewest samples the cap takes along a path.
@@ -30,18 +30,18 @@ pub const MAX_SAMPLES: u32 = 1_000_000;
 pub struct SpeedCap {
     /// Largest path speed, m/s, at which every cable stays within its speed limit on the whole path
     /// (infinite if no cable ever moves with the path).
-    pub speed: f64,
+    pub speed: Real,
     /// Arc length of the limiting sample, m.
-    pub s: f64,
+    pub s: Real,
     /// The limiting cable (0-based).
     pub cable: usize,
     /// |dL_i/ds| of that cable there, m of cable per m of path.
-    pub ratio: f64,
+    pub ratio: Real,
 }
 
 /// Largest cable speed, m/s, of a winch whose servo turns at most `steps_per_second` (steps/s):
 /// the servo speed limit times the winch's length per step (its effective drum radius).
-pub fn cable_speed_from_servo(winch: &Winch, steps_per_second: f64) -> Result<f64, TrajectoryError> {
+pub fn cable_speed_from_servo(winch: &Winch, steps_per_second: Real) -> Result<Real, TrajectoryError> {
     Ok(positive("servo speed", steps_per_second)? * winch.length_per_step())
 }
 
@@ -55,7 +55,7 @@ pub fn cable_speed_from_servo(winch: &Winch, steps_per_second: f64) -> Result<f6
 pub fn motor_speed_cap<P, Pa, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     path: &Pa,
-    cable_speed_max: &SVector<f64, M>,
+    cable_speed_max: &SVector<Real, M>,
 ) -> Result<SpeedCap, TrajectoryError>
 where
     P: MotionPattern<N>,
@@ -65,12 +65,12 @@ where
         positive("cable speed limit", v)?;
     }
     let length = path.length();
-    let step = CAP_STEP.min(length / MIN_SAMPLES as f64);
+    let step = CAP_STEP.min(length / MIN_SAMPLES as Real);
     // `as u32` saturates (and maps NaN to 0), so the clamp below bounds every length.
-    let n = (libm::ceil(length / step) as u32).clamp(MIN_SAMPLES, MAX_SAMPLES);
-    let mut cap = SpeedCap { speed: f64::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
+    let n = (crate::math::ceil(length / step) as u32).clamp(MIN_SAMPLES, MAX_SAMPLES);
+    let mut cap = SpeedCap { speed: Real::INFINITY, s: 0.0, cable: 0, ratio: 0.0 };
     for k in 0..=n {
-        let here = point_cap(robot, path, length * (k as f64 / n as f64), cable_speed_max)?;
+        let here = point_cap(robot, path, length * (k as Real / n as Real), cable_speed_max)?;
         if here.speed < cap.speed {
             cap = here;
         }
@@ -83,8 +83,8 @@ where
 pub(crate) fn point_cap<P, Pa, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     path: &Pa,
-    s: f64,
-    cable_speed_max: &SVector<f64, M>,
+    s: Real,
+    cable_speed_max: &SVector<Real, M>,
 ) -> Result<SpeedCap, TrajectoryError>
 where
     P: MotionPattern<N>,
@@ -93,7 +93,7 @@ where
     let kin = inverse(robot, &path.pose(s)).map_err(|error| TrajectoryError::Kinematics { s, error })?;
     // dL/ds: the cable speeds at unit path speed.
     let dl_ds = kin.cable_speeds::<P>(&path.tangent(s));
-    let mut cap = SpeedCap { speed: f64::INFINITY, s, cable: 0, ratio: 0.0 };
+    let mut cap = SpeedCap { speed: Real::INFINITY, s, cable: 0, ratio: 0.0 };
     for i in 0..M {
         let ratio = dl_ds[i].abs();
         let speed = cable_speed_max[i] / ratio;

@@ -137,7 +137,7 @@ fn dist(a: P2, b: P2) -> f64 {
 /// Chords for a curve whose second derivative (per unit parameter) is at most `d2max`: uniform
 /// subdivision into n pieces deviates at most d2max / (8 n^2) from the curve.
 fn chords(d2max: f64, tol: f64) -> usize {
-    ((libm::ceil(sqrt(d2max / (8.0 * tol)))) as usize).clamp(1, MAX_CHORDS)
+    ((crate::math::ceil(sqrt(d2max / (8.0 * tol)))) as usize).clamp(1, MAX_CHORDS)
 }
 
 fn cubic(out: &mut Vec<P2>, p0: P2, p1: P2, p2: P2, p3: P2, tol: f64) {
@@ -213,7 +213,7 @@ fn arc(out: &mut Vec<P2>, p1: P2, mut rx: f64, mut ry: f64, rot_deg: f64, large:
     // A chord spanning angle d on radius r deviates r (1 - cos(d/2)); the larger radius bounds it.
     let r = rx.max(ry);
     let dmax = if tol < r { 2.0 * acos(1.0 - tol / r) } else { core::f64::consts::FRAC_PI_2 };
-    let n = (libm::ceil(dtheta.abs() / dmax) as usize).clamp(1, MAX_CHORDS);
+    let n = (crate::math::ceil(dtheta.abs() / dmax) as usize).clamp(1, MAX_CHORDS);
     for k in 1..=n {
         if k == n {
             out.push(p2);

@@ -1,5 +1,6 @@
 //! Cross-module tests: the motors' speed cap on the seed circle, sampling, and timed derivatives.
 
+use crate::Real;
 use nalgebra::SVector;
 
 use super::*;
@@ -32,8 +33,8 @@ fn motor_limited_trajectory_never_exceeds_the_cable_speed() {
     let cap = *traj.speed_cap().unwrap();
     assert!(traj.profile().peak_speed() <= cap.speed && cap.speed < limits.speed);
     let period = 0.01;
-    let mut prev: Option<(f64, SVector<f64, 4>)> = None;
-    let mut fastest = 0.0f64;
+    let mut prev: Option<(Real, SVector<Real, 4>)> = None;
+    let mut fastest = 0.0 as Real;
     for sample in traj.sampler(period).unwrap() {
         let kin = inverse(&robot, &sample.pose).unwrap();
         // Analytic cable speeds at the sample; 1e-5 relative is the sampling slack of the cap (above).
@@ -75,11 +76,11 @@ fn sampler_starts_at_zero_spaces_by_the_period_and_ends_exactly() {
             assert!(dt > 0.0 && dt <= period + 1e-12, "last interval {dt}");
         }
     }
-    let expect = libm::ceil(traj.duration() / period) as usize + 1;
+    let expect = crate::math::ceil(traj.duration() / period) as usize + 1;
     assert!(samples.len() == expect || samples.len() == expect - 1 || samples.len() == expect + 1);
     let (lo, hi) = traj.sampler(period).unwrap().size_hint();
     assert!(lo <= samples.len() && samples.len() <= hi.unwrap());
-    assert!(traj.sampler(0.0).is_err() && traj.sampler(f64::NAN).is_err());
+    assert!(traj.sampler(0.0).is_err() && traj.sampler(Real::NAN).is_err());
 }
 
 #[cfg(feature = "std")] // collects into a Vec
@@ -115,13 +116,13 @@ fn sample_velocity_and_acceleration_are_time_derivatives() {
 #[test]
 fn pose_move_reaches_its_target_within_the_cable_limits() {
     let robot = seed::robot();
-    let (x0, x1) = (seed::circle_pose(0.0), seed::circle_pose(core::f64::consts::PI));
+    let (x0, x1) = (seed::circle_pose(0.0), seed::circle_pose(crate::consts::PI));
     let traj =
         pose_move(&robot, x0, x1, ProfileKind::Trapezoid, &MotionLimits::REFERENCE, &SVector::repeat(0.1)).unwrap();
     assert_eq!(traj.sample(0.0).pose, x0);
     assert_eq!(traj.sample(traj.duration()).pose, x1);
     for k in 0..=1000 {
-        let s = traj.sample(traj.duration() * k as f64 / 1000.0);
+        let s = traj.sample(traj.duration() * k as Real / 1000.0);
         let speeds = inverse(&robot, &s.pose).unwrap().cable_speeds::<PlanarPose>(&s.velocity);
         // The cap is sampled every 0.7 mm on this 700 mm line; 1e-5 relative slack as above.
         assert!(speeds.abs().max() <= 0.1 * (1.0 + 1e-5));
@@ -140,13 +141,13 @@ fn paths_outside_the_frame_name_the_arc_length() {
     assert!(matches!(err, TrajectoryError::Kinematics { s, .. } if s == 0.0));
     assert!(motor_speed_cap(&robot, &Circle::seed(), &SVector::repeat(-0.1)).is_err());
     // A NaN path limit is an error, not replaced by the motors' cap.
-    let nan = MotionLimits { speed: f64::NAN, ..MotionLimits::REFERENCE };
+    let nan = MotionLimits { speed: Real::NAN, ..MotionLimits::REFERENCE };
     let v = SVector::repeat(0.1);
     assert!(matches!(
         Trajectory::with_motor_limits(&robot, Circle::seed(), ProfileKind::SCurve, &nan, &v),
         Err(TrajectoryError::NotFinite { what: "speed" })
     ));
-    let nan = MotionLimits { acceleration: f64::NAN, ..MotionLimits::REFERENCE };
+    let nan = MotionLimits { acceleration: Real::NAN, ..MotionLimits::REFERENCE };
     assert!(Trajectory::with_cable_limits(&robot, Circle::seed(), ProfileKind::Trapezoid, &nan, &v, &v).is_err());
 }
 

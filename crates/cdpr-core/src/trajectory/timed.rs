@@ -1,6 +1,7 @@
 //! A path timed by a profile: samples (pose, velocity, acceleration) at any time, and a sampler at the
 //! control period with the final sample exactly at the end.
 
+use crate::Real;
 use nalgebra::SVector;
 
 use super::accel_cap::{AccelCap, motor_accel_cap};
@@ -16,18 +17,18 @@ use crate::robot::Robot;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample<const N: usize> {
     /// Time from the start, s.
-    pub t: f64,
+    pub t: Real,
     /// Arc length along the path, m.
-    pub s: f64,
+    pub s: Real,
     /// Path speed ds/dt, m/s.
-    pub s_dot: f64,
+    pub s_dot: Real,
     /// Pose (pattern coordinates, m and rad).
-    pub pose: SVector<f64, N>,
+    pub pose: SVector<Real, N>,
     /// d pose / dt: `x_s s'` (m/s and rad/s).
-    pub velocity: SVector<f64, N>,
+    pub velocity: SVector<Real, N>,
     /// d^2 pose / dt^2: `x_s s'' + x_ss s'^2` (m/s^2 and rad/s^2), the feed-forward acceleration.
     /// Polyline corners are not included (there it is a velocity jump).
-    pub acceleration: SVector<f64, N>,
+    pub acceleration: SVector<Real, N>,
 }
 
 /// A path `Pa` timed along its arc length by a rest-to-rest profile.
@@ -65,7 +66,7 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
         path: Pa,
         kind: ProfileKind,
         limits: &MotionLimits,
-        cable_speed_max: &SVector<f64, M>,
+        cable_speed_max: &SVector<Real, M>,
     ) -> Result<Self, TrajectoryError> {
         let cap = motor_speed_cap(robot, &path, cable_speed_max)?;
         let profile = Profile::new(kind, path.length(), &limits.with_speed_at_most(cap.speed))?;
@@ -80,8 +81,8 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
         path: Pa,
         kind: ProfileKind,
         limits: &MotionLimits,
-        cable_speed_max: &SVector<f64, M>,
-        cable_accel_max: &SVector<f64, M>,
+        cable_speed_max: &SVector<Real, M>,
+        cable_accel_max: &SVector<Real, M>,
     ) -> Result<Self, TrajectoryError> {
         let cap = motor_speed_cap(robot, &path, cable_speed_max)?;
         let speed = positive("speed", limits.speed)?.min(cap.speed);
@@ -114,13 +115,13 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     }
 
     /// Total time, s.
-    pub fn duration(&self) -> f64 {
+    pub fn duration(&self) -> Real {
         self.profile.duration()
     }
 
     /// The set-point at time `t` (s, clamped to [0, duration]); at the duration it is exactly the
     /// path's end pose, at rest.
-    pub fn sample(&self, t: f64) -> Sample<N> {
+    pub fn sample(&self, t: Real) -> Sample<N> {
         let t = if t.is_nan() { 0.0 } else { clamp_to(t, 0.0, self.duration()) };
         sample_path(&self.path, t, &self.profile.at(t))
     }
@@ -128,16 +129,16 @@ impl<Pa: Path<N>, const N: usize> Trajectory<Pa, N> {
     /// Samples at `t = k * period` (s, positive) for k = 0, 1, ... while before the end, then one
     /// final sample exactly at the duration (a regular sample within 1e-9 periods of the end is
     /// replaced by it, so the last interval is in (1e-9 period, period]).
-    pub fn sampler(&self, period: f64) -> Result<Sampler<'_, Self, N>, TrajectoryError> {
+    pub fn sampler(&self, period: Real) -> Result<Sampler<'_, Self, N>, TrajectoryError> {
         Sampler::new(self, period)
     }
 }
 
 impl<Pa: Path<N>, const N: usize> Timed<N> for Trajectory<Pa, N> {
-    fn duration(&self) -> f64 {
+    fn duration(&self) -> Real {
         Trajectory::duration(self)
     }
-    fn sample(&self, t: f64) -> Sample<N> {
+    fn sample(&self, t: Real) -> Sample<N> {
         Trajectory::sample(self, t)
     }
 }
@@ -146,7 +147,7 @@ impl<Pa: Path<N>, const N: usize> Timed<N> for Trajectory<Pa, N> {
 /// `x_s s'' + x_ss s'^2`.
 pub(crate) fn sample_path<Pa: Path<N> + ?Sized, const N: usize>(
     path: &Pa,
-    t: f64,
+    t: Real,
     st: &super::profile::ProfileState,
 ) -> Sample<N> {
     let tangent = path.tangent(st.s);
@@ -159,9 +160,9 @@ pub(crate) fn sample_path<Pa: Path<N> + ?Sized, const N: usize>(
 /// [`ScaledTrajectory`](super::ScaledTrajectory). The simulator and the CLI can take either.
 pub trait Timed<const N: usize> {
     /// Total time, s.
-    fn duration(&self) -> f64;
+    fn duration(&self) -> Real;
     /// The set-point at time `t` (s, clamped to [0, duration]); exactly the end pose at the duration.
-    fn sample(&self, t: f64) -> Sample<N>;
+    fn sample(&self, t: Real) -> Sample<N>;
 }
 
 /// Times `t = k * period` for k = 0, 1, ... while before `end`, then `end` itself exactly (a regular
@@ -169,15 +170,15 @@ pub trait Timed<const N: usize> {
 /// (1e-9 period, period]). For moves that are not [`Timed`], e.g. [`JointMove`](super::JointMove).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SampleTimes {
-    end: f64,
-    period: f64,
+    end: Real,
+    period: Real,
     k: u64,
     done: bool,
 }
 
 impl SampleTimes {
     /// Times from 0 to `end` (s, >= 0) every `period` (s, positive).
-    pub fn new(end: f64, period: f64) -> Result<Self, TrajectoryError> {
+    pub fn new(end: Real, period: Real) -> Result<Self, TrajectoryError> {
         let period = positive("sampling period", period)?;
         if !(end.is_finite() && end >= 0.0) {
             return Err(TrajectoryError::NotPositive { what: "duration", value: end });
@@ -187,14 +188,14 @@ impl SampleTimes {
 }
 
 impl Iterator for SampleTimes {
-    type Item = f64;
+    type Item = Real;
 
-    fn next(&mut self) -> Option<f64> {
+    fn next(&mut self) -> Option<Real> {
         if self.done {
             return None;
         }
         // k * period rather than a running sum, so that the times do not drift.
-        let t = self.k as f64 * self.period;
+        let t = self.k as Real * self.period;
         if t >= self.end - 1e-9 * self.period {
             self.done = true;
             return Some(self.end);
@@ -208,9 +209,9 @@ impl Iterator for SampleTimes {
             return (0, Some(0));
         }
         // Regular times left plus the end; rounding of k * period can move the count by one.
-        let total = libm::ceil(self.end / self.period).max(0.0) + 1.0;
-        let left = (total - self.k as f64).max(1.0);
-        if left > usize::MAX as f64 / 2.0 {
+        let total = crate::math::ceil(self.end / self.period).max(0.0) + 1.0;
+        let left = (total - self.k as Real).max(1.0);
+        if left > usize::MAX as Real / 2.0 {
             return (usize::MAX / 2, None);
         }
         ((left as usize).saturating_sub(1).max(1), Some(left as usize + 1))
@@ -227,7 +228,7 @@ pub struct Sampler<'a, T: ?Sized, const N: usize> {
 
 impl<'a, T: Timed<N> + ?Sized, const N: usize> Sampler<'a, T, N> {
     /// Samples `trajectory` every `period` (s, positive).
-    pub fn new(trajectory: &'a T, period: f64) -> Result<Self, TrajectoryError> {
+    pub fn new(trajectory: &'a T, period: Real) -> Result<Self, TrajectoryError> {
         Ok(Sampler { trajectory, times: SampleTimes::new(trajectory.duration(), period)? })
     }
 }
@@ -251,11 +252,11 @@ impl<T: Timed<N> + ?Sized, const N: usize> Iterator for Sampler<'_, T, N> {
 /// place is a move too.
 pub fn pose_move<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
-    from: SVector<f64, N>,
-    to: SVector<f64, N>,
+    from: SVector<Real, N>,
+    to: SVector<Real, N>,
     kind: ProfileKind,
     limits: &MotionLimits,
-    cable_speed_max: &SVector<f64, M>,
+    cable_speed_max: &SVector<Real, M>,
 ) -> Result<Trajectory<Line<N>, N>, TrajectoryError> {
     let line = Line::with_rotation_length::<P>(from, to, robot.characteristic_length())?;
     Trajectory::with_motor_limits(robot, line, kind, limits, cable_speed_max)
