@@ -5,6 +5,8 @@
 //! and tells its path through `CARGO_BIN_EXE_cdpr-cli`) and use this crate as a dev-dependency; the
 //! tests in `tests/tests/` exercise these helpers and cross-crate paths without the binary.
 
+pub mod emulator;
+
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Read};
 use std::path::Path;

@@ -32,6 +32,8 @@ mod check;
 mod config;
 mod control_loop;
 mod exit;
+mod firmware;
+mod firmware_run;
 mod home;
 mod ids;
 mod mcap_log;
@@ -90,6 +92,9 @@ enum Command {
     /// Calibrate geometry (printed sheet or self-calibration) and load sensing; writes a robot file.
     #[command(subcommand, after_help = exit::HELP)]
     Calibrate(calibrate::CalibrateCommand),
+    /// Build the firmware for a board, or flash it onto an Arduino Mega (docs/firmware.md).
+    #[command(subcommand)]
+    Firmware(firmware::FirmwareCommand),
 }
 
 fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
@@ -104,6 +109,7 @@ fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
         Command::Workspace(a) => workspace::run(a),
         Command::Config(a) => config::run(a),
         Command::Calibrate(c) => calibrate::run(c),
+        Command::Firmware(c) => firmware::run(c),
         Command::Simulate(a) => return simulate::run(a),
     };
     code.map(ExitCode::from)

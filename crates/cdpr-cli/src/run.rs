@@ -17,6 +17,7 @@ use serde::Serialize;
 use crate::bus_args::serial_options;
 use crate::control_loop::{self, LoopStats, Outcome};
 use crate::exit;
+use crate::firmware_run;
 use crate::ids::servo_ids;
 use crate::mcap_log::{LogInfo, LogStats, Logger};
 use crate::mock::SimArgs;
@@ -90,6 +91,14 @@ pub struct Common {
     /// Deceleration of a controlled stop (Ctrl-C, safety), m/s^2.
     #[arg(long, default_value_t = 0.5)]
     pub stop_decel: f64,
+    /// The port is cdpr firmware's host link (an Arduino Mega or a Cortex-M running the cycle on its
+    /// own servo bus): upload the robot, stream the plan, follow its telemetry. `--rate` is then the
+    /// firmware's loop rate (the Mega's hybrid cycle allows 50 Hz, docs/firmware.md).
+    #[arg(long, requires = "port")]
+    pub firmware: bool,
+    /// With --firmware: baud rate of the host link, bit/s (the Mega's USB serial runs at 500 000).
+    #[arg(long, default_value_t = 500_000, requires = "firmware")]
+    pub link_baud: u32,
 }
 
 /// The circle's geometry and speed (shared by `run circle` and `check circle`).
@@ -250,6 +259,9 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     if !(c.plan.disturbance >= 0.0 && c.plan.disturbance.is_finite()) {
         return Err(exit::coded(exit::USAGE, "--disturbance must be finite and >= 0"));
     }
+    if c.firmware {
+        return firmware(c, &loaded, kind, period, &goal);
+    }
     let target = match &c.port {
         Some(p) => Target::Port(p.clone(), serial_options(c.rts.as_deref(), c.baud)),
         None => {
@@ -287,56 +299,13 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let current = fk.pose;
 
     // The plan: a ramp from here to the start, then the trajectory.
-    let ramp_timing = c.plan.ramp();
-    let (name, plan) = match &goal {
-        Goal2::Shape(shape, timing) => {
-            (shape.name(), traj::build_plan(robot, Some(&current), shape, *timing, ramp_timing, period)?)
-        }
-        Goal2::Pose(p, timing) => {
-            let mut plan = Plan::new(period);
-            plan.push("goto", traj::ramp(robot, &current, p, *timing, period)?);
-            if plan.samples.is_empty() {
-                plan.push(
-                    "hold",
-                    vec![traj::Sample { t: 0.0, pose: current, vel: Vector3::zeros(), acc: Vector3::zeros() }],
-                );
-            }
-            ("goto", plan)
-        }
-    };
-
-    // Hybrid control senses tension through the servos' loads: without a load calibration it runs on
-    // the SM30's nominal figures (a few newtons off, docs/calibration.md).
-    if kind == ControlKind::Hybrid && loaded.sensor.is_none() {
-        let msg = format!(
-            "{} has no load calibration: hybrid control runs on the SM30's nominal load-to-tension figures \
-             (run `cdpr-cli calibrate load` to fit the servos)",
-            loaded.name
-        );
-        if c.require_calibration {
-            return Err(exit::coded(exit::REFUSED, format!("--require-calibration: {msg}")));
-        }
-        eprintln!("cdpr-cli: warning: {msg}");
-    }
+    let (name, plan) = plan_for(c, robot, &goal, &current, period)?;
+    check_calibration(c, &loaded, kind)?;
 
     // Pre-flight: refuse before anything reaches the bus.
     let mut cycle_config = CycleConfig::new(kind, period);
     (cycle_config.mass, cycle_config.inertia) = loaded.platform(c.plan.mass);
-    let limits = c.plan.preflight(robot, &cycle_config.control);
-    let report = preflight::check(robot, &plan, &limits, None);
-    if let Some(v) = &report.first_violation {
-        if c.json {
-            let j = serde_json::json!({ "outcome": "refused", "message": v.to_string(), "first_violation": v, "violations": report.violations, "samples": report.samples });
-            outln!("{}", serde_json::to_string_pretty(&j)?);
-        }
-        return Err(exit::coded(
-            exit::REFUSED,
-            format!(
-                "refused by the pre-flight check ({} of {} samples fail); first: {v}",
-                report.violations, report.samples
-            ),
-        ));
-    }
+    let report = preflight(c, robot, &cycle_config, &plan)?;
 
     // Log, signals, progress.
     let mut logger = match &c.log {
@@ -456,6 +425,152 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
         }
     };
     Ok(code)
+}
+
+/// The plan from `current`: a ramp to the start, then the trajectory (or the move, for `goto`).
+fn plan_for(
+    c: &Common,
+    robot: &cdpr_core::SeedRobot,
+    goal: &Goal2,
+    current: &Vector3<f64>,
+    period: f64,
+) -> anyhow::Result<(&'static str, Plan)> {
+    let ramp_timing = c.plan.ramp();
+    Ok(match goal {
+        Goal2::Shape(shape, timing) => {
+            (shape.name(), traj::build_plan(robot, Some(current), shape, *timing, ramp_timing, period)?)
+        }
+        Goal2::Pose(p, timing) => {
+            let mut plan = Plan::new(period);
+            plan.push("goto", traj::ramp(robot, current, p, *timing, period)?);
+            if plan.samples.is_empty() {
+                plan.push(
+                    "hold",
+                    vec![traj::Sample { t: 0.0, pose: *current, vel: Vector3::zeros(), acc: Vector3::zeros() }],
+                );
+            }
+            ("goto", plan)
+        }
+    })
+}
+
+/// Hybrid control senses tension through the servos' loads: without a load calibration it runs on
+/// the SM30's nominal figures (a few newtons off, docs/calibration.md).
+fn check_calibration(c: &Common, loaded: &robot_arg::LoadedRobot, kind: ControlKind) -> anyhow::Result<()> {
+    if kind == ControlKind::Hybrid && loaded.sensor.is_none() {
+        let msg = format!(
+            "{} has no load calibration: hybrid control runs on the SM30's nominal load-to-tension figures \
+             (run `cdpr-cli calibrate load` to fit the servos)",
+            loaded.name
+        );
+        if c.require_calibration {
+            return Err(exit::coded(exit::REFUSED, format!("--require-calibration: {msg}")));
+        }
+        eprintln!("cdpr-cli: warning: {msg}");
+    }
+    Ok(())
+}
+
+/// Pre-flight: refuses a plan before anything reaches the bus.
+fn preflight(
+    c: &Common,
+    robot: &cdpr_core::SeedRobot,
+    config: &CycleConfig,
+    plan: &Plan,
+) -> anyhow::Result<preflight::Report> {
+    let limits = c.plan.preflight(robot, &config.control);
+    let report = preflight::check(robot, plan, &limits, None);
+    if let Some(v) = &report.first_violation {
+        if c.json {
+            let j = serde_json::json!({ "outcome": "refused", "message": v.to_string(), "first_violation": v, "violations": report.violations, "samples": report.samples });
+            outln!("{}", serde_json::to_string_pretty(&j)?);
+        }
+        return Err(exit::coded(
+            exit::REFUSED,
+            format!(
+                "refused by the pre-flight check ({} of {} samples fail); first: {v}",
+                report.violations, report.samples
+            ),
+        ));
+    }
+    Ok(report)
+}
+
+/// `--firmware`: the same plan and checks, run by the firmware on its own bus.
+fn firmware(
+    c: &Common,
+    loaded: &robot_arg::LoadedRobot,
+    kind: ControlKind,
+    period: f64,
+    goal: &Goal2,
+) -> anyhow::Result<u8> {
+    let robot = &loaded.robot;
+    check_calibration(c, loaded, kind)?;
+    let mut config = CycleConfig::new(kind, period);
+    (config.mass, config.inertia) = loaded.platform(c.plan.mass);
+    let runner = RunnerConfig { stop_decel: c.stop_decel, hold_after_interrupt: false, ..Default::default() };
+    let interrupts = crate::signals::install()?;
+    let plan_period = firmware_run::PLAN_PERIOD.max(period);
+    let checked = config;
+    let plan_for = |current: &Vector3<f64>| {
+        let (name, plan) = plan_for(c, robot, goal, current, plan_period)?;
+        preflight(c, robot, &checked, &plan)?;
+        Ok((name, plan))
+    };
+    let setup =
+        firmware_run::Setup { loaded, config, runner, control: c.control.clone(), log: c.log.clone(), quiet: c.quiet };
+    let port = c.port.as_deref().unwrap_or_default();
+    let firmware_run::Finished { ended, stats, plan, log, log_error } =
+        firmware_run::execute(port, c.link_baud, setup, &plan_for, &interrupts)?;
+    let start = plan.samples.first().map_or([0.0; 3], |s| s.pose.into());
+    if c.json {
+        let j = serde_json::json!({
+            "robot": loaded.name, "control": c.control, "port": port, "start_pose": start,
+            "firmware": stats, "log": log, "log_error": log_error,
+        });
+        outln!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        let s = &stats;
+        outln!("outcome           {}{}", s.outcome, s.message.as_ref().map_or(String::new(), |m| format!(" ({m})")));
+        outln!("firmware          {} at {:.0} MHz on {port}", s.board, s.cpu_hz as f64 * 1e-6);
+        outln!(
+            "rate              {:.1} Hz achieved of {:.1} Hz, {} overruns",
+            s.achieved_rate_hz,
+            s.rate_hz,
+            s.overruns
+        );
+        outln!(
+            "compute           p50 {:.0} us, p99 {:.0} us, max {:.0} us per cycle on the microcontroller",
+            s.compute_us.p50,
+            s.compute_us.p99,
+            s.compute_us.max
+        );
+        if let Some(f) = s.min_stack_free {
+            outln!("stack             {f} bytes never touched");
+        }
+        outln!("tracking error    max {:.3} mm (FK on encoders, firmware)", s.max_tracking_error_m * 1e3);
+        if let Some(t) = &s.tension_estimated_n {
+            outln!("tension estimated {:.2} .. {:.2} N", t.min, t.max);
+        }
+        outln!("faults            {}", if s.faults.is_empty() { "none".to_string() } else { s.faults.join("; ") });
+        if let Some(l) = &log {
+            let total: u64 = l.messages.values().sum();
+            outln!("log               {} ({} messages, {} dropped)", l.path, total, l.dropped);
+        }
+    }
+    Ok(match ended {
+        firmware_run::Ended::Completed if log_error.is_some() => exit::ERROR,
+        firmware_run::Ended::Completed => exit::OK,
+        firmware_run::Ended::Interrupted => exit::INTERRUPTED,
+        firmware_run::Ended::SafetyStop(m) => {
+            eprintln!("cdpr-cli: safety stop: {m}");
+            exit::SAFETY
+        }
+        firmware_run::Ended::Lost(m) => {
+            eprintln!("cdpr-cli: error: {m}; the run was stopped");
+            exit::BUS
+        }
+    })
 }
 
 fn print_human(s: &Summary) {

@@ -37,7 +37,7 @@ impl Default for FkSettings {
         // The reference's settings (section 5): mu0 = 1e-6 and 1e-10 on the step; the residual floor
         // sits near the rounding of metre-scale lengths (in f32: a micrometre step, 10 nm residual).
         FkSettings {
-            step_tolerance: crate::tol(1e-10, 1e-6),
+            step_tolerance: crate::tol(1e-10, 1e-5),
             residual_tolerance: crate::tol(1e-13, 1e-8),
             max_iterations: 60,
             mu: 1e-6,

@@ -127,7 +127,9 @@ pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
         return Ok(k.lengths);
     }
     let (anchors, attachments) = (robot.anchors(), robot.attachments());
-    let l = SVector::<Real, M>::from_fn(|i, _| (anchors[i] - p - rot * attachments[i]).norm());
+    // `sqrt(norm_squared)` is nalgebra's `norm`, through the core's own sqrt (avr-libc's on the Mega).
+    let l =
+        SVector::<Real, M>::from_fn(|i, _| crate::math::sqrt((anchors[i] - p - rot * attachments[i]).norm_squared()));
     check_lengths(&l).map(|()| l)
 }
 
@@ -159,7 +161,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
         for i in 0..M {
             let r = rot * attachments[i];
             let l = anchors[i] - p - r;
-            let free = l.norm();
+            let free = crate::math::sqrt(l.norm_squared());
             let t = l * (1.0 / free);
             k.units[i] = t;
             k.arms[i] = r;
@@ -181,7 +183,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
             }
         };
         let l = exit - b;
-        let free = l.norm();
+        let free = crate::math::sqrt(l.norm_squared());
         let t = l * (1.0 / free);
         k.units[i] = t;
         k.arms[i] = r;

@@ -10,15 +10,46 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::Real;
 
-// With std the platform's libm (vectorised, hardware sqrt) is used; without it the `libm` crate.
+// With std the platform's libm (vectorised, hardware sqrt) is used; without it the `libm` crate, except
+// in f32 on AVR: there libm's Rust `sinf` takes 36 000 cycles (it works in f64) and `sqrtf` 7 000, where
+// avr-libc's assembly routines take a few hundred. The Mega board links avr-libc's libm.a with these
+// functions renamed `cdpr_avr_*` (firmware/boards/arduino-mega/build.rs), so that no f64 call can bind to
+// avr-libc's single-precision `sin`.
+#[cfg(all(feature = "f32", target_arch = "avr"))]
+mod avr_libm {
+    unsafe extern "C" {
+        #[link_name = "cdpr_avr_sqrt"]
+        pub fn sqrt(x: f32) -> f32;
+        #[link_name = "cdpr_avr_sin"]
+        pub fn sin(x: f32) -> f32;
+        #[link_name = "cdpr_avr_cos"]
+        pub fn cos(x: f32) -> f32;
+        #[link_name = "cdpr_avr_atan"]
+        pub fn atan(x: f32) -> f32;
+        #[link_name = "cdpr_avr_atan2"]
+        pub fn atan2(y: f32, x: f32) -> f32;
+        #[link_name = "cdpr_avr_round"]
+        pub fn round(x: f32) -> f32;
+        #[link_name = "cdpr_avr_ceil"]
+        pub fn ceil(x: f32) -> f32;
+        #[link_name = "cdpr_avr_cbrt"]
+        pub fn cbrt(x: f32) -> f32;
+        #[link_name = "cdpr_avr_acos"]
+        pub fn acos(x: f32) -> f32;
+    }
+}
+
 macro_rules! float_fns {
     ($($name:ident($($arg:ident),*)),* $(,)?) => {$(
         #[inline]
         pub fn $name($($arg: Real),*) -> Real {
             #[cfg(feature = "std")]
             { float_fns!(@std $name $($arg),*) }
-            #[cfg(not(feature = "std"))]
+            #[cfg(all(not(feature = "std"), not(all(feature = "f32", target_arch = "avr"))))]
             { libm::Libm::<Real>::$name($($arg),*) }
+            // SAFETY: avr-libc's functions take and return a float and touch nothing else.
+            #[cfg(all(not(feature = "std"), feature = "f32", target_arch = "avr"))]
+            { unsafe { avr_libm::$name($($arg),*) } }
         }
     )*};
     (@std sqrt $x:ident) => { $x.sqrt() };
@@ -53,9 +84,14 @@ pub fn acos(x: Real) -> Real {
     {
         x.acos()
     }
-    #[cfg(not(feature = "std"))]
+    #[cfg(all(not(feature = "std"), not(all(feature = "f32", target_arch = "avr"))))]
     {
         libm::Libm::<Real>::acos(x)
+    }
+    // SAFETY: as in `float_fns`.
+    #[cfg(all(not(feature = "std"), feature = "f32", target_arch = "avr"))]
+    {
+        unsafe { avr_libm::acos(x) }
     }
 }
 

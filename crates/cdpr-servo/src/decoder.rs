@@ -7,9 +7,6 @@ use crate::id::ServoId;
 use crate::packet::{InstructionPacket, MAX_FRAME, MAX_LEN, StatusPacket};
 use crate::status::StatusFlags;
 
-/// Buffer big enough for the largest frame (LEN 250 + 4).
-const CAP: usize = MAX_FRAME;
-
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Side {
     Status,
@@ -25,8 +22,8 @@ struct Found {
 
 /// The shared byte-scanning state machine.
 #[derive(Clone)]
-struct FrameDecoder {
-    buf: [u8; CAP],
+struct FrameDecoder<const N: usize> {
+    buf: [u8; N],
     len: usize,
     /// Bytes to drop at the next poll: the frame or byte handed out by the previous poll.
     pending_drop: usize,
@@ -35,9 +32,17 @@ struct FrameDecoder {
     discarded: u64,
 }
 
-impl FrameDecoder {
+impl<const N: usize> FrameDecoder<N> {
     const fn new(side: Side) -> Self {
-        FrameDecoder { buf: [0; CAP], len: 0, pending_drop: 0, max_len: MAX_LEN, side, discarded: 0 }
+        // A frame is LEN + 4 bytes: a smaller buffer takes only the frames that fit it.
+        let fit = if N >= MAX_FRAME {
+            MAX_LEN
+        } else if N > 6 {
+            (N - 4) as u8
+        } else {
+            2
+        };
+        FrameDecoder { buf: [0; N], len: 0, pending_drop: 0, max_len: fit, side, discarded: 0 }
     }
 
     fn drop_front(&mut self, n: usize) {
@@ -49,7 +54,7 @@ impl FrameDecoder {
     fn push(&mut self, bytes: &[u8]) -> usize {
         let drop = core::mem::take(&mut self.pending_drop);
         self.drop_front(drop);
-        let n = bytes.len().min(CAP - self.len);
+        let n = bytes.len().min(N - self.len);
         self.buf[self.len..self.len + n].copy_from_slice(&bytes[..n]);
         self.len += n;
         n
@@ -148,9 +153,11 @@ macro_rules! decoder_common {
             self.0.push(bytes)
         }
 
-        /// Lowers the LEN bound (default 250, ref §1 rule 3). Values below 2 are raised to 2.
+        /// Lowers the LEN bound (default 250, ref §1 rule 3). Values below 2 are raised to 2, values
+        /// above what the buffer holds are lowered to it.
         pub fn set_max_len(&mut self, max_len: u8) {
-            self.0.max_len = max_len.max(2);
+            let fit = self.0.buf.len().saturating_sub(4).min(MAX_LEN as usize) as u8;
+            self.0.max_len = max_len.max(2).min(fit.max(2));
         }
 
         /// Bytes discarded so far while resynchronising (garbage and rejected frame starts).
@@ -177,20 +184,25 @@ macro_rules! decoder_common {
     };
 }
 
-/// Client-side decoder of status (reply) frames.
+/// Client-side decoder of status (reply) frames, buffering up to `N` bytes: [`StatusDecoder`] holds any
+/// frame; a smaller buffer (a microcontroller reading feedback replies of 21 bytes) takes frames of up
+/// to `N` bytes and rejects longer ones as it would a LEN above the bound.
 #[derive(Clone)]
-pub struct StatusDecoder(FrameDecoder);
+pub struct SizedStatusDecoder<const N: usize>(FrameDecoder<N>);
 
-impl Default for StatusDecoder {
+/// The status decoder for any frame (LEN up to 250).
+pub type StatusDecoder = SizedStatusDecoder<MAX_FRAME>;
+
+impl<const N: usize> Default for SizedStatusDecoder<N> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl StatusDecoder {
-    /// A decoder with the default LEN bound of 250.
+impl<const N: usize> SizedStatusDecoder<N> {
+    /// A decoder with the LEN bound of 250, or what fits `N` bytes.
     pub const fn new() -> Self {
-        StatusDecoder(FrameDecoder::new(Side::Status))
+        SizedStatusDecoder(FrameDecoder::new(Side::Status))
     }
 
     decoder_common!();
@@ -210,7 +222,7 @@ impl StatusDecoder {
 
 /// Device-side decoder of instruction frames (the virtual servo uses it).
 #[derive(Clone)]
-pub struct InstructionDecoder(FrameDecoder);
+pub struct InstructionDecoder(FrameDecoder<MAX_FRAME>);
 
 impl Default for InstructionDecoder {
     fn default() -> Self {
@@ -293,5 +305,32 @@ mod tests {
         d.push(&[0xFF, 0xFF, 0xFE, 0x02, 0x05, 0xFA]);
         let p = d.poll().and_then(Result::ok).map(|p| (p.id, p.instruction));
         assert_eq!(p, Some((ServoId::BROADCAST, 0x05)));
+    }
+
+    #[test]
+    fn a_small_decoder_takes_feedback_replies_and_refuses_longer_frames() {
+        // A feedback reply: FF FF ID LEN=17 ERR, 15 bytes, checksum: 21 bytes, fits a 32-byte buffer.
+        let mut reply = vec![0xFF, 0xFF, 0x01, 17, 0x00];
+        reply.extend_from_slice(&[0x10; 15]);
+        let sum: u32 = reply[2..].iter().map(|&b| b as u32).sum();
+        reply.push(!(sum as u8));
+        let mut d = SizedStatusDecoder::<32>::new();
+        assert_eq!(d.push(&reply), reply.len());
+        assert!(matches!(d.poll(), Some(Ok(p)) if p.params.len() == 15));
+        // LEN 40 needs 44 bytes, more than the buffer: rejected like a LEN above the bound, and the
+        // decoder finds the next frame that fits.
+        let mut long = vec![0xFF, 0xFF, 0x01, 40, 0x00];
+        long.extend_from_slice(&[0x00; 10]);
+        let mut d = SizedStatusDecoder::<32>::new();
+        d.push(&long);
+        while let Some(r) = d.poll() {
+            assert!(r.is_err(), "a frame longer than the buffer is never handed out");
+        }
+        d.push(&reply);
+        let mut found = false;
+        while let Some(r) = d.poll() {
+            found |= r.is_ok();
+        }
+        assert!(found, "the reply after the long header decodes");
     }
 }

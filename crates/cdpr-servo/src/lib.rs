@@ -50,7 +50,7 @@ pub mod virtual_bus;
 #[cfg(feature = "std")]
 pub mod virtual_servo;
 
-pub use decoder::{InstructionDecoder, StatusDecoder};
+pub use decoder::{InstructionDecoder, SizedStatusDecoder, StatusDecoder};
 pub use error::{DecodeError, EncodeError};
 pub use feedback::Feedback;
 pub use id::ServoId;

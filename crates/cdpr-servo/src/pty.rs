@@ -129,6 +129,10 @@ fn serve(
                     io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
                 ) =>
             {
+                // Keep the plant on the clock while the client is quiet: otherwise its first request
+                // after an idle second waits for a second of physics (~0.3 s of stepping) before the
+                // servos answer, where real servos answer in a millisecond.
+                lock(&bus).advance(epoch.elapsed().as_secs_f64());
                 continue;
             }
             Err(_) => {

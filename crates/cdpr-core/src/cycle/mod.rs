@@ -106,7 +106,7 @@ impl CycleConfig {
             servo_lag: 0.01,
             tension_filter: 0.05,
             period,
-            fk: FkSettings { max_iterations: 20, step_tolerance: crate::tol(1e-9, 1e-6), ..FkSettings::default() },
+            fk: FkSettings { max_iterations: 20, step_tolerance: crate::tol(1e-9, 1e-5), ..FkSettings::default() },
         }
     }
 

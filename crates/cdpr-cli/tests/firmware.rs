@@ -1,0 +1,230 @@
+//! The firmware end to end, without hardware: the Cortex-M build in QEMU and the Arduino Mega build in
+//! simavr, each with its servo bus on `mock-bus` (the simulated robot) and its host link driven by
+//! `cdpr-cli run --firmware`, or by hand with bad messages.
+
+use std::io::{Read as _, Write as _};
+use std::time::{Duration, Instant};
+
+use cdpr_e2e::emulator::{self, Board, Emulator};
+use cdpr_e2e::{MockBus, json_stdout, run};
+use cdpr_link::{Fault, MessageKind, ToFirmware, ToHost};
+
+const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
+/// The seed circle's start (s = 0): the mock's platform rests there, so the ramp is short.
+const START: &str = "--start=0.225,-0.11";
+
+/// One emulator at a time: each runs in real time against the wall-clock plant, and two of them
+/// (plus the builds) would share the CI machine's two cores with the plant.
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn stderr(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Runs 5 % of the seed circle through the firmware on `board` at `rate` Hz and returns the run's
+/// JSON summary and the mock's exit report (true pose, instruction counts).
+fn circle(board: Board, rate: &str, mock_args: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let elf = emulator::build(board);
+    let mut args = vec![START];
+    args.extend_from_slice(mock_args);
+    let mock = MockBus::spawn(BIN, &args);
+    let emu = Emulator::start(board, &elf, &mock.path);
+    let out = run(
+        BIN,
+        &["run", "circle", "--port", &emu.host, "--firmware", "--laps", "0.05", "--rate", rate, "--json", "-q"],
+        Duration::from_secs(120),
+    );
+    let emulated = emu.stop();
+    let stats = mock.stop();
+    assert_eq!(out.status.code(), Some(0), "stderr:\n{}\nemulator: {emulated}", stderr(&out));
+    (json_stdout(&out), stats)
+}
+
+/// Where the seed circle's 5 % ends: s = 0.05 * 2 pi about (-0.125, -0.110), R = 0.35 m.
+fn circle_end() -> [f64; 2] {
+    let s = 0.05 * std::f64::consts::TAU;
+    [-0.125 + 0.35 * s.cos(), -0.110 + 0.35 * s.sin()]
+}
+
+#[test]
+fn cortex_m_in_qemu_runs_the_circle_at_100_hz() {
+    let _turn = serial();
+    // 100 Hz, not the 1 kHz a real Cortex-M4F allows: QEMU's UART hands the 84 reply bytes over at its
+    // main loop's pace, 2-7 ms a transaction (docs/firmware.md); the cycle itself takes ~0.1 ms. No
+    // wire pacing on the mock, which would add the 1.32 ms the bytes need at 1 Mbit/s.
+    let (j, mock) = circle(Board::Mps2, "100", &["--no-wire"]);
+    let f = &j["firmware"];
+    eprintln!("{}", serde_json::to_string_pretty(f).unwrap());
+    assert_eq!(f["outcome"], "completed");
+    assert!(f["board"].as_str().unwrap().contains("mps2"), "{f}");
+    // QEMU runs on the host's clock: the loop keeps its period within 5 % on average (a loaded CI
+    // machine delays some ticks; the firmware counts them as overruns rather than drifting).
+    let achieved = f["achieved_rate_hz"].as_f64().unwrap();
+    assert!((achieved - 100.0).abs() < 5.0, "achieved {achieved} Hz");
+    // The firmware's own estimate (FK of the encoders) tracks the set pose as the host's loop does on
+    // this plant (1.6 mm at 200 Hz, docs/paper-reproduction.md); 5 mm leaves room for the anchors'
+    // 2 mm error that the estimate cannot see and for emulator timing.
+    let tracking = f["max_tracking_error_m"].as_f64().unwrap();
+    assert!(tracking < 5e-3, "tracking {:.2} mm", tracking * 1e3);
+    // The simulated platform (its true pose, which only the mock knows) ends at the circle's 5 % mark.
+    let end = circle_end();
+    let p = &mock["true_pose"];
+    let d = ((p[0].as_f64().unwrap() - end[0]).powi(2) + (p[1].as_f64().unwrap() - end[1]).powi(2)).sqrt();
+    assert!(d < 5e-3, "the platform ends {:.2} mm from the plan's end", d * 1e3);
+    assert!(mock["goal_position_writes"].as_u64().unwrap() > 1000, "{mock}");
+}
+
+#[test]
+fn arduino_mega_in_simavr_runs_the_circle_at_50_hz() {
+    let _turn = serial();
+    // The mock paces bytes at 1 Mbit/s like the real bus.
+    let (j, mock) = circle(Board::Mega, "50", &[]);
+    let f = &j["firmware"];
+    eprintln!("{}", serde_json::to_string_pretty(f).unwrap());
+    assert_eq!(f["outcome"], "completed");
+    assert!(f["board"].as_str().unwrap().contains("mega"), "{f}");
+    // The cycle fits the 20 ms period on the 16 MHz ATmega2560 (the target): no overruns.
+    let compute = f["compute_us"]["max"].as_f64().unwrap();
+    assert!(compute < 20_000.0, "the hybrid cycle takes {compute} us");
+    let achieved = f["achieved_rate_hz"].as_f64().unwrap();
+    assert!((achieved - 50.0).abs() < 2.5, "achieved {achieved} Hz");
+    // At least 1 KB of the 8 KB RAM was never touched (stack painting).
+    let free = f["min_stack_free"].as_u64().unwrap();
+    assert!(free >= 1024, "only {free} bytes of stack never touched");
+    // At 50 Hz the servos' own loops do most of the following; the estimate stays within 5 mm.
+    let tracking = f["max_tracking_error_m"].as_f64().unwrap();
+    assert!(tracking < 5e-3, "tracking {:.2} mm", tracking * 1e3);
+    let end = circle_end();
+    let p = &mock["true_pose"];
+    let d = ((p[0].as_f64().unwrap() - end[0]).powi(2) + (p[1].as_f64().unwrap() - end[1]).powi(2)).sqrt();
+    assert!(d < 5e-3, "the platform ends {:.2} mm from the plan's end", d * 1e3);
+}
+
+/// A hand-driven host link over the emulator's pty.
+struct Host {
+    port: Box<dyn serialport::SerialPort>,
+    decoder: cdpr_link::Decoder<ToHost, 512>,
+}
+
+impl Host {
+    fn open(path: &str) -> Host {
+        let port = serialport::new(path, 500_000).timeout(Duration::from_millis(10)).open().expect("opening the pty");
+        Host { port, decoder: cdpr_link::Decoder::new() }
+    }
+    fn raw(&mut self, bytes: &[u8]) {
+        self.port.write_all(bytes).unwrap();
+    }
+    fn send(&mut self, msg: &ToFirmware) {
+        let mut buf = [0u8; cdpr_link::MAX_FRAME];
+        let frame = cdpr_link::encode(msg, &mut buf).unwrap().to_vec();
+        self.raw(&frame);
+    }
+    /// The next message within `wait`.
+    fn recv(&mut self, wait: Duration) -> Option<ToHost> {
+        let until = Instant::now() + wait;
+        while Instant::now() < until {
+            let mut b = [0u8; 1];
+            if let Ok(1) = self.port.read(&mut b) {
+                if let Some(Ok(m)) = self.decoder.push(b[0]) {
+                    return Some(m);
+                }
+            }
+        }
+        None
+    }
+    /// Hello until the firmware answers (QEMU drops output until it sees the pty's reader).
+    fn hello(&mut self) -> cdpr_link::HelloReply {
+        let until = Instant::now() + Duration::from_secs(8);
+        while Instant::now() < until {
+            self.send(&ToFirmware::Hello { version: cdpr_link::PROTOCOL_VERSION });
+            if let Some(ToHost::HelloReply(r)) = self.recv(Duration::from_millis(300)) {
+                return r;
+            }
+        }
+        panic!("no hello reply");
+    }
+    fn expect_fault(&mut self, what: &str) -> Fault {
+        match self.recv(Duration::from_secs(3)) {
+            Some(ToHost::Fault(f)) => f,
+            other => panic!("{what}: expected a fault, got {other:?}"),
+        }
+    }
+}
+
+fn bad_messages_get_faults_and_nothing_moves(board: Board) {
+    let elf = emulator::build(board);
+    let mock = MockBus::spawn(BIN, &[START]);
+    let emu = Emulator::start(board, &elf, &mock.path);
+    let mut h = Host::open(&emu.host);
+    // A wrong version is refused, and the session stays at the greeting.
+    std::thread::sleep(Duration::from_millis(1200));
+    h.send(&ToFirmware::Hello { version: cdpr_link::PROTOCOL_VERSION + 1 });
+    let mut f = None;
+    for _ in 0..20 {
+        match h.recv(Duration::from_millis(400)) {
+            Some(ToHost::Fault(x)) => {
+                f = Some(x);
+                break;
+            }
+            _ => h.send(&ToFirmware::Hello { version: cdpr_link::PROTOCOL_VERSION + 1 }),
+        }
+    }
+    assert!(matches!(f, Some(Fault::Version { .. })), "{f:?}");
+    let hello = h.hello();
+    assert_eq!(hello.version, cdpr_link::PROTOCOL_VERSION);
+    // A frame with a flipped bit fails its CRC.
+    let mut buf = [0u8; cdpr_link::MAX_FRAME];
+    let mut frame = cdpr_link::encode(&ToFirmware::Commit, &mut buf).unwrap().to_vec();
+    frame[1] ^= 0x04;
+    h.raw(&frame);
+    assert!(matches!(h.expect_fault("flipped bit"), Fault::Frame(_)));
+    // A truncated frame (its delimiter arriving early) is refused too.
+    let frame = cdpr_link::encode(&ToFirmware::PlanHeader { period: 0.02, len: 100 }, &mut buf).unwrap().to_vec();
+    h.raw(&frame[..frame.len() / 2]);
+    h.raw(&[0]);
+    assert!(matches!(h.expect_fault("truncated"), Fault::Frame(_)));
+    // Start before anything is uploaded is out of order.
+    h.send(&ToFirmware::Start);
+    assert!(matches!(h.expect_fault("start first"), Fault::OutOfOrder { message: MessageKind::Start, .. }));
+    // A robot that does not validate: cable 2's f_min above its f_max.
+    let robot = cdpr_core::seed::robot();
+    let sensor = cdpr_core::sensing::TensionSensor::nominal(&robot);
+    let config = cdpr_core::cycle::CycleConfig::new(cdpr_core::control::ControlKind::Hybrid, 0.02);
+    let runner = cdpr_core::cycle::RunnerConfig::default();
+    let mut msgs = cdpr_link::host::upload(&robot, &sensor, &config, &runner, [1, 2, 3, 4], 0.5, 1);
+    if let ToFirmware::Cable { cable, .. } = &mut msgs[1] {
+        cable.f_min = cable.f_max + 1.0;
+    }
+    for m in &msgs {
+        h.send(m);
+        match h.recv(Duration::from_secs(3)) {
+            Some(ToHost::Ack { .. }) => {}
+            other => panic!("upload of {:?}: {other:?}", m.kind()),
+        }
+    }
+    h.send(&ToFirmware::Commit);
+    match h.expect_fault("bad robot") {
+        Fault::Invalid { cable: Some(1), .. } => {}
+        other => panic!("bad robot: {other:?}"),
+    }
+    drop(h);
+    emu.stop();
+    let stats = mock.stop();
+    // Nothing was commanded: no goal and no torque reached the servos.
+    assert_eq!(stats["goal_position_writes"], 0, "{stats}");
+}
+
+#[test]
+fn cortex_m_refuses_bad_host_messages() {
+    let _turn = serial();
+    bad_messages_get_faults_and_nothing_moves(Board::Mps2);
+}
+
+#[test]
+fn arduino_mega_refuses_bad_host_messages() {
+    let _turn = serial();
+    bad_messages_get_faults_and_nothing_moves(Board::Mega);
+}

@@ -1,0 +1,360 @@
+//! What the firmware reports: telemetry each few cycles, how a run ended, and faults.
+//!
+//! [`Phase`], [`Flags`], [`Outcome`], [`StopReason`] and [`CoreError`] mirror the core's types of the same
+//! names (`f32`, cable and servo indices as `u8`, counted from 0 like the core's). [`Fault`] is the
+//! link's own: why the firmware refused a message or stopped.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::FrameErrorKind;
+use crate::message::MessageKind;
+use crate::name::Name;
+
+/// Where the run is (`cdpr_core::cycle::Phase`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    /// Following the plan at full speed.
+    Follow,
+    /// Decelerating along the plan to a stop.
+    Stop,
+    /// Holding the pose where the stop ended.
+    Hold,
+}
+
+/// Per-cycle flags (`cdpr_core::cycle::Flags`); in each mask bit i is cable i.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Flags {
+    /// Estimated tension below the slack threshold.
+    pub slack: u8,
+    /// Estimated tension above f_max.
+    pub over_tension: u8,
+    /// A servo reports an alarm bit.
+    pub alarm: u8,
+    /// A servo reports holding another goal than the one sent.
+    pub goal_mismatch: u8,
+    /// The force-loop correction hit its bound.
+    pub saturated: u8,
+    /// The position-loop correction hit its bound.
+    pub pose_saturated: bool,
+    /// The tension distribution at the set pose was infeasible.
+    pub infeasible: bool,
+    /// The pose estimate is further from the set pose than the tracking limit.
+    pub tracking: bool,
+    /// Forward kinematics did not converge this cycle.
+    pub estimate_lost: bool,
+}
+
+/// The state of the run, sent every `telemetry_every` cycles while a plan runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Telemetry {
+    /// Time since `Start`, s (f32: 0.25 ms resolution after an hour).
+    pub time: f32,
+    /// Plan samples before this index are no longer needed: their ring slots may be refilled. The host
+    /// may stream up to `consumed + plan_capacity`.
+    pub consumed: u32,
+    /// Index of the next sample the firmware expects (samples `..received` have arrived).
+    pub received: u32,
+    /// Phase of the run.
+    pub phase: Phase,
+    /// Where on the plan the set pose is: a fractional sample index (the runner's time scaling), from
+    /// which the host, which holds the plan, has the set pose.
+    pub progress: f32,
+    /// The pose estimate from the encoders, m and rad.
+    pub pose_est: [f32; 3],
+    /// Estimated (filtered) tensions, N.
+    pub tensions_est: [f32; 4],
+    /// Planned tensions, N.
+    pub tensions_set: [f32; 4],
+    /// Winch goals sent this cycle (the last ones sent if the controller gave none), steps.
+    pub goals: [i32; 4],
+    /// Encoder positions the cycle ran on, steps.
+    pub positions: [i32; 4],
+    /// Flags of this cycle.
+    pub flags: Flags,
+    /// Time the last cycle took to compute (bus traffic excluded), us.
+    pub compute_us: u32,
+    /// Longest compute time since `Start`, us.
+    pub worst_compute_us: u32,
+    /// Measured period of the last cycle, us.
+    pub period_us: u32,
+    /// Cycles since `Start` that did not finish within their period.
+    pub overruns: u32,
+    /// Stack never touched since boot, bytes (the firmware's high-water mark).
+    pub stack_free: u16,
+}
+
+/// An input the core's algorithms refused (`cdpr_core::CoreError`); names of inputs travel as
+/// [`Name`]s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum CoreError {
+    /// An input contains NaN or an infinity.
+    NotFinite {
+        /// Which input.
+        what: Name,
+    },
+    /// The platform reference point lies outside the frame.
+    OutsideFrame {
+        /// The coordinate out of range (0 = x, 1 = y, 2 = z).
+        axis: u8,
+        /// Its value, m.
+        value: f32,
+        /// Lower end of the frame on that axis, m.
+        min: f32,
+        /// Upper end, m.
+        max: f32,
+    },
+    /// A cable has (nearly) zero length.
+    ZeroLength {
+        /// Cable index.
+        cable: u8,
+    },
+    /// The attachment point lies inside the exit pulley's circle.
+    InsidePulley {
+        /// Cable index.
+        cable: u8,
+    },
+    /// A matrix that must be invertible is singular.
+    Singular {
+        /// Which matrix.
+        what: Name,
+    },
+    /// The method needs another redundancy.
+    Redundancy {
+        /// Redundancy the method needs.
+        needed: u8,
+        /// Redundancy of the robot.
+        actual: u8,
+    },
+    /// A length maps to a step count outside the servo's multi-turn range.
+    StepsOutOfRange {
+        /// Cable index.
+        cable: u8,
+        /// Steps asked for.
+        steps: f32,
+    },
+    /// The tension margin leaves a cable no range.
+    TensionMargin {
+        /// Cable index.
+        cable: u8,
+        /// Its lower tension limit, N.
+        f_min: f32,
+        /// Its upper tension limit, N.
+        f_max: f32,
+        /// The margin, N.
+        margin: f32,
+    },
+    /// A negative or non-finite tension margin.
+    NegativeMargin {
+        /// The margin, N.
+        margin: f32,
+    },
+}
+
+/// Why the cycle stopped the robot (`cdpr_core::cycle::StopReason`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum StopReason {
+    /// A cable stayed slack for the grace time.
+    Slack {
+        /// Cable index.
+        cable: u8,
+        /// Its estimated tension, N.
+        tension: f32,
+        /// How long it had been slack, s.
+        seconds: f32,
+    },
+    /// A cable's estimated tension exceeded `f_max` times the factor.
+    OverTension {
+        /// Cable index.
+        cable: u8,
+        /// Its estimated tension, N.
+        tension: f32,
+        /// The limit, N.
+        limit: f32,
+    },
+    /// A servo reports an alarm.
+    Alarm {
+        /// Cable index.
+        cable: u8,
+        /// The alarm bits.
+        bits: u8,
+    },
+    /// A servo does not hold the goal sent to it.
+    GoalNotHeld {
+        /// Cable index.
+        cable: u8,
+        /// Goal sent, steps.
+        sent: i32,
+        /// Goal reported, steps.
+        reported: i32,
+    },
+    /// The pose estimate is too far from the set pose.
+    Tracking {
+        /// The error, m.
+        error: f32,
+        /// The limit, m.
+        limit: f32,
+    },
+    /// Forward kinematics has not converged for the grace time.
+    EstimateLost {
+        /// How long, s.
+        seconds: f32,
+    },
+    /// The hybrid loop needs tensions and the readings give none.
+    NoTensionEstimate,
+    /// The controller refused its input.
+    Controller(CoreError),
+}
+
+/// How a run ended (`cdpr_core::cycle::Outcome`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Outcome {
+    /// The plan ran to its end.
+    Completed,
+    /// Stopped on the host's `Stop` (or the watchdog: a [`Fault::Watchdog`] precedes it).
+    Interrupted,
+    /// Stopped under control after a safety trigger.
+    SafetyStop(StopReason),
+    /// The servo bus failed (a [`Fault::Bus`] precedes it): nothing could be commanded any more, and
+    /// the servos hold their last goals.
+    BusLost {
+        /// The servo that stopped answering.
+        servo: u8,
+    },
+}
+
+/// The protocol's stages, in order; a message of a later stage is refused in an earlier one with
+/// [`Fault::OutOfOrder`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Stage {
+    /// After boot: only `Hello` is taken.
+    Greeting,
+    /// Robot, sensor and configuration being uploaded, in any order, until `Commit`.
+    Uploading,
+    /// The robot validated; `PlanHeader`, `Samples` and `Start` are taken, and uploads again (they
+    /// disarm it until the next `Commit`).
+    Armed,
+    /// A plan runs: `Samples`, `Stop` and `Heartbeat` are taken; `Done` returns to `Armed`.
+    Running,
+}
+
+/// What is wrong with an uploaded value, for [`Fault::Invalid`] (the core's `ModelError` and
+/// `ConfigError` cases, and the link's own).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Problem {
+    /// NaN or infinite.
+    NotFinite,
+    /// Must be positive (or non-negative).
+    NotPositive,
+    /// Outside its allowed range.
+    OutOfRange,
+    /// A lower bound is not below its upper bound (`value` is the lower bound).
+    BoundsOrder,
+    /// A winch direction that is neither +1 nor -1.
+    Direction,
+    /// All anchors lie on one line.
+    CollinearAnchors,
+    /// The length range needs more servo steps than the multi-turn register holds.
+    StepRange,
+    /// A pulley's swivel axis has zero length.
+    PulleyAxis,
+    /// The tension margin leaves no range.
+    TensionMargin,
+    /// A cable or servo index beyond the robot's four.
+    Index,
+    /// A servo ID that is the broadcast ID or used twice.
+    ServoId,
+}
+
+/// What went wrong on the servo bus, for [`Fault::Bus`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum BusFault {
+    /// No valid reply before the deadline, after all retries.
+    Timeout,
+    /// A valid reply from another servo.
+    WrongId {
+        /// The ID that answered.
+        answered: u8,
+    },
+    /// A reply whose data length differs from the request.
+    WrongLength {
+        /// Data bytes requested.
+        expected: u8,
+        /// Data bytes received.
+        received: u8,
+    },
+    /// Replies arrived but failed their checksum or framing.
+    Corrupt,
+}
+
+/// Why the firmware refused a message or stopped the robot. Sent as [`crate::ToHost::Fault`]; a fault
+/// while running is followed by a controlled stop and [`crate::ToHost::Done`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Fault {
+    /// A frame from the host was rejected (bad CRC, bad COBS, overlong, undecodable).
+    Frame(FrameErrorKind),
+    /// `Hello` carried another protocol version.
+    Version {
+        /// The firmware's version.
+        expected: u16,
+        /// The host's.
+        received: u16,
+    },
+    /// A message not taken in the firmware's present stage (e.g. `Start` before `Commit`).
+    OutOfOrder {
+        /// The message.
+        message: MessageKind,
+        /// The stage the firmware is in.
+        stage: Stage,
+    },
+    /// `Commit` before this part was uploaded.
+    Missing {
+        /// Which message is missing (`Cable`, `Sensor`, `Control`, `Cycle`, `Run`).
+        part: MessageKind,
+        /// Cable or servo index, for `Cable` and `Sensor`.
+        index: Option<u8>,
+    },
+    /// The uploaded robot or configuration does not validate.
+    Invalid {
+        /// Cable index, if the field belongs to a cable (or servo).
+        cable: Option<u8>,
+        /// Field name, as in the core (`f_min`, `winch.direction`, `force_gain`, ...).
+        field: Name,
+        /// What is wrong.
+        problem: Problem,
+        /// The offending value (NaN when there is none).
+        value: f32,
+    },
+    /// `Samples` whose first index is not the next one expected.
+    SampleOrder {
+        /// The index expected.
+        expected: u32,
+        /// The index received.
+        received: u32,
+    },
+    /// `Samples` that do not fit the ring buffer (the host streamed too far ahead) or the plan's length.
+    PlanOverflow {
+        /// First index of the refused chunk.
+        first: u32,
+        /// Samples the firmware's ring holds.
+        capacity: u16,
+    },
+    /// The runner needed a sample that had not arrived.
+    PlanUnderrun {
+        /// The sample index needed.
+        needed: u32,
+        /// Samples received so far.
+        received: u32,
+    },
+    /// No valid frame from the host for the watchdog time.
+    Watchdog {
+        /// Time since the last valid frame, s.
+        silent: f32,
+    },
+    /// The servo bus failed.
+    Bus {
+        /// The servo's bus ID.
+        servo: u8,
+        /// What went wrong.
+        error: BusFault,
+    },
+}
