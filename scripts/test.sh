@@ -15,17 +15,26 @@ fi
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r scripts/requirements-test.txt
 export CDPR_PYTHON="$venv/bin/python"
 
-echo "== cargo fmt --check"
+echo "== cargo fmt --check (and the firmware's sources, outside the workspace)"
 cargo fmt --all --check
+git ls-files -z 'firmware/*.rs' | xargs -0 rustfmt --check --edition 2024 --config-path rustfmt.toml
 
 echo "== cargo clippy (every crate and target, warnings denied)"
 cargo clippy --workspace --all-targets -- -D warnings
 
-echo "== cargo test (workspace)"
+echo "== firmware: the Arduino Mega (avr-none) and MPS2-AN386 (thumbv7em) builds on the pinned nightly, and the simavr harness"
+# (Each board builds from its own directory so that its .cargo/config.toml and firmware/rust-toolchain.toml apply.)
+(cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo build --release)
+(cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo build --release)
+avr-size firmware/target/avr-none/release/cdpr-fw-mega.elf
+sh firmware/scripts/simavr-build.sh
+
+echo "== cargo test (workspace; tests/firmware.rs runs both builds in their emulators)"
 cargo test --workspace --exclude cdpr-py
 
 echo "== embedded builds of cdpr-core and the cdpr-servo codec (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
-RUSTFLAGS="-D warnings" cargo build -p cdpr-core -p cdpr-servo --no-default-features --target thumbv7em-none-eabihf
+RUSTFLAGS="-D warnings" cargo build -p cdpr-core -p cdpr-servo -p cdpr-link --no-default-features --target thumbv7em-none-eabihf
+RUSTFLAGS="-D warnings" cargo build -p cdpr-core-f32 --target thumbv7em-none-eabihf
 
 echo "== Python bindings: pip install ./crates/cdpr-py and pytest"
 bash scripts/test-python.sh

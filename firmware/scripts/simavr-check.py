@@ -89,6 +89,8 @@ def echo_test():
     check("usart1 -> usart0 forward", got == reply, f"({len(got)}/{len(reply)} bytes in {dt*1e3:.1f} ms)")
     stats, rc = stop(p)
     print("harness exit:", stats)
+    check("every tty byte fed to its UART", stats.get("fed0") == str(len(msg)) and stats.get("fed1") == str(len(reply)),
+          f"(fed0={stats.get('fed0')} fed1={stats.get('fed1')})")
     check("harness exits cleanly on SIGTERM", rc == 0 and stats.get("state") in ("running", "sleeping"),
           f"(rc={rc})")
     ratio = float(stats.get("realtime_ratio", 0))
@@ -139,7 +141,9 @@ def float_test():
     """f32bench under both linkings: same results, avr-libc's routines much faster, f64 intact."""
     elf = os.path.join(EXAMPLES, "f32bench.elf")
     runs = {}
-    for label, feat in (("compiler_builtins", []), ("avr-libc", ["--features", "avr-libc-float"])):
+    # avr-libc-float is a default feature: the compiler_builtins linking is the one without it.
+    # avr-libc last, so that the examples are left built the default way.
+    for label, feat in (("compiler_builtins", ["--no-default-features"]), ("avr-libc", [])):
         subprocess.run(["cargo", "build", "--release", "--example", "f32bench", *feat], cwd=BOARD, check=True,
                        stderr=subprocess.DEVNULL)
         line = next(l for l in run_collect(elf).splitlines() if l.startswith("mul_add="))
@@ -171,6 +175,19 @@ def usart1_tty_test():
           f"(bus={got_bus!r} host={got_h!r}, printed {ports['usart1']})")
 
 
+def hangup_test():
+    """A --usart1 tty whose other end goes away (the virtual bus stopped) must not unthrottle the run."""
+    master, slave = os.openpty()
+    p, ports = start(os.path.join(EXAMPLES, "echo.elf"), "--usart1", os.ttyname(slave), "--seconds", "1")
+    os.close(slave)
+    os.close(master)  # the slave the harness holds now reads EIO and polls as hung up
+    out, _ = p.communicate(timeout=10)
+    m = re.search(r"exit (.*)", out)
+    stats = dict(kv.split("=") for kv in m.group(1).split()) if m else {}
+    ratio = float(stats.get("realtime_ratio", 0))
+    check("hung-up --usart1 tty: still real time", 0.95 < ratio < 1.05, f"(ratio={ratio})")
+
+
 def panic_test():
     p, ports = start(os.path.join(EXAMPLES, "panic.elf"))
     h = open_raw(ports["usart0"])
@@ -193,6 +210,7 @@ if __name__ == "__main__":
     bad_elf_test()
     echo_test()
     usart1_tty_test()
+    hangup_test()
     panic_test()
     ticks_test()
     if "--skip-float" not in sys.argv:

@@ -37,6 +37,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/ioctl.h>
 #include <termios.h>
 #include <time.h>
 #include <unistd.h>
@@ -62,6 +63,8 @@ DEFINE_FIFO(uint16_t, uart_fifo);
  * fast-forwarding to catch up: a burst of simulated time would look like a timing fault to the
  * servos on the bus. The final realtime_ratio still shows the loss. */
 #define MAX_LAG_NS 20000000LL
+/* At exit, how long to wait for clients to read the last output from our ptys. */
+#define LINGER_NS 300000000LL
 #define OUT_BUF 4096
 #define IN_BUF 1024
 
@@ -464,22 +467,50 @@ int main(int argc, char **argv) {
 			base_cycle = avr->cycle;
 		}
 		/* wait out the lead, but wake as soon as a tty has input for the firmware */
+		pfd[0].fd = br[0].fd;
+		pfd[1].fd = br[1].fd;
 		while (ahead_ns > 0 && !stop_requested) {
 			struct timespec ts = {.tv_sec = ahead_ns / 1000000000LL, .tv_nsec = ahead_ns % 1000000000LL};
 			/* a tty whose input the harness has no room for is not waited on, or poll would spin */
 			pfd[0].events = br[0].in_len < IN_BUF || br[0].in_pos > IN_BUF / 2 ? POLLIN : 0;
 			pfd[1].events = br[1].in_len < IN_BUF || br[1].in_pos > IN_BUF / 2 ? POLLIN : 0;
 			if (ppoll(pfd, 2, &ts, NULL) > 0) {
+				int input = 0;
+				for (int i = 0; i < 2; i++) {
+					/* a hung-up tty (the other end of a --usart1 tty closed) stays readable
+					 * for ever: read what is left, then stop waiting on it for this lead,
+					 * or the harness would run ahead of real time */
+					if (pfd[i].revents & (POLLHUP | POLLERR | POLLNVAL))
+						pfd[i].fd = -1;
+					else if (pfd[i].revents & POLLIN)
+						input = 1;
+				}
 				for (int i = 0; i < 2; i++)
 					bridge_service(&br[i]);
-				break;
+				if (input)
+					break;
 			}
 			ahead_ns = due_ns - now_ns();
 		}
 	}
 
-	for (int i = 0; i < 2; i++)
-		bridge_service(&br[i]); /* flush the last output */
+	/* Flush the last output and let the clients read it before the ptys close: closing a pty's
+	 * master discards what its slave has not read yet, e.g. the panic marker the firmware sent just
+	 * before halting. Bounded, for a client that never reads. */
+	const int64_t linger_end = now_ns() + LINGER_NS;
+	for (;;) {
+		int pending = 0;
+		for (int i = 0; i < 2; i++) {
+			bridge_service(&br[i]);
+			int unread = 0;
+			if (br[i].out_len ||
+			    (br[i].slave_fd >= 0 && ioctl(br[i].slave_fd, FIONREAD, &unread) == 0 && unread > 0))
+				pending = 1;
+		}
+		if (!pending || now_ns() >= linger_end)
+			break;
+		usleep(1000);
+	}
 	const double wall_s = (now_ns() - t0) / 1e9;
 	const double sim_s = (double)avr->cycle / F_CPU;
 	const double ratio = wall_s > 0 ? sim_s / wall_s : 0;

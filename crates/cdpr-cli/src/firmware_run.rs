@@ -224,6 +224,8 @@ pub struct FirmwareStats {
     pub faults: Vec<String>,
     /// Frames from the firmware that failed their checks.
     pub bad_frames: u64,
+    /// Plan chunks sent again because the firmware received them damaged.
+    pub resent_chunks: u64,
 }
 
 /// The outcome, as `run` maps it to an exit code.
@@ -392,9 +394,11 @@ fn follow(
         *sent += samples.len();
         Ok(())
     };
-    // Fill the ring before the start, leaving room for the chunk in flight.
-    let ahead = capacity.saturating_sub(link::SampleChunk::CAPACITY + 1).max(2);
-    while sent < n.min(ahead) {
+    // The firmware's ring keeps its present sample and the `capacity - 1` after it: a chunk may go
+    // once it ends within that window.
+    let chunk = link::SampleChunk::CAPACITY;
+    let fits = |sent: usize, consumed: usize| sent < n && sent + chunk.min(n - sent) <= consumed + capacity;
+    while sent < n && fits(sent, 0) {
         send_chunk(link, &mut sent)?;
         wait_ack(link, MessageKind::Samples)?;
     }
@@ -417,10 +421,12 @@ fn follow(
         tension_estimated_n: None,
         faults: Vec::new(),
         bad_frames: 0,
+        resent_chunks: 0,
     };
     let (mut periods, mut computes) = (Vec::new(), Vec::new());
     let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut in_flight = false;
+    let mut chunk_start = 0usize;
     let mut last_beat = Instant::now();
     let mut stop_sent = false;
     let mut last_heard = Instant::now();
@@ -430,7 +436,8 @@ fn follow(
             stop_sent = true;
             progress.note("stopping (Ctrl-C): the firmware decelerates along the plan");
         }
-        if !in_flight && sent < n && sent < consumed + ahead {
+        if !in_flight && sent < n && fits(sent, consumed) {
+            chunk_start = sent;
             send_chunk(link, &mut sent)?;
             in_flight = true;
         }
@@ -478,6 +485,12 @@ fn follow(
                 if let Some(l) = logger.as_deref_mut() {
                     l.cycle(record(robot, &t, set, phase, stats.telemetry));
                 }
+            }
+            // The chunk in flight did not arrive whole (a byte lost on the serial line): send it again.
+            ToHost::Fault(Fault::Frame(_)) if in_flight => {
+                sent = chunk_start;
+                in_flight = false;
+                stats.resent_chunks += 1;
             }
             ToHost::Fault(f) => {
                 let text = describe(&f);

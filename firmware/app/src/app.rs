@@ -138,7 +138,12 @@ struct Running {
     period_us: u32,
     watchdog_fired: bool,
     underrun_reported: bool,
+    /// Transactions failed in a row.
+    bus_misses: u8,
 }
+
+/// Failed transactions in a row that end a run (each already retried once within its cycle).
+const BUS_MISSES: u8 = 3;
 
 /// The firmware application.
 pub struct App {
@@ -423,6 +428,7 @@ impl App {
             period_us: 0,
             watchdog_fired: false,
             underrun_reported: false,
+            bus_misses: 0,
         });
         Ok(())
     }
@@ -579,7 +585,13 @@ impl App {
             None => armed.bus.transact(board, None),
         };
         match bus {
-            Ok(r) => run.readings = r,
+            Ok(r) => {
+                run.readings = r;
+                run.bus_misses = 0;
+            }
+            // One late transaction (a servo busy writing EEPROM, a loaded emulator) costs a cycle on
+            // the last readings; only a bus that stays silent ends the run.
+            Err(_) if run.bus_misses + 1 < BUS_MISSES => run.bus_misses += 1,
             Err(e) => {
                 // Without the bus nothing can be commanded: the servos hold their last goals.
                 let servo = match e {

@@ -103,6 +103,7 @@ impl ServoBus {
         }
         let mut out = [Reading::default(); SERVOS];
         let mut got = [false; SERVOS];
+        let sent = goals.map(|(g, _)| *g);
         let mut heard = 0usize;
         for attempt in 0..2 {
             let mut list = [ServoId::BROADCAST; SERVOS];
@@ -119,7 +120,7 @@ impl ServoBus {
             board.bus_send(&frame[..n + m]);
             n = 0;
             let wait = (k * (STATUS_OVERHEAD + Feedback::LEN)) as u32 * BYTE_US + margin_us;
-            heard += self.collect(board, wait, &mut out, &mut got);
+            heard += self.collect(board, wait, sent.as_ref(), &mut out, &mut got);
             if got.iter().all(|g| *g) {
                 return Ok(out);
             }
@@ -133,15 +134,22 @@ impl ServoBus {
 
     /// Reads replies until every awaited servo has answered or `wait_us` has passed; returns the bytes
     /// received.
+    ///
+    /// A reply that reports another goal than the one just sent (`sent`) is taken only if no other
+    /// comes: it is most likely a late answer to the previous request (an emulated bus can deliver one
+    /// after the next request went out; a real one cannot), and if it is all there is, the supervisor
+    /// sees the servo holding another goal, which is then a fault.
     fn collect<B: Board>(
         &mut self,
         board: &mut B,
         wait_us: u32,
+        sent: Option<&[i32; SERVOS]>,
         out: &mut [Reading; SERVOS],
         got: &mut [bool; SERVOS],
     ) -> usize {
         let start = board.micros();
         let mut heard = 0;
+        let mut fresh = [false; SERVOS];
         loop {
             let mut chunk = [0u8; 16];
             let mut len = 0;
@@ -163,18 +171,22 @@ impl ServoBus {
                     let Ok(packet) = frame else { continue };
                     let Some(i) = self.ids.iter().position(|id| *id == packet.id) else { continue };
                     if let Some(fb) = Feedback::decode(packet.params) {
-                        out[i] = Reading {
-                            position: fb.position,
-                            speed: fb.speed,
-                            load: fb.load,
-                            status: fb.status.bits() | packet.error.bits(),
-                            goal: fb.goal_position,
-                        };
-                        got[i] = true;
+                        let current = sent.is_none_or(|g| g[i] == fb.goal_position);
+                        if current || !got[i] {
+                            out[i] = Reading {
+                                position: fb.position,
+                                speed: fb.speed,
+                                load: fb.load,
+                                status: fb.status.bits() | packet.error.bits(),
+                                goal: fb.goal_position,
+                            };
+                            got[i] = true;
+                            fresh[i] |= current;
+                        }
                     }
                 }
             }
-            if got.iter().all(|g| *g) || board.micros().wrapping_sub(start) > wait_us {
+            if fresh.iter().all(|f| *f) || board.micros().wrapping_sub(start) > wait_us {
                 self.stats.discarded = self.decoder.discarded() as u32;
                 return heard;
             }

@@ -9,6 +9,13 @@
 //! `fmax`, `sin`...), and an f64 operation lowered to such a libcall would silently bind to them.
 //! So this makes a copy of libm.a in which only the `__*` soft-float routines (all single
 //! precision) and `sqrtf` stay global; every other symbol becomes local and invisible to the link.
+//!
+//! Without the feature, the standard soft-float libcalls (`__addsf3`, `__mulsf3`, `__fixunssfsi`...)
+//! are made local too, so that the Rust code's f32 arithmetic, and the avr-libc math functions'
+//! own calls to those libcalls, bind to compiler_builtins. avr-libc's internal helpers (`__fp_*`,
+//! the `__*sf3x` unrounded entry points, `__*sf3_pse`) must stay global in both cases: its math
+//! functions call them across archive members, compiler_builtins has no such symbols, and made
+//! local they are left undefined and the link fails.
 use std::env;
 use std::path::PathBuf;
 use std::process::Command;
@@ -19,6 +26,10 @@ const MATH: [&str; 9] = ["sqrt", "sin", "cos", "atan", "atan2", "round", "ceil",
 /// libm.a's own helpers that those call across its objects (`avr-nm`: undefined in one member,
 /// defined in another), renamed the same way so the calls still resolve.
 const HELPERS: [&str; 6] = ["exp", "inverse", "ldexp", "log", "modf", "square"];
+/// avr-libc's internal float helpers, called across libm.a's members with its own conventions and
+/// under names compiler_builtins does not define: kept global with or without the feature (the
+/// remaining cross-member `__*` references are the standard libcalls). `avr-nm -A libm.a` lists them.
+const INTERNAL: [&str; 3] = ["__fp_*", "__*sf3x", "__*sf3_pse"];
 
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
@@ -43,8 +54,14 @@ fn main() {
         objcopy.arg(format!("--redefine-sym={f}=cdpr_avr_{f}"));
     }
     objcopy.arg("--keep-global-symbol=cdpr_avr_*");
+    for pattern in INTERNAL {
+        objcopy.arg(format!("--keep-global-symbol={pattern}"));
+    }
     if soft_float {
         objcopy.arg("--keep-global-symbol=__*");
+        // f32 `sqrt` (core::f32::math::sqrt, libm's sqrtf) lowers to a call to `sqrtf`; avr-libc
+        // defines it in sqrt.o next to `sqrt` (renamed above, so the alias is not)
+        objcopy.arg("--keep-global-symbol=sqrtf");
     }
     let status = objcopy
         .arg(&libm)

@@ -21,7 +21,8 @@ fn main() -> ! {
     let t0 = board.cycles();
     let k = cdpr_core_f32::kinematics::inverse(&robot, &pose);
     let ik = board.cycles().wrapping_sub(t0);
-    let steps: [i32; 4] = core::array::from_fn(|i| robot.cable(i).winch.steps(i, k.as_ref().map_or(1.0, |k| k.lengths[i])).unwrap_or(0));
+    let steps: [i32; 4] =
+        core::array::from_fn(|i| robot.cable(i).winch.steps(i, k.as_ref().map_or(1.0, |k| k.lengths[i])).unwrap_or(0));
     let guess = black_box(SVector::<f32, 3>::new(0.101, -0.051, 0.011));
     let settings = cdpr_core_f32::fk::FkSettings { max_iterations: 20, step_tolerance: 1e-6, ..Default::default() };
     let t0 = board.cycles();
@@ -29,7 +30,9 @@ fn main() -> ! {
     let fkc = board.cycles().wrapping_sub(t0);
     let iters = fk.map_or(999, |r| r.iterations);
     let t0 = board.cycles();
-    let td = k.as_ref().ok().map(|k| cdpr_core_f32::tension::closed_form(&k.structure, &SVector::<f32, 3>::new(0.0, -0.98, 0.0), robot.limits()));
+    let td = k.as_ref().ok().map(|k| {
+        cdpr_core_f32::tension::closed_form(&k.structure, &SVector::<f32, 3>::new(0.0, -0.98, 0.0), robot.limits())
+    });
     let tdc = board.cycles().wrapping_sub(t0);
     black_box(td);
     let t0 = board.cycles();

@@ -16,7 +16,6 @@ use cdpr_firmware::Board;
 use cdpr_fw_mega::Mega;
 use common::put_kv;
 
-
 const N: u32 = 100;
 
 #[avr_device::entry]

@@ -6,7 +6,8 @@
 //! Timer1 count since the match), so `dedge`, its increment since the previous line, is 16 000 000
 //! (± the 8-cycle prescaler step) when the tick is exact, whatever the wake-up latency; `dus` is the
 //! `micros()` increment; `lat` the cycles from the match to the return of `wait_tick` on this tick.
-//! Every fourth line, the loop then stalls for 70 ms, so the next line must report 3 more missed.
+//! Every fourth line, the loop then stalls until 90 ms after that tick, so the next line must report
+//! 3 more missed.
 #![no_std]
 #![no_main]
 
@@ -31,9 +32,8 @@ fn main() -> ! {
     loop {
         let missed = board.wait_tick();
         // read together, before any computation LLVM might schedule ahead of them
-        let (us, cyc, t1) = avr_device::interrupt::free(|_| {
-            (board.micros(), board.cycles(), tc1.tcnt1().read().bits())
-        });
+        let (us, cyc, t1) =
+            avr_device::interrupt::free(|_| (board.micros(), board.cycles(), tc1.tcnt1().read().bits()));
         let since_match = 8 * t1 as u32; // Timer1 runs at clk/8 for a 20 ms period
         let edge = cyc.wrapping_sub(since_match);
         ticks += 1 + missed;
@@ -54,9 +54,10 @@ fn main() -> ! {
             last_edge = edge;
             line += 1;
             if line % 4 == 0 {
-                // stall 3.5 periods: the next wait_tick must return at once with 3 missed
-                let t0 = board.micros();
-                while board.micros().wrapping_sub(t0) < 3 * PERIOD_US + PERIOD_US / 2 {}
+                // stall until 4.5 periods after this tick (counted from the tick, not from the end of
+                // the line, whose printing time depends on the UART's speed): 4 more ticks pass, so
+                // the next wait_tick must return at once with 3 missed
+                while board.micros().wrapping_sub(us) < 4 * PERIOD_US + PERIOD_US / 2 {}
             }
         }
     }

@@ -42,13 +42,7 @@ impl Mega {
         let dp = pac::Peripherals::take().unwrap();
         uart::init(&dp.USART0, &dp.USART1, &dp.PORTD);
         timers::init(&dp.TC3, &dp.CPU);
-        let mut board = Mega {
-            usart0: dp.USART0,
-            usart1: dp.USART1,
-            tc1: dp.TC1,
-            tc3: dp.TC3,
-            last_tick: 0,
-        };
+        let mut board = Mega { usart0: dp.USART0, usart1: dp.USART1, tc1: dp.TC1, tc3: dp.TC3, last_tick: 0 };
         // a tick exists from boot (the app's `run` sets its own period first thing anyway)
         board.set_period_us(1_000);
         unsafe { avr_device::interrupt::enable() };

@@ -4,9 +4,9 @@ use avr_device::atmega2560 as pac;
 
 use crate::ring::Ring;
 
-/// Host-link receive ring, bytes (holds one less). At 500 kbaud a byte arrives every 20 µs, so the
-/// application must drain it at least every 63 × 20 µs ≈ 1.26 ms while the host is sending.
-pub const HOST_RX_SIZE: usize = 64;
+/// Host-link receive ring, bytes (holds one less): a whole frame of the host (at most 126 bytes) plus
+/// a heartbeat, because one arrives while the control cycle computes (tens of ms) without draining it.
+pub const HOST_RX_SIZE: usize = 256;
 /// Servo-bus receive ring, bytes (holds one less): several SM30 status replies (6 + n bytes each),
 /// 127 × 10 µs ≈ 1.27 ms of continuous traffic at 1 Mbit/s.
 pub const BUS_RX_SIZE: usize = 128;
@@ -85,14 +85,18 @@ pub fn init(u0: &pac::USART0, u1: &pac::USART1, portd: &pac::PORTD) {
     }
     portd.portd().modify(|r, w| unsafe { w.bits(r.bits() | (1 << RXD1_PORTD_BIT)) });
 
-    u0.ubrr0().write(|w| unsafe { w.bits(UBRR0_500K) });
+    // U2X before UBRR, frame format before UBRR too: the chip does not care about the order, but
+    // simavr (1.6 and later) computes its UART's frame time only when UBRRnL is written, from the
+    // U2Xn and UCSZn bits of that moment; written after, U2X would leave its UART at half the baud
+    // rate (22 µs a byte on the bus, 44 µs on the host link, checked with the harness).
     u0.ucsr0a().write(|w| unsafe { w.bits(U2X) });
     u0.ucsr0c().write(|w| unsafe { w.bits(FRAME_8N1) });
+    u0.ubrr0().write(|w| unsafe { w.bits(UBRR0_500K) });
     u0.ucsr0b().write(|w| unsafe { w.bits(RXCIE | RXEN | TXEN) });
 
-    u1.ubrr1().write(|w| unsafe { w.bits(UBRR1_1M) });
     u1.ucsr1a().write(|w| unsafe { w.bits(U2X) });
     u1.ucsr1c().write(|w| unsafe { w.bits(FRAME_8N1) });
+    u1.ubrr1().write(|w| unsafe { w.bits(UBRR1_1M) });
     u1.ucsr1b().write(|w| unsafe { w.bits(RXCIE | RXEN | TXEN) });
 }
 
@@ -105,10 +109,21 @@ pub fn host_write(u0: &pac::USART0, bytes: &[u8]) {
 }
 
 /// Sends one frame on the RS485 bus and returns when its last stop bit has left (10 µs per byte).
+/// Drops whatever the bus ring held before the frame (see below); bytes received from the moment
+/// the frame starts are kept for the caller.
 pub fn bus_send(u1: &pac::USART1, bytes: &[u8]) {
     if bytes.is_empty() {
         return;
     }
+    // Stale bytes go *before* sending, never after: the late end of an earlier transaction's replies
+    // or noise while nobody was listening is no answer to this frame. Clearing once the last stop
+    // bit has left (to drop a glitch at the DE edge) would race the answer itself: a servo with
+    // return delay 0 starts its reply right after that stop bit, the emulated bus (simavr's pty
+    // bridge) can have it queued already, and one interrupt delaying the clear by more than a byte
+    // time (10 µs) would throw the reply's first bytes away. A glitch byte at the DE edge is instead
+    // garbage in front of the reply, which the status decoder skips (it resynchronises on FF FF and
+    // checks the checksum). While DE is high /RE is too, so nothing is received during the frame.
+    BUS_RX.clear();
     bus_dir_set(true);
     for &b in bytes {
         while u1.ucsr1a().read().bits() & UDRE == 0 {}
@@ -122,10 +137,8 @@ pub fn bus_send(u1: &pac::USART1, bytes: &[u8]) {
         });
     }
     while u1.ucsr1a().read().bits() & TXC == 0 {}
+    // listen at once: the reply may start right after the last stop bit (return delay 0)
     bus_dir_set(false);
-    // While driving, the transceiver's receiver was off and RXD1 idled on its pull-up; whatever
-    // came in (a glitch at the DE edge) is not a reply.
-    BUS_RX.clear();
 }
 
 /// True once USART0's transmitter is on, i.e. after `init`: the panic handler may then use it.
