@@ -93,7 +93,7 @@ pub struct Common {
     pub stop_decel: f64,
     /// The port is cdpr firmware's host link (an Arduino Mega or a Cortex-M running the cycle on its
     /// own servo bus): upload the robot, stream the plan, follow its telemetry. `--rate` is then the
-    /// firmware's loop rate (the Mega's hybrid cycle allows 50 Hz, docs/firmware.md).
+    /// firmware's loop rate (the Mega's cycle allows 20 Hz, docs/firmware.md).
     #[arg(long, requires = "port")]
     pub firmware: bool,
     /// With --firmware: baud rate of the host link, bit/s (the Mega's USB serial runs at 500 000).
