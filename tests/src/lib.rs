@@ -1,5 +1,6 @@
 //! Helpers for the end-to-end tests: spawning `cdpr-cli mock-bus` on a real pseudo-terminal, running
-//! the CLI binary, and reading MCAP logs (also truncated ones) into per-topic message counts.
+//! the CLI binary, reading MCAP logs (also truncated ones) into per-topic message counts, and reading
+//! back SVG plots ([`svg`]).
 //!
 //! The tests that run the built binary live in `crates/cdpr-cli/tests/` (there Cargo builds the binary
 //! and tells its path through `CARGO_BIN_EXE_cdpr-cli`) and use this crate as a dev-dependency; the
@@ -12,6 +13,8 @@ use std::process::{Child, ChildStdout, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use mcap::read::Options;
+
+pub mod svg;
 
 /// What an MCAP file holds.
 #[derive(Debug, Default, Clone)]

@@ -1,16 +1,19 @@
 //! `check circle | path FILE`: the pre-flight report of a trajectory without a bus: cable lengths,
-//! planned tensions, capacity margins and motor speeds; `--json` for the data, `--svg` for a plot of
-//! the path over the frame (red where a sample fails). Exit 3 when a sample fails, as `run` would.
+//! planned tensions, capacity margins and motor speeds; `--json` for the data, `--svg` for the path
+//! over the wrench-feasible workspace map (red where a sample fails). Exit 3 when a sample fails, as
+//! `run` would.
 
 use std::path::PathBuf;
 
+use cdpr_core::PlanarPose;
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::workspace::{WrenchBox, planar_grid};
 use clap::{Args, Subcommand};
 
 use crate::plan_limits::PlanLimits;
+use crate::plot::map::{Map, Overlay};
 use crate::preflight;
 use crate::run::{CircleShape, PathShape};
-use crate::svg::Svg;
 use crate::traj;
 use crate::traj::build_plan;
 use crate::{exit, robot_arg};
@@ -85,34 +88,32 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     let keep = (c.json || c.svg.is_some()).then_some(if c.json { c.every.max(1) } else { 1 });
     let report = preflight::check(robot, &plan, &limits, keep);
     if let Some(path) = &c.svg {
+        // The path over the wrench-feasible workspace at its first orientation, for the same disturbance.
         let (lo, hi) = (robot.frame_min(), robot.frame_max());
-        let mut svg = Svg::new((lo.x - 0.05, hi.x + 0.05), (lo.y - 0.05, hi.y + 0.05), 600.0);
-        let anchors: Vec<[f64; 2]> =
-            (0..=4).map(|i| [robot.cable(i % 4).anchor.x, robot.cable(i % 4).anchor.y]).collect();
-        svg.polyline(&anchors, "#999", 1.0);
-        for (i, a) in anchors.iter().take(4).enumerate() {
-            svg.dot(a[0], a[1], 4.0, "#333");
-            svg.text(a[0] + 0.01, a[1] + 0.01, &format!("A{}", i + 1));
-        }
-        let pts: Vec<[f64; 2]> = plan.samples.iter().map(|s| [s.pose[0], s.pose[1]]).collect();
-        svg.polyline(&pts, "#2a6fdb", 2.0);
-        for s in report.per_sample.iter().filter(|s| s.margin < 0.0) {
-            svg.dot(s.pose[0], s.pose[1], 2.0, "#d62728");
-        }
-        if let Some(v) = &report.first_violation {
-            svg.dot(v.pose[0], v.pose[1], 5.0, "#d62728");
-            svg.text(v.pose[0] + 0.01, v.pose[1], &format!("first failure: sample {}", v.sample));
-        }
+        let phi = plan.samples.first().map_or(0.0, |s| s.pose[2]);
+        let required = WrenchBox::symmetric::<PlanarPose>(c.plan.disturbance, 0.0);
+        let grid = planar_grid(robot, (lo.x, hi.x), (lo.y, hi.y), 80, 80, phi, &required);
+        let mark = report
+            .first_violation
+            .as_ref()
+            .map(|v| ([v.pose[0], v.pose[1]], format!("first failure: sample {}", v.sample)));
+        let overlay = Overlay {
+            name: shape.name().to_string(),
+            points: report.per_sample.iter().map(|s| [s.pose[0], s.pose[1]]).collect(),
+            feasible: report.per_sample.iter().map(|s| s.margin >= 0.0).collect(),
+            mark,
+        };
         let title = format!(
-            "{}: {} on {} (min margin {:.2} N)",
+            "{}: {} on {} (min margin {:.2} N, +-{} N)",
             if report.ok { "ok" } else { "refused" },
             shape.name(),
             loaded.name,
-            report.min_margin_n
+            report.min_margin_n,
+            c.plan.disturbance
         );
-        svg.text(lo.x - 0.04, hi.y + 0.03, &title);
-        std::fs::write(path, svg.finish(&title))
-            .map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", path.display())))?;
+        let anchors = (0..4).map(|i| [robot.cable(i).anchor.x, robot.cable(i).anchor.y]).collect();
+        let map = Map { title, xs: &grid.xs, ys: &grid.ys, margin: &grid.margin, anchors, overlay: Some(overlay) };
+        std::fs::write(path, map.svg()?).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", path.display())))?;
     }
     if c.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);

@@ -38,6 +38,7 @@ mod mcap_log;
 mod mock;
 mod mock_bus;
 mod plan_limits;
+mod plot;
 mod ports;
 mod preflight;
 mod progress;
@@ -48,7 +49,6 @@ mod scan;
 mod setup;
 mod signals;
 mod simulate;
-mod svg;
 mod traj;
 mod workspace;
 

@@ -1,6 +1,6 @@
 //! `simulate`: the paper's experiments on the physical simulator through the one control cycle, one
-//! JSON summary per controller, and with `--out DIR` the CSV samples and SVG plots of Figs. 5 and 6 and
-//! of the error.
+//! JSON summary per controller, and with `--out DIR` the CSV samples and the SVG plots (`plot`) of
+//! Figs. 5 and 6 and of the error.
 //!
 //! The run is the one `run circle --mock` makes, without the bus: the plant (`cdpr_sim`) is built at
 //! the trajectory's start with the same seed, the platform is located by forward kinematics of the
@@ -25,8 +25,10 @@ use serde::Serialize;
 
 use crate::mock::SimArgs;
 use crate::plan_limits::PlanLimits;
+use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
 use crate::traj::{self, Shape};
 use crate::{exit, robot_arg};
+use plotters::style::RGBColor;
 
 /// Run the seed circle (Table 4) or a curve near the workspace edge (Table 5) in simulation.
 #[derive(Args, Debug)]
@@ -176,7 +178,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
             .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
         let report = report(args, curve, kind, &record, &plan);
         if let Some(dir) = &args.out {
-            write_outputs(dir, kind, &curve.circle(), &record, &plan)
+            write_outputs(dir, &robot, kind, &curve.circle(), &record, &plan)
                 .with_context(|| format!("writing {}", dir.display()))?;
         }
         if !args.json {
@@ -348,6 +350,7 @@ fn angles(circle: &Circle, rec: &Record<4>) -> Vec<f64> {
 
 fn write_outputs(
     dir: &Path,
+    robot: &cdpr_core::SeedRobot,
     kind: ControlKind,
     circle: &Circle,
     rec: &Record<4>,
@@ -383,106 +386,72 @@ fn write_outputs(
         csv.push('\n');
     }
     std::fs::write(dir.join(format!("{name}.csv")), csv)?;
-    // Plots are decimated to ~2000 points: enough for the eye, small files.
-    let step = (rec.t.len() / 2000).max(1);
-    let pick = |f: &dyn Fn(usize) -> f64| -> Vec<f64> { (0..rec.t.len()).step_by(step).map(f).collect() };
-    let xs = pick(&|k| s[k]);
-    let cable = |get: &dyn Fn(usize, usize) -> f64| -> Vec<(String, Vec<f64>)> {
-        (0..4).map(|i| (format!("cable {}", i + 1), pick(&|k| get(k, i)))).collect()
-    };
-    let lengths = cable(&|k, i| rec.lengths[k][i] * 1e3);
-    std::fs::write(
-        dir.join(format!("{name}-lengths.svg")),
-        chart(&format!("Fig. 5: commanded cable lengths ({name} control)"), "s [deg]", "L [mm]", &xs, &lengths),
-    )?;
-    let tensions = cable(&|k, i| rec.tensions[k][i]);
-    std::fs::write(
-        dir.join(format!("{name}-tensions.svg")),
-        chart(&format!("Fig. 6: cable tensions ({name} control)"), "s [deg]", "F [N]", &xs, &tensions),
-    )?;
-    let error = vec![
-        ("dX".to_string(), pick(&|k| rec.error(k)[0] * 1e3)),
-        ("dY".to_string(), pick(&|k| rec.error(k)[1] * 1e3)),
-    ];
-    std::fs::write(
-        dir.join(format!("{name}-error.svg")),
-        chart(&format!("Tracking error ({name} control)"), "s [deg]", "error [mm]", &xs, &error),
-    )?;
+    let limits =
+        |get: fn(&cdpr_core::robot::Cable) -> f64| -> Vec<f64> { (0..4).map(|i| get(robot.cable(i))).collect() };
+    for (file, fig) in figures(
+        name,
+        &s,
+        rec,
+        &limits(|c| c.length_min),
+        &limits(|c| c.length_max),
+        &limits(|c| c.f_min),
+        &limits(|c| c.f_max),
+    ) {
+        std::fs::write(dir.join(format!("{name}-{file}.svg")), fig.svg()?)?;
+    }
     Ok(())
 }
 
-/// A line chart with axes, ticks and a legend (data coordinates scaled independently on x and y).
-fn chart(title: &str, x_label: &str, y_label: &str, xs: &[f64], series: &[(String, Vec<f64>)]) -> String {
-    let (w, h, left, top, right, bottom) = (720.0, 420.0, 70.0, 40.0, 130.0, 50.0);
-    let (pw, ph) = (w - left - right, h - top - bottom);
-    let finite = |v: &f64| v.is_finite();
-    let (x0, x1) = bounds(xs.iter().copied().filter(finite));
-    let (y0, y1) = bounds(series.iter().flat_map(|s| s.1.iter().copied()).filter(finite));
-    let px = |x: f64| left + (x - x0) / (x1 - x0) * pw;
-    let py = |y: f64| top + (y1 - y) / (y1 - y0) * ph;
-    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
-    let mut out = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n<title>{title}</title>\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{left}\" y=\"24\" font-size=\"14\">{title}</text>\n<rect x=\"{left}\" y=\"{top}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n"
-    );
-    for i in 0..=5 {
-        let (xv, yv) = (x0 + (x1 - x0) * i as f64 / 5.0, y0 + (y1 - y0) * i as f64 / 5.0);
-        let _ = writeln!(
-            out,
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{xv:.4}</text>",
-            px(xv),
-            top + ph + 16.0
-        );
-        let _ =
-            writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.4}</text>", left - 6.0, py(yv) + 4.0);
-        let _ = writeln!(
-            out,
-            "<line x1=\"{left}\" x2=\"{:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/>",
-            left + pw,
-            py(yv),
-            py(yv)
-        );
-    }
-    let _ = writeln!(
-        out,
-        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{x_label}</text>",
-        left + pw / 2.0,
-        h - 12.0
-    );
-    let _ = writeln!(
-        out,
-        "<text x=\"16\" y=\"{:.1}\" transform=\"rotate(-90 16 {:.1})\" text-anchor=\"middle\">{y_label}</text>",
-        top + ph / 2.0,
-        top + ph / 2.0
-    );
-    for (j, (name, ys)) in series.iter().enumerate() {
-        let c = colours[j % colours.len()];
-        let mut pts = String::new();
-        for (x, y) in xs.iter().zip(ys) {
-            if x.is_finite() && y.is_finite() {
-                let _ = write!(pts, "{:.1},{:.1} ", px(*x), py(*y));
-            }
-        }
-        let _ = writeln!(out, "<polyline points=\"{pts}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>");
-        let ly = top + 14.0 + 18.0 * j as f64;
-        let _ = writeln!(
-            out,
-            "<line x1=\"{:.1}\" x2=\"{:.1}\" y1=\"{ly:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{name}</text>",
-            left + pw + 10.0,
-            left + pw + 30.0,
-            left + pw + 36.0,
-            ly + 4.0
-        );
-    }
-    out.push_str("</svg>\n");
-    out
-}
-
-/// Range of the values with a 5 % margin; a constant or empty series gets a unit range.
-fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    if !lo.is_finite() || !hi.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
-    (lo - pad, hi + pad)
+/// Figs. 5 and 6 and the error against s: lengths with their limits, true tensions with f_min and
+/// f_max, error components with 0. Limits in m and N, per cable.
+fn figures(
+    name: &str,
+    s: &[f64],
+    rec: &Record<4>,
+    l_min: &[f64],
+    l_max: &[f64],
+    f_min: &[f64],
+    f_max: &[f64],
+) -> Vec<(&'static str, Figure)> {
+    // Plots are decimated to ~2000 points: enough for the eye, small files.
+    let idx = plot::decimate(rec.t.len(), 2000);
+    let line = |label: String, colour, get: &dyn Fn(usize) -> f64| {
+        Series::new(label, idx.iter().map(|&k| (s[k], get(k))).collect(), colour)
+    };
+    let cables = |get: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
+        (0..4).map(|i| line(format!("cable {}", i + 1), PALETTE[i], &|k| get(k, i))).collect()
+    };
+    let mm: Vec<f64> = l_min.iter().chain(l_max).map(|v| v * 1e3).collect();
+    let grey = RGBColor(90, 90, 90);
+    let lengths = Panel {
+        caption: String::new(),
+        x_label: "s [deg]".into(),
+        y_label: "commanded length L [mm]".into(),
+        series: cables(&|k, i| rec.lengths[k][i] * 1e3),
+        limits: [plot::cable_limits("L_min", "mm", &mm[..4], grey), plot::cable_limits("L_max", "mm", &mm[4..], grey)]
+            .concat(),
+    };
+    let tensions = Panel {
+        caption: String::new(),
+        x_label: "s [deg]".into(),
+        y_label: "true tension F [N]".into(),
+        series: cables(&|k, i| rec.tensions[k][i]),
+        limits: [plot::cable_limits("f_min", "N", f_min, grey), plot::cable_limits("f_max", "N", f_max, grey)].concat(),
+    };
+    let error = Panel {
+        caption: String::new(),
+        x_label: "s [deg]".into(),
+        y_label: "true position error [mm]".into(),
+        series: vec![
+            line("dX".into(), PALETTE[0], &|k| rec.error(k)[0] * 1e3),
+            line("dY".into(), PALETTE[1], &|k| rec.error(k)[1] * 1e3),
+            line("|e|".into(), RGBColor(0, 0, 0), &|k| rec.error(k).norm() * 1e3).width(2),
+        ],
+        limits: vec![Limit { name: "0 mm".into(), value: 0.0, colour: grey }],
+    };
+    vec![
+        ("lengths", Figure::single(format!("Fig. 5: commanded cable lengths ({name} control)"), lengths)),
+        ("tensions", Figure::single(format!("Fig. 6: true cable tensions ({name} control)"), tensions)),
+        ("error", Figure::single(format!("Tracking error, true minus set pose ({name} control)"), error)),
+    ]
 }

@@ -1,15 +1,22 @@
 //! `workspace`: the wrench-feasible workspace at one orientation on a grid over the frame, as CSV
-//! (`x,y,margin,feasible`, m and N) and as an SVG map (green feasible, shaded by margin; grey not).
+//! (`x,y,margin,feasible`, m and N) and as an SVG map (capacity margin with a colour bar, the
+//! infeasible region grey, the anchors, and the planned trajectory with its infeasible samples red).
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use cdpr_core::PlanarPose;
-use cdpr_core::workspace::{WrenchBox, planar_grid};
+use cdpr_core::kinematics::inverse;
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::trajectory::Circle;
+use cdpr_core::workspace::{WrenchBox, feasibility, planar_grid};
 use clap::Args;
 
-use crate::svg::Svg;
-use crate::{exit, robot_arg};
+use crate::plot::map::{Map, Overlay};
+use crate::{exit, robot_arg, traj};
+
+/// Points of the overlaid trajectory, evenly spaced along its arc length.
+const OVERLAY_POINTS: usize = 720;
 
 /// `workspace` options.
 #[derive(Args, Debug)]
@@ -35,6 +42,13 @@ pub struct WorkspaceArgs {
     /// Write the grid as CSV (default: stdout when no --svg is given).
     #[arg(long, value_name = "FILE.csv")]
     pub csv: Option<PathBuf>,
+    /// Draw the seed circle (eq. 7: R = 350 mm about (-125, -110) mm) on the map.
+    #[arg(long, conflicts_with = "path")]
+    pub circle: bool,
+    /// Draw this path on the map: CSV (x,y[,phi] with units in the header) or SVG path data in mm
+    /// (as `run path` reads it with its default `--svg-scale`).
+    #[arg(long, value_name = "FILE")]
+    pub path: Option<PathBuf>,
 }
 
 /// Runs `workspace`.
@@ -67,31 +81,20 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
         (None, Some(_)) => {}
     }
     if let Some(p) = &a.svg {
-        let mut svg = Svg::new((lo.x, hi.x), (lo.y, hi.y), 600.0);
-        let (dx, dy) = ((hi.x - lo.x) / (a.nx - 1) as f64, (hi.y - lo.y) / (a.ny - 1) as f64);
-        let best = grid.margin.iter().copied().filter(|m| m.is_finite()).fold(0.0f64, f64::max).max(1e-9);
-        for (iy, y) in grid.ys.iter().enumerate() {
-            for (ix, x) in grid.xs.iter().enumerate() {
-                let m = grid.margin[iy * a.nx + ix];
-                let fill = if m >= 0.0 {
-                    let u = (m / best).clamp(0.0, 1.0);
-                    format!(
-                        "rgb({},{},{})",
-                        (200.0 - 160.0 * u) as u8,
-                        (230.0 - 60.0 * u) as u8,
-                        (200.0 - 160.0 * u) as u8
-                    )
-                } else {
-                    "rgb(235,235,235)".to_string()
-                };
-                svg.cell(*x, *y, dx, dy, &fill);
+        let overlay = match (a.circle, &a.path) {
+            (true, _) => {
+                let c = Circle::new(cdpr_core::seed::CIRCLE_CENTRE, cdpr_core::seed::CIRCLE_RADIUS, 0.0, 1, 1.0, a.phi)
+                    .map_err(|e| anyhow::anyhow!("the seed circle: {e}"))?;
+                Some(overlay(robot, "circle", &c, &required))
             }
-        }
-        for i in 0..4 {
-            let c = robot.cable(i);
-            svg.dot(c.anchor.x, c.anchor.y, 4.0, "#333");
-            svg.text(c.anchor.x, c.anchor.y, &format!("A{}", i + 1));
-        }
+            (false, Some(file)) => {
+                let path = traj::read_path(file, 0.001, [0.0, 0.0])?;
+                let name = file.file_name().map_or("path".into(), |n| n.to_string_lossy().into_owned());
+                Some(overlay(robot, &name, &path, &required))
+            }
+            (false, None) => None,
+        };
+        let anchors = (0..4).map(|i| [robot.cable(i).anchor.x, robot.cable(i).anchor.y]).collect();
         let title = format!(
             "{}: wrench-feasible workspace at phi = {} rad, +-{} N ({:.0} % of the frame)",
             loaded.name,
@@ -99,8 +102,30 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
             a.disturbance,
             grid.feasible_fraction() * 100.0
         );
-        std::fs::write(p, svg.finish(&title)).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", p.display())))?;
+        let map = Map { title, xs: &grid.xs, ys: &grid.ys, margin: &grid.margin, anchors, overlay };
+        let svg = map.svg()?;
+        std::fs::write(p, svg).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", p.display())))?;
+        if let Some(o) = &map.overlay {
+            let bad = o.feasible.iter().filter(|f| !**f).count();
+            eprintln!("cdpr-cli: {}: {bad} of {} points are not wrench-feasible", o.name, o.feasible.len());
+        }
     }
     eprintln!("cdpr-cli: {:.1} % of the {}x{} grid is wrench-feasible", grid.feasible_fraction() * 100.0, a.nx, a.ny);
     Ok(exit::OK)
+}
+
+/// The path's points, evenly spaced along its length, each judged for wrench feasibility at its own
+/// pose (with its orientation) for the map's required wrench box.
+fn overlay(
+    robot: &cdpr_core::SeedRobot,
+    name: &str,
+    path: &dyn cdpr_core::trajectory::Path<3>,
+    required: &WrenchBox<3>,
+) -> Overlay {
+    let len = path.length();
+    let poses: Vec<SVector<f64, 3>> =
+        (0..=OVERLAY_POINTS).map(|k| path.pose(len * k as f64 / OVERLAY_POINTS as f64)).collect();
+    let feasible =
+        poses.iter().map(|q| inverse(robot, q).is_ok_and(|kin| feasibility(robot, &kin, required).feasible)).collect();
+    Overlay { name: name.to_string(), points: poses.iter().map(|q| [q[0], q[1]]).collect(), feasible, mark: None }
 }
