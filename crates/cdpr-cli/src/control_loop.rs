@@ -65,7 +65,8 @@ pub struct Percentiles {
     pub max: f64,
 }
 
-fn percentiles_us(v: &mut [f64]) -> Percentiles {
+/// p50, p99 and max of `v` (s) in µs; `v` is sorted in place.
+pub fn percentiles_us(v: &mut [f64]) -> Percentiles {
     if v.is_empty() {
         return Percentiles::default();
     }

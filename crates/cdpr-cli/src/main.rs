@@ -42,9 +42,11 @@ mod plot;
 mod ports;
 mod preflight;
 mod progress;
+mod report;
 mod rig;
 mod robot_arg;
 mod run;
+mod run_log;
 mod scan;
 mod setup;
 mod signals;
@@ -87,6 +89,9 @@ enum Command {
     Config(config::ConfigArgs),
     /// The paper reproduced on the physical simulator: seed circle (Table 4) or near the edge (Table 5).
     Simulate(simulate::SimulateArgs),
+    /// A run's summary and plots (lengths, tensions, pose error, loop timing) from its MCAP log.
+    #[command(after_help = exit::HELP)]
+    Report(report::ReportArgs),
     /// Calibrate geometry (printed sheet or self-calibration) and load sensing; writes a robot file.
     #[command(subcommand, after_help = exit::HELP)]
     Calibrate(calibrate::CalibrateCommand),
@@ -104,6 +109,7 @@ fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
         Command::Workspace(a) => workspace::run(a),
         Command::Config(a) => config::run(a),
         Command::Calibrate(c) => calibrate::run(c),
+        Command::Report(a) => report::run(a),
         Command::Simulate(a) => return simulate::run(a),
     };
     code.map(ExitCode::from)

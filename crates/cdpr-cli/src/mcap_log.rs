@@ -121,10 +121,11 @@ impl Logger {
         let attach: Vec<[f64; 2]> =
             (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
         let f_max = robot.cable(0).f_max;
+        let limits = limits_metadata(robot);
         let p = path.display().to_string();
         let thread = std::thread::Builder::new()
             .name("cdpr-mcap".into())
-            .spawn(move || writer(file, rx, info, anchors, attach, f_max, p))?;
+            .spawn(move || writer(file, rx, info, limits, anchors, attach, f_max, p))?;
         Ok(Logger { tx: Some(tx), thread: Some(thread), dropped: 0, path: path.to_path_buf() })
     }
 
@@ -169,6 +170,22 @@ impl Drop for Logger {
     fn drop(&mut self) {
         let _ = self.finish_inner();
     }
+}
+
+/// The robot's limits for the log's metadata (`report` draws them): JSON arrays of cables 1-4, N and
+/// m; and its characteristic length, m.
+fn limits_metadata(robot: &SeedRobot) -> Vec<(String, String)> {
+    let per_cable = |get: fn(&cdpr_core::robot::Cable) -> f64| -> String {
+        serde_json::to_string(&(0..4).map(|i| get(robot.cable(i))).collect::<Vec<f64>>()).unwrap_or_default()
+    };
+    vec![
+        ("f_min_n".into(), per_cable(|c| c.f_min)),
+        ("f_max_n".into(), per_cable(|c| c.f_max)),
+        ("length_min_m".into(), per_cable(|c| c.length_min)),
+        ("length_max_m".into(), per_cable(|c| c.length_max)),
+        // The tracking error weighs rotation by it (`cdpr_core::cycle::pose_distance`).
+        ("characteristic_length_m".into(), format!("{}", robot.characteristic_length())),
+    ]
 }
 
 fn stamp(ns: u64) -> Value {
@@ -224,6 +241,7 @@ fn writer(
     file: File,
     rx: Receiver<Msg>,
     info: LogInfo,
+    limits: Vec<(String, String)>,
     anchors: Vec<[f64; 2]>,
     attach: Vec<[f64; 2]>,
     f_max: f64,
@@ -257,6 +275,7 @@ fn writer(
     meta.insert("robot".to_string(), info.robot.clone());
     meta.insert("control".to_string(), info.control.clone());
     meta.insert("rate_hz".to_string(), format!("{}", info.rate_hz));
+    meta.extend(limits);
     w.write_metadata(&mcap::records::Metadata { name: "cdpr-run".into(), metadata: meta })?;
 
     let epoch_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);

@@ -153,8 +153,8 @@ pub fn cable_limits(name: &str, unit: &str, values: &[f64], colour: RGBColor) ->
     }
 }
 
-/// The range of `values` and `extra` with a 5 % margin each side; a constant or empty set gets a
-/// range of one unit around it.
+/// The range of `values` and `extra` with a 5 % margin each side; a constant set gets 10 % of its
+/// value each side (one unit about 0), an empty one 0..1.
 pub fn range(values: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f64) {
     let (lo, hi) = values
         .chain(extra.iter().copied())
@@ -163,7 +163,15 @@ pub fn range(values: impl Iterator<Item = f64>, extra: &[f64]) -> (f64, f64) {
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
+    // A series that is constant up to float noise (a simulated clock's period) gets a range of 10 %
+    // about its value, so that the ticks stay distinct at six decimals.
+    let scale = lo.abs().max(hi.abs());
+    if hi - lo <= 1e-6 * scale || hi <= lo {
+        let c = (lo + hi) / 2.0;
+        let half = if c.abs() > 0.0 { 0.1 * c.abs() } else { 0.5 };
+        return (c - half, c + half);
+    }
+    let pad = 0.05 * (hi - lo);
     (lo - pad, hi + pad)
 }
 
@@ -317,6 +325,16 @@ mod tests {
         let four = cable_limits("L_max", "mm", &[1850.0, 1850.0, 1800.0, 1850.0], BLACK);
         assert_eq!(four.len(), 4);
         assert_eq!(four[2].name, "L_max 3 = 1800 mm");
+    }
+
+    #[test]
+    fn a_constant_series_gets_a_range_of_ten_percent() {
+        let (lo, hi) = range([5.0, 5.0 + 1e-12, 5.0 - 1e-12].into_iter(), &[]);
+        assert!((lo - 4.5).abs() < 1e-9 && (hi - 5.5).abs() < 1e-9, "{lo} {hi}");
+        assert_eq!(range([0.0].into_iter(), &[]), (-0.5, 0.5));
+        assert_eq!(range(std::iter::empty(), &[]), (0.0, 1.0));
+        let (lo, hi) = range([1.0, 3.0].into_iter(), &[0.0]);
+        assert!((lo + 0.15).abs() < 1e-12 && (hi - 3.15).abs() < 1e-12);
     }
 
     #[test]

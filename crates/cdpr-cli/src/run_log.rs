@@ -1,0 +1,230 @@
+//! Reads a run's MCAP log (the channels of docs/logs.md) back into per-cycle columns, leniently: the
+//! log of a run killed before it finished reads up to its last complete record.
+//!
+//! The writer (`mcap_log`) puts one message per cycle on each per-cycle channel, in cycle order, in
+//! whole chunks; a kill can cut a cycle's messages between two chunks, so the columns are cut to the
+//! cycles that every required channel holds.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, anyhow, bail};
+use mcap::read::Options;
+use serde_json::Value;
+
+use crate::exit;
+
+/// The MCAP magic that starts and ends a complete file.
+const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+
+/// A run's log as columns, one entry per control cycle. SI units (m, N, rad, s).
+#[derive(Clone, Debug, Default)]
+pub struct RunLog {
+    /// The file.
+    pub path: PathBuf,
+    /// The file ends with its summary and end magic (false: the writer was killed).
+    pub complete: bool,
+    /// The `cdpr-run` metadata record (`robot`, `control`, `rate_hz`, limits), if it was read.
+    pub meta: BTreeMap<String, String>,
+    /// Loop time of the cycle's start, s.
+    pub t: Vec<f64>,
+    /// Plan segment of the cycle.
+    pub phase: Vec<String>,
+    /// Commanded cable lengths, m.
+    pub commanded: Vec<[f64; 4]>,
+    /// Cable lengths from the encoders, m.
+    pub measured: Vec<[f64; 4]>,
+    /// Planned tensions, N (NaN where the log has none).
+    pub desired: Vec<[f64; 4]>,
+    /// Estimated tensions, N (NaN where not sensed).
+    pub estimated: Vec<[f64; 4]>,
+    /// True tensions of a simulated plant, N; empty for a real robot.
+    pub truth: Vec<[f64; 4]>,
+    /// Set pose (x, y, phi).
+    pub pose_set: Vec<[f64; 3]>,
+    /// Pose from forward kinematics of the encoders.
+    pub pose_est: Vec<[f64; 3]>,
+    /// True pose of a simulated plant; empty for a real robot.
+    pub pose_true: Vec<[f64; 3]>,
+    /// Start-to-start period, s.
+    pub period: Vec<f64>,
+    /// Lateness against the deadline, s.
+    pub jitter: Vec<f64>,
+    /// Bus transaction, s.
+    pub bus_time: Vec<f64>,
+    /// Controller and bookkeeping, s.
+    pub compute_time: Vec<f64>,
+    /// Per cycle: slack, over-tension, saturated (cable or pose), infeasible, goal mismatch,
+    /// estimate lost.
+    pub flags: Vec<[bool; 6]>,
+    /// `/cdpr/events`: loop time (s), level (2 info, 3 warning, 4 error), text.
+    pub events: Vec<(f64, u8, String)>,
+}
+
+impl RunLog {
+    /// Number of cycles.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// A metadata value parsed as JSON numbers (the limits' arrays), if present and well formed.
+    pub fn meta_array(&self, key: &str) -> Option<Vec<f64>> {
+        serde_json::from_str(self.meta.get(key)?).ok()
+    }
+}
+
+/// Reads `path`. Errors name the file and what is wrong: not MCAP, no control cycles, a message that
+/// is not the JSON of its channel.
+pub fn read(path: &Path) -> anyhow::Result<RunLog> {
+    let bytes = std::fs::read(path).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))?;
+    read_bytes(path, &bytes).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e:#}", path.display())))
+}
+
+fn read_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<RunLog> {
+    if !bytes.starts_with(MAGIC) {
+        bail!("not an MCAP file (it does not start with the MCAP magic bytes)");
+    }
+    let complete = bytes.len() >= 2 * MAGIC.len() && bytes.ends_with(MAGIC);
+    let mut log = RunLog { path: path.to_path_buf(), complete, ..RunLog::default() };
+    // A complete file is read strictly; a cut one up to its first damaged record.
+    let opts = if complete { Default::default() } else { Options::IgnoreEndMagic.into() };
+
+    // Metadata records sit between the chunks; the linear reader sees them.
+    if let Ok(records) = mcap::read::LinearReader::new_with_options(bytes, opts) {
+        for r in records {
+            match r {
+                Ok(mcap::records::Record::Metadata(m)) if m.name == "cdpr-run" => log.meta = m.metadata,
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+    }
+
+    let mut topics: BTreeMap<String, Vec<(u64, Value)>> = BTreeMap::new();
+    let stream = mcap::MessageStream::new_with_options(bytes, opts).context("reading the MCAP records")?;
+    for m in stream {
+        let m = match m {
+            Ok(m) => m,
+            // The cut end of a killed run's log: keep what was read.
+            Err(_) if !complete => break,
+            Err(e) => return Err(anyhow!(e).context("reading the MCAP messages")),
+        };
+        let topic = m.channel.topic.clone();
+        let v: Value = serde_json::from_slice(&m.data)
+            .with_context(|| format!("a message on {topic} is not JSON (is this a cdpr-cli run log?)"))?;
+        topics.entry(topic).or_default().push((m.log_time, v));
+    }
+    let need =
+        ["/cdpr/cables/length", "/cdpr/cables/tension", "/cdpr/pose/set", "/cdpr/pose/estimated", "/cdpr/timing"];
+    let n = need.iter().map(|t| topics.get(*t).map_or(0, Vec::len)).min().unwrap_or(0);
+    if n == 0 {
+        let missing: Vec<&str> = need.iter().copied().filter(|t| topics.get(*t).is_none_or(Vec::is_empty)).collect();
+        bail!(
+            "no control cycles in the log (no messages on {}){}",
+            missing.join(", "),
+            if complete { "" } else { "; the file was cut short" }
+        );
+    }
+    let empty = Vec::new();
+    let get = |t: &str| topics.get(t).unwrap_or(&empty);
+    let field = |topic: &str, k: usize, v: &Value, key: &str| -> anyhow::Result<f64> {
+        v.get(key).and_then(Value::as_f64).ok_or_else(|| anyhow!("{topic} message {k} has no number `{key}`"))
+    };
+    for (k, (_, v)) in get("/cdpr/timing").iter().take(n).enumerate() {
+        let tp = "/cdpr/timing";
+        log.t.push(field(tp, k, v, "t")?);
+        log.period.push(field(tp, k, v, "period")?);
+        log.jitter.push(field(tp, k, v, "jitter")?);
+        log.bus_time.push(field(tp, k, v, "bus_time")?);
+        log.compute_time.push(field(tp, k, v, "compute_time")?);
+    }
+    for (k, (_, v)) in get("/cdpr/cables/length").iter().take(n).enumerate() {
+        let tp = "/cdpr/cables/length";
+        log.phase.push(v.get("phase").and_then(Value::as_str).unwrap_or("").to_string());
+        log.commanded.push(four(&v["commanded"]).ok_or_else(|| anyhow!("{tp} message {k}: no `commanded`"))?);
+        log.measured.push(four(&v["measured"]).ok_or_else(|| anyhow!("{tp} message {k}: no `measured`"))?);
+    }
+    for (_, v) in get("/cdpr/cables/tension").iter().take(n) {
+        log.desired.push(four(&v["desired"]).unwrap_or([f64::NAN; 4]));
+        log.estimated.push(four(&v["estimated"]).unwrap_or([f64::NAN; 4]));
+        if let Some(f) = four(&v["true"]) {
+            log.truth.push(f);
+        }
+    }
+    // A real robot's log has `true: null` on every cycle; a simulated one has it on all or none.
+    if log.truth.len() != n {
+        log.truth.clear();
+    }
+    let pose = |topic: &str, k: usize, v: &Value| -> anyhow::Result<[f64; 3]> {
+        let p = &v["pose"];
+        let num = |x: &Value| x.as_f64().ok_or_else(|| anyhow!("{topic} message {k}: no pose"));
+        let (qz, qw) = (num(&p["orientation"]["z"])?, num(&p["orientation"]["w"])?);
+        Ok([num(&p["position"]["x"])?, num(&p["position"]["y"])?, 2.0 * qz.atan2(qw)])
+    };
+    for (topic, out) in [
+        ("/cdpr/pose/set", &mut log.pose_set),
+        ("/cdpr/pose/estimated", &mut log.pose_est),
+        ("/cdpr/pose/true", &mut log.pose_true),
+    ] {
+        for (k, (_, v)) in get(topic).iter().take(n).enumerate() {
+            out.push(pose(topic, k, v)?);
+        }
+    }
+    if log.pose_true.len() != n {
+        log.pose_true.clear();
+    }
+    let flags = get("/cdpr/flags");
+    for k in 0..n {
+        let f = flags.get(k).map(|(_, v)| v);
+        let mask = |key: &str| f.and_then(|v| v[key].as_u64()).unwrap_or(0) != 0;
+        let on = |key: &str| f.and_then(|v| v[key].as_bool()).unwrap_or(false);
+        log.flags.push([
+            mask("slack"),
+            mask("over_tension"),
+            mask("saturated") || on("pose_saturated"),
+            on("infeasible"),
+            mask("goal_mismatch"),
+            on("estimate_lost"),
+        ]);
+    }
+    // Events carry wall-clock stamps (the run's start plus loop time): the first cycle's stamp and
+    // loop time put them on the loop's clock.
+    let t0_ns = get("/cdpr/timing").first().map_or(0, |(ns, _)| *ns);
+    for (ns, v) in get("/cdpr/events") {
+        let t = log.t[0] + (*ns as f64 - t0_ns as f64) * 1e-9;
+        let level = v["level"].as_u64().unwrap_or(2) as u8;
+        log.events.push((t, level, v["message"].as_str().unwrap_or("").to_string()));
+    }
+    Ok(log)
+}
+
+/// Four numbers from a JSON array (a `null` entry, which is how a NaN was written, reads as NaN);
+/// `None` for `null` or anything else.
+fn four(v: &Value) -> Option<[f64; 4]> {
+    let a = v.as_array()?;
+    if a.len() != 4 {
+        return None;
+    }
+    Some(std::array::from_fn(|i| a[i].as_f64().unwrap_or(f64::NAN)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_that_is_not_mcap_is_refused_by_name() {
+        let e = read_bytes(Path::new("x.csv"), b"t,x\n0,1\n").unwrap_err();
+        assert!(format!("{e:#}").contains("not an MCAP file"), "{e:#}");
+    }
+
+    #[test]
+    fn four_reads_nulls_as_nan_and_refuses_other_shapes() {
+        let v: Value = serde_json::from_str("[1.0, null, 3, 4]").unwrap();
+        let f = four(&v).unwrap();
+        assert_eq!((f[0], f[2], f[3]), (1.0, 3.0, 4.0));
+        assert!(f[1].is_nan());
+        assert!(four(&Value::Null).is_none());
+        assert!(four(&serde_json::json!([1.0, 2.0])).is_none());
+    }
+}
