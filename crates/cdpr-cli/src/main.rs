@@ -5,6 +5,9 @@
 
 // `!(x <= limit)` rejects NaN too; cables are indexed by number, as in the paper's equations.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+// rust-version 1.88 (for foxglove) turns on clippy's let-chain and `is_multiple_of` suggestions; the
+// code written for 1.85 keeps its form, so that it merges with the work on main.
+#![allow(clippy::collapsible_if, clippy::manual_is_multiple_of)]
 
 use std::process::ExitCode;
 
@@ -34,6 +37,7 @@ mod control_loop;
 mod exit;
 mod home;
 mod ids;
+mod live;
 mod mcap_log;
 mod mock;
 mod mock_bus;

@@ -21,12 +21,41 @@ use cdpr_core::SeedRobot;
 use mcap::records::MessageHeader;
 use serde_json::{Value, json};
 
+use crate::live::Live;
+
 /// Longest time between two flushes of the file.
 pub const FLUSH_EVERY: Duration = Duration::from_millis(500);
 /// Capacity of the channel from the control loop, records.
 const QUEUE: usize = 8192;
 /// Rate of `/cdpr/scene`, Hz (every `ceil(rate / SCENE_HZ)`-th cycle).
 pub const SCENE_HZ: f64 = 30.0;
+
+/// The channels of the log and of the live view, in one place: topic, schema name, JSON Schema. The
+/// writer refers to them by their index here ([`LENGTHS`], ...).
+pub const CHANNELS: [(&str, &str, &str); 10] = [
+    ("/cdpr/cables/length", "cdpr.CableLengths", schemas::CABLE_LENGTHS),
+    ("/cdpr/cables/tension", "cdpr.CableTensions", schemas::CABLE_TENSIONS),
+    ("/cdpr/pose/set", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
+    ("/cdpr/pose/estimated", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
+    ("/cdpr/pose/true", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
+    ("/cdpr/timing", "cdpr.LoopTiming", schemas::LOOP_TIMING),
+    ("/cdpr/flags", "cdpr.CycleFlags", schemas::CYCLE_FLAGS),
+    ("/cdpr/servo/status", "cdpr.ServoStatus", schemas::SERVO_STATUS),
+    ("/cdpr/scene", "foxglove.SceneUpdate", schemas::SCENE_UPDATE),
+    ("/cdpr/events", "foxglove.Log", schemas::LOG),
+];
+const LENGTHS: usize = 0;
+const TENSIONS: usize = 1;
+const POSE_SET: usize = 2;
+const POSE_EST: usize = 3;
+const POSE_TRUE: usize = 4;
+const TIMING: usize = 5;
+const FLAGS: usize = 6;
+const SERVO: usize = 7;
+const SCENE: usize = 8;
+const EVENTS: usize = 9;
+/// How often the live view repeats the static scene (frame and path) for clients that join late.
+const LIVE_SCENE_EVERY: Duration = Duration::from_secs(1);
 
 /// Everything logged per control cycle. SI units.
 #[derive(Clone, Debug)]
@@ -113,20 +142,30 @@ pub struct LogInfo {
 }
 
 impl Logger {
-    /// Creates the file and starts the writer thread.
-    pub fn start(path: &Path, robot: &SeedRobot, info: LogInfo) -> anyhow::Result<Logger> {
-        let file = File::create(path).with_context(|| format!("cannot create log file {}", path.display()))?;
+    /// Creates the file (if any) and starts the writer thread for it, the live view (if any), or both:
+    /// every message goes to each.
+    pub fn start(path: Option<&Path>, robot: &SeedRobot, info: LogInfo, live: Option<Live>) -> anyhow::Result<Logger> {
+        let file = match path {
+            Some(p) => Some(File::create(p).with_context(|| format!("cannot create log file {}", p.display()))?),
+            None => None,
+        };
         let (tx, rx) = sync_channel(QUEUE);
         let anchors: Vec<[f64; 2]> = (0..4).map(|i| [robot.cable(i).anchor.x, robot.cable(i).anchor.y]).collect();
         let attach: Vec<[f64; 2]> =
             (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
         let f_max = robot.cable(0).f_max;
         let limits = limits_metadata(robot);
-        let p = path.display().to_string();
+        let p = path.map_or(String::new(), |p| p.display().to_string());
+        let sinks = Sinks { file, live };
         let thread = std::thread::Builder::new()
             .name("cdpr-mcap".into())
-            .spawn(move || writer(file, rx, info, limits, anchors, attach, f_max, p))?;
-        Ok(Logger { tx: Some(tx), thread: Some(thread), dropped: 0, path: path.to_path_buf() })
+            .spawn(move || writer(sinks, rx, info, limits, anchors, attach, f_max, p))?;
+        Ok(Logger {
+            tx: Some(tx),
+            thread: Some(thread),
+            dropped: 0,
+            path: path.map(Path::to_path_buf).unwrap_or_default(),
+        })
     }
 
     /// Queues one cycle; never blocks.
@@ -223,22 +262,15 @@ fn entity(ns: u64, id: &str, lifetime_ns: u64, lines: Vec<Value>, cubes: Vec<Val
             "triangles": [], "texts": [], "models": [] })
 }
 
-struct Channels {
-    lengths: u16,
-    tensions: u16,
-    pose_set: u16,
-    pose_est: u16,
-    pose_true: u16,
-    timing: u16,
-    flags: u16,
-    servo: u16,
-    scene: u16,
-    events: u16,
+/// Where the writer's messages go.
+struct Sinks {
+    file: Option<File>,
+    live: Option<Live>,
 }
 
 #[allow(clippy::too_many_arguments)]
 fn writer(
-    file: File,
+    sinks: Sinks,
     rx: Receiver<Msg>,
     info: LogInfo,
     limits: Vec<(String, String)>,
@@ -253,62 +285,49 @@ fn writer(
         .library(concat!("cdpr-cli ", env!("CARGO_PKG_VERSION")))
         .disable_seeking(true)
         .chunk_size(Some(256 * 1024));
-    let mut w = opts.create(BufWriter::new(file)).context("cannot start the MCAP file")?;
-    let no_meta = BTreeMap::new();
-    let mut add = |topic: &str, schema: &str, body: &str| -> anyhow::Result<u16> {
-        let sid = w.add_schema(schema, "jsonschema", body.as_bytes())?;
-        Ok(w.add_channel(sid, topic, "json", &no_meta)?)
+    let live = sinks.live;
+    let mut file = match sinks.file {
+        Some(f) => Some(opts.create(BufWriter::new(f)).context("cannot start the MCAP file")?),
+        None => None,
     };
-    let ch = Channels {
-        lengths: add("/cdpr/cables/length", "cdpr.CableLengths", schemas::CABLE_LENGTHS)?,
-        tensions: add("/cdpr/cables/tension", "cdpr.CableTensions", schemas::CABLE_TENSIONS)?,
-        pose_set: add("/cdpr/pose/set", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
-        pose_est: add("/cdpr/pose/estimated", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
-        pose_true: add("/cdpr/pose/true", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME)?,
-        timing: add("/cdpr/timing", "cdpr.LoopTiming", schemas::LOOP_TIMING)?,
-        flags: add("/cdpr/flags", "cdpr.CycleFlags", schemas::CYCLE_FLAGS)?,
-        servo: add("/cdpr/servo/status", "cdpr.ServoStatus", schemas::SERVO_STATUS)?,
-        scene: add("/cdpr/scene", "foxglove.SceneUpdate", schemas::SCENE_UPDATE)?,
-        events: add("/cdpr/events", "foxglove.Log", schemas::LOG)?,
-    };
-    let mut meta = BTreeMap::new();
-    meta.insert("robot".to_string(), info.robot.clone());
-    meta.insert("control".to_string(), info.control.clone());
-    meta.insert("rate_hz".to_string(), format!("{}", info.rate_hz));
-    meta.extend(limits);
-    w.write_metadata(&mcap::records::Metadata { name: "cdpr-run".into(), metadata: meta })?;
+    // The file's channel ids, in the order of CHANNELS.
+    let mut ids = [0u16; CHANNELS.len()];
+    if let Some(w) = file.as_mut() {
+        let no_meta = BTreeMap::new();
+        for (k, (topic, schema, body)) in CHANNELS.iter().enumerate() {
+            let sid = w.add_schema(schema, "jsonschema", body.as_bytes())?;
+            ids[k] = w.add_channel(sid, topic, "json", &no_meta)?;
+        }
+        let mut meta = BTreeMap::new();
+        meta.insert("robot".to_string(), info.robot.clone());
+        meta.insert("control".to_string(), info.control.clone());
+        meta.insert("rate_hz".to_string(), format!("{}", info.rate_hz));
+        meta.extend(limits);
+        w.write_metadata(&mcap::records::Metadata { name: "cdpr-run".into(), metadata: meta })?;
+    }
 
     let epoch_ns = SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
     let scene_every = (info.rate_hz / SCENE_HZ).ceil().max(1.0) as u64;
     let mut stats = LogStats { path, scene_every, ..LogStats::default() };
-    let mut seq: BTreeMap<u16, u32> = BTreeMap::new();
-    let topics = [
-        (ch.lengths, "/cdpr/cables/length"),
-        (ch.tensions, "/cdpr/cables/tension"),
-        (ch.pose_set, "/cdpr/pose/set"),
-        (ch.pose_est, "/cdpr/pose/estimated"),
-        (ch.pose_true, "/cdpr/pose/true"),
-        (ch.timing, "/cdpr/timing"),
-        (ch.flags, "/cdpr/flags"),
-        (ch.servo, "/cdpr/servo/status"),
-        (ch.scene, "/cdpr/scene"),
-        (ch.events, "/cdpr/events"),
-    ];
-    let mut put = |w: &mut mcap::Writer<BufWriter<File>>,
+    let mut seq = [0u32; CHANNELS.len()];
+    let mut put = |file: &mut Option<mcap::Writer<BufWriter<File>>>,
                    stats: &mut LogStats,
-                   channel: u16,
+                   channel: usize,
                    ns: u64,
                    v: &Value|
      -> anyhow::Result<()> {
-        let s = seq.entry(channel).or_insert(0);
-        *s += 1;
+        seq[channel] += 1;
         let data = serde_json::to_vec(v)?;
-        w.write_to_known_channel(
-            &MessageHeader { channel_id: channel, sequence: *s, log_time: ns, publish_time: ns },
-            &data,
-        )?;
-        let name = topics.iter().find(|(c, _)| *c == channel).map_or("?", |(_, n)| n);
-        *stats.messages.entry(name.to_string()).or_insert(0) += 1;
+        if let Some(w) = file.as_mut() {
+            w.write_to_known_channel(
+                &MessageHeader { channel_id: ids[channel], sequence: seq[channel], log_time: ns, publish_time: ns },
+                &data,
+            )?;
+        }
+        if let Some(l) = &live {
+            l.publish(channel, ns, &data);
+        }
+        *stats.messages.entry(CHANNELS[channel].0.to_string()).or_insert(0) += 1;
         Ok(())
     };
 
@@ -320,9 +339,11 @@ fn writer(
         static_lines.push(line(0, path_pts, 0.004, color(0.2, 0.5, 1.0, 0.8), vec![]));
     }
     let scene0 = json!({ "deletions": [], "entities": [entity(epoch_ns, "frame", 0, static_lines, vec![])] });
-    put(&mut w, &mut stats, ch.scene, epoch_ns, &scene0)?;
+    put(&mut file, &mut stats, SCENE, epoch_ns, &scene0)?;
+    let scene0_bytes = serde_json::to_vec(&scene0)?;
 
     let mut last_flush = Instant::now();
+    let mut last_scene = Instant::now();
     loop {
         let msg = match rx.recv_timeout(FLUSH_EVERY / 2) {
             Ok(m) => Some(m),
@@ -340,9 +361,9 @@ fn writer(
                     _ => 2,
                 };
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.events,
+                    EVENTS,
                     ns,
                     &json!({ "timestamp": stamp(ns), "level": lv, "message": text, "name": "cdpr-cli", "file": "", "line": 0 }),
                 )?;
@@ -350,9 +371,9 @@ fn writer(
             Some(Msg::Cycle(r)) => {
                 let ns = epoch_ns + (r.t.max(0.0) * 1e9) as u64;
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.lengths,
+                    LENGTHS,
                     ns,
                     &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "phase": r.phase,
@@ -360,18 +381,18 @@ fn writer(
                     "commanded_steps": r.commanded_steps, "measured_steps": r.measured_steps }),
                 )?;
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.tensions,
+                    TENSIONS,
                     ns,
                     &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est, "true": r.tension_true }),
                 )?;
                 let f = r.flags;
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.flags,
+                    FLAGS,
                     ns,
                     &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "slack": f[0], "over_tension": f[1], "alarm": f[2],
@@ -379,32 +400,32 @@ fn writer(
                     "tracking": f[7] != 0, "estimate_lost": f[8] != 0 }),
                 )?;
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.pose_set,
+                    POSE_SET,
                     ns,
                     &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_set) }),
                 )?;
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.pose_est,
+                    POSE_EST,
                     ns,
                     &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_est) }),
                 )?;
                 if let Some(p) = r.pose_true {
                     put(
-                        &mut w,
+                        &mut file,
                         &mut stats,
-                        ch.pose_true,
+                        POSE_TRUE,
                         ns,
                         &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&p) }),
                     )?;
                 }
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.timing,
+                    TIMING,
                     ns,
                     &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "t": r.t, "period": r.period, "jitter": r.jitter,
@@ -416,9 +437,9 @@ fn writer(
                             "voltage": s[3] as f64 / 10.0, "temperature": s[4], "status": s[5] })
                 }).collect();
                 put(
-                    &mut w,
+                    &mut file,
                     &mut stats,
-                    ch.servo,
+                    SERVO,
                     ns,
                     &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "servos": servos }),
                 )?;
@@ -443,16 +464,26 @@ fn writer(
                     let platform = json!({ "pose": pose_json(&p), "size": { "x": size, "y": size, "z": 0.005 }, "color": color(0.1, 0.7, 0.9, 0.8) });
                     let set = json!({ "pose": pose_json(&r.pose_set), "size": { "x": 0.01, "y": 0.01, "z": 0.01 }, "color": color(1.0, 0.1, 0.1, 1.0) });
                     let scene = json!({ "deletions": [], "entities": [entity(ns, "robot", 0, vec![cables], vec![platform, set])] });
-                    put(&mut w, &mut stats, ch.scene, ns, &scene)?;
+                    put(&mut file, &mut stats, SCENE, ns, &scene)?;
                 }
             }
         }
         if last_flush.elapsed() >= FLUSH_EVERY {
-            w.flush()?;
+            if let Some(w) = file.as_mut() {
+                w.flush()?;
+            }
             last_flush = Instant::now();
         }
+        // Entities of lifetime 0 stay in a client once received: a client that connected after the
+        // start gets the frame and the path from this repeat (the file has it once).
+        if let Some(l) = live.as_ref().filter(|_| last_scene.elapsed() >= LIVE_SCENE_EVERY) {
+            l.publish(SCENE, epoch_ns, &scene0_bytes);
+            last_scene = Instant::now();
+        }
     }
-    w.finish()?;
+    if let Some(w) = file.as_mut() {
+        w.finish()?;
+    }
     Ok(stats)
 }
 

@@ -76,6 +76,10 @@ pub struct Common {
     /// Write an MCAP log (Foxglove; channels in docs/logs.md).
     #[arg(long, value_name = "FILE.mcap")]
     pub log: Option<PathBuf>,
+    /// Serve the log's channels live over the Foxglove WebSocket protocol on HOST:PORT (default
+    /// 127.0.0.1:8765) while the run goes on (with --mock: needs --realtime).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -250,6 +254,12 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     if !(c.plan.disturbance >= 0.0 && c.plan.disturbance.is_finite()) {
         return Err(exit::coded(exit::USAGE, "--disturbance must be finite and >= 0"));
     }
+    if c.live.is_some() && c.mock && !c.realtime {
+        return Err(exit::coded(
+            exit::USAGE,
+            "--live with --mock needs --realtime (simulated time runs far ahead of a viewer)",
+        ));
+    }
     let target = match &c.port {
         Some(p) => Target::Port(p.clone(), serial_options(c.rts.as_deref(), c.baud)),
         None => {
@@ -339,8 +349,17 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     }
 
     // Log, signals, progress.
-    let mut logger = match &c.log {
-        Some(p) => {
+    let live = match &c.live {
+        Some(addr) => {
+            let l = crate::live::Live::start(addr, &crate::mcap_log::CHANNELS)?;
+            eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", l.addr);
+            Some(l)
+        }
+        None => None,
+    };
+    let mut logger = match (&c.log, live) {
+        (None, None) => None,
+        (p, live) => {
             let path_xy = plan
                 .samples
                 .iter()
@@ -348,9 +367,8 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
                 .map(|s| [s.pose[0], s.pose[1]])
                 .collect();
             let info = LogInfo { robot: loaded.name.clone(), control: c.control.clone(), rate_hz: c.rate, path_xy };
-            Some(Logger::start(p, robot, info)?)
+            Some(Logger::start(p.as_deref(), robot, info, live)?)
         }
-        None => None,
     };
     let interrupts = crate::signals::install()?;
     let mut progress = Progress::new(plan.samples.len(), c.quiet);

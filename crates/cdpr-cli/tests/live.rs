@@ -1,0 +1,145 @@
+//! `run --live`: a Foxglove WebSocket client (Python `websockets`, `scripts/live_client.py`) connects
+//! while `run circle --mock --realtime` goes on, subscribes to the scene and tension channels and
+//! checks what arrives; a second client vanishes without a close handshake and the run is not
+//! disturbed. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
+//! `scripts/requirements-test.txt` installed); without it a venv is made under the target dir.
+//! Fails, never skips.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
+const WEBSOCKETS: &str = "websockets==15.0.1";
+
+fn ok(cmd: &mut Command) -> bool {
+    cmd.output().map(|o| o.status.success()).unwrap_or(false)
+}
+
+fn python() -> PathBuf {
+    if let Some(p) = std::env::var_os("CDPR_PYTHON") {
+        return PathBuf::from(p);
+    }
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    let venv = tmp.parent().unwrap_or(tmp).join("live-venv");
+    let py = venv.join("bin").join("python");
+    if !ok(Command::new(&py).args(["-c", "import websockets"])) {
+        assert!(ok(Command::new("python3").args(["-m", "venv"]).arg(&venv)), "cannot create a venv at {venv:?}");
+        assert!(
+            ok(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", WEBSOCKETS])),
+            "cannot install {WEBSOCKETS}"
+        );
+    }
+    py
+}
+
+fn client(py: &Path, url: &str, seconds: &str, extra: &[&str]) -> serde_json::Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/live_client.py");
+    let out = Command::new(py)
+        .arg(script)
+        .args([url, seconds, "/cdpr/scene", "/cdpr/cables/tension"])
+        .args(extra)
+        .output()
+        .expect("running the client");
+    assert!(out.status.success(), "client failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("client output: {e}"))
+}
+
+#[test]
+fn a_foxglove_client_sees_the_scene_and_tensions_while_the_run_goes_on() {
+    let py = python();
+    let mut run = Command::new(BIN)
+        .args(["run", "circle", "--mock", "--realtime", "--start=0.20,-0.10", "--laps", "0.12", "--json", "-q"])
+        .args(["--live", "127.0.0.1:0"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The address is on stderr before the loop starts; keep draining stderr after it.
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = run.stderr.take().unwrap();
+    let drain = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(a) = line.split("live view on ").nth(1) {
+                let _ = tx.send(a.split_whitespace().next().unwrap_or("").to_string());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let url = rx.recv_timeout(Duration::from_secs(60)).expect("run printed no live address");
+    assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
+
+    // A viewer that goes away without closing, then one that watches for 3 s.
+    let gone = client(&py, &url, "0.5", &["--vanish"]);
+    let seen = client(&py, &url, "3", &[]);
+
+    let status = run.wait().unwrap();
+    let mut stdout = String::new();
+    std::io::Read::read_to_string(&mut run.stdout.take().unwrap(), &mut stdout).unwrap();
+    let err = drain.join().unwrap();
+    assert!(status.success(), "run failed: {err}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(summary["outcome"], "completed", "{summary}");
+    // No cycle was lost to the viewers: every cycle reached the writer.
+    assert_eq!(summary["log"]["dropped"], 0, "{summary}");
+
+    // Every channel of the log is advertised, with the log's schemas.
+    let adv = &seen["advertised"];
+    for (topic, schema) in [
+        ("/cdpr/scene", "foxglove.SceneUpdate"),
+        ("/cdpr/cables/tension", "cdpr.CableTensions"),
+        ("/cdpr/cables/length", "cdpr.CableLengths"),
+        ("/cdpr/pose/estimated", "foxglove.PoseInFrame"),
+        ("/cdpr/timing", "cdpr.LoopTiming"),
+        ("/cdpr/events", "foxglove.Log"),
+    ] {
+        assert_eq!(adv[topic]["schemaName"], schema, "{topic}: {adv}");
+        assert_eq!(adv[topic]["encoding"], "json");
+    }
+    assert!(gone["advertised"]["/cdpr/scene"].is_object());
+
+    // Tensions: 200 Hz for about 3 s (the run lasts ~6 s; the client joined after the first); each
+    // message a cycle with four desired and four true (simulated) tensions in [0, 30] N.
+    let t = &seen["topics"]["/cdpr/cables/tension"];
+    let n = t["count"].as_u64().unwrap();
+    assert!(n >= 200, "{n} tension messages in 3 s at 200 Hz");
+    assert_eq!(t["stamps_increase"], true);
+    for m in t["first"].as_array().unwrap() {
+        for key in ["desired", "true"] {
+            let f = m[key].as_array().unwrap_or_else(|| panic!("{key}: {m}"));
+            assert_eq!(f.len(), 4);
+            assert!(f.iter().all(|v| (0.0..30.0).contains(&v.as_f64().unwrap())), "{m}");
+        }
+    }
+    let c0 = t["first"][0]["cycle"].as_u64().unwrap();
+    let c1 = t["last"]["cycle"].as_u64().unwrap();
+    assert!(c1 > c0 + 100, "cycles {c0}..{c1}");
+
+    // The scene: the robot at 30 Hz (cables as a line list of 8 points) and, although the client
+    // joined late, the frame (repeated every second for late clients).
+    let s = &seen["topics"]["/cdpr/scene"];
+    assert!(s["count"].as_u64().unwrap() >= 45, "{s}");
+    let ids = s["entities"].as_array().unwrap();
+    assert!(ids.iter().any(|i| i == "robot") && ids.iter().any(|i| i == "frame"), "{ids:?}");
+    let robot = s["first"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|m| m["entities"].as_array().unwrap())
+        .find(|e| e["id"] == "robot")
+        .unwrap();
+    assert_eq!(robot["lines"][0]["points"].as_array().unwrap().len(), 8);
+    assert!(seen_frame(&py, &url).is_none(), "the run is over: nothing serves {url} any more");
+}
+
+/// After the run the server is gone: connecting fails (returns the client's error text).
+fn seen_frame(py: &Path, url: &str) -> Option<String> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/live_client.py");
+    let out = Command::new(py).arg(script).args([url, "0.2", "/cdpr/scene"]).output().unwrap();
+    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+}
