@@ -32,7 +32,7 @@ pub const SCENE_HZ: f64 = 30.0;
 
 /// The channels of the log and of the live view, in one place: topic, schema name, JSON Schema. The
 /// writer refers to them by their index here ([`LENGTHS`], ...).
-pub const CHANNELS: [(&str, &str, &str); 10] = [
+pub const CHANNELS: [(&str, &str, &str); 11] = [
     ("/cdpr/cables/length", "cdpr.CableLengths", schemas::CABLE_LENGTHS),
     ("/cdpr/cables/tension", "cdpr.CableTensions", schemas::CABLE_TENSIONS),
     ("/cdpr/pose/set", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
@@ -43,6 +43,7 @@ pub const CHANNELS: [(&str, &str, &str); 10] = [
     ("/cdpr/servo/status", "cdpr.ServoStatus", schemas::SERVO_STATUS),
     ("/cdpr/scene", "foxglove.SceneUpdate", schemas::SCENE_UPDATE),
     ("/cdpr/events", "foxglove.Log", schemas::LOG),
+    ("/cdpr/pose/error", "cdpr.PoseError", schemas::POSE_ERROR),
 ];
 const LENGTHS: usize = 0;
 const TENSIONS: usize = 1;
@@ -54,6 +55,7 @@ const FLAGS: usize = 6;
 const SERVO: usize = 7;
 const SCENE: usize = 8;
 const EVENTS: usize = 9;
+const POSE_ERROR: usize = 10;
 /// How often the live view repeats the static scene (frame and path) for clients that join late.
 const LIVE_SCENE_EVERY: Duration = Duration::from_secs(1);
 
@@ -154,9 +156,13 @@ impl Logger {
         let attach: Vec<[f64; 2]> =
             (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
         let f_max = robot.cable(0).f_max;
+        let bounds = Bounds {
+            f_min: std::array::from_fn(|i| robot.cable(i).f_min),
+            f_max: std::array::from_fn(|i| robot.cable(i).f_max),
+        };
         let limits = limits_metadata(robot);
         let p = path.map_or(String::new(), |p| p.display().to_string());
-        let sinks = Sinks { file, live };
+        let sinks = Sinks { file, live, bounds };
         let thread = std::thread::Builder::new()
             .name("cdpr-mcap".into())
             .spawn(move || writer(sinks, rx, info, limits, anchors, attach, f_max, p))?;
@@ -266,6 +272,14 @@ fn entity(ns: u64, id: &str, lifetime_ns: u64, lines: Vec<Value>, cubes: Vec<Val
 struct Sinks {
     file: Option<File>,
     live: Option<Live>,
+    bounds: Bounds,
+}
+
+/// The cables' tension limits, N, repeated in every tension message so that a plot of the live view
+/// (or of the file) can draw them beside the tensions.
+struct Bounds {
+    f_min: [f64; 4],
+    f_max: [f64; 4],
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -285,7 +299,7 @@ fn writer(
         .library(concat!("cdpr-cli ", env!("CARGO_PKG_VERSION")))
         .disable_seeking(true)
         .chunk_size(Some(256 * 1024));
-    let live = sinks.live;
+    let (live, bounds) = (sinks.live, sinks.bounds);
     let mut file = match sinks.file {
         Some(f) => Some(opts.create(BufWriter::new(f)).context("cannot start the MCAP file")?),
         None => None,
@@ -386,7 +400,8 @@ fn writer(
                     TENSIONS,
                     ns,
                     &json!({
-                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est, "true": r.tension_true }),
+                    "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est, "true": r.tension_true,
+                    "f_min": bounds.f_min, "f_max": bounds.f_max }),
                 )?;
                 let f = r.flags;
                 put(
@@ -422,6 +437,17 @@ fn writer(
                         &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&p) }),
                     )?;
                 }
+                // The errors the live view and the plots want, computed once here (Foxglove's plots
+                // cannot subtract two topics): estimate and truth minus the set pose, m and rad.
+                let minus = |a: &[f64; 3]| [a[0] - r.pose_set[0], a[1] - r.pose_set[1], a[2] - r.pose_set[2]];
+                put(
+                    &mut file,
+                    &mut stats,
+                    POSE_ERROR,
+                    ns,
+                    &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "estimate": minus(&r.pose_est),
+                             "true": r.pose_true.as_ref().map(minus) }),
+                )?;
                 put(
                     &mut file,
                     &mut stats,
@@ -490,7 +516,8 @@ fn writer(
 /// JSON Schemas of the channels (Foxglove's for `foxglove.*`, abridged to the fields we write).
 mod schemas {
     pub const CABLE_LENGTHS: &str = r#"{"title":"cdpr.CableLengths","description":"Commanded and measured cable lengths (m) and winch steps, cables 1-4","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"phase":{"type":"string"},"commanded":{"type":"array","items":{"type":"number"}},"measured":{"type":"array","items":{"type":"number"}},"commanded_steps":{"type":"array","items":{"type":"integer"}},"measured_steps":{"type":"array","items":{"type":"integer"}}}}"#;
-    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned), estimated and (simulated plant only) true cable tensions (N), cables 1-4; null when not known","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":"array","items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}}}}"#;
+    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned), estimated and (simulated plant only) true cable tensions (N), cables 1-4; null when not known; the cables' limits f_min and f_max (N)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":"array","items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}},"f_min":{"type":"array","items":{"type":"number"}},"f_max":{"type":"array","items":{"type":"number"}}}}"#;
+    pub const POSE_ERROR: &str = r#"{"title":"cdpr.PoseError","description":"Pose errors of the cycle against its set pose: estimate (FK on the encoders) minus set, and (simulated plant only) true minus set; [dx, dy, dphi] in m, m, rad","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"estimate":{"type":"array","items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}}}}"#;
     pub const CYCLE_FLAGS: &str = r#"{"title":"cdpr.CycleFlags","description":"Flags of the control cycle: per-cable bit masks (bit i = cable i+1) of slack, over-tension (estimate above f_max), servo alarm, goal not held and saturated force-loop correction; whole-robot booleans for a saturated position-loop correction, infeasible planned tensions, tracking error above the limit and a lost pose estimate","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"slack":{"type":"integer"},"over_tension":{"type":"integer"},"alarm":{"type":"integer"},"goal_mismatch":{"type":"integer"},"saturated":{"type":"integer"},"pose_saturated":{"type":"boolean"},"infeasible":{"type":"boolean"},"tracking":{"type":"boolean"},"estimate_lost":{"type":"boolean"}}}"#;
     pub const LOOP_TIMING: &str = r#"{"title":"cdpr.LoopTiming","description":"Control-loop timing, s","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"t":{"type":"number"},"period":{"type":"number"},"jitter":{"type":"number"},"bus_time":{"type":"number"},"compute_time":{"type":"number"}}}"#;
     pub const SERVO_STATUS: &str = r#"{"title":"cdpr.ServoStatus","description":"Feedback of servos 1-4: position (steps), speed (steps/s), load (0.1 % duty), current (6.5 mA counts), voltage (V), temperature (degC), status (alarm bits of register 65)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"servos":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"position":{"type":"integer"},"speed":{"type":"integer"},"load":{"type":"integer"},"current":{"type":"integer"},"voltage":{"type":"number"},"temperature":{"type":"integer"},"status":{"type":"integer"}}}}}}"#;
@@ -528,11 +555,38 @@ mod schemas {
 
     #[cfg(test)]
     mod tests {
+        /// Every series of the Foxglove layout in docs/ names a channel of the log and a field of its
+        /// schema (a renamed field would leave an empty plot in the user's Foxglove).
+        #[test]
+        fn the_foxglove_layout_plots_fields_that_the_channels_have() {
+            let layout: serde_json::Value =
+                serde_json::from_str(include_str!("../../../docs/foxglove-layout.json")).expect("layout is JSON");
+            let mut n = 0;
+            for (id, panel) in layout["configById"].as_object().unwrap() {
+                for path in panel["paths"].as_array().into_iter().flatten() {
+                    let v = path["value"].as_str().unwrap();
+                    let (topic, field) = v.split_once('.').unwrap();
+                    let field = field.split('[').next().unwrap();
+                    let (_, _, schema) = super::super::CHANNELS
+                        .iter()
+                        .find(|c| c.0 == topic)
+                        .unwrap_or_else(|| panic!("{id}: no channel {topic}"));
+                    let s: serde_json::Value = serde_json::from_str(schema).unwrap();
+                    assert!(s["properties"][field].is_object(), "{id}: {topic} has no field {field}");
+                    n += 1;
+                }
+            }
+            assert!(n >= 15, "{n} series");
+            let scene = &layout["configById"]["3D!cdprscene"]["topics"]["/cdpr/scene"]["visible"];
+            assert_eq!(scene, true);
+        }
+
         #[test]
         fn schemas_are_json() {
             for s in [
                 super::CABLE_LENGTHS,
                 super::CABLE_TENSIONS,
+                super::POSE_ERROR,
                 super::LOOP_TIMING,
                 super::SERVO_STATUS,
                 super::POSE_IN_FRAME,
