@@ -3,8 +3,9 @@
     python scripts/live_client.py ws://127.0.0.1:8765 SECONDS TOPIC...
 
 Connects with the `foxglove.sdk.v1` subprotocol, reads the server's channel advertisements,
-subscribes to the given topics, collects the message data for SECONDS, then closes (or, with
---vanish, drops the TCP connection without a close handshake) and prints one JSON object:
+subscribes to the given topics, collects the message data for SECONDS (with --stall: reads nothing
+after subscribing), then closes (or, with --vanish, drops the TCP connection without a close
+handshake) and prints one JSON object:
 the advertised channels, and per subscribed topic the number of messages, their decoded JSON
 (the first 5 and the last) and the scene entities' ids seen.
 """
@@ -17,7 +18,7 @@ import sys
 import websockets
 
 
-async def main(url: str, seconds: float, topics: list, vanish: bool) -> dict:
+async def main(url: str, seconds: float, topics: list, vanish: bool, stall: bool) -> dict:
     advertised, subs, got = {}, {}, {}
     async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
         loop = asyncio.get_running_loop()
@@ -39,6 +40,10 @@ async def main(url: str, seconds: float, topics: list, vanish: bool) -> dict:
                             new.append({"id": sid, "channelId": c["id"]})
                     if new:
                         await ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+                        if stall:
+                            # A viewer that stops reading: the server's queue for it fills and drops.
+                            await asyncio.sleep(max(0.0, end - loop.time()))
+                            break
             elif msg[0] == 0x01:  # MessageData: opcode, u32 subscription id, u64 log time, payload
                 sid, ns = struct.unpack_from("<IQ", msg, 1)
                 topic = subs.get(sid, "?")
@@ -61,6 +66,6 @@ async def main(url: str, seconds: float, topics: list, vanish: bool) -> dict:
 
 
 if __name__ == "__main__":
-    args = [a for a in sys.argv[1:] if a != "--vanish"]
-    out = asyncio.run(main(args[0], float(args[1]), args[2:], "--vanish" in sys.argv))
+    args = [a for a in sys.argv[1:] if a not in ("--vanish", "--stall")]
+    out = asyncio.run(main(args[0], float(args[1]), args[2:], "--vanish" in sys.argv, "--stall" in sys.argv))
     print(json.dumps(out))

@@ -1,7 +1,7 @@
 //! `run --live`: a Foxglove WebSocket client (Python `websockets`, `scripts/live_client.py`) connects
 //! while `run circle --mock --realtime` goes on, subscribes to the scene and tension channels and
-//! checks what arrives; a second client vanishes without a close handshake and the run is not
-//! disturbed. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
+//! checks what arrives; another client stops reading and a third vanishes without a close
+//! handshake, and the run is not disturbed. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
 //! `scripts/requirements-test.txt` installed); without it a venv is made under the target dir.
 //! Fails, never skips.
 
@@ -74,9 +74,16 @@ fn a_foxglove_client_sees_the_scene_and_tensions_while_the_run_goes_on() {
     let url = rx.recv_timeout(Duration::from_secs(60)).expect("run printed no live address");
     assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
 
-    // A viewer that goes away without closing, then one that watches for 3 s.
+    // A viewer that stops reading for 4 s (beside the others), one that goes away without closing,
+    // then one that watches for 3 s.
+    let stalled = {
+        let (py, url) = (py.clone(), url.clone());
+        std::thread::spawn(move || client(&py, &url, "4", &["--stall"]))
+    };
     let gone = client(&py, &url, "0.5", &["--vanish"]);
     let seen = client(&py, &url, "3", &[]);
+    let stalled = stalled.join().unwrap();
+    assert!(stalled["advertised"]["/cdpr/scene"].is_object());
 
     let status = run.wait().unwrap();
     let mut stdout = String::new();
@@ -85,8 +92,11 @@ fn a_foxglove_client_sees_the_scene_and_tensions_while_the_run_goes_on() {
     assert!(status.success(), "run failed: {err}");
     let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(summary["outcome"], "completed", "{summary}");
-    // No cycle was lost to the viewers: every cycle reached the writer.
+    // No cycle was lost to the viewers: every cycle reached the writer, and the loop kept its rate
+    // (the in-process wall-clock mock at 200 Hz; within 2 % even on a loaded machine).
     assert_eq!(summary["log"]["dropped"], 0, "{summary}");
+    let rate = summary["achieved_rate_hz"].as_f64().unwrap();
+    assert!((rate - 200.0).abs() < 4.0, "{rate} Hz");
 
     // Every channel of the log is advertised, with the log's schemas.
     let adv = &seen["advertised"];

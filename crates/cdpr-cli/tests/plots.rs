@@ -97,6 +97,23 @@ fn the_workspace_map_shows_axes_colour_bar_anchors_and_the_literal_wirings_infea
 }
 
 #[test]
+fn the_workspace_map_overlays_a_path_file() {
+    let dir = scratch("plots-path");
+    let csv = dir.join("square.csv");
+    // A 400 mm square about (-125, -110) mm, inside the seed's workspace.
+    std::fs::write(&csv, "x_mm,y_mm\n-325,-310\n75,-310\n75,90\n-325,90\n-325,-310\n").unwrap();
+    let svg = dir.join("w.svg");
+    let out = run(
+        BIN,
+        &["workspace", "--nx", "30", "--ny", "30", "--path", csv.to_str().unwrap(), "--svg", svg.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let m = read(&svg);
+    assert!(m.has("square.csv (planned)") && m.has("infeasible: 0 of 721 points"), "{:?}", m.texts);
+}
+
+#[test]
 fn workspace_refuses_an_unreadable_path_file_naming_it() {
     let dir = scratch("plots-badpath");
     let missing = dir.join("none.csv");
