@@ -46,14 +46,14 @@ pub const CHANNELS: [(&str, &str, &str); 11] = [
     ("/cdpr/pose/error", "cdpr.PoseError", schemas::POSE_ERROR),
 ];
 const LENGTHS: usize = 0;
-const TENSIONS: usize = 1;
+pub const TENSIONS: usize = 1;
 const POSE_SET: usize = 2;
 const POSE_EST: usize = 3;
-const POSE_TRUE: usize = 4;
+pub const POSE_TRUE: usize = 4;
 const TIMING: usize = 5;
 const FLAGS: usize = 6;
 const SERVO: usize = 7;
-const SCENE: usize = 8;
+pub const SCENE: usize = 8;
 const EVENTS: usize = 9;
 const POSE_ERROR: usize = 10;
 /// How often the live view repeats the static scene (frame and path) for clients that join late.
@@ -268,6 +268,58 @@ fn entity(ns: u64, id: &str, lifetime_ns: u64, lines: Vec<Value>, cubes: Vec<Val
             "triangles": [], "texts": [], "models": [] })
 }
 
+/// The static part of the scene: the frame through the anchors and the planned path (x, y, m), kept
+/// for ever (lifetime 0). `ns`: Unix epoch, ns.
+pub fn frame_scene(ns: u64, anchors: &[[f64; 2]], path_xy: &[[f64; 2]]) -> Value {
+    let frame_pts: Vec<Value> = anchors.iter().map(|a| pt(a[0], a[1])).collect();
+    let path_pts: Vec<Value> = path_xy.iter().map(|p| pt(p[0], p[1])).collect();
+    let mut static_lines = vec![line(1, frame_pts, 0.01, color(0.6, 0.6, 0.6, 1.0), vec![])];
+    if path_pts.len() >= 2 {
+        static_lines.push(line(0, path_pts, 0.004, color(0.2, 0.5, 1.0, 0.8), vec![]));
+    }
+    json!({ "deletions": [], "entities": [entity(ns, "frame", 0, static_lines, vec![])] })
+}
+
+/// The robot at pose `p` (x, y, phi): cables from the anchors to the attachments (platform frame, m)
+/// coloured by `tensions` (N; green low, red at `f_max`), the platform, and a red cube at `set`.
+pub fn robot_scene(
+    ns: u64,
+    anchors: &[[f64; 2]],
+    attach: &[[f64; 2]],
+    f_max: f64,
+    p: &[f64; 3],
+    tensions: &[f64; 4],
+    set: Option<&[f64; 3]>,
+) -> Value {
+    let (c, s) = (p[2].cos(), p[2].sin());
+    let world = |b: &[f64; 2]| [p[0] + c * b[0] - s * b[1], p[1] + s * b[0] + c * b[1]];
+    let mut pts = Vec::new();
+    let mut cols = Vec::new();
+    for i in 0..4 {
+        let b = world(&attach[i]);
+        pts.push(pt(anchors[i][0], anchors[i][1]));
+        pts.push(pt(b[0], b[1]));
+        let u = (tensions[i] / f_max).clamp(0.0, 1.0);
+        let col = color(u, 0.8 * (1.0 - u), 0.2, 1.0);
+        cols.push(col.clone());
+        cols.push(col);
+    }
+    let cables = line(2, pts, 0.003, color(1.0, 0.6, 0.0, 1.0), cols);
+    let size = attach.iter().fold(0.0f64, |m, b| m.max(b[0].abs()).max(b[1].abs())) * 2.0;
+    let mut cubes = vec![
+        json!({ "pose": pose_json(p), "size": { "x": size, "y": size, "z": 0.005 }, "color": color(0.1, 0.7, 0.9, 0.8) }),
+    ];
+    if let Some(q) = set {
+        cubes.push(json!({ "pose": pose_json(q), "size": { "x": 0.01, "y": 0.01, "z": 0.01 }, "color": color(1.0, 0.1, 0.1, 1.0) }));
+    }
+    json!({ "deletions": [], "entities": [entity(ns, "robot", 0, vec![cables], cubes)] })
+}
+
+/// A `foxglove.PoseInFrame` message in frame `world`.
+pub fn pose_message(ns: u64, p: &[f64; 3]) -> Value {
+    json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(p) })
+}
+
 /// Where the writer's messages go.
 struct Sinks {
     file: Option<File>,
@@ -345,14 +397,7 @@ fn writer(
         Ok(())
     };
 
-    // The static part of the scene: the frame and the planned path, kept forever (lifetime 0).
-    let frame_pts: Vec<Value> = anchors.iter().map(|a| pt(a[0], a[1])).collect();
-    let path_pts: Vec<Value> = info.path_xy.iter().map(|p| pt(p[0], p[1])).collect();
-    let mut static_lines = vec![line(1, frame_pts, 0.01, color(0.6, 0.6, 0.6, 1.0), vec![])];
-    if path_pts.len() >= 2 {
-        static_lines.push(line(0, path_pts, 0.004, color(0.2, 0.5, 1.0, 0.8), vec![]));
-    }
-    let scene0 = json!({ "deletions": [], "entities": [entity(epoch_ns, "frame", 0, static_lines, vec![])] });
+    let scene0 = frame_scene(epoch_ns, &anchors, &info.path_xy);
     put(&mut file, &mut stats, SCENE, epoch_ns, &scene0)?;
     let scene0_bytes = serde_json::to_vec(&scene0)?;
 
@@ -414,28 +459,10 @@ fn writer(
                     "goal_mismatch": f[3], "saturated": f[4], "pose_saturated": f[5] != 0, "infeasible": f[6] != 0,
                     "tracking": f[7] != 0, "estimate_lost": f[8] != 0 }),
                 )?;
-                put(
-                    &mut file,
-                    &mut stats,
-                    POSE_SET,
-                    ns,
-                    &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_set) }),
-                )?;
-                put(
-                    &mut file,
-                    &mut stats,
-                    POSE_EST,
-                    ns,
-                    &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&r.pose_est) }),
-                )?;
+                put(&mut file, &mut stats, POSE_SET, ns, &pose_message(ns, &r.pose_set))?;
+                put(&mut file, &mut stats, POSE_EST, ns, &pose_message(ns, &r.pose_est))?;
                 if let Some(p) = r.pose_true {
-                    put(
-                        &mut file,
-                        &mut stats,
-                        POSE_TRUE,
-                        ns,
-                        &json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(&p) }),
-                    )?;
+                    put(&mut file, &mut stats, POSE_TRUE, ns, &pose_message(ns, &p))?;
                 }
                 // The errors the live view and the plots want, computed once here (Foxglove's plots
                 // cannot subtract two topics): estimate and truth minus the set pose, m and rad.
@@ -470,26 +497,8 @@ fn writer(
                     &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "servos": servos }),
                 )?;
                 if r.cycle % scene_every == 0 {
-                    let p = r.pose_est;
-                    let (c, s) = (p[2].cos(), p[2].sin());
-                    let world = |b: &[f64; 2]| [p[0] + c * b[0] - s * b[1], p[1] + s * b[0] + c * b[1]];
-                    let mut pts = Vec::new();
-                    let mut cols = Vec::new();
-                    for i in 0..4 {
-                        let b = world(&attach[i]);
-                        pts.push(pt(anchors[i][0], anchors[i][1]));
-                        pts.push(pt(b[0], b[1]));
-                        let f = r.tension_est.map_or(r.tension_set[i], |t| t[i]);
-                        let u = (f / f_max).clamp(0.0, 1.0);
-                        let col = color(u, 0.8 * (1.0 - u), 0.2, 1.0);
-                        cols.push(col.clone());
-                        cols.push(col);
-                    }
-                    let cables = line(2, pts, 0.003, color(1.0, 0.6, 0.0, 1.0), cols);
-                    let size = attach.iter().fold(0.0f64, |m, b| m.max(b[0].abs()).max(b[1].abs())) * 2.0;
-                    let platform = json!({ "pose": pose_json(&p), "size": { "x": size, "y": size, "z": 0.005 }, "color": color(0.1, 0.7, 0.9, 0.8) });
-                    let set = json!({ "pose": pose_json(&r.pose_set), "size": { "x": 0.01, "y": 0.01, "z": 0.01 }, "color": color(1.0, 0.1, 0.1, 1.0) });
-                    let scene = json!({ "deletions": [], "entities": [entity(ns, "robot", 0, vec![cables], vec![platform, set])] });
+                    let f: [f64; 4] = r.tension_est.unwrap_or(r.tension_set);
+                    let scene = robot_scene(ns, &anchors, &attach, f_max, &r.pose_est, &f, Some(&r.pose_set));
                     put(&mut file, &mut stats, SCENE, ns, &scene)?;
                 }
             }
@@ -516,7 +525,7 @@ fn writer(
 /// JSON Schemas of the channels (Foxglove's for `foxglove.*`, abridged to the fields we write).
 mod schemas {
     pub const CABLE_LENGTHS: &str = r#"{"title":"cdpr.CableLengths","description":"Commanded and measured cable lengths (m) and winch steps, cables 1-4","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"phase":{"type":"string"},"commanded":{"type":"array","items":{"type":"number"}},"measured":{"type":"array","items":{"type":"number"}},"commanded_steps":{"type":"array","items":{"type":"integer"}},"measured_steps":{"type":"array","items":{"type":"integer"}}}}"#;
-    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned), estimated and (simulated plant only) true cable tensions (N), cables 1-4; null when not known; the cables' limits f_min and f_max (N)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":"array","items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}},"f_min":{"type":"array","items":{"type":"number"}},"f_max":{"type":"array","items":{"type":"number"}}}}"#;
+    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned), estimated and (simulated plant only) true cable tensions (N), cables 1-4; null when not known; the cables' limits f_min and f_max (N)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":["array","null"],"items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}},"f_min":{"type":"array","items":{"type":"number"}},"f_max":{"type":"array","items":{"type":"number"}}}}"#;
     pub const POSE_ERROR: &str = r#"{"title":"cdpr.PoseError","description":"Pose errors of the cycle against its set pose: estimate (FK on the encoders) minus set, and (simulated plant only) true minus set; [dx, dy, dphi] in m, m, rad","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"estimate":{"type":"array","items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}}}}"#;
     pub const CYCLE_FLAGS: &str = r#"{"title":"cdpr.CycleFlags","description":"Flags of the control cycle: per-cable bit masks (bit i = cable i+1) of slack, over-tension (estimate above f_max), servo alarm, goal not held and saturated force-loop correction; whole-robot booleans for a saturated position-loop correction, infeasible planned tensions, tracking error above the limit and a lost pose estimate","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"slack":{"type":"integer"},"over_tension":{"type":"integer"},"alarm":{"type":"integer"},"goal_mismatch":{"type":"integer"},"saturated":{"type":"integer"},"pose_saturated":{"type":"boolean"},"infeasible":{"type":"boolean"},"tracking":{"type":"boolean"},"estimate_lost":{"type":"boolean"}}}"#;
     pub const LOOP_TIMING: &str = r#"{"title":"cdpr.LoopTiming","description":"Control-loop timing, s","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"t":{"type":"number"},"period":{"type":"number"},"jitter":{"type":"number"},"bus_time":{"type":"number"},"compute_time":{"type":"number"}}}"#;

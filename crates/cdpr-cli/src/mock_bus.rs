@@ -12,7 +12,8 @@ use clap::Args;
 use signal_hook::consts::{SIGINT, SIGTERM};
 use signal_hook::iterator::Signals;
 
-use crate::{mock, robot_arg, traj};
+use crate::live::Live;
+use crate::{mcap_log, mock, robot_arg, traj};
 
 /// `mock-bus` options.
 #[derive(Args, Debug)]
@@ -54,6 +55,11 @@ pub struct MockBusArgs {
     /// The simulated plant.
     #[command(flatten)]
     pub sim: mock::SimArgs,
+    /// Serve the plant's truth live over the Foxglove WebSocket protocol on HOST:PORT (default
+    /// 127.0.0.1:8765): `/cdpr/pose/true`, the true tensions on `/cdpr/cables/tension` and the robot
+    /// on `/cdpr/scene`, at 50 Hz (the channels of the run log; the controller's side is `run`'s).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 fn parse_id(s: &str) -> Result<ServoId, String> {
@@ -94,6 +100,14 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
         server.path().display(),
         if a.no_wire { "no wire emulation" } else { "wire-time emulation" }
     );
+    let mut live = match &a.live {
+        Some(addr) => {
+            let l = Live::start(addr, &mcap_log::CHANNELS)?;
+            eprintln!("cdpr-cli mock-bus: live view on ws://{} (the plant's truth)", l.addr);
+            Some(TruthView::new(l, &loaded.plant_base()))
+        }
+        None => None,
+    };
     let started = std::time::Instant::now();
     let mut armed = a.alarm;
     let mut ignore = a.ignore_goals;
@@ -115,6 +129,9 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
                 ignore = None;
             }
         }
+        if let Some(v) = live.as_mut() {
+            v.publish(&*m.probe);
+        }
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     let s = server.stats();
@@ -127,4 +144,53 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     });
     outln!("{j}");
     Ok(crate::exit::OK)
+}
+
+/// The plant's truth for the live view: the true pose, the true tensions and the robot in the scene.
+struct TruthView {
+    live: Live,
+    anchors: Vec<[f64; 2]>,
+    attach: Vec<[f64; 2]>,
+    f_min: [f64; 4],
+    f_max: [f64; 4],
+    samples: u64,
+}
+
+impl TruthView {
+    fn new(live: Live, robot: &cdpr_core::SeedRobot) -> TruthView {
+        let c = |i: usize| robot.cable(i);
+        TruthView {
+            live,
+            anchors: (0..4).map(|i| [c(i).anchor.x, c(i).anchor.y]).collect(),
+            attach: (0..4).map(|i| [c(i).attachment.x, c(i).attachment.y]).collect(),
+            f_min: std::array::from_fn(|i| c(i).f_min),
+            f_max: std::array::from_fn(|i| c(i).f_max),
+            samples: 0,
+        }
+    }
+
+    /// One sample of the plant, every 20 ms of the server's loop (never blocks on a viewer).
+    fn publish(&mut self, probe: &dyn mock::Probe) {
+        let (Some(p), Some(f)) = (probe.true_pose(), probe.tensions()) else { return };
+        let ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
+        let (p, f): ([f64; 3], [f64; 4]) = (p.into(), f.into());
+        let tension = serde_json::json!({ "timestamp": { "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 },
+            "cycle": self.samples, "desired": null, "estimated": null, "true": f, "f_min": self.f_min, "f_max": self.f_max });
+        let max = self.f_max.iter().copied().fold(0.0, f64::max);
+        let mut messages = vec![
+            (mcap_log::POSE_TRUE, mcap_log::pose_message(ns, &p)),
+            (mcap_log::TENSIONS, tension),
+            (mcap_log::SCENE, mcap_log::robot_scene(ns, &self.anchors, &self.attach, max, &p, &f, None)),
+        ];
+        // The frame once a second, for viewers that join at any time.
+        if self.samples % 50 == 0 {
+            messages.push((mcap_log::SCENE, mcap_log::frame_scene(ns, &self.anchors, &[])));
+        }
+        self.samples += 1;
+        for (channel, v) in messages {
+            if let Ok(data) = serde_json::to_vec(&v) {
+                self.live.publish(channel, ns, &data);
+            }
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! `run --live`: a Foxglove WebSocket client (Python `websockets`, `scripts/live_client.py`) connects
 //! while `run circle --mock --realtime` goes on, subscribes to the scene and tension channels and
 //! checks what arrives; another client stops reading and a third vanishes without a close
-//! handshake, and the run is not disturbed. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
+//! handshake, and the run is not disturbed. `mock-bus --live` serves the plant's truth the same way. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
 //! `scripts/requirements-test.txt` installed); without it a venv is made under the target dir.
 //! Fails, never skips.
 
@@ -152,4 +152,43 @@ fn seen_frame(py: &Path, url: &str) -> Option<String> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scripts/live_client.py");
     let out = Command::new(py).arg(script).args([url, "0.2", "/cdpr/scene"]).output().unwrap();
     out.status.success().then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+#[test]
+fn mock_bus_serves_the_plants_truth_live() {
+    let py = python();
+    let mut mock = Command::new(BIN)
+        .args(["mock-bus", "--live", "127.0.0.1:0"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = mock.stderr.take().unwrap();
+    let drain = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(a) = line.split("live view on ").nth(1) {
+                let _ = tx.send(a.split_whitespace().next().unwrap_or("").to_string());
+            }
+        }
+    });
+    let url = rx.recv_timeout(Duration::from_secs(60)).expect("mock-bus printed no live address");
+    let seen = client(&py, &url, "1.5", &[]);
+    cdpr_e2e::signal(mock.id(), "TERM");
+    assert!(mock.wait().unwrap().success());
+    let _ = drain.join();
+
+    // 50 Hz for 1.5 s: about 75 samples (40 asked, for a loaded machine) of the resting plant's true
+    // tensions, which stay well inside [0, 30] N (f_max is 20 N); nothing desired or estimated.
+    let t = &seen["topics"]["/cdpr/cables/tension"];
+    assert!(t["count"].as_u64().unwrap() >= 40, "{t}");
+    for m in t["first"].as_array().unwrap() {
+        assert!(m["desired"].is_null() && m["estimated"].is_null(), "{m}");
+        let f = m["true"].as_array().unwrap();
+        assert_eq!(f.len(), 4);
+        assert!(f.iter().all(|v| (0.0..30.0).contains(&v.as_f64().unwrap())), "{m}");
+    }
+    let ids = seen["topics"]["/cdpr/scene"]["entities"].as_array().unwrap();
+    assert!(ids.iter().any(|i| i == "robot") && ids.iter().any(|i| i == "frame"), "{ids:?}");
 }
