@@ -31,4 +31,4 @@ mod tests;
 
 pub use plant::{ModelErrors, Plant, PlantConfig, ServoModel, ServoReading};
 pub use rng::Rng;
-pub use run::{Record, Summary, run, run_plan, stop_reason};
+pub use run::{Record, Summary, run, run_plan, run_plan_observed, stop_reason};

@@ -150,6 +150,19 @@ pub fn run_plan<const M: usize, L: Plan<3> + ?Sized>(
     runner: &mut Runner<3, M>,
     max_cycles: usize,
 ) -> Result<Record<M>, CoreError> {
+    run_plan_observed(robot, plant, plan, runner, max_cycles, &mut |_, _, _| {})
+}
+
+/// [`run_plan`], calling `observe(output, t, plant)` after each cycle's transaction (t on the plant's
+/// clock, s): a live view or a real-time pacer watches the run without changing it.
+pub fn run_plan_observed<const M: usize, L: Plan<3> + ?Sized>(
+    robot: &PlanarRobot<M>,
+    plant: &mut Plant<M>,
+    plan: &L,
+    runner: &mut Runner<3, M>,
+    max_cycles: usize,
+    observe: &mut dyn FnMut(&RunOutput<3, M>, f64, &Plant<M>),
+) -> Result<Record<M>, CoreError> {
     let period = plan.period();
     if !(period > 0.0 && period.is_finite()) {
         return Err(CoreError::NotFinite { what: "plan period" });
@@ -169,6 +182,7 @@ pub fn run_plan<const M: usize, L: Plan<3> + ?Sized>(
         }
         readings = plant.readings();
         record.push(&out, t, (plant.true_pose(), plant.tensions()));
+        observe(&out, t, plant);
         if let Some(o) = out.done {
             record.outcome = Some(o);
             break;
