@@ -10,19 +10,24 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use cdpr_core::control::ControlKind;
+use cdpr_core::cycle::RunOutput;
 use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
 use cdpr_core::fk::{FkSettings, pose_from_encoders};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::trajectory::Circle;
 use cdpr_sim::scenario::{Curve, calibrate};
-use cdpr_sim::{Plant, Record, run_plan};
+use cdpr_sim::{Plant, Record, run_plan, run_plan_observed};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
+use crate::control_loop;
+use crate::live::Live;
+use crate::mcap_log::{self, CycleRecord, LogInfo, Logger};
 use crate::mock::SimArgs;
 use crate::plan_limits::PlanLimits;
 use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
@@ -67,6 +72,10 @@ pub struct SimulateArgs {
     /// Also write samples (CSV) and plots (SVG) of lengths, tensions and error against s here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Run in real time and serve the run log's channels live over the Foxglove WebSocket protocol
+    /// on HOST:PORT (default 127.0.0.1:8765) while it goes on.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
     #[command(flatten)]
     pub plan: PlanLimits,
 }
@@ -172,10 +181,34 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     };
     let platform = loaded.platform(args.plan.mass);
     let shape = Shape::Circle(curve.circle());
+    let mut logger = match &args.live {
+        Some(addr) => {
+            let live = Live::start(addr, &mcap_log::CHANNELS)?;
+            eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", live.addr);
+            let c = curve.circle();
+            let len = cdpr_core::trajectory::Path::<3>::length(&c);
+            let path_xy = (0..=720)
+                .map(|k| cdpr_core::trajectory::Path::<3>::pose(&c, len * k as f64 / 720.0))
+                .map(|p| [p[0], p[1]])
+                .collect();
+            let info = LogInfo {
+                robot: loaded.name.clone(),
+                control: kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(","),
+                rate_hz: args.rate,
+                path_xy,
+            };
+            Some(Logger::start(None, &robot, info, Some(live))?)
+        }
+        None => None,
+    };
     let mut reports = Vec::new();
     for kind in kinds {
-        let (record, plan) = simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor)
-            .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
+        if let Some(l) = logger.as_mut() {
+            l.event(0.0, "info", format!("simulate {}: {} control", curve_name(curve), kind.name()));
+        }
+        let (record, plan) =
+            simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor, logger.as_mut())
+                .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
         let report = report(args, curve, kind, &record, &plan);
         if let Some(dir) = &args.out {
             write_outputs(dir, &robot, kind, &curve.circle(), &record, &plan)
@@ -205,6 +238,7 @@ fn simulate_one(
     kind: ControlKind,
     plant_config: cdpr_sim::PlantConfig,
     sensor: TensionSensor<4>,
+    live: Option<&mut Logger>,
 ) -> anyhow::Result<(Record<4>, traj::Plan)> {
     let period = 1.0 / args.rate;
     // The plant is the built-in robot with its seeded errors; `--robot` is only the controller's model.
@@ -220,8 +254,87 @@ fn simulate_one(
     let mut runner = Runner::new(cycle, RunnerConfig { stop_decel: args.stop_decel, ..Default::default() })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let cap = plan.samples.len() + (10.0 / period).ceil() as usize;
-    let record = run_plan(robot, &mut plant, &plan, &mut runner, cap)?;
+    let record = match live {
+        None => run_plan(robot, &mut plant, &plan, &mut runner, cap)?,
+        Some(logger) => {
+            let mut pace = Pace::new(robot, &plan, logger);
+            run_plan_observed(robot, &mut plant, &plan, &mut runner, cap, &mut |out, t, p| pace.cycle(out, t, p))?
+        }
+    };
     Ok((record, plan))
+}
+
+/// Paces a simulated run to the wall clock and hands each cycle to the live view, as `run`'s loop
+/// hands its cycles to the log: the same record, with the plant's truth; no bus (bus time 0), and
+/// the compute time is the cycle's step plus the plant's integration.
+struct Pace<'a> {
+    robot: &'a cdpr_core::SeedRobot,
+    plan: &'a traj::Plan,
+    logger: &'a mut Logger,
+    k: u64,
+    start: Option<(Instant, f64)>,
+    woke: Instant,
+    goals: [i32; 4],
+}
+
+impl<'a> Pace<'a> {
+    fn new(robot: &'a cdpr_core::SeedRobot, plan: &'a traj::Plan, logger: &'a mut Logger) -> Pace<'a> {
+        Pace { robot, plan, logger, k: 0, start: None, woke: Instant::now(), goals: [0; 4] }
+    }
+
+    fn cycle(&mut self, out: &RunOutput<3, 4>, t: f64, plant: &Plant<4>) {
+        let compute = self.woke.elapsed().as_secs_f64();
+        let (wall0, t0) = *self.start.get_or_insert((Instant::now(), t));
+        let c = &out.cycle;
+        if let Some(g) = c.goals {
+            self.goals = g;
+        }
+        let readings = plant.readings();
+        let steps: [i32; 4] = std::array::from_fn(|i| readings[i].position);
+        let phase = match out.phase {
+            cdpr_core::cycle::Phase::Follow => self.plan.segment_of(out.progress as usize),
+            p => p.name(),
+        };
+        // Sleep to this cycle's wall-clock deadline; the lateness is the jitter.
+        let deadline = wall0 + Duration::from_secs_f64((t - t0).max(0.0));
+        let now = Instant::now();
+        if deadline > now {
+            std::thread::sleep(deadline - now);
+        }
+        let jitter = Instant::now().saturating_duration_since(deadline).as_secs_f64();
+        self.logger.cycle(CycleRecord {
+            cycle: self.k,
+            t: t - t0,
+            phase,
+            commanded: c.lengths.into(),
+            commanded_steps: self.goals,
+            measured: std::array::from_fn(|i| self.robot.cable(i).winch.length(steps[i])),
+            measured_steps: steps,
+            tension_set: c.tensions_set.into(),
+            tension_est: Some(c.tensions_est.into()),
+            tension_true: Some(plant.tensions().into()),
+            pose_set: out.set.pose.into(),
+            pose_est: c.pose_est.into(),
+            pose_true: Some(plant.true_pose().into()),
+            flags: control_loop::flag_bits(&c.flags),
+            period: self.plan.period,
+            jitter,
+            bus_time: 0.0,
+            compute_time: compute,
+            servo: std::array::from_fn(|i| {
+                [readings[i].speed, readings[i].load, 0, 0, 0, i32::from(readings[i].status)]
+            }),
+        });
+        self.k += 1;
+        self.woke = Instant::now();
+    }
+}
+
+fn curve_name(c: Curve) -> &'static str {
+    match c {
+        Curve::SeedCircle => "circle",
+        Curve::Edge => "edge",
+    }
 }
 
 /// The samples of the curve's segment.
@@ -260,10 +373,7 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         None => ("unfinished".to_string(), Some("the run did not end within its cycle cap".to_string())),
     };
     Report {
-        curve: match curve {
-            Curve::SeedCircle => "circle",
-            Curve::Edge => "edge",
-        },
+        curve: curve_name(curve),
         control: kind.name(),
         plant: args.sim.plant.name(),
         seed: args.sim.seed,

@@ -192,3 +192,45 @@ fn mock_bus_serves_the_plants_truth_live() {
     let ids = seen["topics"]["/cdpr/scene"]["entities"].as_array().unwrap();
     assert!(ids.iter().any(|i| i == "robot") && ids.iter().any(|i| i == "frame"), "{ids:?}");
 }
+
+#[test]
+fn simulate_live_runs_in_real_time_and_serves_the_run() {
+    let py = python();
+    let mut sim = Command::new(BIN)
+        .args(["simulate", "circle", "--rate", "200", "--live", "127.0.0.1:0"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = sim.stderr.take().unwrap();
+    let drain = std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(a) = line.split("live view on ").nth(1) {
+                let _ = tx.send(a.split_whitespace().next().unwrap_or("").to_string());
+            }
+        }
+    });
+    let url = rx.recv_timeout(Duration::from_secs(60)).expect("simulate printed no live address");
+    let seen = client(&py, &url, "2", &[]);
+    // The lap takes 44 s in real time; the test has seen enough.
+    let _ = sim.kill();
+    let _ = sim.wait();
+    let _ = drain.join();
+
+    let t = &seen["topics"]["/cdpr/cables/tension"];
+    let first = t["first"][0]["cycle"].as_u64().unwrap();
+    let last = t["last"]["cycle"].as_u64().unwrap();
+    // Paced to the wall clock: about 400 cycles of 5 ms in 2 s (unpaced, the whole lap's 8,838 cycles
+    // take a fraction of a second). Bounds for a loaded machine and the client's start-up.
+    assert!((200..=600).contains(&(last - first)), "cycles {first}..{last} in 2 s");
+    assert!(t["count"].as_u64().unwrap() >= 200, "{t}");
+    for m in t["first"].as_array().unwrap() {
+        for key in ["desired", "estimated", "true", "f_max"] {
+            assert_eq!(m[key].as_array().map(Vec::len), Some(4), "{key}: {m}");
+        }
+    }
+    let ids = seen["topics"]["/cdpr/scene"]["entities"].as_array().unwrap();
+    assert!(ids.iter().any(|i| i == "robot") && ids.iter().any(|i| i == "frame"), "{ids:?}");
+}
