@@ -1,5 +1,6 @@
-//! Reads back the SVG plots of `cdpr-cli` (plotters' SVG backend) for tests: texts, tick values,
-//! polylines and rectangles.
+//! Reads back the SVG plots of `cdpr-cli` for tests.
+//!
+//! Texts, tick values, polylines and rectangles of plotters' SVG backend.
 
 /// What a test reads back from an SVG plot.
 #[derive(Debug, Default)]

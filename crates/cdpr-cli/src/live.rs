@@ -1,6 +1,6 @@
-//! The live view (`--live [ADDR]`): the run log's channels served over the Foxglove WebSocket
-//! protocol (the `foxglove` crate's server) while the run goes on.
+//! The live view (`--live [ADDR]`): the run log's channels over the Foxglove WebSocket protocol.
 //!
+//! The `foxglove` crate's server publishes them while the run goes on.
 //! The log writer thread (`mcap_log`) hands every message it writes to [`Live::publish`] as well, so
 //! the file and the live view carry the same channels, schemas and bytes. Publishing never blocks:
 //! the server queues up to [`BACKLOG`] messages per client and drops the oldest for a client that

@@ -1,6 +1,6 @@
-//! `report RUN.mcap [--out DIR]`: a run's summary and plots (lengths, tensions, pose error, loop
-//! timing) from the log `run --log` wrote, also from a log cut short by a kill.
+//! `report RUN.mcap [--out DIR]`: a run's summary and plots from the log `run --log` wrote.
 //!
+//! Plots of lengths, tensions, pose error and loop timing; also from a log cut short by a kill.
 //! The summary is recomputed from the per-cycle messages with the same definitions as `run`'s (the
 //! same percentiles, errors against the same set pose, the same tension ranges), so on a complete
 //! log the two agree; what only `run` knew (bus retries, CPU time) is not in the log and not here.

@@ -1,6 +1,6 @@
-//! Reads a run's MCAP log (the channels of docs/logs.md) back into per-cycle columns, leniently: the
-//! log of a run killed before it finished reads up to its last complete record.
+//! Reads a run's MCAP log (the channels of docs/logs.md) back into per-cycle columns.
 //!
+//! Leniently: the log of a run killed before it finished reads up to its last complete record.
 //! The writer (`mcap_log`) puts one message per cycle on each per-cycle channel, in cycle order, in
 //! whole chunks; a kill can cut a cycle's messages between two chunks, so the columns are cut to the
 //! cycles that every required channel holds.

@@ -1,7 +1,10 @@
-//! `run --live`: a Foxglove WebSocket client (Python `websockets`, `scripts/live_client.py`) connects
-//! while `run circle --mock --realtime` goes on, subscribes to the scene and tension channels and
-//! checks what arrives; another client stops reading and a third vanishes without a close
-//! handshake, and the run is not disturbed. `mock-bus --live` serves the plant's truth the same way. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
+//! The live view (`--live`) read by a Foxglove WebSocket client, for `run`, `mock-bus` and `simulate`.
+//!
+//! The client is Python `websockets` (`scripts/live_client.py`). It connects while `run circle --mock
+//! --realtime` goes on, subscribes to the scene and tension channels and checks what arrives; another
+//! client stops reading and a third vanishes without a close handshake, and the run is not
+//! disturbed. `mock-bus --live` serves the plant's truth the same way; `simulate --live` is paced to
+//! the wall clock. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`, with
 //! `scripts/requirements-test.txt` installed); without it a venv is made under the target dir.
 //! Fails, never skips.
 

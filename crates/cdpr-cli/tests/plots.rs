@@ -1,5 +1,6 @@
-//! The plots of `simulate --out` and `workspace --svg`, read back from the SVG the binary writes:
-//! titles, axis labels with units, round ticks, legends, limits and series counts.
+//! The plots of `simulate --out` and `workspace --svg`, read back from the SVG the binary writes.
+//!
+//! Titles, axis labels with units, round ticks, legends, limits and series counts.
 
 use std::time::Duration;
 

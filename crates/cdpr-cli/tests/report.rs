@@ -1,5 +1,7 @@
-//! `report RUN.mcap`: the summary and plots from a run's log, for a completed run (where the summary
-//! must agree with what `run` printed), for a run killed mid-way, and refusals of bad input.
+//! `report RUN.mcap`: the summary and plots from a run's log.
+//!
+//! For a completed run (where the summary must agree with what `run` printed), for a run killed
+//! mid-way, and refusals of bad input.
 
 use std::time::Duration;
 

@@ -1,5 +1,7 @@
-//! The workspace map: capacity margin over the frame (mm axes, equal scale), a colour bar in N, the
-//! infeasible region in grey, the anchors, and a planned trajectory with its infeasible samples in red.
+//! The workspace map of `workspace --svg` and `check --svg`.
+//!
+//! Capacity margin over the frame (mm axes, equal scale) with a colour bar in N, the infeasible region
+//! in grey, the anchors, and a planned trajectory with its infeasible samples in red.
 
 use plotters::prelude::*;
 
