@@ -181,3 +181,68 @@ pub fn scratch(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).expect("creating a scratch dir");
     d
 }
+
+/// The Python of the tests that drive third-party Python tools: `$CDPR_PYTHON` (set by
+/// `scripts/test.sh`, with `scripts/requirements-test.txt` installed), else a venv `name` under the
+/// target dir (`target_tmp` is the test's `CARGO_TARGET_TMPDIR`) with `package` installed unless
+/// `module` already imports. Panics (fails the test, never skips) when it cannot be made.
+pub fn python(target_tmp: &str, name: &str, module: &str, package: &str) -> std::path::PathBuf {
+    if let Some(p) = std::env::var_os("CDPR_PYTHON") {
+        return p.into();
+    }
+    let ok = |cmd: &mut Command| cmd.output().map(|o| o.status.success()).unwrap_or(false);
+    let tmp = Path::new(target_tmp);
+    let venv = tmp.parent().unwrap_or(tmp).join(name);
+    let py = venv.join("bin").join("python");
+    if !ok(Command::new(&py).args(["-c", &format!("import {module}")])) {
+        assert!(ok(Command::new("python3").args(["-m", "venv"]).arg(&venv)), "cannot create a venv at {venv:?}");
+        assert!(
+            ok(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", package])),
+            "cannot install {package}"
+        );
+    }
+    py
+}
+
+/// Starts `bin ARGS` with stderr read by a thread, and waits (up to 60 s) for a stderr line holding
+/// `marker`: returns the child, the first word after the marker, and the thread (joined: all stderr).
+pub fn spawn_until(bin: &str, args: &[&str], marker: &str) -> (Child, String, std::thread::JoinHandle<String>) {
+    let mut child = Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("starting {bin}: {e}"));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stderr = child.stderr.take().expect("piped stderr");
+    let wanted = marker.to_string();
+    let drain = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if let Some(rest) = line.split(wanted.as_str()).nth(1) {
+                let _ = tx.send(rest.split_whitespace().next().unwrap_or("").to_string());
+            }
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let word = rx.recv_timeout(Duration::from_secs(60)).unwrap_or_else(|_| panic!("{args:?}: no `{marker}` on stderr"));
+    (child, word, drain)
+}
+
+/// Runs `bin ARGS` and kills it with SIGKILL after `after` (no handler runs: a writer never finishes
+/// its file), then reaps it.
+pub fn run_killed(bin: &str, args: &[&str], after: Duration) {
+    let mut child = Command::new(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap_or_else(|e| panic!("starting {bin}: {e}"));
+    std::thread::sleep(after);
+    let _ = child.kill();
+    let _ = child.wait();
+}

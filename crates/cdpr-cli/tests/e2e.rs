@@ -16,7 +16,7 @@
 
 use std::time::Duration;
 
-use cdpr_e2e::{MockBus, json_stdout, read_mcap, run, scratch, signal};
+use cdpr_e2e::{MockBus, json_stdout, read_mcap, run, run_killed, scratch, signal};
 
 const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
 /// Near the circle's start (0.225, -0.110), so the ramp is short.
@@ -292,27 +292,10 @@ fn scan_finds_the_four_servos_of_the_mock_in_multi_turn_mode() {
 fn a_killed_run_keeps_its_log_up_to_the_last_flush() {
     let dir = scratch("sigkill");
     let log = dir.join("k.mcap");
-    let mut child = std::process::Command::new(BIN)
-        .args([
-            "run",
-            "circle",
-            "--mock",
-            "--realtime",
-            START,
-            "--laps",
-            "1",
-            "--quiet",
-            "--log",
-            log.to_str().unwrap(),
-        ])
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(2500));
-    child.kill().unwrap(); // SIGKILL: no handler runs, the writer never finishes the file.
-    let _ = child.wait();
+    let args =
+        ["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--quiet", "--log", log.to_str().unwrap()];
+    // SIGKILL: no handler runs, the writer never finishes the file.
+    run_killed(BIN, &args, Duration::from_millis(2500));
     let m = read_mcap(&log).expect("a killed run's log still reads");
     assert!(!m.complete);
     // At 200 Hz and a flush at least every 0.5 s, well over a second of cycles is on disk.

@@ -3,7 +3,7 @@
 //! USB-RS485 adapter. The interpreter is `$CDPR_PYTHON` (set by `scripts/test.sh`); without it a venv is
 //! made under `target/feetech-venv` (as cdpr-servo's interoperability test does). Fails, never skips.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Command;
 
 use cdpr_e2e::MockBus;
@@ -11,25 +11,8 @@ use cdpr_e2e::MockBus;
 const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
 const SDK: &str = "feetech-servo-sdk==1.0.0";
 
-fn ok(cmd: &mut Command) -> bool {
-    cmd.output().map(|o| o.status.success()).unwrap_or(false)
-}
-
 fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("CDPR_PYTHON") {
-        return PathBuf::from(p);
-    }
-    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-    let venv = tmp.parent().unwrap_or(tmp).join("feetech-venv");
-    let py = venv.join("bin").join("python");
-    if !ok(Command::new(&py).args(["-c", "import scservo_sdk"])) {
-        assert!(ok(Command::new("python3").args(["-m", "venv"]).arg(&venv)), "cannot create a venv at {venv:?}");
-        assert!(
-            ok(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", SDK])),
-            "cannot install {SDK}"
-        );
-    }
-    py
+    cdpr_e2e::python(env!("CARGO_TARGET_TMPDIR"), "feetech-venv", "scservo_sdk", SDK)
 }
 
 const SCRIPT: &str = r#"

@@ -8,33 +8,16 @@
 //! `scripts/requirements-test.txt` installed); without it a venv is made under the target dir.
 //! Fails, never skips.
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::process::Command;
+
+use cdpr_e2e::spawn_until;
 
 const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
 const WEBSOCKETS: &str = "websockets==15.0.1";
 
-fn ok(cmd: &mut Command) -> bool {
-    cmd.output().map(|o| o.status.success()).unwrap_or(false)
-}
-
 fn python() -> PathBuf {
-    if let Some(p) = std::env::var_os("CDPR_PYTHON") {
-        return PathBuf::from(p);
-    }
-    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-    let venv = tmp.parent().unwrap_or(tmp).join("live-venv");
-    let py = venv.join("bin").join("python");
-    if !ok(Command::new(&py).args(["-c", "import websockets"])) {
-        assert!(ok(Command::new("python3").args(["-m", "venv"]).arg(&venv)), "cannot create a venv at {venv:?}");
-        assert!(
-            ok(Command::new(&py).args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", WEBSOCKETS])),
-            "cannot install {WEBSOCKETS}"
-        );
-    }
-    py
+    cdpr_e2e::python(env!("CARGO_TARGET_TMPDIR"), "live-venv", "websockets", WEBSOCKETS)
 }
 
 fn client(py: &Path, url: &str, seconds: &str, extra: &[&str]) -> serde_json::Value {
@@ -52,29 +35,8 @@ fn client(py: &Path, url: &str, seconds: &str, extra: &[&str]) -> serde_json::Va
 #[test]
 fn a_foxglove_client_sees_the_scene_and_tensions_while_the_run_goes_on() {
     let py = python();
-    let mut run = Command::new(BIN)
-        .args(["run", "circle", "--mock", "--realtime", "--start=0.20,-0.10", "--laps", "0.12", "--json", "-q"])
-        .args(["--live", "127.0.0.1:0"])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // The address is on stderr before the loop starts; keep draining stderr after it.
-    let (tx, rx) = std::sync::mpsc::channel();
-    let stderr = run.stderr.take().unwrap();
-    let drain = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(a) = line.split("live view on ").nth(1) {
-                let _ = tx.send(a.split_whitespace().next().unwrap_or("").to_string());
-            }
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
-    let url = rx.recv_timeout(Duration::from_secs(60)).expect("run printed no live address");
+    let args = ["run", "circle", "--mock", "--realtime", "--start=0.20,-0.10", "--laps", "0.12", "--json", "-q"];
+    let (mut run, url, drain) = spawn_until(BIN, &[&args[..], &["--live", "127.0.0.1:0"]].concat(), "live view on ");
     assert!(url.starts_with("ws://127.0.0.1:"), "{url}");
 
     // A viewer that stops reading for 4 s (beside the others), one that goes away without closing,
@@ -160,23 +122,7 @@ fn seen_frame(py: &Path, url: &str) -> Option<String> {
 #[test]
 fn mock_bus_serves_the_plants_truth_live() {
     let py = python();
-    let mut mock = Command::new(BIN)
-        .args(["mock-bus", "--live", "127.0.0.1:0"])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let stderr = mock.stderr.take().unwrap();
-    let drain = std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(a) = line.split("live view on ").nth(1) {
-                let _ = tx.send(a.split_whitespace().next().unwrap_or("").to_string());
-            }
-        }
-    });
-    let url = rx.recv_timeout(Duration::from_secs(60)).expect("mock-bus printed no live address");
+    let (mut mock, url, drain) = spawn_until(BIN, &["mock-bus", "--live", "127.0.0.1:0"], "live view on ");
     let seen = client(&py, &url, "1.5", &[]);
     cdpr_e2e::signal(mock.id(), "TERM");
     assert!(mock.wait().unwrap().success());
@@ -199,23 +145,8 @@ fn mock_bus_serves_the_plants_truth_live() {
 #[test]
 fn simulate_live_runs_in_real_time_and_serves_the_run() {
     let py = python();
-    let mut sim = Command::new(BIN)
-        .args(["simulate", "circle", "--rate", "200", "--live", "127.0.0.1:0"])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (tx, rx) = std::sync::mpsc::channel();
-    let stderr = sim.stderr.take().unwrap();
-    let drain = std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if let Some(a) = line.split("live view on ").nth(1) {
-                let _ = tx.send(a.split_whitespace().next().unwrap_or("").to_string());
-            }
-        }
-    });
-    let url = rx.recv_timeout(Duration::from_secs(60)).expect("simulate printed no live address");
+    let (mut sim, url, drain) =
+        spawn_until(BIN, &["simulate", "circle", "--rate", "200", "--live", "127.0.0.1:0"], "live view on ");
     let seen = client(&py, &url, "2", &[]);
     // The lap takes 44 s in real time; the test has seen enough.
     let _ = sim.kill();

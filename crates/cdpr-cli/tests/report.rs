@@ -6,7 +6,7 @@
 use std::time::Duration;
 
 use cdpr_e2e::svg::{read, round_ticks};
-use cdpr_e2e::{json_stdout, run, scratch};
+use cdpr_e2e::{json_stdout, run, run_killed, scratch};
 
 const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
 
@@ -103,25 +103,10 @@ fn the_report_of_a_completed_run_agrees_with_its_summary_and_plots_every_channel
 fn a_run_killed_mid_way_is_reported_up_to_its_last_flush() {
     let dir = scratch("report-killed");
     let log = dir.join("k.mcap");
-    let mut child = std::process::Command::new(BIN)
-        .args([
-            "run",
-            "circle",
-            "--mock",
-            "--realtime",
-            "--start=0.20,-0.10",
-            "--quiet",
-            "--log",
-            log.to_str().unwrap(),
-        ])
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(2500));
-    child.kill().unwrap(); // SIGKILL: the writer never finishes the file.
-    let _ = child.wait();
+    let args =
+        ["run", "circle", "--mock", "--realtime", "--start=0.20,-0.10", "--quiet", "--log", log.to_str().unwrap()];
+    // SIGKILL after 2.5 s: the writer never finishes the file.
+    run_killed(BIN, &args, Duration::from_millis(2500));
     let out = run(BIN, &["report", log.to_str().unwrap(), "--json"], Duration::from_secs(60));
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(stderr(&out).contains("cut short"), "{}", stderr(&out));
