@@ -318,7 +318,7 @@ pub fn execute(
                 .collect();
             let info =
                 LogInfo { robot: setup.loaded.name.clone(), control: setup.control.clone(), rate_hz: rate, path_xy };
-            Some(Logger::start(p, robot, info)?)
+            Some(Logger::start(Some(p.as_path()), robot, info, None)?)
         }
         None => None,
     };

@@ -5,6 +5,9 @@
 
 // `!(x <= limit)` rejects NaN too; cables are indexed by number, as in the paper's equations.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+// rust-version 1.88 (for foxglove) turns on clippy's let-chain and `is_multiple_of` suggestions; the
+// code written for 1.85 keeps its form, so that it merges with the work on main.
+#![allow(clippy::collapsible_if, clippy::manual_is_multiple_of)]
 
 use std::process::ExitCode;
 
@@ -36,21 +39,24 @@ mod firmware;
 mod firmware_run;
 mod home;
 mod ids;
+mod live;
 mod mcap_log;
 mod mock;
 mod mock_bus;
 mod plan_limits;
+mod plot;
 mod ports;
 mod preflight;
 mod progress;
+mod report;
 mod rig;
 mod robot_arg;
 mod run;
+mod run_log;
 mod scan;
 mod setup;
 mod signals;
 mod simulate;
-mod svg;
 mod traj;
 mod workspace;
 
@@ -89,6 +95,9 @@ enum Command {
     Config(config::ConfigArgs),
     /// The paper reproduced on the physical simulator: seed circle (Table 4) or near the edge (Table 5).
     Simulate(simulate::SimulateArgs),
+    /// A run's summary and plots (lengths, tensions, pose error, loop timing) from its MCAP log.
+    #[command(after_help = exit::HELP)]
+    Report(report::ReportArgs),
     /// Calibrate geometry (printed sheet or self-calibration) and load sensing; writes a robot file.
     #[command(subcommand, after_help = exit::HELP)]
     Calibrate(calibrate::CalibrateCommand),
@@ -110,6 +119,7 @@ fn dispatch(cli: &Cli) -> anyhow::Result<ExitCode> {
         Command::Config(a) => config::run(a),
         Command::Calibrate(c) => calibrate::run(c),
         Command::Firmware(c) => firmware::run(c),
+        Command::Report(a) => report::run(a),
         Command::Simulate(a) => return simulate::run(a),
     };
     code.map(ExitCode::from)

@@ -1,6 +1,6 @@
 //! `simulate`: the paper's experiments on the physical simulator through the one control cycle, one
-//! JSON summary per controller, and with `--out DIR` the CSV samples and SVG plots of Figs. 5 and 6 and
-//! of the error.
+//! JSON summary per controller, and with `--out DIR` the CSV samples and the SVG plots (`plot`) of
+//! Figs. 5 and 6 and of the error.
 //!
 //! The run is the one `run circle --mock` makes, without the bus: the plant (`cdpr_sim`) is built at
 //! the trajectory's start with the same seed, the platform is located by forward kinematics of the
@@ -10,23 +10,30 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use cdpr_core::control::ControlKind;
+use cdpr_core::cycle::RunOutput;
 use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
 use cdpr_core::fk::{FkSettings, pose_from_encoders};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::trajectory::Circle;
 use cdpr_sim::scenario::{Curve, calibrate};
-use cdpr_sim::{Plant, Record, run_plan};
+use cdpr_sim::{Plant, Record, run_plan, run_plan_observed};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
+use crate::control_loop;
+use crate::live::Live;
+use crate::mcap_log::{self, CycleRecord, LogInfo, Logger};
 use crate::mock::SimArgs;
 use crate::plan_limits::PlanLimits;
+use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
 use crate::traj::{self, Shape};
 use crate::{exit, robot_arg};
+use plotters::style::RGBColor;
 
 /// Run the seed circle (Table 4) or a curve near the workspace edge (Table 5) in simulation.
 #[derive(Args, Debug)]
@@ -65,6 +72,10 @@ pub struct SimulateArgs {
     /// Also write samples (CSV) and plots (SVG) of lengths, tensions and error against s here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Run in real time and serve the run log's channels live over the Foxglove WebSocket protocol
+    /// on HOST:PORT (default 127.0.0.1:8765) while it goes on.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
     #[command(flatten)]
     pub plan: PlanLimits,
 }
@@ -170,13 +181,37 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     };
     let platform = loaded.platform(args.plan.mass);
     let shape = Shape::Circle(curve.circle());
+    let mut logger = match &args.live {
+        Some(addr) => {
+            let live = Live::start(addr, &mcap_log::CHANNELS)?;
+            eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", live.addr);
+            let c = curve.circle();
+            let len = cdpr_core::trajectory::Path::<3>::length(&c);
+            let path_xy = (0..=720)
+                .map(|k| cdpr_core::trajectory::Path::<3>::pose(&c, len * k as f64 / 720.0))
+                .map(|p| [p[0], p[1]])
+                .collect();
+            let info = LogInfo {
+                robot: loaded.name.clone(),
+                control: kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(","),
+                rate_hz: args.rate,
+                path_xy,
+            };
+            Some(Logger::start(None, &robot, info, Some(live))?)
+        }
+        None => None,
+    };
     let mut reports = Vec::new();
     for kind in kinds {
-        let (record, plan) = simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor)
-            .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
+        if let Some(l) = logger.as_mut() {
+            l.event(0.0, "info", format!("simulate {}: {} control", curve_name(curve), kind.name()));
+        }
+        let (record, plan) =
+            simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor, logger.as_mut())
+                .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
         let report = report(args, curve, kind, &record, &plan);
         if let Some(dir) = &args.out {
-            write_outputs(dir, kind, &curve.circle(), &record, &plan)
+            write_outputs(dir, &robot, kind, &curve.circle(), &record, &plan)
                 .with_context(|| format!("writing {}", dir.display()))?;
         }
         if !args.json {
@@ -203,6 +238,7 @@ fn simulate_one(
     kind: ControlKind,
     plant_config: cdpr_sim::PlantConfig,
     sensor: TensionSensor<4>,
+    live: Option<&mut Logger>,
 ) -> anyhow::Result<(Record<4>, traj::Plan)> {
     let period = 1.0 / args.rate;
     // The plant is the built-in robot with its seeded errors; `--robot` is only the controller's model.
@@ -218,8 +254,87 @@ fn simulate_one(
     let mut runner = Runner::new(cycle, RunnerConfig { stop_decel: args.stop_decel, ..Default::default() })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let cap = plan.samples.len() + (10.0 / period).ceil() as usize;
-    let record = run_plan(robot, &mut plant, &plan, &mut runner, cap)?;
+    let record = match live {
+        None => run_plan(robot, &mut plant, &plan, &mut runner, cap)?,
+        Some(logger) => {
+            let mut pace = Pace::new(robot, &plan, logger);
+            run_plan_observed(robot, &mut plant, &plan, &mut runner, cap, &mut |out, t, p| pace.cycle(out, t, p))?
+        }
+    };
     Ok((record, plan))
+}
+
+/// Paces a simulated run to the wall clock and hands each cycle to the live view, as `run`'s loop
+/// hands its cycles to the log: the same record, with the plant's truth; no bus (bus time 0), and
+/// the compute time is the cycle's step plus the plant's integration.
+struct Pace<'a> {
+    robot: &'a cdpr_core::SeedRobot,
+    plan: &'a traj::Plan,
+    logger: &'a mut Logger,
+    k: u64,
+    start: Option<(Instant, f64)>,
+    woke: Instant,
+    goals: [i32; 4],
+}
+
+impl<'a> Pace<'a> {
+    fn new(robot: &'a cdpr_core::SeedRobot, plan: &'a traj::Plan, logger: &'a mut Logger) -> Pace<'a> {
+        Pace { robot, plan, logger, k: 0, start: None, woke: Instant::now(), goals: [0; 4] }
+    }
+
+    fn cycle(&mut self, out: &RunOutput<3, 4>, t: f64, plant: &Plant<4>) {
+        let compute = self.woke.elapsed().as_secs_f64();
+        let (wall0, t0) = *self.start.get_or_insert((Instant::now(), t));
+        let c = &out.cycle;
+        if let Some(g) = c.goals {
+            self.goals = g;
+        }
+        let readings = plant.readings();
+        let steps: [i32; 4] = std::array::from_fn(|i| readings[i].position);
+        let phase = match out.phase {
+            cdpr_core::cycle::Phase::Follow => self.plan.segment_of(out.progress as usize),
+            p => p.name(),
+        };
+        // Sleep to this cycle's wall-clock deadline; the lateness is the jitter.
+        let deadline = wall0 + Duration::from_secs_f64((t - t0).max(0.0));
+        let now = Instant::now();
+        if deadline > now {
+            std::thread::sleep(deadline - now);
+        }
+        let jitter = Instant::now().saturating_duration_since(deadline).as_secs_f64();
+        self.logger.cycle(CycleRecord {
+            cycle: self.k,
+            t: t - t0,
+            phase,
+            commanded: c.lengths.into(),
+            commanded_steps: self.goals,
+            measured: std::array::from_fn(|i| self.robot.cable(i).winch.length(steps[i])),
+            measured_steps: steps,
+            tension_set: c.tensions_set.into(),
+            tension_est: Some(c.tensions_est.into()),
+            tension_true: Some(plant.tensions().into()),
+            pose_set: out.set.pose.into(),
+            pose_est: c.pose_est.into(),
+            pose_true: Some(plant.true_pose().into()),
+            flags: control_loop::flag_bits(&c.flags),
+            period: self.plan.period,
+            jitter,
+            bus_time: 0.0,
+            compute_time: compute,
+            servo: std::array::from_fn(|i| {
+                [readings[i].speed, readings[i].load, 0, 0, 0, i32::from(readings[i].status)]
+            }),
+        });
+        self.k += 1;
+        self.woke = Instant::now();
+    }
+}
+
+fn curve_name(c: Curve) -> &'static str {
+    match c {
+        Curve::SeedCircle => "circle",
+        Curve::Edge => "edge",
+    }
 }
 
 /// The samples of the curve's segment.
@@ -258,10 +373,7 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         None => ("unfinished".to_string(), Some("the run did not end within its cycle cap".to_string())),
     };
     Report {
-        curve: match curve {
-            Curve::SeedCircle => "circle",
-            Curve::Edge => "edge",
-        },
+        curve: curve_name(curve),
         control: kind.name(),
         plant: args.sim.plant.name(),
         seed: args.sim.seed,
@@ -348,6 +460,7 @@ fn angles(circle: &Circle, rec: &Record<4>) -> Vec<f64> {
 
 fn write_outputs(
     dir: &Path,
+    robot: &cdpr_core::SeedRobot,
     kind: ControlKind,
     circle: &Circle,
     rec: &Record<4>,
@@ -383,106 +496,72 @@ fn write_outputs(
         csv.push('\n');
     }
     std::fs::write(dir.join(format!("{name}.csv")), csv)?;
-    // Plots are decimated to ~2000 points: enough for the eye, small files.
-    let step = (rec.t.len() / 2000).max(1);
-    let pick = |f: &dyn Fn(usize) -> f64| -> Vec<f64> { (0..rec.t.len()).step_by(step).map(f).collect() };
-    let xs = pick(&|k| s[k]);
-    let cable = |get: &dyn Fn(usize, usize) -> f64| -> Vec<(String, Vec<f64>)> {
-        (0..4).map(|i| (format!("cable {}", i + 1), pick(&|k| get(k, i)))).collect()
-    };
-    let lengths = cable(&|k, i| rec.lengths[k][i] * 1e3);
-    std::fs::write(
-        dir.join(format!("{name}-lengths.svg")),
-        chart(&format!("Fig. 5: commanded cable lengths ({name} control)"), "s [deg]", "L [mm]", &xs, &lengths),
-    )?;
-    let tensions = cable(&|k, i| rec.tensions[k][i]);
-    std::fs::write(
-        dir.join(format!("{name}-tensions.svg")),
-        chart(&format!("Fig. 6: cable tensions ({name} control)"), "s [deg]", "F [N]", &xs, &tensions),
-    )?;
-    let error = vec![
-        ("dX".to_string(), pick(&|k| rec.error(k)[0] * 1e3)),
-        ("dY".to_string(), pick(&|k| rec.error(k)[1] * 1e3)),
-    ];
-    std::fs::write(
-        dir.join(format!("{name}-error.svg")),
-        chart(&format!("Tracking error ({name} control)"), "s [deg]", "error [mm]", &xs, &error),
-    )?;
+    let limits =
+        |get: fn(&cdpr_core::robot::Cable) -> f64| -> Vec<f64> { (0..4).map(|i| get(robot.cable(i))).collect() };
+    for (file, fig) in figures(
+        name,
+        &s,
+        rec,
+        &limits(|c| c.length_min),
+        &limits(|c| c.length_max),
+        &limits(|c| c.f_min),
+        &limits(|c| c.f_max),
+    ) {
+        std::fs::write(dir.join(format!("{name}-{file}.svg")), fig.svg()?)?;
+    }
     Ok(())
 }
 
-/// A line chart with axes, ticks and a legend (data coordinates scaled independently on x and y).
-fn chart(title: &str, x_label: &str, y_label: &str, xs: &[f64], series: &[(String, Vec<f64>)]) -> String {
-    let (w, h, left, top, right, bottom) = (720.0, 420.0, 70.0, 40.0, 130.0, 50.0);
-    let (pw, ph) = (w - left - right, h - top - bottom);
-    let finite = |v: &f64| v.is_finite();
-    let (x0, x1) = bounds(xs.iter().copied().filter(finite));
-    let (y0, y1) = bounds(series.iter().flat_map(|s| s.1.iter().copied()).filter(finite));
-    let px = |x: f64| left + (x - x0) / (x1 - x0) * pw;
-    let py = |y: f64| top + (y1 - y) / (y1 - y0) * ph;
-    let colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"];
-    let mut out = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n<title>{title}</title>\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{left}\" y=\"24\" font-size=\"14\">{title}</text>\n<rect x=\"{left}\" y=\"{top}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#444\"/>\n"
-    );
-    for i in 0..=5 {
-        let (xv, yv) = (x0 + (x1 - x0) * i as f64 / 5.0, y0 + (y1 - y0) * i as f64 / 5.0);
-        let _ = writeln!(
-            out,
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{xv:.4}</text>",
-            px(xv),
-            top + ph + 16.0
-        );
-        let _ =
-            writeln!(out, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">{yv:.4}</text>", left - 6.0, py(yv) + 4.0);
-        let _ = writeln!(
-            out,
-            "<line x1=\"{left}\" x2=\"{:.1}\" y1=\"{:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/>",
-            left + pw,
-            py(yv),
-            py(yv)
-        );
-    }
-    let _ = writeln!(
-        out,
-        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{x_label}</text>",
-        left + pw / 2.0,
-        h - 12.0
-    );
-    let _ = writeln!(
-        out,
-        "<text x=\"16\" y=\"{:.1}\" transform=\"rotate(-90 16 {:.1})\" text-anchor=\"middle\">{y_label}</text>",
-        top + ph / 2.0,
-        top + ph / 2.0
-    );
-    for (j, (name, ys)) in series.iter().enumerate() {
-        let c = colours[j % colours.len()];
-        let mut pts = String::new();
-        for (x, y) in xs.iter().zip(ys) {
-            if x.is_finite() && y.is_finite() {
-                let _ = write!(pts, "{:.1},{:.1} ", px(*x), py(*y));
-            }
-        }
-        let _ = writeln!(out, "<polyline points=\"{pts}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.2\"/>");
-        let ly = top + 14.0 + 18.0 * j as f64;
-        let _ = writeln!(
-            out,
-            "<line x1=\"{:.1}\" x2=\"{:.1}\" y1=\"{ly:.1}\" y2=\"{ly:.1}\" stroke=\"{c}\" stroke-width=\"2\"/><text x=\"{:.1}\" y=\"{:.1}\">{name}</text>",
-            left + pw + 10.0,
-            left + pw + 30.0,
-            left + pw + 36.0,
-            ly + 4.0
-        );
-    }
-    out.push_str("</svg>\n");
-    out
-}
-
-/// Range of the values with a 5 % margin; a constant or empty series gets a unit range.
-fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    if !lo.is_finite() || !hi.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
-    (lo - pad, hi + pad)
+/// Figs. 5 and 6 and the error against s: lengths with their limits, true tensions with f_min and
+/// f_max, error components with 0. Limits in m and N, per cable.
+fn figures(
+    name: &str,
+    s: &[f64],
+    rec: &Record<4>,
+    l_min: &[f64],
+    l_max: &[f64],
+    f_min: &[f64],
+    f_max: &[f64],
+) -> Vec<(&'static str, Figure)> {
+    // Plots are decimated to ~2000 points: enough for the eye, small files.
+    let idx = plot::decimate(rec.t.len(), 2000);
+    let line = |label: String, colour, get: &dyn Fn(usize) -> f64| {
+        Series::new(label, idx.iter().map(|&k| (s[k], get(k))).collect(), colour)
+    };
+    let cables = |get: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
+        (0..4).map(|i| line(format!("cable {}", i + 1), PALETTE[i], &|k| get(k, i))).collect()
+    };
+    let mm: Vec<f64> = l_min.iter().chain(l_max).map(|v| v * 1e3).collect();
+    let grey = RGBColor(90, 90, 90);
+    let lengths = Panel {
+        caption: String::new(),
+        x_label: "s [deg]".into(),
+        y_label: "commanded length L [mm]".into(),
+        series: cables(&|k, i| rec.lengths[k][i] * 1e3),
+        limits: [plot::cable_limits("L_min", "mm", &mm[..4], grey), plot::cable_limits("L_max", "mm", &mm[4..], grey)]
+            .concat(),
+    };
+    let tensions = Panel {
+        caption: String::new(),
+        x_label: "s [deg]".into(),
+        y_label: "true tension F [N]".into(),
+        series: cables(&|k, i| rec.tensions[k][i]),
+        limits: [plot::cable_limits("f_min", "N", f_min, grey), plot::cable_limits("f_max", "N", f_max, grey)].concat(),
+    };
+    let error = Panel {
+        caption: String::new(),
+        x_label: "s [deg]".into(),
+        y_label: "true position error [mm]".into(),
+        series: vec![
+            line("dX".into(), PALETTE[0], &|k| rec.error(k)[0] * 1e3),
+            line("dY".into(), PALETTE[1], &|k| rec.error(k)[1] * 1e3),
+            line("|e|".into(), RGBColor(0, 0, 0), &|k| rec.error(k).norm() * 1e3).width(2),
+        ],
+        limits: vec![Limit { name: "0 mm".into(), value: 0.0, colour: grey }],
+    };
+    vec![
+        ("lengths", Figure::single(format!("Fig. 5: commanded cable lengths ({name} control)"), lengths)),
+        ("tensions", Figure::single(format!("Fig. 6: true cable tensions ({name} control)"), tensions)),
+        ("error", Figure::single(format!("Tracking error, true minus set pose ({name} control)"), error)),
+    ]
 }

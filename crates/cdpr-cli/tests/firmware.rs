@@ -178,10 +178,10 @@ impl Host {
         let until = Instant::now() + wait;
         while Instant::now() < until {
             let mut b = [0u8; 1];
-            if let Ok(1) = self.port.read(&mut b) {
-                if let Some(Ok(m)) = self.decoder.push(b[0]) {
-                    return Some(m);
-                }
+            if let Ok(1) = self.port.read(&mut b)
+                && let Some(Ok(m)) = self.decoder.push(b[0])
+            {
+                return Some(m);
             }
         }
         None
