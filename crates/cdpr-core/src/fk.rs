@@ -8,7 +8,7 @@ use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
-use crate::kinematics::inverse_unchecked;
+use crate::kinematics::{Kinematics, inverse_unchecked_into};
 use crate::math::{all_finite, norm_inf, spd_solve, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
@@ -73,8 +73,11 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
     if !all_finite(guess) {
         return Err(CoreError::NotFinite { what: "forward-kinematics guess" });
     }
-    let eval = |x: &SVector<Real, N>| -> Option<(SVector<Real, M>, SMatrix<Real, M, N>)> {
-        let k = inverse_unchecked(robot, x).ok()?;
+    // One kinematics buffer for every evaluation, filled in place: returned by value, each would be
+    // copied twice (a third of the cycle's time on the ATmega2560 went to such copies).
+    let mut k = Kinematics::zeros();
+    let mut eval = |x: &SVector<Real, N>| -> Option<(SVector<Real, M>, SMatrix<Real, M, N>)> {
+        inverse_unchecked_into(robot, x, &mut k).ok()?;
         Some((k.lengths - lengths, -(k.structure.transpose() * P::rate_map(x))))
     };
     let mut x = *guess;

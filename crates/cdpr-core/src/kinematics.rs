@@ -139,11 +139,20 @@ pub fn inverse_unchecked<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     pose: &SVector<Real, N>,
 ) -> Result<Kinematics<N, M>, CoreError> {
+    let mut k = Kinematics::zeros();
+    inverse_unchecked_into(robot, pose, &mut k)?;
+    Ok(k)
+}
+
+/// [`inverse_unchecked`] into caller-owned storage (no copy of the result).
+pub fn inverse_unchecked_into<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<Real, N>,
+    out: &mut Kinematics<N, M>,
+) -> Result<(), CoreError> {
     check_finite(pose)?;
     let (p, rot) = P::placement(pose);
-    let mut k = Kinematics::zeros();
-    fill(robot, pose, &p, &rot, &mut k)?;
-    Ok(k)
+    fill(robot, pose, &p, &rot, out)
 }
 
 #[inline(always)]
