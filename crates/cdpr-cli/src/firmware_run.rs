@@ -94,7 +94,11 @@ impl Link {
     /// Sends `msg` and waits for its `Ack` (telemetry meanwhile is dropped); a fault is an error.
     pub fn request(&mut self, msg: &ToFirmware) -> anyhow::Result<()> {
         self.send(msg)?;
-        let kind = msg.kind();
+        self.wait_ack(msg.kind())
+    }
+
+    /// Waits for the `Ack` of a message of `kind` (telemetry meanwhile is dropped); a fault is an error.
+    pub fn wait_ack(&mut self, kind: MessageKind) -> anyhow::Result<()> {
         let until = Instant::now() + ANSWER;
         while Instant::now() < until {
             match self.recv(until - Instant::now())? {
@@ -400,7 +404,7 @@ fn follow(
     let fits = |sent: usize, consumed: usize| sent < n && sent + chunk.min(n - sent) <= consumed + capacity;
     while sent < n && fits(sent, 0) {
         send_chunk(link, &mut sent)?;
-        wait_ack(link, MessageKind::Samples)?;
+        link.wait_ack(MessageKind::Samples)?;
     }
     link.request(&ToFirmware::Start)?;
     let mut stats = FirmwareStats {
@@ -529,20 +533,6 @@ fn follow(
     stats.compute_us = percentiles(&mut computes);
     stats.tension_estimated_n = (tmin <= tmax).then_some(MinMax { min: tmin, max: tmax });
     Ok((ended, stats))
-}
-
-fn wait_ack(link: &mut Link, kind: MessageKind) -> anyhow::Result<()> {
-    let until = Instant::now() + ANSWER;
-    while Instant::now() < until {
-        match link.recv(until - Instant::now())? {
-            Some(ToHost::Ack { of }) if of == kind => return Ok(()),
-            Some(ToHost::Fault(f)) => {
-                return Err(exit::coded(exit::REFUSED, format!("the firmware refused {kind:?}: {}", describe(&f))));
-            }
-            _ => {}
-        }
-    }
-    Err(exit::coded(exit::BUS, format!("no answer from the firmware to {kind:?}")))
 }
 
 /// The plan at fractional sample `u` (as the firmware's runner interpolates it).
