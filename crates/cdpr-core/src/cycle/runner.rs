@@ -228,10 +228,14 @@ impl<const N: usize, const M: usize> Runner<N, M> {
                 Phase::Hold => self.rate = 0.0,
             }
             self.frac += self.rate * dt_plan / period;
-            if self.frac >= 1.0 {
-                let whole = self.frac as usize;
+            // A time step is a difference of clock times and carries their rounding (k T - (k-1) T is
+            // not exactly T): within this of a whole sample counts as reaching it, so that a loop on a
+            // drift-free schedule takes exactly one cycle per sample.
+            let reach = crate::tol(1e-9, 1e-5);
+            if self.frac + reach >= 1.0 {
+                let whole = (self.frac + reach) as usize;
                 self.k = self.k.saturating_add(whole);
-                self.frac -= whole as Real;
+                self.frac = (self.frac - whole as Real).max(0.0);
             }
             if self.k >= last {
                 self.k = last;
