@@ -314,12 +314,7 @@ pub fn execute(
     let (name, plan) = plan_for(&current)?;
     let mut logger = match &setup.log {
         Some(p) => {
-            let path_xy = plan
-                .samples
-                .iter()
-                .step_by((plan.samples.len() / 2000).max(1))
-                .map(|s| [s.pose[0], s.pose[1]])
-                .collect();
+            let path_xy = plan.path_xy();
             let info =
                 LogInfo { robot: setup.loaded.name.clone(), control: setup.control.clone(), rate_hz: rate, path_xy };
             Some(Logger::start(Some(p.as_path()), robot, info, None)?)
@@ -340,13 +335,7 @@ pub fn execute(
     let capacity = hello.plan_capacity as usize;
     let result = follow(&mut link, robot, &plan, capacity, logger.as_mut(), &mut progress, interrupts);
     progress.finish();
-    let (log_stats, log_error) = match logger.take() {
-        Some(l) => match l.finish() {
-            Ok(s) => (Some(s), None),
-            Err(e) => (None, Some(format!("finishing the MCAP log failed: {e:#}"))),
-        },
-        None => (None, None),
-    };
+    let (log_stats, log_error) = crate::mcap_log::finish(logger.take());
     let (ended, mut stats) = result?;
     stats.board = hello.board.to_string();
     stats.cpu_hz = hello.cpu_hz;

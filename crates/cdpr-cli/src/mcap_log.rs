@@ -143,6 +143,16 @@ pub struct LogInfo {
     pub path_xy: Vec<[f64; 2]>,
 }
 
+/// Finishes `logger`, if there is one: its statistics, or why the file could not be finished (a log
+/// that cannot be finished does not hide a run's outcome, so this is a message, not an error).
+pub fn finish(logger: Option<Logger>) -> (Option<LogStats>, Option<String>) {
+    match logger.map(Logger::finish) {
+        Some(Ok(s)) => (Some(s), None),
+        Some(Err(e)) => (None, Some(format!("finishing the MCAP log failed: {e:#}"))),
+        None => (None, None),
+    }
+}
+
 impl Logger {
     /// Creates the file (if any) and starts the writer thread for it, the live view (if any), or both:
     /// every message goes to each.

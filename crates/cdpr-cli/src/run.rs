@@ -329,12 +329,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let mut logger = match (&c.log, live) {
         (None, None) => None,
         (p, live) => {
-            let path_xy = plan
-                .samples
-                .iter()
-                .step_by((plan.samples.len() / 2000).max(1))
-                .map(|s| [s.pose[0], s.pose[1]])
-                .collect();
+            let path_xy = plan.path_xy();
             let info = LogInfo { robot: loaded.name.clone(), control: c.control.clone(), rate_hz: c.rate, path_xy };
             Some(Logger::start(p.as_deref(), robot, info, live)?)
         }
@@ -399,13 +394,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     progress.finish();
     // A log that cannot be finished does not hide the outcome: the summary says so and the exit code
     // stays the outcome's.
-    let (log_stats, log_error) = match logger.take() {
-        Some(l) => match l.finish() {
-            Ok(s) => (Some(s), None),
-            Err(e) => (None, Some(format!("finishing the MCAP log failed: {e:#}"))),
-        },
-        None => (None, None),
-    };
+    let (log_stats, log_error) = crate::mcap_log::finish(logger.take());
     let summary = Summary {
         robot: loaded.name.clone(),
         control: c.control.clone(),

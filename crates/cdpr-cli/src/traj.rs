@@ -168,6 +168,11 @@ impl Plan {
         self.segments.iter().rev().find(|s| s.first <= k).map_or("", |s| s.name)
     }
 
+    /// The planned path's (x, y), at most ~2000 points (for the log's scene).
+    pub fn path_xy(&self) -> Vec<[f64; 2]> {
+        self.samples.iter().step_by((self.samples.len() / 2000).max(1)).map(|s| [s.pose[0], s.pose[1]]).collect()
+    }
+
     /// Duration, s.
     pub fn duration(&self) -> f64 {
         self.samples.len().saturating_sub(1) as f64 * self.period
