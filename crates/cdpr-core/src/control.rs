@@ -29,7 +29,9 @@ use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 use crate::stiffness::{cartesian, compliance_solve};
 use crate::stretch::rest_lengths;
-use crate::tension::{Choice, Limits, TensionStatus, closed_form, dykstra, exact_with_null, null_vector};
+use crate::tension::{
+    Choice, Limits, TensionResult, TensionStatus, closed_form, dykstra, exact_with_null, null_vector,
+};
 
 /// Which controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -317,7 +319,7 @@ impl<const M: usize> Controller<M> {
         };
         let mut steps = [0i32; M];
         for (i, s) in steps.iter_mut().enumerate() {
-            *s = robot.cable(i).winch.steps(i, lengths[i])?;
+            *s = robot.winch_steps(i, lengths[i])?;
         }
         Ok(Command { lengths, steps, pose_command, tensions_set: f_set, tension_status: status, flags })
     }
@@ -335,9 +337,12 @@ impl<const M: usize> Controller<M> {
         let ell = robot.characteristic_length();
         let max = self.config.max_pose_rate * dt;
         let mut out = SVector::<Real, N>::zeros();
+        let per_ell = 1.0 / ell;
         for i in 0..N.min(6) {
-            let scale = if P::AXES[i] < 3 { 1.0 } else { ell };
-            let step = ((target[i] - self.pose_dx[i]) * alpha * scale).clamp(-max, max) / scale;
+            let move_by = (target[i] - self.pose_dx[i]) * alpha;
+            // Rotations are bounded at the reach: scaled there and back (a multiply, not a division).
+            let step =
+                if P::AXES[i] < 3 { move_by.clamp(-max, max) } else { (move_by * ell).clamp(-max, max) * per_ell };
             self.pose_dx[i] += step;
             out[i] = self.pose_dx[i];
         }
@@ -345,6 +350,10 @@ impl<const M: usize> Controller<M> {
     }
 
     /// Position loop: `dX = g_x K^-1 (W_set - W_real)` with `W_real = -A F_real`, bounded.
+    // Always inlined on the AVR: called, at opt-level 2 it takes an argument on the stack, and LLVM-AVR
+    // (nightly-2026-05-20) reads stack arguments one byte low on the ATmega2560, whose calls push a
+    // 3-byte return address (docs/firmware.md; simavr: an invalid read at the first hybrid cycle).
+    #[cfg_attr(target_arch = "avr", inline(always))]
     fn pose_correction<P: MotionPattern<N>, const N: usize>(
         &self,
         robot: &Robot<P, N, M>,
@@ -366,11 +375,10 @@ impl<const M: usize> Controller<M> {
         let scale = if saturated { self.config.max_pose_correction / size } else { 1.0 };
         let twist = twist * scale;
         // The compliance gives a twist; pose coordinates differ from it only for Euler angles.
-        let t = P::rate_map(&kin.pose);
-        let dx = if t == SMatrix::<Real, N, N>::identity() {
+        let dx = if P::IDENTITY_RATE_MAP {
             twist
         } else {
-            crate::math::solve(&t, &twist).unwrap_or(twist)
+            crate::math::solve(&P::rate_map(&kin.pose), &twist).unwrap_or(twist)
         };
         Ok((dx, saturated))
     }
@@ -416,9 +424,17 @@ fn plan_tensions<const N: usize, const M: usize>(
     w: &SVector<Real, N>,
     limits: &Limits<M>,
 ) -> (SVector<Real, M>, TensionStatus, Option<SVector<Real, M>>) {
-    let (r, h) = match exact_with_null(&kin.structure, w, limits, Choice::ClampedClosedForm) {
-        Ok(rh) => rh,
-        Err(_) => (dykstra(&kin.structure, w, limits, &limits.mean(), &Default::default()), None),
+    // Decided on the redundancy, which is known at compile time: a robot of redundancy one carries no
+    // Dykstra code (10-20 KB of the ATmega2560's flash), whereas the exact method's error for other
+    // redundancies would keep it.
+    let (r, h) = if M == N + 1 {
+        match exact_with_null(&kin.structure, w, limits, Choice::ClampedClosedForm) {
+            Ok(rh) => rh,
+            // Not reached (its only error is the redundancy); the closed form below takes over.
+            Err(_) => (TensionResult::rank_deficient(&kin.structure, w, limits), None),
+        }
+    } else {
+        (dykstra(&kin.structure, w, limits, &limits.mean(), &Default::default()), None)
     };
     if r.status == TensionStatus::RankDeficient {
         let cf = closed_form(&kin.structure, w, limits);
@@ -433,7 +449,7 @@ fn project_null<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>, df: &SV
         return h * h.dot(df);
     }
     // General redundancy: df - A^+ A df.
-    match crate::math::spd_solve(&(a * a.transpose()), &(a * df)) {
+    match crate::math::spd_solve(&crate::math::gram(a), &(a * df)) {
         Some(y) => df - a.transpose() * y,
         None => SVector::zeros(),
     }

@@ -2,14 +2,15 @@
 //!
 //! Residual `rho_i(x) = L_i(x) - L_i,measured`, Jacobian `-A^T T(x)`; steps solve
 //! `(J^T J + mu diag(J^T J)) dx = -J^T rho` (the diagonal scaling keeps metres and radians comparable),
-//! accepted when the residual falls (cdpr-math.md section 5). Warm-start from the previous estimate in a
+//! accepted when the residual falls (cdpr-math.md section 5); a step shorter than the tolerance ends
+//! the iteration. Warm-start from the previous estimate in a
 //! control loop; with redundant cables and noisy lengths it converges to the least-squares pose.
 use crate::Real;
 use nalgebra::{SMatrix, SVector};
 
 use crate::error::CoreError;
 use crate::kinematics::{Kinematics, inverse_unchecked_into};
-use crate::math::{all_finite, norm_inf, spd_solve, sqrt};
+use crate::math::{all_finite, gram, norm_inf, spd_solve, sqrt};
 use crate::pattern::MotionPattern;
 use crate::robot::Robot;
 use crate::stretch::geometric_lengths;
@@ -78,7 +79,9 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
     let mut k = Kinematics::zeros();
     let mut eval = |x: &SVector<Real, N>| -> Option<(SVector<Real, M>, SMatrix<Real, M, N>)> {
         inverse_unchecked_into(robot, x, &mut k).ok()?;
-        Some((k.lengths - lengths, -(k.structure.transpose() * P::rate_map(x))))
+        let at = k.structure.transpose();
+        let jac = if P::IDENTITY_RATE_MAP { -at } else { -(at * P::rate_map(x)) };
+        Some((k.lengths - lengths, jac))
     };
     let mut x = *guess;
     let Some((mut rho, mut jac)) = eval(&x) else {
@@ -90,7 +93,7 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
         if sqrt(cost) < settings.residual_tolerance {
             return Ok(FkResult { pose: x, residual: sqrt(cost), iterations: iteration - 1, converged: true });
         }
-        let jtj = jac.transpose() * jac;
+        let jtj = gram(&jac.transpose());
         let g = jac.transpose() * rho;
         let mut damped = jtj;
         for i in 0..N {
@@ -104,6 +107,15 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
                 continue;
             }
         };
+        if norm_inf(&step) < settings.step_tolerance {
+            // A step this short is taken without evaluating where it lands: that pose is within the
+            // tolerance of the last evaluated iterate, which is all the tolerance promises, and it saves
+            // an inverse kinematics and a Jacobian per call (in the control cycle, warm-started, a third
+            // of the estimate's cost). The residual reported is the evaluated iterate's.
+            let residual = sqrt(cost);
+            let converged = residual <= settings.max_residual;
+            return Ok(FkResult { pose: x + step, residual, iterations: iteration, converged });
+        }
         let trial = x + step;
         match eval(&trial) {
             Some((r, j)) if r.norm_squared() < cost => {
@@ -112,19 +124,8 @@ pub fn forward<P: MotionPattern<N>, const N: usize, const M: usize>(
                 jac = j;
                 cost = rho.norm_squared();
                 mu = (mu * 0.3).max(1e-15);
-                if norm_inf(&step) < settings.step_tolerance {
-                    let residual = sqrt(cost);
-                    let converged = residual <= settings.max_residual;
-                    return Ok(FkResult { pose: x, residual, iterations: iteration, converged });
-                }
             }
             _ => {
-                // A step that does not lower the residual is rounding-level once it is this short.
-                if norm_inf(&step) < settings.step_tolerance {
-                    let residual = sqrt(cost);
-                    let converged = residual <= settings.max_residual;
-                    return Ok(FkResult { pose: x, residual, iterations: iteration, converged });
-                }
                 mu *= 10.0;
                 if mu > 1e12 {
                     break;
@@ -148,7 +149,7 @@ pub fn pose_from_encoders<P: MotionPattern<N>, const N: usize, const M: usize>(
     if !all_finite(tensions) {
         return Err(CoreError::NotFinite { what: "tensions for the encoder stretch" });
     }
-    let rest = SVector::<Real, M>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
+    let rest = SVector::<Real, M>::from_fn(|i, _| robot.winch_length(i, steps[i]));
     forward(robot, &geometric_lengths(robot, &rest, tensions), guess, settings)
 }
 

@@ -38,7 +38,9 @@ pub struct Kinematics<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> Kinematics<N, M> {
-    /// All zeros: storage for [`inverse_into`], which fills it.
+    /// All zeros: storage for [`inverse_into`], which fills it. Always inlined: out of line, the
+    /// ATmega2560 build made it in a temporary and copied that out (3 000 cycles a call).
+    #[inline(always)]
     pub fn zeros() -> Self {
         Kinematics {
             pose: SVector::zeros(),
@@ -53,7 +55,8 @@ impl<const N: usize, const M: usize> Kinematics<N, M> {
 
     /// Cable speeds dL/dt, m/s, for a pose-coordinate rate `pose_rate` (`-A^T T(x) x'`).
     pub fn cable_speeds<P: MotionPattern<N>>(&self, pose_rate: &SVector<Real, N>) -> SVector<Real, M> {
-        -(self.structure.transpose() * (P::rate_map(&self.pose) * pose_rate))
+        let twist = if P::IDENTITY_RATE_MAP { *pose_rate } else { P::rate_map(&self.pose) * pose_rate };
+        -(self.structure.transpose() * twist)
     }
 }
 
@@ -128,8 +131,9 @@ pub fn lengths<P: MotionPattern<N>, const N: usize, const M: usize>(
     }
     let (anchors, attachments) = (robot.anchors(), robot.attachments());
     // `sqrt(norm_squared)` is nalgebra's `norm`, through the core's own sqrt (avr-libc's on the Mega).
-    let l =
-        SVector::<Real, M>::from_fn(|i, _| crate::math::sqrt((anchors[i] - p - rot * attachments[i]).norm_squared()));
+    let l = SVector::<Real, M>::from_fn(|i, _| {
+        crate::math::sqrt((anchors[i] - p - P::arm(&rot, &attachments[i])).norm_squared())
+    });
     check_lengths(&l).map(|()| l)
 }
 
@@ -168,7 +172,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
         // The common case, on packed arrays and without the pulley branch.
         let (anchors, attachments) = (robot.anchors(), robot.attachments());
         for i in 0..M {
-            let r = rot * attachments[i];
+            let r = P::arm(rot, &attachments[i]);
             let l = anchors[i] - p - r;
             let free = crate::math::sqrt(l.norm_squared());
             let t = l * (1.0 / free);
@@ -182,7 +186,7 @@ fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
         return check_lengths(&k.free_lengths);
     }
     for (i, c) in robot.cables().iter().enumerate() {
-        let r = rot * c.attachment;
+        let r = P::arm(rot, &c.attachment);
         let b = p + r;
         let (exit, length) = match &c.pulley {
             None => (c.anchor, None),

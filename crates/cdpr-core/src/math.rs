@@ -107,6 +107,28 @@ pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<Real, R, C>) -> bo
     m.iter().all(|v| v.is_finite())
 }
 
+/// `A A^T`, computed as the symmetric matrix it is: the upper triangle, mirrored (a third fewer
+/// flops than the plain product; the tension distribution and forward kinematics form one each cycle).
+#[inline]
+pub fn gram<const R: usize, const C: usize>(a: &SMatrix<Real, R, C>) -> SMatrix<Real, R, R> {
+    let mut g = SMatrix::<Real, R, R>::zeros();
+    for r in 0..R {
+        for c in r..R {
+            let v = a.row(r).dot(&a.row(c));
+            g[(r, c)] = v;
+            g[(c, r)] = v;
+        }
+    }
+    g
+}
+
+/// Euclidean norm, through [`sqrt`]: nalgebra's `norm` calls the `libm` crate's `sqrtf` without std,
+/// which on the AVR takes 7 000 cycles and 64-bit multiplies where avr-libc's takes ~500.
+#[inline]
+pub fn norm<const R: usize, const C: usize>(m: &SMatrix<Real, R, C>) -> Real {
+    sqrt(m.norm_squared())
+}
+
 /// Infinity norm of a vector.
 #[inline]
 pub fn norm_inf<const R: usize>(v: &SVector<Real, R>) -> Real {
@@ -277,7 +299,7 @@ pub fn for_each_facet_normal<const N: usize, const M: usize>(
     }
     loop {
         let n = generalised_cross(a, &idx[..k]);
-        let len = n.norm();
+        let len = norm(&n);
         // Columns that are (nearly) dependent span no hyperplane; their "normal" is noise.
         if len > 1e-10 * powi(scale, k).max(1e-300) {
             f(&(n / len));

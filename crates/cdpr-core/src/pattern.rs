@@ -21,6 +21,19 @@ pub trait MotionPattern<const N: usize>: Copy + Default + core::fmt::Debug + 'st
     /// Platform position p (m) and rotation R of a pose.
     fn placement(pose: &SVector<Real, N>) -> (Vector3<Real>, Matrix3<Real>);
 
+    /// The arm `R b` in world coordinates of an attachment `b` (platform frame), for the `R` of
+    /// [`Self::placement`]. Patterns whose rotations have known zeros skip them: in floating point
+    /// `0 * x` is not folded away, and inverse kinematics runs this for every cable several times a
+    /// cycle (on the ATmega2560 a float multiply costs ~150 cycles).
+    #[inline]
+    fn arm(rot: &Matrix3<Real>, b: &Vector3<Real>) -> Vector3<Real> {
+        rot * b
+    }
+
+    /// True when [`Self::rate_map`] is the identity at every pose, so that callers skip the product
+    /// with it (for the reason given at [`Self::arm`]).
+    const IDENTITY_RATE_MAP: bool = true;
+
     /// The matrix T(x) that maps pose-coordinate rates to the controlled twist components, so that the
     /// cable speeds are `dL/dt = -A^T T(x) dx/dt`. Identity for all but the ZYZ Euler-angle pose.
     fn rate_map(pose: &SVector<Real, N>) -> SMatrix<Real, N, N> {
@@ -55,6 +68,11 @@ impl MotionPattern<3> for PlanarPose {
         let (s, c) = (sin(pose[2]), cos(pose[2]));
         (Vector3::new(pose[0], pose[1], 0.0), Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0))
     }
+    /// A rotation about z: the plane's part only (the same values as the full product).
+    #[inline]
+    fn arm(rot: &Matrix3<Real>, b: &Vector3<Real>) -> Vector3<Real> {
+        Vector3::new(rot[(0, 0)] * b.x + rot[(0, 1)] * b.y, rot[(1, 0)] * b.x + rot[(1, 1)] * b.y, b.z)
+    }
 }
 
 /// Planar point, 2T: pose (x, y) in m; controls f_x, f_y. The platform does not rotate.
@@ -68,6 +86,11 @@ impl MotionPattern<2> for PlanarPoint {
     fn placement(pose: &SVector<Real, 2>) -> (Vector3<Real>, Matrix3<Real>) {
         (Vector3::new(pose[0], pose[1], 0.0), Matrix3::identity())
     }
+    /// No rotation.
+    #[inline]
+    fn arm(_rot: &Matrix3<Real>, b: &Vector3<Real>) -> Vector3<Real> {
+        *b
+    }
 }
 
 /// Spatial point, 3T: pose (x, y, z) in m; controls the force only.
@@ -80,6 +103,11 @@ impl MotionPattern<3> for SpatialPoint {
     const PLANAR: bool = false;
     fn placement(pose: &SVector<Real, 3>) -> (Vector3<Real>, Matrix3<Real>) {
         (Vector3::new(pose[0], pose[1], pose[2]), Matrix3::identity())
+    }
+    /// No rotation.
+    #[inline]
+    fn arm(_rot: &Matrix3<Real>, b: &Vector3<Real>) -> Vector3<Real> {
+        *b
     }
 }
 
@@ -113,6 +141,7 @@ impl MotionPattern<6> for SpatialPose {
     const NAME: &'static str = "spatial-pose";
     const AXES: [usize; 6] = [0, 1, 2, 3, 4, 5];
     const PLANAR: bool = false;
+    const IDENTITY_RATE_MAP: bool = false;
     fn placement(pose: &SVector<Real, 6>) -> (Vector3<Real>, Matrix3<Real>) {
         (Vector3::new(pose[0], pose[1], pose[2]), Self::rotation(pose[3], pose[4], pose[5]))
     }

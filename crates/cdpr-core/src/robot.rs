@@ -54,6 +54,8 @@ pub struct Robot<P: MotionPattern<N>, const N: usize, const M: usize> {
     anchors: [Vector3<Real>; M],
     attachments: [Vector3<Real>; M],
     pulleys: bool,
+    /// Each winch's `length_per_step`, computed once (see [`Robot::winch_steps`]).
+    length_per_step: [Real; M],
     _pattern: PhantomData<P>,
 }
 
@@ -86,6 +88,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
             anchors: core::array::from_fn(|i| cables[i].anchor),
             attachments: core::array::from_fn(|i| cables[i].attachment),
             pulleys: cables.iter().any(|c| c.pulley.is_some()),
+            length_per_step: core::array::from_fn(|i| cables[i].winch.length_per_step()),
             cables,
             limits,
             frame_min,
@@ -118,6 +121,20 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
     /// Cable i.
     pub fn cable(&self, i: usize) -> &Cable {
         &self.cables[i]
+    }
+
+    /// Winch goal of cable `i`, whole steps, for a rest length in m ([`Winch::steps`], with the
+    /// winch's length per step computed once at [`Robot::new`]: the control cycle's hot path).
+    #[inline]
+    pub fn winch_steps(&self, i: usize, length: Real) -> Result<i32, crate::CoreError> {
+        self.cables[i].winch.steps_at(i, length, self.length_per_step[i])
+    }
+
+    /// Rest length of cable `i`, m, for its servo's reading in steps ([`Winch::length`], as
+    /// [`Robot::winch_steps`]).
+    #[inline]
+    pub fn winch_length(&self, i: usize, steps: i32) -> Real {
+        self.cables[i].winch.length_at(steps as Real, self.length_per_step[i])
     }
 
     /// Tension limits of all cables.

@@ -46,7 +46,16 @@ pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
 ) -> Stiffness<N> {
     let k = cable_stiffness(robot, kin);
     let a = &kin.structure;
-    let elastic = a * SMatrix::<Real, M, M>::from_diagonal(&k) * a.transpose();
+    // A diag(k) A^T, symmetric: the upper triangle, without the M x M diagonal matrix (two thirds of
+    // the flops of the plain product are multiplications by its zeros).
+    let mut elastic = SMatrix::<Real, N, N>::zeros();
+    for r in 0..N {
+        for c in r..N {
+            let v = (0..M).fold(0.0 as Real, |acc, i| acc + a[(r, i)] * k[i] * a[(c, i)]);
+            elastic[(r, c)] = v;
+            elastic[(c, r)] = v;
+        }
+    }
     let planar = P::AXES.len() == 3 && P::AXES[0] == 0 && P::AXES[1] == 1 && P::AXES[2] == 5;
     if planar && kin.units.iter().chain(kin.arms.iter()).all(|v| v.z == 0.0) {
         return Stiffness { elastic, geometric: planar_geometric(kin, tensions) };
@@ -108,7 +117,10 @@ pub fn compliance_solve<const N: usize>(
     dw: &SVector<Real, N>,
     eps: Real,
 ) -> Result<SVector<Real, N>, CoreError> {
-    let reg = k + SMatrix::<Real, N, N>::identity() * eps;
+    let mut reg = *k;
+    for i in 0..N {
+        reg[(i, i)] += eps;
+    }
     solve(&reg, dw).ok_or(CoreError::Singular { what: "Cartesian stiffness" })
 }
 

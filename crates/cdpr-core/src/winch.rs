@@ -58,20 +58,13 @@ impl Winch {
 
     /// Servo steps (not rounded) for a cable length `length` in m.
     pub fn steps_exact(&self, length: Real) -> Real {
-        self.zero_offset as Real + self.direction as Real * (length - self.reference_length) / self.length_per_step()
+        self.steps_exact_at(length, self.length_per_step())
     }
 
     /// Servo goal in whole steps for a cable length, or an error if it leaves the multi-turn range.
     /// The quantisation error is at most half a step (`length_per_step() / 2`).
     pub fn steps(&self, cable: usize, length: Real) -> Result<i32, CoreError> {
-        if !length.is_finite() {
-            return Err(CoreError::NotFinite { what: "cable length" });
-        }
-        let s = crate::math::round(self.steps_exact(length));
-        if s.abs() > MAX_STEPS as Real {
-            return Err(CoreError::StepsOutOfRange { cable, steps: s });
-        }
-        Ok(s as i32)
+        self.steps_at(cable, length, self.length_per_step())
     }
 
     /// Cable length, m, for a servo reading in steps.
@@ -81,7 +74,31 @@ impl Winch {
 
     /// Cable length, m, for a (possibly fractional) step count.
     pub fn length_exact(&self, steps: Real) -> Real {
-        self.reference_length + self.direction as Real * (steps - self.zero_offset as Real) * self.length_per_step()
+        self.length_at(steps, self.length_per_step())
+    }
+
+    /// [`Self::steps_exact`] for this winch's `length_per_step` computed beforehand: the robot keeps
+    /// it per cable ([`crate::Robot::winch_steps`]), because its square root and division cost ~2 000
+    /// cycles a call on the ATmega2560, eight calls a control cycle.
+    pub fn steps_exact_at(&self, length: Real, length_per_step: Real) -> Real {
+        self.zero_offset as Real + self.direction as Real * (length - self.reference_length) / length_per_step
+    }
+
+    /// [`Self::steps`] for a `length_per_step` computed beforehand (see [`Self::steps_exact_at`]).
+    pub fn steps_at(&self, cable: usize, length: Real, length_per_step: Real) -> Result<i32, CoreError> {
+        if !length.is_finite() {
+            return Err(CoreError::NotFinite { what: "cable length" });
+        }
+        let s = crate::math::round(self.steps_exact_at(length, length_per_step));
+        if s.abs() > MAX_STEPS as Real {
+            return Err(CoreError::StepsOutOfRange { cable, steps: s });
+        }
+        Ok(s as i32)
+    }
+
+    /// [`Self::length_exact`] for a `length_per_step` computed beforehand (see [`Self::steps_exact_at`]).
+    pub fn length_at(&self, steps: Real, length_per_step: Real) -> Real {
+        self.reference_length + self.direction as Real * (steps - self.zero_offset as Real) * length_per_step
     }
 
     /// Checks the winch parameters of cable `cable` and that lengths in `[l_min, l_max]` fit the

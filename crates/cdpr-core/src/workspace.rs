@@ -63,7 +63,7 @@ impl<const N: usize> WrenchBox<N> {
 /// Wrench closure: every wrench can be balanced by non-negative tensions. For m = n + 1 the null vector
 /// has entries of one sign; otherwise no facet normal of the column cone has all columns on one side.
 pub fn wrench_closure<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>) -> bool {
-    if spd_factor(&(a * a.transpose())).is_none() {
+    if spd_factor(&crate::math::gram(a)).is_none() {
         return false;
     }
     if M == N + 1 {

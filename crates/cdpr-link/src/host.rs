@@ -78,9 +78,9 @@ pub fn upload(
         servo_lag: config.servo_lag as f32,
         tension_filter: config.tension_filter as f32,
         period: config.period as f32,
-        // The firmware iterates in f32: its tolerances are the f32 core's, not the host's.
+        // The firmware iterates in f32: its tolerances are the f32 core's (`CycleConfig::new`), not the host's.
         fk: link::FkSettings {
-            step_tolerance: (f.step_tolerance as f32).max(1e-5),
+            step_tolerance: (f.step_tolerance as f32).max(1e-3),
             residual_tolerance: (f.residual_tolerance as f32).max(1e-8),
             max_iterations: f.max_iterations,
             mu: f.mu as f32,

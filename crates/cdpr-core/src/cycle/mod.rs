@@ -7,7 +7,7 @@
 //! 1. the tension estimate from each servo's load and speed through its calibration
 //!    ([`crate::sensing`]), low-pass filtered with a time constant in seconds;
 //! 2. the pose estimate: the encoder lengths, stretch-corrected with the estimated tensions, through
-//!    forward kinematics warm-started at the last estimate ([`crate::fk::pose_from_encoders`]);
+//!    forward kinematics warm-started where the last two estimates head ([`crate::fk::pose_from_encoders`]);
 //! 3. supervision of every cable and servo ([`Supervisor`]);
 //! 4. the controller ([`crate::control`]) at the set pose led by the servos' lag, with the planned
 //!    wrench `W_set = w - M a` of the model platform (the robot file's mass and inertia).
@@ -106,7 +106,12 @@ impl CycleConfig {
             servo_lag: 0.01,
             tension_filter: 0.05,
             period,
-            fk: FkSettings { max_iterations: 20, step_tolerance: crate::tol(1e-9, 1e-5), ..FkSettings::default() },
+            // In f32 the iteration ends on a step under 1 mm, which is taken (crate::fk): a Gauss-Newton
+            // step of s leaves an error of order s^2 / L, plus (rho / L) s for a length residual rho of a
+            // few mm: about 6 um at s = 1 mm (L ~ 0.5 m), under one encoder step (15 um of cable). A
+            // tighter tolerance costs another inverse kinematics in most cycles, 1.3 ms each on the
+            // ATmega2560 (the tension estimate's noise moves the stretch-corrected pose by ~0.1 mm).
+            fk: FkSettings { max_iterations: 20, step_tolerance: crate::tol(1e-9, 1e-3), ..FkSettings::default() },
         }
     }
 
@@ -192,6 +197,8 @@ pub struct Cycle<const N: usize, const M: usize> {
     supervisor: Supervisor<M>,
     filtered: Option<SVector<Real, M>>,
     pose_est: SVector<Real, N>,
+    /// Rate of the pose estimate over the last cycle (zero after a lost or first estimate).
+    pose_rate: SVector<Real, N>,
     last_t: Option<Real>,
     sent: Option<[i32; M]>,
     last: Option<Command<N, M>>,
@@ -215,6 +222,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
             supervisor: Supervisor::new(config.supervision),
             filtered: None,
             pose_est: start,
+            pose_rate: SVector::zeros(),
             last_t: None,
             sent: None,
             last: None,
@@ -278,11 +286,16 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         let steps = readings.map(|r| r.position);
         let stretch_by = if sensed { f_est } else { SVector::zeros() };
         let mut estimate_lost = true;
-        if let Ok(r) = pose_from_encoders(robot, &steps, &stretch_by, &self.pose_est, &self.config.fk) {
-            if r.converged {
+        // Warm-started where the last two estimates head: on a smooth path the first step is then under
+        // the tolerance, and forward kinematics costs one evaluation instead of two.
+        let guess = self.pose_est + self.pose_rate * dt;
+        match pose_from_encoders(robot, &steps, &stretch_by, &guess, &self.config.fk) {
+            Ok(r) if r.converged => {
+                self.pose_rate = if dt > 0.0 { (r.pose - self.pose_est) * (1.0 / dt) } else { SVector::zeros() };
                 self.pose_est = r.pose;
                 estimate_lost = false;
             }
+            _ => self.pose_rate = SVector::zeros(),
         }
         let tracking_error = if set.pose.iter().all(|x| x.is_finite()) {
             pose_distance(robot, &self.pose_est, &set.pose)
@@ -326,10 +339,10 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
                 flags.infeasible = cmd.flags.infeasible;
                 // From the goal the servo holds now to the new one in one nominal period, rounded up: the
                 // next goal is due a period from now, and a late one only makes the servo wait there.
-                let period = self.config.period;
+                let per_period = 1.0 / self.config.period;
                 for (i, v) in speeds.iter_mut().enumerate() {
                     let d = (cmd.steps[i] as i64 - readings[i].goal as i64).unsigned_abs() as Real;
-                    *v = if d == 0.0 { 0 } else { crate::math::ceil(d / period).clamp(1.0, 32767.0) as i32 };
+                    *v = if d == 0.0 { 0 } else { crate::math::ceil(d * per_period).clamp(1.0, 32767.0) as i32 };
                 }
                 self.sent = Some(cmd.steps);
                 self.last = Some(cmd);

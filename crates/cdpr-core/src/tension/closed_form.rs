@@ -18,7 +18,7 @@ pub fn closed_form<const N: usize, const M: usize>(
     }
     let fm = limits.mean();
     // The all-free case of `masked_projection`, written out: it runs every control cycle.
-    let Some(chol) = crate::math::spd_factor(&(a * a.transpose())) else {
+    let Some(chol) = crate::math::spd_factor(&crate::math::gram(a)) else {
         return TensionResult::rank_deficient(a, w, limits);
     };
     let f = fm - a.transpose() * chol.solve(&(w + a * fm));

@@ -38,7 +38,7 @@ pub fn dykstra<const N: usize, const M: usize>(
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
         return bad;
     }
-    let Some(chol) = spd_factor(&(a * a.transpose())) else {
+    let Some(chol) = spd_factor(&crate::math::gram(a)) else {
         return TensionResult::rank_deficient(a, w, limits);
     };
     let project_affine = |z: &SVector<Real, M>| z - a.transpose() * chol.solve(&(a * z + w));
@@ -104,11 +104,11 @@ fn polish<const N: usize, const M: usize>(
         |nu: &SVector<Real, N>, f: &SVector<Real, M>| 0.5 * (f - reference).norm_squared() + nu.dot(&(a * f + w));
     // Multipliers that best explain the iterate's offset from the reference.
     let mut nu = chol.solve(&(a * (reference - x)));
-    let tol = 1e-11 * (1.0 + w.norm());
+    let tol = 1e-11 * (1.0 + crate::math::norm(w));
     for _ in 0..POLISH_ITERATIONS {
         let f = f_of(&nu);
         let g = a * f + w;
-        if g.norm() < tol {
+        if crate::math::norm(&g) < tol {
             return Some(f);
         }
         let mut h = SMatrix::<Real, N, N>::zeros();
@@ -119,7 +119,7 @@ fn polish<const N: usize, const M: usize>(
             }
         }
         // A small ridge keeps the step defined when the free cables do not span the wrench space.
-        let ridge = 1e-10 * (a * a.transpose()).trace().max(1e-300);
+        let ridge = 1e-10 * crate::math::gram(a).trace().max(1e-300);
         let d = crate::math::solve(&(h + SMatrix::identity() * ridge), &g)?;
         let (phi0, slope) = (dual(&nu, &f), g.dot(&d));
         let mut t = 1.0;
@@ -158,7 +158,7 @@ fn active_set_solve<const N: usize, const M: usize>(
     let g = f - reference + a.transpose() * nu;
     let kkt = (0..M).all(|j| free[j] || if fixed[j] == limits.f_min[j] { g[j] >= -1e-9 } else { g[j] <= 1e-9 });
     let feasible = limits.worst_violation(&f, super::BOUND_TOL).is_none();
-    (kkt && feasible && (a * f + w).norm() < 1e-9 * (1.0 + w.norm())).then_some(f)
+    (kkt && feasible && crate::math::norm(&(a * f + w)) < 1e-9 * (1.0 + crate::math::norm(w))).then_some(f)
 }
 
 /// Newton steps of the polish; piecewise-quadratic duals need a handful once the active set is right.

@@ -52,13 +52,13 @@ pub fn null_vector<const N: usize, const M: usize>(a: &SMatrix<Real, N, M>) -> O
             h[i] = sign * crate::math::det(&sub);
         }
     }
-    let norm = h.norm();
+    let norm = crate::math::norm(&h);
     // Relative to the size of A's entries: below this, the cofactors are rounding noise.
     let scale = a.iter().fold(0.0 as Real, |m, x| m.max(x.abs()));
     if !(norm > 1e-12 * crate::math::powi(scale, N)) || !norm.is_finite() {
         return None;
     }
-    h /= norm;
+    h *= 1.0 / norm;
     if h.sum() < 0.0 {
         h = -h;
     }
@@ -88,7 +88,7 @@ pub(crate) fn exact_with_null<const N: usize, const M: usize>(
     if let Some(bad) = TensionResult::reject_non_finite(a, w, limits) {
         return Ok((bad, None));
     }
-    let (Some(h), Some(y)) = (null_vector(a), spd_solve(&(a * a.transpose()), w)) else {
+    let (Some(h), Some(y)) = (null_vector(a), spd_solve(&crate::math::gram(a), w)) else {
         return Ok((TensionResult::rank_deficient(a, w, limits), None));
     };
     let f0 = -(a.transpose() * y);
@@ -141,7 +141,8 @@ fn interval<const M: usize>(h: &SVector<Real, M>, f0: &SVector<Real, M>, limits:
             }
             continue;
         }
-        let (mut l, mut u) = ((limits.f_min[i] - f0[i]) / h[i], (limits.f_max[i] - f0[i]) / h[i]);
+        let inv = 1.0 / h[i];
+        let (mut l, mut u) = ((limits.f_min[i] - f0[i]) * inv, (limits.f_max[i] - f0[i]) * inv);
         if h[i] < 0.0 {
             core::mem::swap(&mut l, &mut u);
         }
@@ -165,7 +166,7 @@ pub fn lambda_interval<const N: usize, const M: usize>(
     limits: &Limits<M>,
 ) -> Option<(Real, Real)> {
     let h = null_vector(a)?;
-    let f0 = -(a.transpose() * spd_solve(&(a * a.transpose()), w)?);
+    let f0 = -(a.transpose() * spd_solve(&crate::math::gram(a), w)?);
     let iv = interval(&h, &f0, limits);
     (iv.lo <= iv.hi && iv.fixed_violation.is_none()).then_some((iv.lo, iv.hi))
 }

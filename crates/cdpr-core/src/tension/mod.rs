@@ -145,7 +145,7 @@ impl<const M: usize> TensionResult<M> {
     ) -> Self {
         TensionResult {
             status,
-            residual: (a * tensions + w).norm(),
+            residual: crate::math::norm(&(a * tensions + w)),
             margin: limits.margin(&tensions),
             tensions,
             iterations,

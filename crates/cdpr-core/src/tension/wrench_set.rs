@@ -17,7 +17,7 @@ pub(crate) fn wrench_set_margin<const N: usize, const M: usize>(
     limits: &Limits<M>,
     mut points: impl FnMut(&mut dyn FnMut(SVector<Real, N>)),
 ) -> Real {
-    if spd_factor(&(a * a.transpose())).is_none() {
+    if spd_factor(&crate::math::gram(a)).is_none() {
         return Real::NEG_INFINITY;
     }
     let centre = a * limits.mean();
