@@ -99,15 +99,44 @@ static int64_t now_ns(void) {
 	return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
+/* --profile: the return address (byte address) of the innermost call from outside the leaf ranges
+ * on the stack, or 0. Leaf routines (the float library, memcpy) push a few registers and call each
+ * other, so the stack is scanned upwards for a 3-byte word address (the ATmega2560 pushes the high
+ * byte first) outside the leaves whose preceding instruction is a CALL: a heuristic, which a pushed
+ * register pair can fool now and then. */
+static uint32_t caller_of(avr_t *avr, const uint32_t *lo, const uint32_t *hi, int n) {
+	const uint32_t sp = avr->data[0x5d] | (avr->data[0x5e] << 8);
+	for (uint32_t a = sp + 1; a + 2 <= avr->ramend && a < sp + 48; a++) {
+		const uint32_t ret = ((uint32_t)avr->data[a] << 16 | (uint32_t)avr->data[a + 1] << 8 | avr->data[a + 2]) * 2u;
+		if (ret < 4 || ret >= avr->flashend)
+			continue;
+		int inside = 0;
+		for (int l = 0; l < n; l++)
+			if (ret >= lo[l] && ret < hi[l])
+				inside = 1;
+		if (inside)
+			continue;
+		const uint16_t op = avr->flash[ret - 4] | (avr->flash[ret - 3] << 8);
+		if ((op & 0xfe0e) == 0x940e) /* CALL k */
+			return ret;
+	}
+	return 0;
+}
+
 static void usage(FILE *f, const char *argv0) {
 	fprintf(f,
-		"usage: %s [--usart1 TTY] [--seconds S] [--no-throttle] [--gdb PORT] [-v] FIRMWARE.elf\n"
+		"usage: %s [--usart1 TTY] [--seconds S] [--no-throttle] [--gdb PORT] [--profile FILE [--leaf LO:HI]...] [-v] FIRMWARE.elf\n"
 		"  runs FIRMWARE.elf on a simulated " MCU " at 16 MHz; USART0 and USART1 each get a new pty\n"
 		"  (printed on stdout as 'usart0 PATH' and 'usart1 PATH').\n"
 		"  --usart1 TTY   bridge USART1 to this existing tty (e.g. the virtual servo bus's pty) instead\n"
 		"  --seconds S    stop after S simulated seconds (default: run until SIGINT/SIGTERM)\n"
 		"  --no-throttle  run as fast as the host allows instead of at wall-clock speed\n"
 		"  --gdb PORT     wait for avr-gdb on this TCP port before running\n"
+		"  --profile FILE at exit, write the cycles spent at each flash address to FILE ('pc cycles'\n"
+		"                 lines, byte addresses in hex), and for each --leaf range the cycles spent\n"
+		"                 in it by its caller's return address ('caller ADDR cycles')\n"
+		"  --leaf LO:HI   a leaf routine (memcpy, memset: no frame of its own) whose time --profile\n"
+		"                 charges to its caller too; hex byte addresses, HI exclusive; repeatable\n"
 		"  -v             more simavr log output on stderr\n",
 		argv0);
 }
@@ -337,6 +366,9 @@ int main(int argc, char **argv) {
 	const char *elf_path = NULL, *usart1_tty = NULL;
 	double stop_after_s = 0;
 	int throttle = 1, gdb_port = 0;
+	const char *profile_path = NULL;
+	uint32_t leaf_lo[64], leaf_hi[64];
+	int leaves = 0;
 
 	for (int i = 1; i < argc; i++) {
 		const char *a = argv[i];
@@ -357,6 +389,22 @@ int main(int argc, char **argv) {
 				fprintf(stderr, "cdpr-simavr: --gdb wants a TCP port, got '%s'\n", argv[i]);
 				return 2;
 			}
+		} else if (!strcmp(a, "--profile") && i + 1 < argc) {
+			profile_path = argv[++i];
+		} else if (!strcmp(a, "--leaf") && i + 1 < argc) {
+			char *end;
+			const char *v = argv[++i];
+			if (leaves == 64) {
+				fprintf(stderr, "cdpr-simavr: at most 64 --leaf ranges\n");
+				return 2;
+			}
+			leaf_lo[leaves] = (uint32_t)strtoul(v, &end, 16);
+			leaf_hi[leaves] = *end == ':' ? (uint32_t)strtoul(end + 1, &end, 16) : 0;
+			if (*end || leaf_hi[leaves] <= leaf_lo[leaves]) {
+				fprintf(stderr, "cdpr-simavr: --leaf wants LO:HI in hex with HI > LO, got '%s'\n", v);
+				return 2;
+			}
+			leaves++;
 		} else if (!strcmp(a, "-v")) {
 			log_level = LOG_TRACE;
 		} else if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
@@ -442,11 +490,37 @@ int main(int argc, char **argv) {
 	int state = avr->state;
 	struct pollfd pfd[2] = {{.fd = br[0].fd, .events = POLLIN}, {.fd = br[1].fd, .events = POLLIN}};
 
+	/* --profile: cycles by flash byte address, and leaf time by the caller's return address */
+	uint64_t *prof = NULL, *callers = NULL;
+	const uint32_t flash_bytes = 256u * 1024u;
+	if (profile_path) {
+		prof = calloc(flash_bytes / 2, sizeof *prof);
+		callers = calloc(flash_bytes / 2, sizeof *callers);
+		if (!prof || !callers) {
+			fprintf(stderr, "cdpr-simavr: no memory for --profile\n");
+			return 2;
+		}
+	}
+
 	while (!stop_requested) {
 		const avr_cycle_count_t slice_end = avr->cycle + SLICE_CYCLES;
 		const int64_t r0 = now_ns();
 		while (avr->cycle < slice_end && !stop_requested) {
+			const uint32_t pc = avr->pc;
+			const avr_cycle_count_t c0 = avr->cycle;
 			state = avr_run(avr);
+			if (prof && pc < flash_bytes) {
+				const uint64_t spent = avr->cycle - c0;
+				prof[pc / 2] += spent;
+				for (int l = 0; l < leaves; l++) {
+					if (pc >= leaf_lo[l] && pc < leaf_hi[l]) {
+						const uint32_t ret = caller_of(avr, leaf_lo, leaf_hi, leaves);
+						if (ret && ret < flash_bytes)
+							callers[ret / 2] += spent;
+						break;
+					}
+				}
+			}
 			if (state == cpu_Done || state == cpu_Crashed)
 				break;
 		}
@@ -528,6 +602,20 @@ int main(int argc, char **argv) {
 		(unsigned long long)avr->cycle, sim_s, wall_s, ratio, busy, br[0].dropped, br[1].dropped,
 		state_name(state), br[0].injected, br[1].injected);
 	fflush(stdout);
+	if (prof) {
+		FILE *pf = fopen(profile_path, "w");
+		if (!pf) {
+			fprintf(stderr, "cdpr-simavr: cannot write --profile %s\n", profile_path);
+		} else {
+			for (uint32_t w = 0; w < flash_bytes / 2; w++) {
+				if (prof[w])
+					fprintf(pf, "%x %llu\n", w * 2, (unsigned long long)prof[w]);
+				if (callers[w])
+					fprintf(pf, "caller %x %llu\n", w * 2, (unsigned long long)callers[w]);
+			}
+			fclose(pf);
+		}
+	}
 	avr_terminate(avr);
 	return (state == cpu_Done || state == cpu_Crashed) ? 1 : 0;
 }

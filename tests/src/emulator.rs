@@ -92,7 +92,13 @@ impl Emulator {
             }
             Board::Mega => {
                 let mut c = Command::new(simavr_harness());
-                c.arg("--usart1").arg(bus).arg(elf);
+                c.arg("--usart1").arg(bus);
+                // Extra harness arguments, e.g. `--profile FILE` to see where a run's time goes
+                // (firmware/scripts/avr-profile.py --from FILE).
+                if let Ok(extra) = std::env::var("CDPR_SIMAVR_ARGS") {
+                    c.args(extra.split_whitespace());
+                }
+                c.arg(elf);
                 c
             }
         };

@@ -78,9 +78,10 @@ fn circle(board: Board, rate: &str, control: &str, mock_args: &[&str]) -> (serde
 /// What every run through the firmware shows, whether it completed or stopped under supervision.
 fn assert_the_loop_ran(f: &serde_json::Value, code: i32, mock: &serde_json::Value, rate: f64) {
     eprintln!("{}", serde_json::to_string_pretty(f).unwrap());
-    // The host follows the firmware's telemetry (decimated to 50 Hz) for at least 0.4 s of running
-    // (a supervised stop may come that early, see below).
-    assert!(f["telemetry"].as_u64().unwrap() >= 20, "{f}");
+    // The host follows the firmware's telemetry (every cycle, at most 50 Hz) for at least 0.4 s of
+    // running (a supervised stop may come that early, see below).
+    let expected = (0.4 * rate.min(50.0)) as u64;
+    assert!(f["telemetry"].as_u64().unwrap() >= expected, "{f}");
     // The emulator runs on the host's clock: the loop keeps its period on average within 25 % (an
     // idle machine gives 0.5 %; a loaded one delays ticks, which the firmware counts as overruns
     // rather than drifting: measured 84 Hz of 100 with a compile running beside it).
@@ -130,16 +131,17 @@ fn cortex_m_in_qemu_runs_the_circle_at_100_hz() {
 }
 
 #[test]
-fn arduino_mega_in_simavr_runs_the_circle_at_20_hz() {
+fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     let _turn = serial();
-    // 20 Hz with position control: the ATmega2560 computes a cycle in 31 ms (position) to 40 ms
-    // (hybrid), so 50 Hz is out of reach (docs/firmware.md), and at 20 Hz the hybrid force loop, whose
-    // per-second gain was tuned for loops of 100 Hz and up, is unstable with that much compute latency
-    // and is stopped by supervision. Position control follows the circle; at 20 Hz the tension estimate
-    // of cable 3 near the circle's end dips to the slack threshold now and then, and supervision stops
-    // the run there (measured in 1 of 3 runs): both outcomes are the loop working. The mock paces bytes
-    // at 1 Mbit/s like the real bus.
-    let (j, mock, code) = circle(Board::Mega, "20", "position", &[]);
+    // The paper's controller on the paper's board: the hybrid force-position loop at 20 Hz. One hybrid
+    // cycle takes 17.7 ms p50 (20.9 ms max) on the ATmega2560, so 20 Hz leaves the force loop a compute
+    // latency of under half its period, where it is stable (at 40 ms of compute it was not). 50 Hz is
+    // out of reach end to end: a cycle plus the emulated bus transaction (~5-10 ms through simavr's pty
+    // bridge and the mock's wire pacing) overruns 20 ms (docs/firmware.md). On the SM30's fitted load
+    // figures the estimate of a cable near the circle's end dips to the slack threshold now and then
+    // (measured 1 run in 3) and supervision stops the run there: both outcomes are the loop working. The
+    // mock paces bytes at 1 Mbit/s like the real bus.
+    let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mega"), "{f}");
     assert_the_loop_ran(f, code, &mock, 20.0);
@@ -147,10 +149,14 @@ fn arduino_mega_in_simavr_runs_the_circle_at_20_hz() {
     let achieved = f["achieved_rate_hz"].as_f64().unwrap();
     assert!((achieved - 20.0).abs() < 0.2, "achieved {achieved} Hz");
     assert_eq!(f["overruns"], 0, "{f}");
-    // The cycle fits its 50 ms period with a margin at its slowest (measured 31 ms p50, 37 ms max).
+    // The budget for one hybrid cycle is 20 ms; measured 17.7 ms p50 and 20.9 ms at the
+    // slowest (a forward kinematics of two evaluations), so the p50 is held to it and the slowest to
+    // the 50 ms period with a margin.
+    let p50 = f["compute_us"]["p50"].as_f64().unwrap();
+    assert!(p50 <= 20_000.0, "the cycle takes {p50} us at the median");
     let compute = f["compute_us"]["max"].as_f64().unwrap();
-    assert!(compute < 50_000.0, "the cycle takes {compute} us");
-    // RAM never touched at the worst point (stack painting): 1 053 of 8 192 bytes measured; the
+    assert!(compute < 30_000.0, "the cycle takes {compute} us at its slowest");
+    // RAM never touched at the worst point (stack painting): 2 180 of 8 192 bytes measured; the
     // issue's target is 1 KB.
     let free = f["min_stack_free"].as_u64().unwrap();
     assert!(free >= 1024, "only {free} bytes of stack never touched");

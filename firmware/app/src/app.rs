@@ -86,6 +86,7 @@ impl Model {
 
     /// Validates the upload with the core's own checks and writes the armed robot over it.
     #[inline(never)]
+    #[optimize(size)]
     fn commit(&mut self) -> Result<(), Fault> {
         let Some(u) = self.upload() else {
             return Err(Fault::Missing { part: MessageKind::Cable, index: Some(0) });
@@ -209,6 +210,7 @@ impl App {
         }
     }
 
+    #[optimize(size)]
     fn send<B: Board>(board: &mut B, msg: &ToHost) {
         let mut buf = [0u8; link::MAX_FRAME];
         // Every message the firmware builds fits a frame (a test of cdpr-link checks the largest).
@@ -224,6 +226,7 @@ impl App {
     /// Decodes whatever the host sent and handles each message. Out of line, so that the loop that
     /// calls the control cycle does not carry a decoded message in its frame.
     #[inline(never)]
+    #[optimize(size)]
     fn poll_host<B: Board>(&mut self, board: &mut B) {
         while let Some(byte) = board.host_read() {
             match self.decoder.push(byte) {
@@ -255,6 +258,7 @@ impl App {
 
     // Kept out of line: inlined, each one's temporaries would add to one frame (the Mega has 8 KB).
     #[inline(never)]
+    #[optimize(size)]
     fn handle<B: Board>(&mut self, board: &mut B, msg: &ToFirmware) {
         let kind = msg.kind();
         let running = self.stage == Stage::Running;
@@ -328,6 +332,7 @@ impl App {
 
     /// Appends streamed samples to the plan.
     #[inline(never)]
+    #[optimize(size)]
     fn take_samples<B: Board>(&mut self, board: &mut B, first: u32, samples: &link::SampleChunk) {
         let Some(plan) = self.plan.as_mut() else { return self.out_of_order(board, MessageKind::Samples) };
         let mut chunk =
@@ -386,6 +391,7 @@ impl App {
     /// (forward kinematics of the encoders from the frame's centre), which the host plans from.
     // Kept out of line: inlined, each one's temporaries would add to one frame (the Mega has 8 KB).
     #[inline(never)]
+    #[optimize(size)]
     fn commit<B: Board>(&mut self, board: &mut B) -> Result<([f32; 3], [i32; SERVOS]), Fault> {
         if self.model.upload().is_some() {
             self.model.commit()?;
@@ -401,6 +407,7 @@ impl App {
     /// the runner.
     // Kept out of line: inlined, each one's temporaries would add to one frame (the Mega has 8 KB).
     #[inline(never)]
+    #[optimize(size)]
     fn start<B: Board>(&mut self, board: &mut B) -> Result<(), Fault> {
         let Some(armed) = self.model.armed() else {
             return Err(Fault::Missing { part: MessageKind::Commit, index: None });
@@ -450,6 +457,7 @@ struct Parts {
 /// # Safety
 /// `out` must be valid for writes of a robot.
 #[inline(never)]
+#[optimize(size)]
 unsafe fn make_robot(cables: &[Cable; SERVOS], out: *mut PlanarRobot<SERVOS>) -> Result<(), Fault> {
     let robot = Robot::new(*cables).map_err(|e| convert::model_fault(&e))?;
     // SAFETY: the caller's promise.
@@ -459,6 +467,7 @@ unsafe fn make_robot(cables: &[Cable; SERVOS], out: *mut PlanarRobot<SERVOS>) ->
 
 /// Checks that the upload is complete and its configuration valid (the robot is the core's to check).
 #[inline(never)]
+#[optimize(size)]
 fn validate(u: &Upload) -> Result<Parts, Fault> {
     {
         let missing = |part, index| Fault::Missing { part, index };
@@ -506,6 +515,7 @@ fn validate(u: &Upload) -> Result<Parts, Fault> {
 
 /// Reads the servos and locates the platform from their encoders.
 #[inline(never)]
+#[optimize(size)]
 fn locate_now<B: Board>(board: &mut B, armed: &mut Armed) -> Result<(SVector<f32, 3>, [i32; SERVOS]), Fault> {
     let positions = armed.bus.transact_patient(board).map_err(bus_fault)?.map(|r| r.position);
     Ok((locate(&armed.robot, &positions)?, positions))
@@ -513,6 +523,7 @@ fn locate_now<B: Board>(board: &mut B, armed: &mut Armed) -> Result<(SVector<f32
 
 /// Holds the present positions, then torque on: nothing moves until the first cycle's goals.
 #[inline(never)]
+#[optimize(size)]
 fn hold_here<B: Board>(board: &mut B, armed: &Armed, steps: &[i32; SERVOS]) -> Result<(), Fault> {
     {
         let ids = *armed.bus.ids();
@@ -544,6 +555,7 @@ fn hold_here<B: Board>(board: &mut B, armed: &Armed, steps: &[i32; SERVOS]) -> R
 
 /// The runner for a run starting at the located pose `start`.
 #[inline(never)]
+#[optimize(size)]
 fn new_runner(armed: &Armed, start: SVector<f32, 3>) -> Result<Runner<3, SERVOS>, Fault> {
     let cycle = Cycle::new(&armed.robot, armed.config, armed.sensor, start).map_err(|e| convert::config_fault(&e))?;
     Runner::new(cycle, armed.runner).map_err(|e| convert::config_fault(&e))
@@ -640,6 +652,7 @@ impl App {
 }
 
 /// Where forward kinematics of the encoders (unstretched, from the frame's centre) puts the platform.
+#[optimize(size)]
 fn locate(robot: &PlanarRobot<SERVOS>, steps: &[i32; SERVOS]) -> Result<SVector<f32, 3>, Fault> {
     let fk = pose_from_encoders(robot, steps, &SVector::zeros(), &robot.centre_pose(), &Default::default()).map_err(
         |e| Fault::Invalid {

@@ -1,6 +1,9 @@
 //! The cdpr firmware application: runs `cdpr_core::cycle` (single precision) on a board's servo bus,
 //! driven by the host over the host link (`cdpr-link`). Board-agnostic: a board implements [`Board`].
 #![no_std]
+// The firmware is built for speed (the control cycle); the host-message handling, which runs a few
+// times a run, is built for size (`#[optimize(size)]`) so that the Mega's flash keeps its margin.
+#![feature(optimize_attribute)]
 
 pub mod app;
 pub mod board;

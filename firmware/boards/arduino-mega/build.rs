@@ -1,6 +1,12 @@
 //! Build script: links avr-libc's assembly float routines: its math functions under `cdpr_avr_*` names
 //! (always: cdpr-core in f32 calls them on AVR), and with feature `avr-libc-float` (default) its f32
-//! soft-float arithmetic ahead of compiler_builtins' Rust routines.
+//! soft-float arithmetic ahead of compiler_builtins' Rust routines; and always avr-libc's `memcpy`,
+//! `memset` and `memmove`.
+//!
+//! compiler_builtins' Rust `memcpy` moves a byte in about 20 cycles on the AVR, avr-libc's assembly in
+//! 7; by-value results in the control cycle made it a quarter of the cycle's time (simavr profile,
+//! `scripts/avr-profile.py`). Its `memcpy`/`memset` are weak, so a strong definition linked ahead of
+//! it wins, as the float routines do below.
 //!
 //! compiler_builtins defines `__addsf3`, `__mulsf3`, `sqrtf`... as weak symbols, and the linker
 //! takes each from the first archive that defines it; compiler_builtins comes last on rustc's link
@@ -23,6 +29,8 @@ use std::process::Command;
 /// avr-libc's single-precision math functions (its `double` is a float) the core calls, renamed so that
 /// no f64 libcall can bind to them.
 const MATH: [&str; 9] = ["sqrt", "sin", "cos", "atan", "atan2", "round", "ceil", "cbrt", "acos"];
+/// avr-libc's memory routines, linked ahead of compiler_builtins' weak ones.
+const MEMORY: [&str; 3] = ["memcpy", "memset", "memmove"];
 /// libm.a's own helpers that those call across its objects (`avr-nm`: undefined in one member,
 /// defined in another), renamed the same way so the calls still resolve.
 const HELPERS: [&str; 6] = ["exp", "inverse", "ldexp", "log", "modf", "square"];
@@ -73,4 +81,25 @@ fn main() {
     // -bundle: passed as `-l` to the final link (in this crate's place, before compiler_builtins)
     // rather than copied into the rlib
     println!("cargo:rustc-link-lib=static:-bundle=cdpr_avrlibc_sf");
+
+    // avr-libc's memory routines: a copy of libc.a in which only they stay global, so that nothing
+    // else of the C library can bind to the Rust code's calls.
+    let found = Command::new("avr-gcc")
+        .args(["-mmcu=atmega2560", "-print-file-name=libc.a"])
+        .output()
+        .expect("cannot run avr-gcc (apt-get install gcc-avr avr-libc)");
+    let libc = PathBuf::from(String::from_utf8_lossy(&found.stdout).trim());
+    if !libc.is_absolute() || !libc.exists() {
+        panic!("avr-gcc found no libc.a for atmega2560 (apt-get install avr-libc)");
+    }
+    println!("cargo:rerun-if-changed={}", libc.display());
+    let filtered = out.join("libcdpr_avrlibc_mem.a");
+    let mut objcopy = Command::new("avr-objcopy");
+    for f in MEMORY {
+        objcopy.arg(format!("--keep-global-symbol={f}"));
+    }
+    let status =
+        objcopy.arg(&libc).arg(&filtered).status().expect("cannot run avr-objcopy (apt-get install binutils-avr)");
+    assert!(status.success(), "avr-objcopy failed on {}", libc.display());
+    println!("cargo:rustc-link-lib=static:-bundle=cdpr_avrlibc_mem");
 }
