@@ -28,6 +28,9 @@ echo "== firmware: the Arduino Mega (avr-none) and MPS2-AN386 (thumbv7em) builds
 (cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo build --release)
 avr-size firmware/target/avr-none/release/cdpr-fw-mega.elf
 sh firmware/scripts/simavr-build.sh
+echo "== firmware clippy (both boards, every target: the bring-up examples and benchmarks too; warnings denied)"
+(cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
+(cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 
 echo "== cargo test (workspace; tests/firmware.rs runs both builds in their emulators)"
 cargo test --workspace --exclude cdpr-py

@@ -402,9 +402,13 @@ impl<const M: usize> Controller<M> {
             };
         }
         let max_step = self.config.max_length_rate * dt;
+        // The integral gain per cycle, g_f dt, is held under FORCE_STEP_GAIN: at low rates (20 Hz on the
+        // ATmega2560) the per-second gain tuned for 100 Hz and up would take more than the loop's lags
+        // allow in one step.
+        let gain = (self.config.force_gain * dt).min(FORCE_STEP_GAIN);
         let mut saturated = 0;
         for i in 0..M {
-            let step = (-self.config.force_gain * dt * kin.lengths[i] / ea[i] * df[i]).clamp(-max_step, max_step);
+            let step = (-gain * kin.lengths[i] / ea[i] * df[i]).clamp(-max_step, max_step);
             let c = self.correction[i] + step;
             let bound = self.config.max_length_correction;
             if c.abs() > bound {
@@ -415,6 +419,15 @@ impl<const M: usize> Controller<M> {
         saturated
     }
 }
+
+/// Largest force-loop integral gain per cycle, `g_f dt`. The loop is an integrator behind the tension
+/// filter (`tension_filter`, 50 ms) and about one period of delay (compute, then the servo reaches its
+/// goal a period after it is sent); for that loop the largest root of `z (z - 1) (z - p) + K a = 0`
+/// (a = dt / (tau + dt), p = 1 - a) crosses the unit circle near K = 0.55 at every rate from 10 to 50
+/// ms, and is 0.95-0.97 at K = 0.4. The default 20 /s reaches 0.4 at 50 Hz, so only slower loops are
+/// held (20 Hz: 8 /s instead of 20), where the full gain was unstable (the Mega at 20 Hz stopped on
+/// swinging tension estimates in about half its runs).
+pub const FORCE_STEP_GAIN: Real = 0.4;
 
 /// Planned tensions for the set pose: the clamped closed form for redundancy one (equal to the paper's
 /// closed form wherever that is feasible), Dykstra towards the mean otherwise; with the null vector

@@ -585,12 +585,12 @@ impl App {
         run.worst_compute_us = run.worst_compute_us.max(compute_us);
         let k = out.progress as u32;
         plan.advance_floor(k);
-        if let Some(needed) = plan.take_underrun() {
-            if !run.underrun_reported {
-                run.underrun_reported = true;
-                run.runner.interrupt();
-                Self::fault(board, Fault::PlanUnderrun { needed, received: plan.received() });
-            }
+        if let Some(needed) = plan.take_underrun()
+            && !run.underrun_reported
+        {
+            run.underrun_reported = true;
+            run.runner.interrupt();
+            Self::fault(board, Fault::PlanUnderrun { needed, received: plan.received() });
         }
         let bus = match out.cycle.goals {
             Some(g) => armed.bus.transact(board, Some((&g, &out.cycle.speeds))),

@@ -108,11 +108,9 @@ impl ServoBus {
         for attempt in 0..2 {
             let mut list = [ServoId::BROADCAST; SERVOS];
             let mut k = 0;
-            for i in 0..SERVOS {
-                if !got[i] {
-                    list[k] = self.ids[i];
-                    k += 1;
-                }
+            for (id, _) in self.ids.iter().zip(got.iter()).filter(|(_, g)| !**g) {
+                list[k] = *id;
+                k += 1;
             }
             let m = encode_sync_read(&mut frame[n..], FEEDBACK_ADDRESS, FEEDBACK_LEN, &list[..k])
                 .map_err(|_| BusFault::Silent(list[0]))?;

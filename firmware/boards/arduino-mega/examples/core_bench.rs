@@ -49,5 +49,7 @@ fn main() -> ! {
     put_kv(&mut board, b"sin", sinc);
     put_kv(&mut board, b"sqrt", sqrtc);
     board.host_write(b"\n");
-    loop {}
+    loop {
+        core::hint::spin_loop();
+    }
 }

@@ -29,12 +29,22 @@ static mut CYCLE: MaybeUninit<Cycle<3, 4>> = MaybeUninit::uninit();
 fn run(board: &Mega, kind: ControlKind) -> (u32, u32) {
     // The robot and the cycle live in statics, as in the firmware: on the 8 KB stack beside the
     // cycle's own frames they would not fit.
-    let robot: &SeedRobot = unsafe { (*(&raw mut ROBOT)).write(cdpr_core_f32::seed::robot()) };
+    let slot = (&raw mut ROBOT).cast::<SeedRobot>();
+    // SAFETY: the benchmark runs once per kind, from main only; the slot is written before it is read.
+    let robot: &SeedRobot = unsafe {
+        slot.write(cdpr_core_f32::seed::robot());
+        &*slot
+    };
     let sensor = TensionSensor::nominal(robot);
     let config = CycleConfig::new(kind, PERIOD);
     let start = cdpr_core_f32::seed::circle_pose(0.0);
     let Ok(fresh) = Cycle::new(robot, config, sensor, start) else { return (0, 0) };
-    let cycle = unsafe { (*(&raw mut CYCLE)).write(fresh) };
+    let slot = (&raw mut CYCLE).cast::<Cycle<3, 4>>();
+    // SAFETY: as for the robot.
+    let cycle = unsafe {
+        slot.write(fresh);
+        &mut *slot
+    };
     let mut took = [0u32; STEPS];
     for (k, slot) in took.iter_mut().enumerate() {
         // 0.1 m/s along the circle of radius 0.35 m: 2 mm per cycle.
@@ -88,5 +98,7 @@ fn main() -> ! {
     put_kv(&mut board, b"position_p50", p50);
     put_kv(&mut board, b"position_max", pmax);
     board.host_write(b"\n");
-    loop {}
+    loop {
+        core::hint::spin_loop();
+    }
 }

@@ -67,6 +67,7 @@ fn main() -> ! {
     put_kv(&mut board, b"sqrt64_ok", (d.to_bits() == 0x3FF6_A09E_667F_3BCD) as u32);
     // comparisons (AVR's libcalls return an 8-bit result: the ABI must match) and conversions
     let (a, b, nan) = (black_box(-1.5f32), black_box(2.25f32), black_box(f32::NAN));
+    #[allow(clippy::eq_op, reason = "NaN compared with itself is what the comparison routines are checked on")]
     let cmp = [a < b, a <= b, a == b, a > b, a >= b, a != b, nan < a, nan == nan, nan != nan, b > a];
     let cmp_ok = cmp == [true, true, false, false, false, true, false, false, true, true];
     let conv_ok = (b * 1000.0) as i32 == 2250
@@ -82,5 +83,7 @@ fn main() -> ! {
     put_kv(&mut board, b"cmp_ok", cmp_ok as u32);
     put_kv(&mut board, b"conv_ok", conv_ok as u32);
     board.host_write(b"\n");
-    loop {}
+    loop {
+        core::hint::spin_loop();
+    }
 }

@@ -15,5 +15,7 @@ fn main() -> ! {
     let table = [1u8, 2, 3];
     let i = core::hint::black_box(7usize);
     board.host_write(&[table[i]]);
-    loop {}
+    loop {
+        core::hint::spin_loop();
+    }
 }

@@ -53,7 +53,7 @@ fn main() -> ! {
             last_us = us;
             last_edge = edge;
             line += 1;
-            if line % 4 == 0 {
+            if line.is_multiple_of(4) {
                 // stall until 4.5 periods after this tick (counted from the tick, not from the end of
                 // the line, whose printing time depends on the UART's speed): 4 more ticks pass, so
                 // the next wait_tick must return at once with 3 missed

@@ -83,9 +83,9 @@ pub fn set_period(tc1: &pac::TC1, period_us: u32) -> u32 {
     // (CS1 bits, log2 of the prescaler): the finest clock whose 16-bit count holds the period
     let (cs, shift) = match cycles {
         0..=0x1_0000 => (0b001, 0),
-        0..=0x8_0000 => (0b010, 3),
-        0..=0x40_0000 => (0b011, 6),
-        0..=0x100_0000 => (0b100, 8),
+        0x1_0001..=0x8_0000 => (0b010, 3),
+        0x8_0001..=0x40_0000 => (0b011, 6),
+        0x40_0001..=0x100_0000 => (0b100, 8),
         _ => (0b101, 10),
     };
     let top = ((cycles >> shift) - 1) as u16;

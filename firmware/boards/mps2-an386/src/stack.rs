@@ -13,8 +13,8 @@ unsafe extern "C" {
 /// Bytes at the low end of the stack never written since boot. Scans word by word up to the
 /// deepest point reached, so it costs about one load per 4 free bytes (64 KiB stack: 16 Ki loads).
 pub fn free_bytes() -> u32 {
-    let low = &raw const _stack_end as *const u32;
-    let high = &raw const _stack_start as *const u32;
+    let low = &raw const _stack_end;
+    let high = &raw const _stack_start;
     let mut p = low;
     // SAFETY: [low, high) is the stack, mapped RAM; volatile because handlers push onto it while
     // we read, and a word below SP is only ever written by such pushes, never freed memory.
