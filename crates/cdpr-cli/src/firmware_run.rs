@@ -262,6 +262,8 @@ pub struct Setup<'a> {
     pub control: String,
     /// Log file.
     pub log: Option<std::path::PathBuf>,
+    /// Serve the log's channels live on this address (`--live`).
+    pub live: Option<String>,
     /// No progress output.
     pub quiet: bool,
 }
@@ -312,14 +314,16 @@ pub fn execute(
     link.send(&ToFirmware::Commit)?;
     let current = wait_armed(&mut link)?;
     let (name, plan) = plan_for(&current)?;
-    let mut logger = match &setup.log {
-        Some(p) => {
+    // The same channels as a host-driven run, filled from the telemetry: file, live view, or both.
+    let live = setup.live.as_deref().map(crate::live::Live::start_for_log).transpose()?;
+    let mut logger = match (&setup.log, live) {
+        (None, None) => None,
+        (p, live) => {
             let path_xy = plan.path_xy();
             let info =
                 LogInfo { robot: setup.loaded.name.clone(), control: setup.control.clone(), rate_hz: rate, path_xy };
-            Some(Logger::start(Some(p.as_path()), robot, info, None)?)
+            Some(Logger::start(p.as_deref(), robot, info, live)?)
         }
-        None => None,
     };
     let mut progress = Progress::new(plan.samples.len(), setup.quiet);
     progress.note(&format!(

@@ -28,6 +28,14 @@ pub struct Live {
 }
 
 impl Live {
+    /// [`Live::start`] with the log's channels ([`crate::mcap_log::CHANNELS`]), telling the user on
+    /// stderr where to connect: what `run`, `run --firmware` and `simulate` serve.
+    pub fn start_for_log(addr: &str) -> anyhow::Result<Live> {
+        let live = Live::start(addr, &crate::mcap_log::CHANNELS)?;
+        eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", live.addr);
+        Ok(live)
+    }
+
     /// Starts the server on `addr` (`HOST:PORT`, or `PORT` for 127.0.0.1) with one channel per entry
     /// of `channels` (topic, schema name, JSON Schema), all JSON-encoded.
     pub fn start(addr: &str, channels: &[(&str, &str, &str)]) -> anyhow::Result<Live> {

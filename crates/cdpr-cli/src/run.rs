@@ -318,14 +318,7 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     let report = preflight(c, robot, &cycle_config, &plan)?;
 
     // Log, signals, progress.
-    let live = match &c.live {
-        Some(addr) => {
-            let l = crate::live::Live::start(addr, &crate::mcap_log::CHANNELS)?;
-            eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", l.addr);
-            Some(l)
-        }
-        None => None,
-    };
+    let live = c.live.as_deref().map(crate::live::Live::start_for_log).transpose()?;
     let mut logger = match (&c.log, live) {
         (None, None) => None,
         (p, live) => {
@@ -524,8 +517,15 @@ fn firmware(
         preflight(c, robot, &checked, &plan)?;
         Ok((name, plan))
     };
-    let setup =
-        firmware_run::Setup { loaded, config, runner, control: c.control.clone(), log: c.log.clone(), quiet: c.quiet };
+    let setup = firmware_run::Setup {
+        loaded,
+        config,
+        runner,
+        control: c.control.clone(),
+        log: c.log.clone(),
+        live: c.live.clone(),
+        quiet: c.quiet,
+    };
     let port = c.port.as_deref().unwrap_or_default();
     let firmware_run::Finished { ended, stats, plan, log, log_error } =
         firmware_run::execute(port, c.link_baud, setup, &plan_for, &interrupts)?;

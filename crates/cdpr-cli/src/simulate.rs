@@ -27,7 +27,7 @@ use serde::Serialize;
 
 use crate::control_loop;
 use crate::live::Live;
-use crate::mcap_log::{self, CycleRecord, LogInfo, Logger};
+use crate::mcap_log::{CycleRecord, LogInfo, Logger};
 use crate::mock::SimArgs;
 use crate::plan_limits::PlanLimits;
 use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
@@ -183,8 +183,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     let shape = Shape::Circle(curve.circle());
     let mut logger = match &args.live {
         Some(addr) => {
-            let live = Live::start(addr, &mcap_log::CHANNELS)?;
-            eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", live.addr);
+            let live = Live::start_for_log(addr)?;
             let c = curve.circle();
             let len = cdpr_core::trajectory::Path::<3>::length(&c);
             let path_xy = (0..=720)

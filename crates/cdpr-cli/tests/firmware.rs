@@ -26,7 +26,13 @@ fn stderr(out: &std::process::Output) -> String {
 
 /// Runs 5 % of the seed circle through the firmware on `board` at `rate` Hz and returns the run's
 /// JSON summary, the mock's exit report (true pose, instruction counts) and the exit code.
-fn circle(board: Board, rate: &str, control: &str, mock_args: &[&str]) -> (serde_json::Value, serde_json::Value, i32) {
+fn circle(
+    board: Board,
+    rate: &str,
+    control: &str,
+    mock_args: &[&str],
+    run_args: &[&str],
+) -> (serde_json::Value, serde_json::Value, i32) {
     let elf = emulator::build(board);
     // As a user would: fit the load sensing first (the simulated robot of `--mock` is the one
     // `mock-bus` serves). On the SM30's nominal figures the estimate is a few newtons off and reads
@@ -45,27 +51,25 @@ fn circle(board: Board, rate: &str, control: &str, mock_args: &[&str]) -> (serde
     // Let the simulated platform settle on its cables first (mock-bus starts it at rest but not in
     // equilibrium); a run begun at once reads the settling as slack now and then (docs/firmware.md).
     std::thread::sleep(Duration::from_millis(1500));
-    let out = run(
-        BIN,
-        &[
-            "run",
-            "circle",
-            "--robot",
-            robot.to_str().unwrap(),
-            "--port",
-            &emu.host,
-            "--firmware",
-            "--laps",
-            "0.05",
-            "--rate",
-            rate,
-            "--control",
-            control,
-            "--json",
-            "-q",
-        ],
-        Duration::from_secs(120),
-    );
+    let mut args = vec![
+        "run",
+        "circle",
+        "--robot",
+        robot.to_str().unwrap(),
+        "--port",
+        &emu.host,
+        "--firmware",
+        "--laps",
+        "0.05",
+        "--rate",
+        rate,
+        "--control",
+        control,
+        "--json",
+        "-q",
+    ];
+    args.extend_from_slice(run_args);
+    let out = run(BIN, &args, Duration::from_secs(120));
     let emulated = emu.stop();
     let stats = mock.stop();
     let code = out.status.code().unwrap_or(-1);
@@ -124,10 +128,17 @@ fn cortex_m_in_qemu_runs_the_circle_at_100_hz() {
     // 100 Hz, not the 1 kHz a real Cortex-M4F allows: QEMU's UART hands the 84 reply bytes over at its
     // main loop's pace, 2-7 ms a transaction (docs/firmware.md); the cycle itself takes ~0.1 ms. No
     // wire pacing on the mock, which would add the 1.32 ms the bytes need at 1 Mbit/s.
-    let (j, mock, code) = circle(Board::Mps2, "100", "hybrid", &["--no-wire"]);
+    // With --live: the firmware's telemetry also feeds a Foxglove live view (port 0: the system picks
+    // one), through the same logger as the host's runs; its behaviour with real viewers is tested in
+    // tests/python/test_live.py.
+    let (j, mock, code) = circle(Board::Mps2, "100", "hybrid", &["--no-wire"], &["--live", "127.0.0.1:0"]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mps2"), "{f}");
     assert_the_loop_ran(f, code, &mock, 100.0);
+    // The live view's channels were fed from the telemetry: a tension message for every telemetry
+    // message (the logger serves the file and the view from one record).
+    let tensions = j["log"]["messages"]["/cdpr/cables/tension"].as_u64().unwrap_or(0);
+    assert_eq!(tensions, f["telemetry"].as_u64().unwrap(), "{}", j["log"]);
 }
 
 #[test]
@@ -141,8 +152,9 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     // plus the bus transaction and the telemetry take 28-31 ms a tick in this emulation
     // (docs/firmware.md). A cable whose fitted load estimate dips to the slack threshold near the
     // circle's end can still stop a run under supervision, which is the loop working too. The mock
-    // paces bytes at 1 Mbit/s like the real bus.
-    let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[]);
+    // paces its bytes at 1 Mbit/s and the harness paces them into the UART again, so this bus is slower
+    // than a real one (the margin is kept on purpose; docs/firmware.md).
+    let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[], &[]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mega"), "{f}");
     assert_the_loop_ran(f, code, &mock, 20.0);
