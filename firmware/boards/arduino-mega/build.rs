@@ -23,7 +23,7 @@
 //! functions call them across archive members, compiler_builtins has no such symbols, and made
 //! local they are left undefined and the link fails.
 use std::env;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// avr-libc's single-precision math functions (its `double` is a float) the core calls, renamed so that
@@ -46,15 +46,7 @@ fn main() {
     }
     let soft_float = env::var_os("CARGO_FEATURE_AVR_LIBC_FLOAT").is_some();
     let out = PathBuf::from(env::var_os("OUT_DIR").expect("OUT_DIR"));
-    let found = Command::new("avr-gcc")
-        .args(["-mmcu=atmega2560", "-print-file-name=libm.a"])
-        .output()
-        .expect("feature avr-libc-float: cannot run avr-gcc (apt-get install gcc-avr avr-libc)");
-    let libm = PathBuf::from(String::from_utf8_lossy(&found.stdout).trim());
-    if !libm.is_absolute() || !libm.exists() {
-        panic!("feature avr-libc-float: avr-gcc found no libm.a for atmega2560 (apt-get install avr-libc)");
-    }
-    println!("cargo:rerun-if-changed={}", libm.display());
+    let libm = avr_libc_archive("libm.a");
     let filtered = out.join("libcdpr_avrlibc_sf.a");
     let mut objcopy = Command::new("avr-objcopy");
     objcopy.arg("--wildcard");
@@ -71,12 +63,7 @@ fn main() {
         // defines it in sqrt.o next to `sqrt` (renamed above, so the alias is not)
         objcopy.arg("--keep-global-symbol=sqrtf");
     }
-    let status = objcopy
-        .arg(&libm)
-        .arg(&filtered)
-        .status()
-        .expect("feature avr-libc-float: cannot run avr-objcopy (apt-get install binutils-avr)");
-    assert!(status.success(), "avr-objcopy failed on {}", libm.display());
+    run_objcopy(objcopy, &libm, &filtered);
     println!("cargo:rustc-link-search=native={}", out.display());
     // -bundle: passed as `-l` to the final link (in this crate's place, before compiler_builtins)
     // rather than copied into the rlib
@@ -84,22 +71,33 @@ fn main() {
 
     // avr-libc's memory routines: a copy of libc.a in which only they stay global, so that nothing
     // else of the C library can bind to the Rust code's calls.
-    let found = Command::new("avr-gcc")
-        .args(["-mmcu=atmega2560", "-print-file-name=libc.a"])
-        .output()
-        .expect("cannot run avr-gcc (apt-get install gcc-avr avr-libc)");
-    let libc = PathBuf::from(String::from_utf8_lossy(&found.stdout).trim());
-    if !libc.is_absolute() || !libc.exists() {
-        panic!("avr-gcc found no libc.a for atmega2560 (apt-get install avr-libc)");
-    }
-    println!("cargo:rerun-if-changed={}", libc.display());
+    let libc = avr_libc_archive("libc.a");
     let filtered = out.join("libcdpr_avrlibc_mem.a");
     let mut objcopy = Command::new("avr-objcopy");
     for f in MEMORY {
         objcopy.arg(format!("--keep-global-symbol={f}"));
     }
-    let status =
-        objcopy.arg(&libc).arg(&filtered).status().expect("cannot run avr-objcopy (apt-get install binutils-avr)");
-    assert!(status.success(), "avr-objcopy failed on {}", libc.display());
+    run_objcopy(objcopy, &libc, &filtered);
     println!("cargo:rustc-link-lib=static:-bundle=cdpr_avrlibc_mem");
+}
+
+/// The path of one of avr-libc's archives for the ATmega2560 (`libm.a`, `libc.a`), as avr-gcc finds it.
+fn avr_libc_archive(name: &str) -> PathBuf {
+    let found = Command::new("avr-gcc")
+        .args(["-mmcu=atmega2560", &format!("-print-file-name={name}")])
+        .output()
+        .expect("cannot run avr-gcc (apt-get install gcc-avr avr-libc)");
+    let path = PathBuf::from(String::from_utf8_lossy(&found.stdout).trim());
+    if !path.is_absolute() || !path.exists() {
+        panic!("avr-gcc found no {name} for atmega2560 (apt-get install avr-libc)");
+    }
+    println!("cargo:rerun-if-changed={}", path.display());
+    path
+}
+
+/// Runs `objcopy` (its symbol options given) from `input` to `output`.
+fn run_objcopy(mut objcopy: Command, input: &Path, output: &Path) {
+    let status =
+        objcopy.arg(input).arg(output).status().expect("cannot run avr-objcopy (apt-get install binutils-avr)");
+    assert!(status.success(), "avr-objcopy failed on {}", input.display());
 }
