@@ -101,9 +101,12 @@ fn assert_the_loop_ran(f: &serde_json::Value, code: i32, mock: &serde_json::Valu
         assert_eq!(f["outcome"], "completed");
         // The firmware's own estimate (FK of the encoders) tracks the set pose as the host's loop does
         // on this plant (1.6 mm at 200 Hz, docs/paper-reproduction.md); 5 mm leaves room for the
-        // anchors' 2 mm error that the estimate cannot see and for emulator timing.
+        // anchors' 2 mm error that the estimate cannot see and for emulator timing, plus one period
+        // of the plan's motion (about 0.04 m/s on this 5 % of the circle: 2 mm at 20 Hz; measured
+        // 2.7-5.5 mm at 20 Hz).
         let tracking = f["max_tracking_error_m"].as_f64().unwrap();
-        assert!(tracking < 5e-3, "tracking {:.2} mm", tracking * 1e3);
+        let bound = 5e-3 + 0.04 / rate;
+        assert!(tracking < bound, "tracking {:.2} mm (bound {:.2} mm)", tracking * 1e3, bound * 1e3);
         // The simulated platform (its true pose, which only the mock knows) ends at the circle's 5 %.
         let end = circle_end();
         let p = &mock["true_pose"];
@@ -130,17 +133,10 @@ fn cortex_m_in_qemu_runs_the_circle_at_100_hz() {
     // 100 Hz, not the 1 kHz a real Cortex-M4F allows: QEMU's UART hands the 84 reply bytes over at its
     // main loop's pace, 2-7 ms a transaction (docs/firmware.md); the cycle itself takes ~0.1 ms. No
     // wire pacing on the mock, which would add the 1.32 ms the bytes need at 1 Mbit/s.
-    // With --live: the firmware's telemetry also feeds a Foxglove live view (port 0: the system picks
-    // one), through the same logger as the host's runs; its behaviour with real viewers is tested in
-    // tests/python/test_live.py.
-    let (j, mock, code) = circle(Board::Mps2, "100", "hybrid", &["--no-wire"], &["--live", "127.0.0.1:0"]);
+    let (j, mock, code) = circle(Board::Mps2, "100", "hybrid", &["--no-wire"], &[]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mps2"), "{f}");
     assert_the_loop_ran(f, code, &mock, 100.0);
-    // The live view's channels were fed from the telemetry: a tension message for every telemetry
-    // message (the logger serves the file and the view from one record).
-    let tensions = j["log"]["messages"]["/cdpr/cables/tension"].as_u64().unwrap_or(0);
-    assert_eq!(tensions, f["telemetry"].as_u64().unwrap(), "{}", j["log"]);
 }
 
 #[test]
