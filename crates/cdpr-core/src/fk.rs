@@ -3,8 +3,8 @@
 //! Residual `rho_i(x) = L_i(x) - L_i,measured`, Jacobian `-A^T T(x)`; steps solve
 //! `(J^T J + mu diag(J^T J)) dx = -J^T rho` (the diagonal scaling keeps metres and radians comparable),
 //! accepted when the residual falls (cdpr-math.md section 5); a step shorter than the tolerance ends
-//! the iteration. Warm-start from the previous estimate in a
-//! control loop; with redundant cables and noisy lengths it converges to the least-squares pose.
+//! the iteration. Warm-start from the previous estimate in a control loop; with redundant cables and
+//! noisy lengths it converges to the least-squares pose.
 use crate::Real;
 use nalgebra::{SMatrix, SVector};
 

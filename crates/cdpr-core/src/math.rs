@@ -107,19 +107,27 @@ pub fn all_finite<const R: usize, const C: usize>(m: &SMatrix<Real, R, C>) -> bo
     m.iter().all(|v| v.is_finite())
 }
 
-/// `A A^T`, computed as the symmetric matrix it is: the upper triangle, mirrored (a third fewer
-/// flops than the plain product; the tension distribution and forward kinematics form one each cycle).
+/// A symmetric matrix from its entries `entry(r, c)`, evaluated on the upper triangle only and
+/// mirrored: for products such as `A A^T`, where the plain product computes every entry below the
+/// diagonal a second time.
 #[inline]
-pub fn gram<const R: usize, const C: usize>(a: &SMatrix<Real, R, C>) -> SMatrix<Real, R, R> {
-    let mut g = SMatrix::<Real, R, R>::zeros();
+pub fn symmetric<const R: usize>(entry: impl Fn(usize, usize) -> Real) -> SMatrix<Real, R, R> {
+    let mut s = SMatrix::<Real, R, R>::zeros();
     for r in 0..R {
         for c in r..R {
-            let v = a.row(r).dot(&a.row(c));
-            g[(r, c)] = v;
-            g[(c, r)] = v;
+            let v = entry(r, c);
+            s[(r, c)] = v;
+            s[(c, r)] = v;
         }
     }
-    g
+    s
+}
+
+/// `A A^T`, as the symmetric matrix it is ([`symmetric`]: a third fewer flops than the plain product;
+/// the tension distribution and forward kinematics form one each cycle).
+#[inline]
+pub fn gram<const R: usize, const C: usize>(a: &SMatrix<Real, R, C>) -> SMatrix<Real, R, R> {
+    symmetric(|r, c| a.row(r).dot(&a.row(c)))
 }
 
 /// Euclidean norm, through [`sqrt`]: nalgebra's `norm` calls the `libm` crate's `sqrtf` without std,

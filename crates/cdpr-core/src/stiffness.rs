@@ -46,16 +46,10 @@ pub fn cartesian<P: MotionPattern<N>, const N: usize, const M: usize>(
 ) -> Stiffness<N> {
     let k = cable_stiffness(robot, kin);
     let a = &kin.structure;
-    // A diag(k) A^T, symmetric: the upper triangle, without the M x M diagonal matrix (two thirds of
-    // the flops of the plain product are multiplications by its zeros).
-    let mut elastic = SMatrix::<Real, N, N>::zeros();
-    for r in 0..N {
-        for c in r..N {
-            let v = (0..M).fold(0.0 as Real, |acc, i| acc + a[(r, i)] * k[i] * a[(c, i)]);
-            elastic[(r, c)] = v;
-            elastic[(c, r)] = v;
-        }
-    }
+    // A diag(k) A^T without the M x M diagonal matrix (two thirds of the flops of the plain product are
+    // multiplications by its zeros), on the upper triangle.
+    let elastic =
+        crate::math::symmetric::<N>(|r, c| (0..M).fold(0.0 as Real, |acc, i| acc + a[(r, i)] * k[i] * a[(c, i)]));
     let planar = P::AXES.len() == 3 && P::AXES[0] == 0 && P::AXES[1] == 1 && P::AXES[2] == 5;
     if planar && kin.units.iter().chain(kin.arms.iter()).all(|v| v.z == 0.0) {
         return Stiffness { elastic, geometric: planar_geometric(kin, tensions) };

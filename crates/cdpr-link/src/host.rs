@@ -80,7 +80,7 @@ pub fn upload(
         period: config.period as f32,
         // The firmware iterates in f32: its tolerances are the f32 core's (`CycleConfig::new`), not the host's.
         fk: link::FkSettings {
-            step_tolerance: (f.step_tolerance as f32).max(1e-3),
+            step_tolerance: (f.step_tolerance as f32).max(cdpr_core::cycle::SINGLE_FK_STEP_TOLERANCE),
             residual_tolerance: (f.residual_tolerance as f32).max(1e-8),
             max_iterations: f.max_iterations,
             mu: f.mu as f32,

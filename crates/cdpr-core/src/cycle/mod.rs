@@ -72,6 +72,10 @@ impl<const N: usize> SetPoint<N> {
     }
 }
 
+/// The step tolerance of the cycle's forward kinematics in f32, m (the reason is at
+/// [`CycleConfig::new`]); a host that configures an f32 cycle (cdpr-link's upload) uses it too.
+pub const SINGLE_FK_STEP_TOLERANCE: f32 = 1e-3;
+
 /// Settings of the cycle beyond the controller's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CycleConfig {
@@ -111,7 +115,11 @@ impl CycleConfig {
             // few mm: about 6 um at s = 1 mm (L ~ 0.5 m), under one encoder step (15 um of cable). A
             // tighter tolerance costs another inverse kinematics in most cycles, 1.3 ms each on the
             // ATmega2560 (the tension estimate's noise moves the stretch-corrected pose by ~0.1 mm).
-            fk: FkSettings { max_iterations: 20, step_tolerance: crate::tol(1e-9, 1e-3), ..FkSettings::default() },
+            fk: FkSettings {
+                max_iterations: 20,
+                step_tolerance: crate::tol(1e-9, SINGLE_FK_STEP_TOLERANCE),
+                ..FkSettings::default()
+            },
         }
     }
 

@@ -11,7 +11,7 @@ use core::hint::black_box;
 use cdpr_core_f32::nalgebra::SVector;
 use cdpr_firmware::Board;
 use cdpr_fw_mega::Mega;
-use common::put_kv;
+use common::report;
 
 #[avr_device::entry]
 fn main() -> ! {
@@ -42,14 +42,8 @@ fn main() -> ! {
     let q = black_box(libm::sqrtf(black_box(0.3)));
     let sqrtc = board.cycles().wrapping_sub(t0);
     black_box((s, q));
-    put_kv(&mut board, b"ik", ik);
-    put_kv(&mut board, b"fk", fkc);
-    put_kv(&mut board, b"fk_iter", iters);
-    put_kv(&mut board, b"td", tdc);
-    put_kv(&mut board, b"sin", sinc);
-    put_kv(&mut board, b"sqrt", sqrtc);
-    board.host_write(b"\n");
-    loop {
-        core::hint::spin_loop();
-    }
+    report(
+        &mut board,
+        &[(b"ik", ik), (b"fk", fkc), (b"fk_iter", iters), (b"td", tdc), (b"sin", sinc), (b"sqrt", sqrtc)],
+    )
 }

@@ -17,7 +17,7 @@ use cdpr_core_f32::nalgebra::SVector;
 use cdpr_core_f32::sensing::TensionSensor;
 use cdpr_firmware::Board;
 use cdpr_fw_mega::Mega;
-use common::put_kv;
+use common::report;
 
 const STEPS: usize = 16;
 const PERIOD: f32 = 0.02;
@@ -93,12 +93,5 @@ fn main() -> ! {
     let mut board = Mega::take();
     let (h50, hmax) = run(&board, ControlKind::Hybrid);
     let (p50, pmax) = run(&board, ControlKind::Position);
-    put_kv(&mut board, b"hybrid_p50", h50);
-    put_kv(&mut board, b"hybrid_max", hmax);
-    put_kv(&mut board, b"position_p50", p50);
-    put_kv(&mut board, b"position_max", pmax);
-    board.host_write(b"\n");
-    loop {
-        core::hint::spin_loop();
-    }
+    report(&mut board, &[(b"hybrid_p50", h50), (b"hybrid_max", hmax), (b"position_p50", p50), (b"position_max", pmax)])
 }

@@ -14,7 +14,7 @@ use core::hint::black_box;
 
 use cdpr_firmware::Board;
 use cdpr_fw_mega::Mega;
-use common::put_kv;
+use common::{put_kv, report};
 
 const N: u32 = 100;
 
@@ -81,9 +81,5 @@ fn main() -> ! {
     put_kv(&mut board, b"sub_out", sub_out);
     put_kv(&mut board, b"sub_in", sub_in);
     put_kv(&mut board, b"cmp_ok", cmp_ok as u32);
-    put_kv(&mut board, b"conv_ok", conv_ok as u32);
-    board.host_write(b"\n");
-    loop {
-        core::hint::spin_loop();
-    }
+    report(&mut board, &[(b"conv_ok", conv_ok as u32)])
 }

@@ -24,3 +24,16 @@ pub fn put_kv<B: Board>(board: &mut B, key: &[u8], value: u32) {
     put_u32(board, value);
     board.host_write(b" ");
 }
+
+/// Ends a benchmark: writes `key=value` pairs and the line's end, then spins (the harness reads the
+/// line and stops the simulation).
+#[allow(dead_code, reason = "the tick check reports as it goes and never ends")]
+pub fn report<B: Board>(board: &mut B, pairs: &[(&[u8], u32)]) -> ! {
+    for (key, value) in pairs {
+        put_kv(board, key, *value);
+    }
+    board.host_write(b"\n");
+    loop {
+        core::hint::spin_loop();
+    }
+}
