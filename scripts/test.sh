@@ -22,15 +22,17 @@ git ls-files -z 'firmware/*.rs' | xargs -0 rustfmt --check --edition 2024 --conf
 echo "== cargo clippy (every crate and target, warnings denied)"
 cargo clippy --workspace --all-targets -- -D warnings
 
-echo "== firmware: the Arduino Mega (avr-none) and MPS2-AN386 (thumbv7em) builds on the pinned nightly, and the simavr harness"
+echo "== firmware: the Arduino Mega (avr-none), MPS2-AN386 and STM32F411 (thumbv7em) builds on the pinned nightly, and the simavr harness"
 # (Each board builds from its own directory so that its .cargo/config.toml and firmware/rust-toolchain.toml apply.)
 (cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo build --release)
 (cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo build --release)
+(cd firmware/boards/stm32f411 && env -u RUSTUP_TOOLCHAIN cargo build --release)
 avr-size firmware/target/avr-none/release/cdpr-fw-mega.elf
 sh firmware/scripts/simavr-build.sh
-echo "== firmware clippy (both boards, every target: the bring-up examples and benchmarks too; warnings denied)"
+echo "== firmware clippy (every board, every target: the bring-up examples and benchmarks too; warnings denied)"
 (cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 (cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
+(cd firmware/boards/stm32f411 && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 
 echo "== cargo test (workspace; tests/firmware.rs runs both builds in their emulators)"
 cargo test --workspace --exclude cdpr-py

@@ -1,5 +1,5 @@
 //! `firmware build | flash`: builds the firmware for a board (its own cargo workspace on a pinned
-//! nightly, `firmware/`) and flashes the Arduino Mega with avrdude.
+//! nightly, `firmware/`) and flashes it: the Arduino Mega with avrdude, an STM32F411 with probe-rs.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,7 +13,8 @@ use crate::exit;
 pub enum FirmwareCommand {
     /// Builds the firmware (release) and prints the path of its ELF.
     Build(BuildArgs),
-    /// Builds, then writes the firmware to an Arduino Mega 2560 over its USB port with avrdude.
+    /// Builds, then writes the firmware: to an Arduino Mega 2560 over its USB port with avrdude, to an
+    /// STM32F411 through a debug probe (ST-Link, CMSIS-DAP) with probe-rs.
     Flash(FlashArgs),
 }
 
@@ -24,6 +25,8 @@ pub enum Board {
     ArduinoMega,
     /// Arm MPS2 AN386 (Cortex-M4F), the board QEMU emulates (`qemu-system-arm -M mps2-an386`).
     Mps2An386,
+    /// STM32F411 (Cortex-M4F, 100 MHz): WeAct's Black Pill or ST's Nucleo-F411RE. Built, not emulated.
+    Stm32f411,
 }
 
 impl Board {
@@ -31,24 +34,27 @@ impl Board {
         match self {
             Board::ArduinoMega => "arduino-mega",
             Board::Mps2An386 => "mps2-an386",
+            Board::Stm32f411 => "stm32f411",
         }
     }
     fn target(self) -> &'static str {
         match self {
             Board::ArduinoMega => "avr-none",
-            Board::Mps2An386 => "thumbv7em-none-eabihf",
+            Board::Mps2An386 | Board::Stm32f411 => "thumbv7em-none-eabihf",
         }
     }
     fn package(self) -> &'static str {
         match self {
             Board::ArduinoMega => "cdpr-fw-mega",
             Board::Mps2An386 => "cdpr-fw-mps2",
+            Board::Stm32f411 => "cdpr-fw-stm32f411",
         }
     }
     fn elf_name(self) -> &'static str {
         match self {
             Board::ArduinoMega => "cdpr-fw-mega.elf",
             Board::Mps2An386 => "cdpr-fw-mps2",
+            Board::Stm32f411 => "cdpr-fw-stm32f411",
         }
     }
 }
@@ -69,9 +75,10 @@ pub struct BuildArgs {
 pub struct FlashArgs {
     #[command(flatten)]
     pub build: BuildArgs,
-    /// The board's serial port (the Mega's USB port, e.g. /dev/ttyACM0).
-    #[arg(long, value_name = "PATH")]
-    pub port: String,
+    /// The Mega's serial port (its USB port, e.g. /dev/ttyACM0); an STM32F411 is flashed through the
+    /// first debug probe probe-rs finds instead.
+    #[arg(long, value_name = "PATH", required_if_eq("board", "arduino-mega"))]
+    pub port: Option<String>,
 }
 
 /// Runs a `firmware` subcommand.
@@ -82,29 +89,47 @@ pub fn run(cmd: &FirmwareCommand) -> anyhow::Result<u8> {
             outln!("{}", elf.display());
             Ok(exit::OK)
         }
-        FirmwareCommand::Flash(a) => {
-            if a.build.board != Board::ArduinoMega {
-                return Err(exit::coded(
-                    exit::USAGE,
-                    "only the Arduino Mega is flashed by this command; run the MPS2 build in QEMU (docs/firmware.md)",
-                ));
+        FirmwareCommand::Flash(a) => match a.build.board {
+            Board::ArduinoMega => {
+                let port =
+                    a.port.as_deref().ok_or_else(|| exit::coded(exit::USAGE, "--port is required for the Mega"))?;
+                let elf = build(&a.build)?;
+                // The Mega's stk500v2 bootloader at 115200 baud; -D keeps it (no chip erase).
+                let mut cmd = Command::new("avrdude");
+                cmd.args(["-p", "atmega2560", "-c", "wiring", "-P", port, "-b", "115200", "-D", "-U"])
+                    .arg(format!("flash:w:{}:e", elf.display()));
+                flash_with(cmd, "avrdude (apt-get install avrdude)", &elf, port)
             }
-            let elf = build(&a.build)?;
-            // The Mega's stk500v2 bootloader at 115200 baud; -D keeps it (no chip erase).
-            let status = Command::new("avrdude")
-                .args(["-p", "atmega2560", "-c", "wiring", "-P", &a.port, "-b", "115200", "-D", "-U"])
-                .arg(format!("flash:w:{}:e", elf.display()))
-                .status()
-                .map_err(|e| exit::coded(exit::ERROR, format!("cannot run avrdude (apt-get install avrdude): {e}")))?;
-            if !status.success() {
-                return Err(exit::coded(
-                    exit::BUS,
-                    format!("avrdude failed ({status}) writing {} to {}", elf.display(), a.port),
-                ));
+            Board::Stm32f411 => {
+                let elf = build(&a.build)?;
+                // The 512 KB part of the F411 (both boards carry an STM32F411CE/RE); reset and run after.
+                let mut cmd = Command::new("probe-rs");
+                cmd.args(["download", "--chip", "STM32F411CEUx", "--verify"]).arg(&elf);
+                flash_with(cmd, "probe-rs (https://probe.rs)", &elf, "the debug probe")?;
+                let status = Command::new("probe-rs")
+                    .args(["reset", "--chip", "STM32F411CEUx"])
+                    .status()
+                    .map_err(|e| exit::coded(exit::ERROR, format!("cannot run probe-rs: {e}")))?;
+                if !status.success() {
+                    return Err(exit::coded(exit::BUS, format!("probe-rs failed ({status}) resetting the STM32F411")));
+                }
+                Ok(exit::OK)
             }
-            Ok(exit::OK)
-        }
+            Board::Mps2An386 => Err(exit::coded(
+                exit::USAGE,
+                "the MPS2 build runs in QEMU, not on a flashed board (firmware/scripts/qemu-mps2.sh, docs/firmware.md)",
+            )),
+        },
     }
+}
+
+/// Runs a flashing tool; `tool` names it (and where to get it) when it cannot start.
+fn flash_with(mut cmd: Command, tool: &str, elf: &Path, target: &str) -> anyhow::Result<u8> {
+    let status = cmd.status().map_err(|e| exit::coded(exit::ERROR, format!("cannot run {tool}: {e}")))?;
+    if !status.success() {
+        return Err(exit::coded(exit::BUS, format!("{tool} failed ({status}) writing {} to {target}", elf.display())));
+    }
+    Ok(exit::OK)
 }
 
 fn source_dir(a: &BuildArgs) -> PathBuf {

@@ -9,14 +9,13 @@ mod heartbeat;
 #[cfg(feature = "link-check")]
 mod link_check;
 mod mmio;
-mod ring;
-mod stack;
 mod tick;
 #[cfg(feature = "tick-check")]
 mod tick_check;
 mod uart;
 mod vectors;
 
+use cdpr_fw_cortex_m::{ring, stack};
 use cortex_m_rt::entry;
 
 /// SYSCLK, which clocks the core, SysTick and the APB peripherals (hw/arm/mps2.c: SYSCLK_FRQ).

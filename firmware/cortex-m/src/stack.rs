@@ -4,7 +4,7 @@
 use cortex_m_rt::STACK_PAINT_VALUE;
 
 unsafe extern "C" {
-    /// Low end of the stack (memory.x).
+    /// Low end of the stack (the board's memory.x).
     static _stack_end: u32;
     /// High end, the initial SP (memory.x).
     static _stack_start: u32;
@@ -25,7 +25,6 @@ pub fn free_bytes() -> u32 {
 }
 
 /// Size of the stack, bytes.
-#[cfg_attr(not(feature = "tick-check"), expect(dead_code, reason = "read by tick-check only"))]
 pub fn size_bytes() -> u32 {
     (&raw const _stack_start as usize - &raw const _stack_end as usize) as u32
 }

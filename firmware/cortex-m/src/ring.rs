@@ -20,6 +20,12 @@ pub struct Ring<const N: usize> {
 // so no slot is written and read at once, provided there is one producer and one consumer.
 unsafe impl<const N: usize> Sync for Ring<N> {}
 
+impl<const N: usize> Default for Ring<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl<const N: usize> Ring<N> {
     const MASK: usize = {
         assert!(N.is_power_of_two(), "the ring size must be a power of two");
@@ -76,7 +82,6 @@ impl<const N: usize> Ring<N> {
     }
 
     /// Bytes lost since boot: the ring was full, or the UART overran.
-    #[cfg_attr(not(feature = "tick-check"), expect(dead_code, reason = "read by tick-check only"))]
     pub fn dropped(&self) -> u32 {
         self.dropped.load(Ordering::Relaxed)
     }
