@@ -114,6 +114,16 @@ impl Link {
 
     /// Opens the session: hello until the firmware answers (it may be booting).
     pub fn hello(&mut self) -> anyhow::Result<link::HelloReply> {
+        self.try_hello()?.ok_or_else(|| {
+            exit::coded(
+                exit::BUS,
+                format!("no firmware answers on {} (is it flashed? `cdpr-cli firmware flash`)", self.label),
+            )
+        })
+    }
+
+    /// Hello until the firmware answers or [`HELLO_FOR`] passes (`None`); a refusal is an error.
+    fn try_hello(&mut self) -> anyhow::Result<Option<link::HelloReply>> {
         let until = Instant::now() + HELLO_FOR;
         // A delimiter first flushes whatever partial frame the firmware holds from an earlier session.
         self.port.write_all(&[0]).ok();
@@ -122,7 +132,10 @@ impl Link {
             let wait = Instant::now() + Duration::from_millis(300);
             while Instant::now() < wait {
                 match self.recv(Duration::from_millis(50))? {
-                    Some(ToHost::HelloReply(r)) => return Ok(r),
+                    Some(ToHost::HelloReply(r)) => return Ok(Some(r)),
+                    // A frame that failed its checks is line noise or the remains of other bytes (the
+                    // servo frames `detect` follows): the hello is sent again, not refused.
+                    Some(ToHost::Fault(Fault::Frame(_))) => {}
                     Some(ToHost::Fault(f)) => {
                         return Err(exit::coded(
                             exit::REFUSED,
@@ -133,11 +146,14 @@ impl Link {
                 }
             }
         }
-        Err(exit::coded(
-            exit::BUS,
-            format!("no firmware answers on {} (is it flashed? `cdpr-cli firmware flash`)", self.label),
-        ))
+        Ok(None)
     }
+}
+
+/// Whether cdpr firmware answers a hello on `port` at `baud` (a port where no servo answered; the
+/// firmware's faults for the servo frames it got are passed over by the hello).
+pub fn detect(port: &str, baud: u32) -> anyhow::Result<bool> {
+    Ok(Link::open(port, baud)?.try_hello()?.is_some())
 }
 
 /// A fault in words.

@@ -97,11 +97,12 @@ pub struct Common {
     pub stop_decel: f64,
     /// The port is cdpr firmware's host link (an Arduino Mega or a Cortex-M running the cycle on its
     /// own servo bus): upload the robot, stream the plan, follow its telemetry. `--rate` is then the
-    /// firmware's loop rate (the Mega's cycle allows 20 Hz, docs/firmware.md).
+    /// firmware's loop rate (the Mega's cycle allows 20 Hz, docs/firmware.md). Without it, a port on
+    /// which no servo answers is asked for firmware by a hello.
     #[arg(long, requires = "port")]
     pub firmware: bool,
-    /// With --firmware: baud rate of the host link, bit/s (the Mega's USB serial runs at 500 000).
-    #[arg(long, default_value_t = 500_000, requires = "firmware")]
+    /// Baud rate of the firmware's host link, bit/s (the Mega's USB serial runs at 500 000).
+    #[arg(long, default_value_t = 500_000, requires = "port")]
     pub link_baud: u32,
 }
 
@@ -287,9 +288,32 @@ fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
     // Where the platform is now: FK on the encoder lengths (reading only; nothing is written yet).
     let ids = servo_ids();
     let mut fb = [Feedback::default(); 4];
-    rig.bus
-        .sync_read_feedback(&ids, &mut fb)
-        .map_err(|e| exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)))?;
+    if let Err(e) = rig.bus.sync_read_feedback(&ids, &mut fb) {
+        // No servo answers: the port may be cdpr firmware's host link (found by the hello). Not on an
+        // RTS-switched RS485 adapter, which is a bus.
+        if let Target::Port(path, options) = &target
+            && options.rts_direction.is_none()
+        {
+            drop(rig);
+            if !c.quiet {
+                eprintln!("cdpr-cli: no servo answers on {path}; asking for cdpr firmware there (up to 6 s)");
+            }
+            if firmware_run::detect(path, c.link_baud)? {
+                if !c.quiet {
+                    eprintln!("cdpr-cli: cdpr firmware answers on {path}: running through it (as --firmware)");
+                }
+                return firmware(c, &loaded, kind, period, &goal);
+            }
+            return Err(exit::coded(
+                exit::BUS,
+                format!(
+                    "cannot read the servos on {path}: {e}; nor does cdpr firmware answer a hello there at {} baud",
+                    c.link_baud
+                ),
+            ));
+        }
+        return Err(exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)));
+    }
     let steps: [i32; 4] = std::array::from_fn(|i| fb[i].position);
     let lengths = SVector::<f64, 4>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
     let fk = pose_from_encoders(robot, &steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())

@@ -24,8 +24,8 @@ fn stderr(out: &std::process::Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
-/// Runs 5 % of the seed circle through the firmware on `board` at `rate` Hz and returns the run's
-/// JSON summary, the mock's exit report (true pose, instruction counts) and the exit code.
+/// Runs 5 % of the seed circle through the firmware on `board` at `rate` Hz (`run_args` has
+/// `--firmware`, or the run finds the firmware by its hello) and returns the run's JSON summary, the mock's exit report (true pose, instruction counts) and the exit code.
 fn circle(
     board: Board,
     rate: &str,
@@ -58,7 +58,6 @@ fn circle(
         robot.to_str().unwrap(),
         "--port",
         &emu.host,
-        "--firmware",
         "--laps",
         "0.05",
         "--rate",
@@ -133,6 +132,8 @@ fn cortex_m_in_qemu_runs_the_circle_at_100_hz() {
     // 100 Hz, not the 1 kHz a real Cortex-M4F allows: QEMU's UART hands the 84 reply bytes over at its
     // main loop's pace, 2-7 ms a transaction (docs/firmware.md); the cycle itself takes ~0.1 ms. No
     // wire pacing on the mock, which would add the 1.32 ms the bytes need at 1 Mbit/s.
+    // Without --firmware: no servo answers on the host link, so the run asks for firmware with a
+    // hello and runs through it (the JSON's `firmware` section says it did).
     let (j, mock, code) = circle(Board::Mps2, "100", "hybrid", &["--no-wire"], &[]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mps2"), "{f}");
@@ -153,7 +154,7 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     // circle's end can still stop a run under supervision, which is the loop working too. The mock
     // paces its bytes at 1 Mbit/s and the harness paces them into the UART again, so this bus is slower
     // than a real one (the margin is kept on purpose; docs/firmware.md).
-    let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[], &[]);
+    let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[], &["--firmware"]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mega"), "{f}");
     assert_the_loop_ran(f, code, &mock, 20.0);
