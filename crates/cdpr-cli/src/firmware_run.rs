@@ -232,6 +232,10 @@ pub struct FirmwareStats {
     pub period_us: Percentiles,
     /// The control cycle's compute time on the microcontroller, µs.
     pub compute_us: Percentiles,
+    /// The bus transaction's time (goals out, the last reply in), µs.
+    pub bus_us: Percentiles,
+    /// Encoding and writing one telemetry frame to the host link, µs.
+    pub host_us: Percentiles,
     /// Ticks the loop missed because a cycle overran its period.
     pub overruns: u32,
     /// Least stack never touched, bytes (stack painting), if the board measures it.
@@ -428,6 +432,8 @@ fn follow(
         achieved_rate_hz: 0.0,
         period_us: Percentiles { p50: 0.0, p99: 0.0, max: 0.0 },
         compute_us: Percentiles { p50: 0.0, p99: 0.0, max: 0.0 },
+        bus_us: Percentiles { p50: 0.0, p99: 0.0, max: 0.0 },
+        host_us: Percentiles { p50: 0.0, p99: 0.0, max: 0.0 },
         overruns: 0,
         min_stack_free: None,
         max_tracking_error_m: 0.0,
@@ -436,7 +442,7 @@ fn follow(
         bad_frames: 0,
         resent_chunks: 0,
     };
-    let (mut periods, mut computes) = (Vec::new(), Vec::new());
+    let (mut periods, mut computes, mut buses, mut hosts) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut tmin, mut tmax) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut in_flight = false;
     let mut chunk_start = 0usize;
@@ -475,6 +481,10 @@ fn follow(
                     periods.push(t.period_us as f64);
                 }
                 computes.push(t.compute_us as f64);
+                buses.push(t.bus_us as f64);
+                if t.host_us > 0 {
+                    hosts.push(t.host_us as f64);
+                }
                 stats.overruns = t.overruns;
                 stats.duration_s = t.time as f64;
                 if t.stack_free > 0 {
@@ -540,6 +550,8 @@ fn follow(
     stats.achieved_rate_hz =
         if stats.period_us.p50 > 0.0 { 1e6 / (periods.iter().sum::<f64>() / periods.len().max(1) as f64) } else { 0.0 };
     stats.compute_us = percentiles(&mut computes);
+    stats.bus_us = percentiles(&mut buses);
+    stats.host_us = percentiles(&mut hosts);
     stats.tension_estimated_n = (tmin <= tmax).then_some(MinMax { min: tmin, max: tmax });
     Ok((ended, stats))
 }

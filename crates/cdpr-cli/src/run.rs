@@ -576,6 +576,11 @@ fn firmware(
             s.compute_us.p99,
             s.compute_us.max
         );
+        outln!(
+            "bus, host link    p50 {:.0} us per transaction, p50 {:.0} us per telemetry frame",
+            s.bus_us.p50,
+            s.host_us.p50
+        );
         if let Some(f) = s.min_stack_free {
             outln!("stack             {f} bytes never touched");
         }

@@ -148,9 +148,9 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     // held at 0.4 (`control::FORCE_STEP_GAIN`; with the full 20 /s, 1.0 per cycle at 20 Hz, the
     // tension estimates swung until supervision stopped about half the runs). Measured since: 7 of 8
     // runs completed, the estimate within 3 mm of the plan; one stopped at 0.8 s on a slack estimate
-    // of cable 3 (0.18 N for 100 ms). 50 Hz is out of reach end to end: a cycle
-    // plus the bus transaction and the telemetry take 28-31 ms a tick in this emulation
-    // (docs/firmware.md). A cable whose fitted load estimate dips to the slack threshold near the
+    // of cable 3 (0.18 N for 100 ms). 50 Hz is out of reach end to end: a cycle (17.7 ms p50)
+    // plus the bus transaction (3.8 ms) and the telemetry frame (4.0 ms) take 29.6 ms a tick at
+    // 40 Hz in this emulation (docs/firmware.md). A cable whose fitted load estimate dips to the slack threshold near the
     // circle's end can still stop a run under supervision, which is the loop working too. The mock
     // paces its bytes at 1 Mbit/s and the harness paces them into the UART again, so this bus is slower
     // than a real one (the margin is kept on purpose; docs/firmware.md).
@@ -162,6 +162,15 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     let achieved = f["achieved_rate_hz"].as_f64().unwrap();
     assert!((achieved - 20.0).abs() < 0.2, "achieved {achieved} Hz");
     assert_eq!(f["overruns"], 0, "{f}");
+    // The tick's parts, each timed by the firmware. The transaction cannot beat its bytes on the
+    // wire: SYNC_WRITE (36 B) and SYNC_READ (12 B) out, four 21-byte replies in, 10 µs a byte at
+    // 1 Mbit/s = 1.32 ms (measured 3.7 ms p50: the mock's and the harness's pacing, and the ptys).
+    // Compute, bus and telemetry fit the 50 ms period at the median (17.6 + 3.7 + 4.0 ms measured).
+    let part = |k: &str| f[k]["p50"].as_f64().unwrap();
+    assert!(part("bus_us") >= 1_320.0, "a transaction in {} us", part("bus_us"));
+    assert!(part("host_us") > 0.0, "{f}");
+    let tick = part("compute_us") + part("bus_us") + part("host_us");
+    assert!(tick < 50_000.0, "the tick's parts take {tick} us of 50 000");
     // The budget for one hybrid cycle is 20 ms: measured 17.6 ms p50 in a run that follows the
     // circle (one forward-kinematics evaluation a cycle), 20.9 ms at the slowest (two). A run whose
     // tension estimates swing before a supervised stop takes two in most cycles (20.6 ms p50), so the

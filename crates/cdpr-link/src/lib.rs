@@ -2,8 +2,8 @@
 //!
 //! A frame on the wire is `COBS(postcard(message) ++ crc16_le) ++ 0x00`: postcard serializes the
 //! message, CRC-16/IBM-3740 ([`crc16`]) follows it little-endian, COBS removes every zero byte, and
-//! one 0x00 ends the frame. Every frame of either direction is at most [`MAX_FRAME`] (128) bytes,
-//! which the ATmega2560's small receive buffer dictates: the robot is therefore uploaded in pieces
+//! one 0x00 ends the frame. Every frame of either direction is at most [`MAX_FRAME`] (160) bytes,
+//! which the ATmega2560's small RAM dictates: the robot is therefore uploaded in pieces
 //! (one message per cable, per servo calibration, per configuration part) and the plan is streamed in
 //! chunks of three samples into the firmware's ring buffer.
 //!
@@ -53,4 +53,4 @@ pub use report::{BusFault, CoreError, Fault, Flags, Outcome, Phase, Problem, Sta
 
 /// Version of the protocol: the host's `Hello` and the firmware's `HelloReply` carry it, and the
 /// firmware refuses a host of another version. Bumped on any change to a message's layout.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;

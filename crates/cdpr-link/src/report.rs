@@ -75,6 +75,11 @@ pub struct Telemetry {
     pub compute_us: u32,
     /// Longest compute time since `Start`, us.
     pub worst_compute_us: u32,
+    /// Time the last cycle's bus transaction took (goals and read request out, the last reply in), us.
+    pub bus_us: u32,
+    /// Time encoding and writing the previous telemetry frame to the host link took, us (0 for the
+    /// first).
+    pub host_us: u32,
     /// Measured period of the last cycle, us.
     pub period_us: u32,
     /// Cycles since `Start` that did not finish within their period.

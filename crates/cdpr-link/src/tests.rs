@@ -126,6 +126,8 @@ fn telemetry() -> Telemetry {
         flags: Flags { slack: 0b0001, saturated: 0b1000, tracking: true, ..Flags::default() },
         compute_us: 4_100,
         worst_compute_us: 6_000,
+        bus_us: 1_450,
+        host_us: 2_900,
         period_us: 10_003,
         overruns: 2,
         stack_free: 417,
@@ -536,6 +538,8 @@ fn largest_frames_fit() {
         positions: [i32::MIN; 4],
         compute_us: u32::MAX,
         worst_compute_us: u32::MAX,
+        bus_us: u32::MAX,
+        host_us: u32::MAX,
         period_us: u32::MAX,
         overruns: u32::MAX,
         stack_free: u16::MAX,
@@ -579,7 +583,7 @@ fn largest_frames_fit() {
         assert_eq!(frame_of(&msg).len(), size, "{:?}", msg.kind());
     }
     let to_host = [
-        (ToHost::Telemetry(worst_telemetry), 140),
+        (ToHost::Telemetry(worst_telemetry), 150),
         (ToHost::Armed { pose: [0.1, -0.2, 0.0], positions: [i32::MIN; 4] }, 37),
         (ToHost::Ack { of: MessageKind::Heartbeat }, 6),
         (

@@ -137,6 +137,8 @@ struct Running {
     worst_compute_us: u32,
     overruns: u32,
     period_us: u32,
+    /// Time the last telemetry frame took to encode and write, µs (reported with the next).
+    host_us: u32,
     watchdog_fired: bool,
     underrun_reported: bool,
     /// Transactions failed in a row.
@@ -433,6 +435,7 @@ impl App {
             worst_compute_us: 0,
             overruns: 0,
             period_us: 0,
+            host_us: 0,
             watchdog_fired: false,
             underrun_reported: false,
             bus_misses: 0,
@@ -592,10 +595,12 @@ impl App {
             run.runner.interrupt();
             Self::fault(board, Fault::PlanUnderrun { needed, received: plan.received() });
         }
+        let b0 = board.micros();
         let bus = match out.cycle.goals {
             Some(g) => armed.bus.transact(board, Some((&g, &out.cycle.speeds))),
             None => armed.bus.transact(board, None),
         };
+        let bus_us = board.micros().wrapping_sub(b0);
         match bus {
             Ok(r) => {
                 run.readings = r;
@@ -631,11 +636,15 @@ impl App {
                 flags: convert::flags(&c.flags),
                 compute_us,
                 worst_compute_us: run.worst_compute_us,
+                bus_us,
+                host_us: run.host_us,
                 period_us: run.period_us,
                 overruns: run.overruns,
                 stack_free: board.stack_free().unwrap_or(0).min(u16::MAX as u32) as u16,
             };
+            let h0 = board.micros();
             Self::send(board, &ToHost::Telemetry(tel));
+            run.host_us = board.micros().wrapping_sub(h0);
         }
         run.cycles = run.cycles.wrapping_add(1);
         if let Some(o) = out.done {
