@@ -144,7 +144,7 @@ fn panic(_info: &core::panic::PanicInfo) -> ! {
     let dp = unsafe { pac::Peripherals::steal() };
     uart::bus_release();
     if uart::host_tx_enabled(&dp.USART0) {
-        uart::host_write(&dp.USART0, PANIC_MARKER);
+        uart::host_write_blocking(&dp.USART0, PANIC_MARKER);
         // let the last byte leave before the clock stops
         while dp.USART0.ucsr0a().read().txc0().bit_is_clear() {}
     }

@@ -1,4 +1,6 @@
-//! Byte ring buffers filled by a receive interrupt and drained by the main loop, without locking.
+//! Byte ring buffers between an interrupt and the main loop, without locking: filled by a receive
+//! interrupt and drained by the main loop, or filled by the main loop and drained by the transmit
+//! interrupt.
 
 use core::cell::UnsafeCell;
 use core::ptr::{read_volatile, write_volatile};
@@ -8,16 +10,17 @@ use core::ptr::{read_volatile, write_volatile};
 /// are atomic; volatile accesses keep the compiler from caching or reordering them across the ISR.
 pub struct Ring<const N: usize> {
     buf: UnsafeCell<[u8; N]>,
-    /// Next slot the producer (interrupt) writes; only the producer stores it.
+    /// Next slot the producer writes; only the producer stores it.
     head: UnsafeCell<u8>,
-    /// Next slot the consumer (main) reads; only the consumer stores it.
+    /// Next slot the consumer reads; only the consumer stores it.
     tail: UnsafeCell<u8>,
     /// Bytes dropped because the ring was full (saturates); producer-owned.
     overruns: UnsafeCell<u8>,
 }
 
-// SAFETY: shared between one interrupt handler (push) and the main loop (pop/clear) only; each
-// index has a single writer and byte accesses cannot tear.
+// SAFETY: shared between one producer (push, try_push) and one consumer (pop, clear), one of them an
+// interrupt handler and the other the main loop; each index has a single writer and byte accesses
+// cannot tear.
 unsafe impl<const N: usize> Sync for Ring<N> {}
 
 impl<const N: usize> Ring<N> {
@@ -38,7 +41,7 @@ impl<const N: usize> Ring<N> {
     /// Appends a byte, or counts it as an overrun when full.
     ///
     /// # Safety
-    /// Only one context (the ring's receive interrupt) may ever push.
+    /// Only one context (for a receive ring, its interrupt) may ever push.
     #[inline(always)]
     pub unsafe fn push(&self, byte: u8) {
         unsafe {
@@ -55,7 +58,25 @@ impl<const N: usize> Ring<N> {
         }
     }
 
-    /// Takes the oldest byte. Only the main loop may pop or clear (a single consumer).
+    /// Appends a byte if there is room; `false` (and nothing counted) when full.
+    ///
+    /// # Safety
+    /// Only one context may ever push.
+    #[inline(always)]
+    pub unsafe fn try_push(&self, byte: u8) -> bool {
+        unsafe {
+            let head = read_volatile(self.head.get());
+            let next = head.wrapping_add(1) & Self::MASK;
+            if next == read_volatile(self.tail.get()) {
+                return false;
+            }
+            write_volatile((self.buf.get() as *mut u8).add(head as usize), byte);
+            write_volatile(self.head.get(), next);
+            true
+        }
+    }
+
+    /// Takes the oldest byte. Only one context may pop or clear (a single consumer).
     #[inline]
     pub fn pop(&self) -> Option<u8> {
         unsafe {

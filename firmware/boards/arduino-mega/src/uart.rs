@@ -11,7 +11,14 @@ pub const HOST_RX_SIZE: usize = 256;
 /// 127 × 10 µs ≈ 1.27 ms of continuous traffic at 1 Mbit/s.
 pub const BUS_RX_SIZE: usize = 128;
 
+/// Host-link transmit ring, bytes (holds one less): the largest frame (150 bytes) and a reply, so
+/// that a telemetry frame goes out while the next cycle computes instead of holding the loop for its
+/// 20 µs a byte.
+pub const HOST_TX_SIZE: usize = 256;
+
 pub static HOST_RX: Ring<HOST_RX_SIZE> = Ring::new();
+/// Filled by `host_write`, drained by the USART0 data-register-empty interrupt.
+pub static HOST_TX: Ring<HOST_TX_SIZE> = Ring::new();
 pub static BUS_RX: Ring<BUS_RX_SIZE> = Ring::new();
 
 /// USART0 baud divisor with U2X0: 16 MHz / (8 × (3 + 1)) = 500 000 baud, 0 % error; the Mega's
@@ -29,6 +36,7 @@ const FE: u8 = 1 << 4;
 const DOR: u8 = 1 << 3;
 const U2X: u8 = 1 << 1;
 const RXCIE: u8 = 1 << 7;
+const UDRIE: u8 = 1 << 5;
 const RXEN: u8 = 1 << 4;
 const TXEN: u8 = 1 << 3;
 /// UCSZn1:0 = 3 with UCSZn2 = 0: 8 data bits; no parity, 1 stop bit, asynchronous (8N1, as SM30s use).
@@ -100,9 +108,31 @@ pub fn init(u0: &pac::USART0, u1: &pac::USART1, portd: &pac::PORTD) {
     u1.ucsr1b().write(|w| unsafe { w.bits(RXCIE | RXEN | TXEN) });
 }
 
-/// Blocking write to the host: 20 µs per byte at 500 kbaud (the hardware buffers one byte).
+/// Queues bytes for the host: the USART0 data-register-empty interrupt sends them (20 µs a byte at
+/// 500 kbaud) while the caller goes on. Waits only while the ring is full.
 pub fn host_write(u0: &pac::USART0, bytes: &[u8]) {
     for &b in bytes {
+        // SAFETY: the main loop is HOST_TX's only producer (the panic handler writes directly).
+        while !unsafe { HOST_TX.try_push(b) } {
+            host_tx_start(u0);
+        }
+    }
+    host_tx_start(u0);
+}
+
+/// Lets the data-register-empty interrupt run (it turns itself off when the ring is empty). The
+/// read-modify-write of UCSR0B runs with interrupts off, so that it cannot undo the interrupt's.
+#[inline(always)]
+fn host_tx_start(u0: &pac::USART0) {
+    avr_device::interrupt::free(|_| u0.ucsr0b().modify(|r, w| unsafe { w.bits(r.bits() | UDRIE) }));
+}
+
+/// Writes bytes to the host by polling, for the panic handler (interrupts off): first what
+/// `HOST_TX` still holds, then `bytes`.
+pub fn host_write_blocking(u0: &pac::USART0, bytes: &[u8]) {
+    u0.ucsr0b().modify(|r, w| unsafe { w.bits(r.bits() & !UDRIE) });
+    let queued = core::iter::from_fn(|| HOST_TX.pop());
+    for b in queued.chain(bytes.iter().copied()) {
         while u0.ucsr0a().read().bits() & UDRE == 0 {}
         u0.udr0().write(|w| unsafe { w.bits(b) });
     }
@@ -162,6 +192,21 @@ fn USART0_RX() {
     count_error(status, &raw mut HOST_RX_ERRORS);
     // SAFETY: this interrupt is HOST_RX's only producer
     unsafe { HOST_RX.push(byte) };
+}
+
+#[avr_device::interrupt(atmega2560)]
+fn USART0_UDRE() {
+    let u0 = unsafe { &*pac::USART0::ptr() };
+    // This interrupt is HOST_TX's only consumer (but for the panic handler, which runs with
+    // interrupts off).
+    match HOST_TX.pop() {
+        Some(b) => {
+            u0.udr0().write(|w| unsafe { w.bits(b) });
+        }
+        None => {
+            u0.ucsr0b().modify(|r, w| unsafe { w.bits(r.bits() & !UDRIE) });
+        }
+    }
 }
 
 #[avr_device::interrupt(atmega2560)]
