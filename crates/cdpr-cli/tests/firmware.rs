@@ -148,11 +148,11 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     // held at 0.4 (`control::FORCE_STEP_GAIN`; with the full 20 /s, 1.0 per cycle at 20 Hz, the
     // tension estimates swung until supervision stopped about half the runs). Measured since: 7 of 8
     // runs completed, the estimate within 3 mm of the plan; one stopped at 0.8 s on a slack estimate
-    // of cable 3 (0.18 N for 100 ms). 33 Hz runs too (firmware/scripts/simavr-run.sh: 5 of 6
-    // completed, no overrun), with a thinner margin than a CI machine should be held to; 50 Hz is out
-    // of reach: a cycle (17.7 ms p50) plus the bus transaction (3.3 ms) and the telemetry's encoding
-    // (1.85 ms) exceed 20 ms (docs/firmware.md). A cable whose fitted load estimate dips to the slack threshold near the
-    // circle's end can still stop a run under supervision, which is the loop working too. The mock
+    // of cable 3 (0.18 N for 100 ms). 40 Hz runs too (firmware/scripts/simavr-run.sh 40 5: 8 of 10
+    // completed, no tick missed), with a thinner margin than a CI machine should be held to; 50 Hz is
+    // out of reach: a cycle (17.9 ms p50) plus the bus transaction (3.3 ms) and the telemetry's
+    // encoding (1.28 ms) exceed 20 ms (docs/firmware.md). A cable whose fitted load estimate dips to
+    // the slack threshold near the circle's end can still stop a run under supervision, which is the loop working too. The mock
     // paces its bytes at 1 Mbit/s and the harness paces them into the UART again, so this bus is slower
     // than a real one (the margin is kept on purpose; docs/firmware.md).
     let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[], &["--firmware"]);
@@ -165,13 +165,14 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     assert_eq!(f["overruns"], 0, "{f}");
     // The tick's parts, each timed by the firmware. The transaction cannot beat its bytes on the
     // wire: SYNC_WRITE (36 B) and SYNC_READ (12 B) out, four 21-byte replies in, 10 µs a byte at
-    // 1 Mbit/s = 1.32 ms (measured 3.7 ms p50: the mock's and the harness's pacing, and the ptys).
-    // Compute, bus and telemetry fit the 50 ms period at the median (17.6 + 3.3 + 1.85 ms measured).
+    // 1 Mbit/s = 1.32 ms (measured 3.3-3.7 ms p50: the mock's and the harness's pacing, and the ptys).
+    // Compute, bus and telemetry fit a 40 Hz period at the median (17.6 + 3.7 + 1.28 = 22.6 ms at the
+    // most measured, of 25; the rest of a tick, the plan chunks and the stack scan, is under 1 ms).
     let part = |k: &str| f[k]["p50"].as_f64().unwrap();
     assert!(part("bus_us") >= 1_320.0, "a transaction in {} us", part("bus_us"));
     assert!(part("host_us") > 0.0, "{f}");
     let tick = part("compute_us") + part("bus_us") + part("host_us");
-    assert!(tick < 50_000.0, "the tick's parts take {tick} us of 50 000");
+    assert!(tick < 25_000.0, "the tick's parts take {tick} us, more than a 40 Hz period");
     // The budget for one hybrid cycle is 20 ms: measured 17.6 ms p50 in a run that follows the
     // circle (one forward-kinematics evaluation a cycle), 20.9 ms at the slowest (two). A run whose
     // tension estimates swing before a supervised stop takes two in most cycles (20.6 ms p50), so the
@@ -182,7 +183,7 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     }
     let compute = f["compute_us"]["max"].as_f64().unwrap();
     assert!(compute < 30_000.0, "the cycle takes {compute} us at its slowest");
-    // RAM never touched at the worst point (stack painting): 1 910 of 8 192 bytes measured; the
+    // RAM never touched at the worst point (stack painting): 1 906-1 915 of 8 192 bytes measured; the
     // issue's target is 1 KB.
     let free = f["min_stack_free"].as_u64().unwrap();
     assert!(free >= 1024, "only {free} bytes of stack never touched");

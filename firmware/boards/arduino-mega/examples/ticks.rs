@@ -46,7 +46,7 @@ fn main() -> ! {
             put_kv(&mut board, b"dus", us.wrapping_sub(last_us));
             put_kv(&mut board, b"dedge", edge.wrapping_sub(last_edge));
             put_kv(&mut board, b"lat", since_match);
-            let (free, overrun) = (board.stack_free().unwrap_or(0), board.host_rx_overruns());
+            let (free, overrun) = (cdpr_fw_mega::stack::free(), board.host_rx_overruns());
             put_kv(&mut board, b"stack_free", free);
             put_kv(&mut board, b"overrun", overrun as u32);
             board.host_write(b"\n");

@@ -32,6 +32,8 @@ pub struct Mega {
     tc3: pac::TC3,
     /// Tick count seen by the last `poll_tick`/`wait_tick` (or `set_period_us`).
     last_tick: u32,
+    /// The stack's high-water scan, a step per `stack_free` call.
+    stack: stack::Sweep,
 }
 
 impl Mega {
@@ -42,7 +44,14 @@ impl Mega {
         let dp = pac::Peripherals::take().unwrap();
         uart::init(&dp.USART0, &dp.USART1, &dp.PORTD);
         timers::init(&dp.TC3, &dp.CPU);
-        let mut board = Mega { usart0: dp.USART0, usart1: dp.USART1, tc1: dp.TC1, tc3: dp.TC3, last_tick: 0 };
+        let mut board = Mega {
+            usart0: dp.USART0,
+            usart1: dp.USART1,
+            tc1: dp.TC1,
+            tc3: dp.TC3,
+            last_tick: 0,
+            stack: stack::Sweep::new(),
+        };
         // a tick exists from boot (the app's `run` sets its own period first thing anyway)
         board.set_period_us(1_000);
         unsafe { avr_device::interrupt::enable() };
@@ -130,8 +139,9 @@ impl Board for Mega {
         CPU_HZ
     }
 
+    /// Lags the stack by up to one sweep (see [`stack::Sweep`]).
     fn stack_free(&self) -> Option<u32> {
-        Some(stack::free())
+        Some(self.stack.step())
     }
 }
 

@@ -1,6 +1,7 @@
 //! Stack high-water measurement by painting the free RAM between the end of .bss and the stack at boot.
 
 use core::arch::asm;
+use core::cell::Cell;
 use core::ptr::{read_volatile, write_volatile};
 
 /// What unused RAM is painted with; any other value means the stack reached that byte once.
@@ -41,14 +42,70 @@ pub fn paint() {
     }
 }
 
-/// Bytes between the end of .bss and the lowest byte the stack has ever written (scans up from
-/// __heap_start: ~7 cycles per free byte, up to ~3.5 ms when 8 KB would be free; call it rarely).
-pub fn free() -> u32 {
-    let start = heap_start();
-    let end = stack_pointer();
-    let mut p = start;
-    while p < end && unsafe { read_volatile(p as *const u8) } == PAINT {
-        p += 1;
+/// Bytes one [`Sweep::step`] examines: ~7 cycles each, so a step costs ~60 µs, where a whole scan
+/// of the ~1.9 KB the hybrid loop leaves free costs 0.84 ms, which a 40 Hz tick cannot spare.
+const STEP: usize = 128;
+
+/// The high-water scan spread over calls: each [`step`](Sweep::step) reads up to [`STEP`] bytes
+/// upwards from where the last one stopped, and a sweep ends at the first byte the stack has written
+/// (or at SP). A sweep started after the deepest point was reached finds it, so the answer lags the
+/// stack by at most one sweep (free / STEP calls: 15 with 1.9 KB free).
+pub struct Sweep {
+    at: Cell<usize>,
+    last: Cell<Option<u32>>,
+}
+
+impl Sweep {
+    /// No sweep done yet.
+    pub const fn new() -> Self {
+        Sweep { at: Cell::new(0), last: Cell::new(None) }
     }
-    (p - start) as u32
+
+    /// Scans one more step (the first call a whole sweep, so that there is a figure from the start);
+    /// the bytes between the end of .bss and the lowest byte the stack had written, as the last
+    /// completed sweep found them.
+    // One copy, called from the tick and `free`: inlined, the tick grew by 250 bytes of flash.
+    #[inline(never)]
+    pub fn step(&self) -> u32 {
+        loop {
+            if let Some(free) = self.advance() {
+                self.last.set(Some(free));
+                return free;
+            }
+            if let Some(free) = self.last.get() {
+                return free;
+            }
+        }
+    }
+
+    /// Reads up to [`STEP`] bytes; the free bytes if that ended a sweep.
+    #[inline(always)]
+    fn advance(&self) -> Option<u32> {
+        let start = heap_start();
+        let end = stack_pointer();
+        let mut p = self.at.get().max(start);
+        let stop = (p + STEP).min(end);
+        while p < stop && unsafe { read_volatile(p as *const u8) } == PAINT {
+            p += 1;
+        }
+        if p < stop || p >= end {
+            self.at.set(start);
+            Some((p - start) as u32)
+        } else {
+            self.at.set(p);
+            None
+        }
+    }
+}
+
+impl Default for Sweep {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The whole scan at once (~7 cycles per free byte, 0.84 ms with 1.9 KB free): for reports that
+/// run rarely and want the value now.
+pub fn free() -> u32 {
+    Sweep::new().step()
 }
