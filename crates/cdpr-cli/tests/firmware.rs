@@ -152,9 +152,9 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     // completed, no tick missed), with a thinner margin than a CI machine should be held to; 50 Hz is
     // out of reach: a cycle (17.9 ms p50) plus the bus transaction (3.3 ms) and the telemetry's
     // encoding (1.28 ms) exceed 20 ms (docs/firmware.md). A cable whose fitted load estimate dips to
-    // the slack threshold near the circle's end can still stop a run under supervision, which is the loop working too. The mock
-    // paces its bytes at 1 Mbit/s and the harness paces them into the UART again, so this bus is slower
-    // than a real one (the margin is kept on purpose; docs/firmware.md).
+    // the slack threshold near the circle's end can still stop a run under supervision, which is the
+    // loop working too. The mock paces its bytes at 1 Mbit/s and the harness paces them into the UART
+    // again, so this bus is slower than a real one (the margin is kept on purpose; docs/firmware.md).
     let (j, mock, code) = circle(Board::Mega, "20", "hybrid", &[], &["--firmware"]);
     let f = &j["firmware"];
     assert!(f["board"].as_str().unwrap().contains("mega"), "{f}");
