@@ -31,6 +31,29 @@ pub struct McapContents {
     pub complete: bool,
 }
 
+/// Every message of `topic` in the log at `path`, in order (a cut file: up to its damage).
+pub fn topic_messages(path: &Path, topic: &str) -> Vec<serde_json::Value> {
+    let bytes = std::fs::read(path).unwrap_or_default();
+    let Ok(stream) = mcap::MessageStream::new_with_options(&bytes, Options::IgnoreEndMagic.into()) else {
+        return Vec::new();
+    };
+    stream
+        .map_while(Result::ok)
+        .filter(|m| m.channel.topic == topic)
+        .filter_map(|m| serde_json::from_slice(&m.data).ok())
+        .collect()
+}
+
+/// A pseudo-terminal to give a child as its stdin (a user's terminal, for the code paths that ask
+/// `is_terminal()`): keep the returned master open while the child runs.
+pub fn terminal_stdin() -> (serialport::TTYPort, std::process::Stdio) {
+    use std::os::fd::{FromRawFd, IntoRawFd};
+    let (master, slave) = serialport::TTYPort::pair().expect("a pseudo-terminal pair");
+    // SAFETY: the descriptor is the slave's own, handed over whole (`into_raw_fd` gives up ownership).
+    let stdin = unsafe { std::fs::File::from_raw_fd(slave.into_raw_fd()) };
+    (master, std::process::Stdio::from(stdin))
+}
+
 /// Reads an MCAP file with the mcap crate's reader. A file without its end (a killed writer) is read
 /// up to the last complete record; `complete` tells which case it was. Fails if nothing can be read.
 pub fn read_mcap(path: &Path) -> Result<McapContents, String> {
@@ -192,6 +215,9 @@ pub fn python(target_tmp: &str, name: &str, module: &str, package: &str) -> std:
     if let Some(p) = std::env::var_os("CDPR_PYTHON") {
         return p.into();
     }
+    // Two tests of one binary asking at once would both make the venv; one makes it, the other waits.
+    static MAKING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one = MAKING.lock().unwrap_or_else(|e| e.into_inner());
     let ok = |cmd: &mut Command| cmd.output().map(|o| o.status.success()).unwrap_or(false);
     let tmp = Path::new(target_tmp);
     let venv = tmp.parent().unwrap_or(tmp).join(name);

@@ -10,13 +10,16 @@ use cdpr_core::nalgebra::SVector;
 use cdpr_core::workspace::{WrenchBox, planar_grid};
 use clap::{Args, Subcommand};
 
-use crate::plan_limits::PlanLimits;
+use cdpr_core::control::ControlKind;
+use cdpr_core::cycle::CycleConfig;
+use cdpr_core::preflight::{self, Limits};
+use cdpr_core::trajectory::plan::build;
+
+use crate::args::limits::{PlanLimits, check_rate};
+use crate::args::robot as robot_arg;
+use crate::args::shape::{CircleShape, PathShape};
+use crate::exit;
 use crate::plot::map::{Map, Overlay};
-use crate::preflight;
-use crate::run::{CircleShape, PathShape};
-use crate::traj;
-use crate::traj::build_plan;
-use crate::{exit, robot_arg};
 
 /// `check`'s trajectories.
 #[derive(Subcommand, Debug)]
@@ -44,7 +47,7 @@ pub struct CheckCommon {
     #[arg(long, value_name = "FILE")]
     pub robot: Option<String>,
     /// Include the ramp from this pose, X,Y[,PHI] (m, rad).
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = crate::args::parse::pose, allow_hyphen_values = true)]
     pub from: Option<SVector<f64, 3>>,
     /// Control rate, Hz (the sampling of the check).
     #[arg(long, default_value_t = 200.0)]
@@ -74,17 +77,18 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
             (s, t, common)
         }
     };
-    if !(c.rate > 0.0 && c.rate.is_finite()) {
-        return Err(exit::coded(exit::USAGE, "--rate must be positive"));
-    }
+    check_rate(c.rate)?;
     c.plan.validate()?;
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
     let period = 1.0 / c.rate;
-    let plan = build_plan(robot, c.from.as_ref(), &shape, timing, c.plan.ramp(), period)?;
-    // Judged for the default hybrid controller, whose corrections reach furthest.
-    let control = cdpr_core::control::ControlConfig::new(cdpr_core::control::ControlKind::Hybrid);
-    let limits = c.plan.preflight(robot, &control);
+    let plan = build(robot, c.from.as_ref(), &shape, timing, c.plan.ramp(), period)
+        .map_err(|e| exit::coded(exit::REFUSED, e.to_string()))?;
+    // Judged for the default hybrid controller, whose corrections reach furthest, with the robot
+    // file's platform as `run` uses it.
+    let mut config = CycleConfig::new(ControlKind::Hybrid, period);
+    (config.mass, config.inertia) = loaded.platform(c.plan.mass);
+    let limits = Limits::of(robot, &config, c.plan.disturbance, c.plan.max_motor_speed);
     let keep = (c.json || c.svg.is_some()).then_some(if c.json { c.every.max(1) } else { 1 });
     let report = preflight::check(robot, &plan, &limits, keep);
     if let Some(path) = &c.svg {

@@ -3,7 +3,8 @@
 use cdpr_core::description::Description;
 use clap::Args;
 
-use crate::{exit, robot_arg};
+use crate::args::robot as robot_arg;
+use crate::exit;
 
 /// `config` options.
 #[derive(Args, Debug)]

@@ -28,10 +28,10 @@ pub struct Live {
 }
 
 impl Live {
-    /// [`Live::start`] with the log's channels ([`crate::mcap_log::CHANNELS`]), telling the user on
+    /// [`Live::start`] with the log's channels ([`crate::channels::CHANNELS`]), telling the user on
     /// stderr where to connect: what `run`, `run --firmware` and `simulate` serve.
     pub fn start_for_log(addr: &str) -> anyhow::Result<Live> {
-        let live = Live::start(addr, &crate::mcap_log::CHANNELS)?;
+        let live = Live::start(addr, &crate::channels::CHANNELS)?;
         eprintln!("cdpr-cli: live view on ws://{} (Foxglove: Open connection, Foxglove WebSocket)", live.addr);
         Ok(live)
     }

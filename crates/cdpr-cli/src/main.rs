@@ -29,35 +29,27 @@ macro_rules! out {
     }};
 }
 
-mod bus_args;
+mod args;
 mod calibrate;
+mod channels;
 mod check;
 mod config;
-mod control_loop;
 mod exit;
 mod firmware;
-mod firmware_run;
 mod home;
-mod ids;
 mod live;
 mod mcap_log;
-mod mock;
 mod mock_bus;
-mod plan_limits;
 mod plot;
 mod ports;
-mod preflight;
 mod progress;
 mod report;
-mod rig;
-mod robot_arg;
 mod run;
 mod run_log;
 mod scan;
 mod setup;
 mod signals;
 mod simulate;
-mod traj;
 mod workspace;
 
 /// Drive a cable-driven parallel robot (four Feetech SM30 servos on RS485) or its simulator.

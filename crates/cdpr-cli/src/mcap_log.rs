@@ -21,6 +21,10 @@ use cdpr_core::SeedRobot;
 use mcap::records::MessageHeader;
 use serde_json::{Value, json};
 
+use crate::channels::{
+    CHANNELS, EVENTS, FLAGS, LENGTHS, OUTCOME, POSE_ERROR, POSE_EST, POSE_SET, POSE_TRUE, SCENE, SERVO, TENSIONS,
+    TIMING,
+};
 use crate::live::Live;
 
 /// Longest time between two flushes of the file.
@@ -30,83 +34,16 @@ const QUEUE: usize = 8192;
 /// Rate of `/cdpr/scene`, Hz (every `ceil(rate / SCENE_HZ)`-th cycle).
 pub const SCENE_HZ: f64 = 30.0;
 
-/// The channels of the log and of the live view, in one place: topic, schema name, JSON Schema. The
-/// writer refers to them by their index here ([`LENGTHS`], ...).
-pub const CHANNELS: [(&str, &str, &str); 11] = [
-    ("/cdpr/cables/length", "cdpr.CableLengths", schemas::CABLE_LENGTHS),
-    ("/cdpr/cables/tension", "cdpr.CableTensions", schemas::CABLE_TENSIONS),
-    ("/cdpr/pose/set", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
-    ("/cdpr/pose/estimated", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
-    ("/cdpr/pose/true", "foxglove.PoseInFrame", schemas::POSE_IN_FRAME),
-    ("/cdpr/timing", "cdpr.LoopTiming", schemas::LOOP_TIMING),
-    ("/cdpr/flags", "cdpr.CycleFlags", schemas::CYCLE_FLAGS),
-    ("/cdpr/servo/status", "cdpr.ServoStatus", schemas::SERVO_STATUS),
-    ("/cdpr/scene", "foxglove.SceneUpdate", schemas::SCENE_UPDATE),
-    ("/cdpr/events", "foxglove.Log", schemas::LOG),
-    ("/cdpr/pose/error", "cdpr.PoseError", schemas::POSE_ERROR),
-];
-const LENGTHS: usize = 0;
-pub const TENSIONS: usize = 1;
-const POSE_SET: usize = 2;
-const POSE_EST: usize = 3;
-pub const POSE_TRUE: usize = 4;
-const TIMING: usize = 5;
-const FLAGS: usize = 6;
-const SERVO: usize = 7;
-pub const SCENE: usize = 8;
-const EVENTS: usize = 9;
-const POSE_ERROR: usize = 10;
 /// How often the live view repeats the static scene (frame and path) for clients that join late.
 const LIVE_SCENE_EVERY: Duration = Duration::from_secs(1);
 
-/// Everything logged per control cycle. SI units.
-#[derive(Clone, Debug)]
-pub struct CycleRecord {
-    /// Cycle number from 0.
-    pub cycle: u64,
-    /// Loop time of the cycle's start, s.
-    pub t: f64,
-    /// Plan segment (`ramp`, `circle`, `stop`, `hold`, ...).
-    pub phase: &'static str,
-    /// Commanded (rest) lengths, m.
-    pub commanded: [f64; 4],
-    /// Commanded winch steps.
-    pub commanded_steps: [i32; 4],
-    /// Lengths from the encoders, m.
-    pub measured: [f64; 4],
-    /// Encoder steps.
-    pub measured_steps: [i32; 4],
-    /// Planned tensions, N.
-    pub tension_set: [f64; 4],
-    /// Estimated tensions (from the servo loads), N, if sensed.
-    pub tension_est: Option<[f64; 4]>,
-    /// True tensions of the simulated plant, N, if known.
-    pub tension_true: Option<[f64; 4]>,
-    /// Set pose (x, y, phi).
-    pub pose_set: [f64; 3],
-    /// Pose from FK on the encoder lengths.
-    pub pose_est: [f64; 3],
-    /// True pose of the simulated plant, if known.
-    pub pose_true: Option<[f64; 3]>,
-    /// The cycle's flags (`control_loop::flag_bits`): slack, over-tension, alarm, goal-mismatch and
-    /// saturated masks, then pose-saturated, infeasible, tracking and estimate-lost as 0/1.
-    pub flags: [u32; 9],
-    /// Period since the previous cycle, s.
-    pub period: f64,
-    /// Lateness of the cycle's start against its deadline, s.
-    pub jitter: f64,
-    /// Bus transaction time, s.
-    pub bus_time: f64,
-    /// Controller and bookkeeping time, s.
-    pub compute_time: f64,
-    /// Per servo: speed (steps/s), load (0.1 %), current (6.5 mA counts), voltage (0.1 V), temperature
-    /// (degC), status bits.
-    pub servo: [[i32; 6]; 4],
-}
+/// Everything logged per control cycle (built once, by `cdpr_host::record::Recorder`).
+pub use cdpr_host::record::CycleRecord;
 
 enum Msg {
     Cycle(Box<CycleRecord>),
     Event { t: f64, level: &'static str, text: String },
+    Outcome { t: f64, record: Value },
     Finish,
 }
 
@@ -141,6 +78,8 @@ pub struct LogInfo {
     pub rate_hz: f64,
     /// Planned path (x, y) for the scene.
     pub path_xy: Vec<[f64; 2]>,
+    /// Samples of the plan (0: not a plan's run).
+    pub plan_samples: usize,
 }
 
 /// Finishes `logger`, if there is one: its statistics, or why the file could not be finished (a log
@@ -202,6 +141,23 @@ impl Logger {
         }
     }
 
+    /// Records how the run ended (`/cdpr/outcome`, what `report` reads): the outcome, its interrupt
+    /// or stop reason, and `message`, at loop time `t` (s).
+    pub fn outcome(&mut self, t: f64, outcome: &cdpr_core::session::Outcome, message: Option<&str>) {
+        use cdpr_core::session::Outcome as O;
+        let (interrupt, reason, cable) = match outcome {
+            O::Interrupted(i) => (Some(i.name()), None, None),
+            O::SafetyStop(r) => (None, Some(reason_kind(r)), reason_cable(r)),
+            O::BusLost { cable } => (None, None, Some(cable + 1)),
+            _ => (None, None, None),
+        };
+        let record = json!({ "outcome": outcome.name(), "interrupt": interrupt, "reason": reason, "cable": cable,
+                             "message": message, "t": t });
+        if let Some(tx) = &self.tx {
+            let _ = tx.send(Msg::Outcome { t, record });
+        }
+    }
+
     /// Writes the summary section and closes the file.
     pub fn finish(mut self) -> anyhow::Result<LogStats> {
         self.finish_inner()
@@ -241,6 +197,33 @@ fn limits_metadata(robot: &SeedRobot) -> Vec<(String, String)> {
         // The tracking error weighs rotation by it (`cdpr_core::cycle::pose_distance`).
         ("characteristic_length_m".into(), format!("{}", robot.characteristic_length())),
     ]
+}
+
+/// A stop reason's kind, as the outcome record names it.
+fn reason_kind(r: &cdpr_core::cycle::StopReason) -> &'static str {
+    use cdpr_core::cycle::StopReason as R;
+    match r {
+        R::Slack { .. } => "slack",
+        R::OverTension { .. } => "over_tension",
+        R::Alarm { .. } => "alarm",
+        R::GoalNotHeld { .. } => "goal_not_held",
+        R::Tracking { .. } => "tracking",
+        R::EstimateLost { .. } => "estimate_lost",
+        R::NoTensionEstimate => "no_tension_estimate",
+        R::Controller(_) => "controller",
+    }
+}
+
+/// The cable (1-based) a stop reason concerns, if one.
+fn reason_cable(r: &cdpr_core::cycle::StopReason) -> Option<usize> {
+    use cdpr_core::cycle::StopReason as R;
+    match r {
+        R::Slack { cable, .. }
+        | R::OverTension { cable, .. }
+        | R::Alarm { cable, .. }
+        | R::GoalNotHeld { cable, .. } => Some(cable + 1),
+        _ => None,
+    }
 }
 
 fn stamp(ns: u64) -> Value {
@@ -298,18 +281,18 @@ pub fn robot_scene(
     attach: &[[f64; 2]],
     f_max: f64,
     p: &[f64; 3],
-    tensions: &[f64; 4],
+    tensions: &[f64],
     set: Option<&[f64; 3]>,
 ) -> Value {
     let (c, s) = (p[2].cos(), p[2].sin());
     let world = |b: &[f64; 2]| [p[0] + c * b[0] - s * b[1], p[1] + s * b[0] + c * b[1]];
     let mut pts = Vec::new();
     let mut cols = Vec::new();
-    for i in 0..4 {
+    for i in 0..attach.len().min(anchors.len()) {
         let b = world(&attach[i]);
         pts.push(pt(anchors[i][0], anchors[i][1]));
         pts.push(pt(b[0], b[1]));
-        let u = (tensions[i] / f_max).clamp(0.0, 1.0);
+        let u = (tensions.get(i).copied().unwrap_or(0.0) / f_max).clamp(0.0, 1.0);
         let col = color(u, 0.8 * (1.0 - u), 0.2, 1.0);
         cols.push(col.clone());
         cols.push(col);
@@ -378,6 +361,7 @@ fn writer(
         meta.insert("robot".to_string(), info.robot.clone());
         meta.insert("control".to_string(), info.control.clone());
         meta.insert("rate_hz".to_string(), format!("{}", info.rate_hz));
+        meta.insert("plan_samples".to_string(), format!("{}", info.plan_samples));
         meta.extend(limits);
         w.write_metadata(&mcap::records::Metadata { name: "cdpr-run".into(), metadata: meta })?;
     }
@@ -437,6 +421,11 @@ fn writer(
                     &json!({ "timestamp": stamp(ns), "level": lv, "message": text, "name": "cdpr-cli", "file": "", "line": 0 }),
                 )?;
             }
+            Some(Msg::Outcome { t, mut record }) => {
+                let ns = epoch_ns + (t.max(0.0) * 1e9) as u64;
+                record["timestamp"] = stamp(ns);
+                put(&mut file, &mut stats, OUTCOME, ns, &record)?;
+            }
             Some(Msg::Cycle(r)) => {
                 let ns = epoch_ns + (r.t.max(0.0) * 1e9) as u64;
                 put(
@@ -465,9 +454,10 @@ fn writer(
                     FLAGS,
                     ns,
                     &json!({
-                    "timestamp": stamp(ns), "cycle": r.cycle, "slack": f[0], "over_tension": f[1], "alarm": f[2],
-                    "goal_mismatch": f[3], "saturated": f[4], "pose_saturated": f[5] != 0, "infeasible": f[6] != 0,
-                    "tracking": f[7] != 0, "estimate_lost": f[8] != 0 }),
+                    "timestamp": stamp(ns), "cycle": r.cycle, "slack": f.slack, "over_tension": f.over_tension,
+                    "alarm": f.alarm, "goal_mismatch": f.goal_mismatch, "saturated": f.saturated,
+                    "pose_saturated": f.pose_saturated, "infeasible": f.infeasible, "tracking": f.tracking,
+                    "estimate_lost": f.estimate_lost }),
                 )?;
                 put(&mut file, &mut stats, POSE_SET, ns, &pose_message(ns, &r.pose_set))?;
                 put(&mut file, &mut stats, POSE_EST, ns, &pose_message(ns, &r.pose_est))?;
@@ -483,7 +473,7 @@ fn writer(
                     POSE_ERROR,
                     ns,
                     &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "estimate": minus(&r.pose_est),
-                             "true": r.pose_true.as_ref().map(minus) }),
+                             "true": r.pose_true.as_ref().map(minus), "tracking": r.tracking_error }),
                 )?;
                 put(
                     &mut file,
@@ -494,10 +484,9 @@ fn writer(
                     "timestamp": stamp(ns), "cycle": r.cycle, "t": r.t, "period": r.period, "jitter": r.jitter,
                     "bus_time": r.bus_time, "compute_time": r.compute_time }),
                 )?;
-                let servos: Vec<Value> = (0..4).map(|i| {
-                    let s = r.servo[i];
-                    json!({ "id": i + 1, "position": r.measured_steps[i], "speed": s[0], "load": s[1], "current": s[2],
-                            "voltage": s[3] as f64 / 10.0, "temperature": s[4], "status": s[5] })
+                let servos: Vec<Value> = r.servo.iter().enumerate().map(|(i, s)| {
+                    json!({ "id": i + 1, "position": r.measured_steps.get(i), "speed": s.speed, "load": s.load,
+                            "current": s.current, "voltage": s.voltage, "temperature": s.temperature, "status": s.status })
                 }).collect();
                 put(
                     &mut file,
@@ -507,8 +496,8 @@ fn writer(
                     &json!({ "timestamp": stamp(ns), "cycle": r.cycle, "servos": servos }),
                 )?;
                 if r.cycle % scene_every == 0 {
-                    let f: [f64; 4] = r.tension_est.unwrap_or(r.tension_set);
-                    let scene = robot_scene(ns, &anchors, &attach, f_max, &r.pose_est, &f, Some(&r.pose_set));
+                    let f = r.tension_est.as_ref().unwrap_or(&r.tension_set);
+                    let scene = robot_scene(ns, &anchors, &attach, f_max, &r.pose_est, f, Some(&r.pose_set));
                     put(&mut file, &mut stats, SCENE, ns, &scene)?;
                 }
             }
@@ -530,90 +519,4 @@ fn writer(
         w.finish()?;
     }
     Ok(stats)
-}
-
-/// JSON Schemas of the channels (Foxglove's for `foxglove.*`, abridged to the fields we write).
-mod schemas {
-    pub const CABLE_LENGTHS: &str = r#"{"title":"cdpr.CableLengths","description":"Commanded and measured cable lengths (m) and winch steps, cables 1-4","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"phase":{"type":"string"},"commanded":{"type":"array","items":{"type":"number"}},"measured":{"type":"array","items":{"type":"number"}},"commanded_steps":{"type":"array","items":{"type":"integer"}},"measured_steps":{"type":"array","items":{"type":"integer"}}}}"#;
-    pub const CABLE_TENSIONS: &str = r#"{"title":"cdpr.CableTensions","description":"Desired (planned), estimated and (simulated plant only) true cable tensions (N), cables 1-4; null when not known; the cables' limits f_min and f_max (N)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"desired":{"type":["array","null"],"items":{"type":"number"}},"estimated":{"type":["array","null"],"items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}},"f_min":{"type":"array","items":{"type":"number"}},"f_max":{"type":"array","items":{"type":"number"}}}}"#;
-    pub const POSE_ERROR: &str = r#"{"title":"cdpr.PoseError","description":"Pose errors of the cycle against its set pose: estimate (FK on the encoders) minus set, and (simulated plant only) true minus set; [dx, dy, dphi] in m, m, rad","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"estimate":{"type":"array","items":{"type":"number"}},"true":{"type":["array","null"],"items":{"type":"number"}}}}"#;
-    pub const CYCLE_FLAGS: &str = r#"{"title":"cdpr.CycleFlags","description":"Flags of the control cycle: per-cable bit masks (bit i = cable i+1) of slack, over-tension (estimate above f_max), servo alarm, goal not held and saturated force-loop correction; whole-robot booleans for a saturated position-loop correction, infeasible planned tensions, tracking error above the limit and a lost pose estimate","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"slack":{"type":"integer"},"over_tension":{"type":"integer"},"alarm":{"type":"integer"},"goal_mismatch":{"type":"integer"},"saturated":{"type":"integer"},"pose_saturated":{"type":"boolean"},"infeasible":{"type":"boolean"},"tracking":{"type":"boolean"},"estimate_lost":{"type":"boolean"}}}"#;
-    pub const LOOP_TIMING: &str = r#"{"title":"cdpr.LoopTiming","description":"Control-loop timing, s","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"t":{"type":"number"},"period":{"type":"number"},"jitter":{"type":"number"},"bus_time":{"type":"number"},"compute_time":{"type":"number"}}}"#;
-    pub const SERVO_STATUS: &str = r#"{"title":"cdpr.ServoStatus","description":"Feedback of servos 1-4: position (steps), speed (steps/s), load (0.1 % duty), current (6.5 mA counts), voltage (V), temperature (degC), status (alarm bits of register 65)","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"cycle":{"type":"integer"},"servos":{"type":"array","items":{"type":"object","properties":{"id":{"type":"integer"},"position":{"type":"integer"},"speed":{"type":"integer"},"load":{"type":"integer"},"current":{"type":"integer"},"voltage":{"type":"number"},"temperature":{"type":"integer"},"status":{"type":"integer"}}}}}}"#;
-    const TIME: &str = r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#;
-    const VEC3: &str =
-        r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#;
-    const QUAT: &str = r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#;
-    const COLOR: &str = r#"{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}"#;
-    macro_rules! pose {
-        () => {
-            concat!(r#"{"type":"object","properties":{"position":"#, r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}"#, r#","orientation":"#, r#"{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}}"#, "}}")
-        };
-    }
-    pub const POSE_IN_FRAME: &str = concat!(
-        r#"{"title":"foxglove.PoseInFrame","description":"A timestamped pose for an object or reference frame in 3D space","type":"object","properties":{"timestamp":"#,
-        r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#,
-        r#","frame_id":{"type":"string"},"pose":"#,
-        pose!(),
-        "}}"
-    );
-    pub const LOG: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}},"level":{"type":"integer","enum":[0,1,2,3,4,5]},"message":{"type":"string"},"name":{"type":"string"},"file":{"type":"string"},"line":{"type":"integer","minimum":0}}}"#;
-    pub const SCENE_UPDATE: &str = concat!(
-        r#"{"title":"foxglove.SceneUpdate","description":"An update to the entities displayed in a 3D scene","type":"object","properties":{"deletions":{"type":"array","items":{"type":"object"}},"entities":{"type":"array","items":{"type":"object","properties":{"timestamp":"#,
-        r#"{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}}}"#,
-        r#","frame_id":{"type":"string"},"id":{"type":"string"},"lifetime":"#,
-        r#"{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}}"#,
-        r#","frame_locked":{"type":"boolean"},"metadata":{"type":"array"},"arrows":{"type":"array"},"spheres":{"type":"array"},"cylinders":{"type":"array"},"triangles":{"type":"array"},"texts":{"type":"array"},"models":{"type":"array"},"cubes":{"type":"array","items":{"type":"object","properties":{"pose":"#,
-        pose!(),
-        r#","size":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"color":{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}}}}},"lines":{"type":"array","items":{"type":"object","properties":{"type":{"type":"integer","enum":[0,1,2]},"pose":"#,
-        pose!(),
-        r#","thickness":{"type":"number"},"scale_invariant":{"type":"boolean"},"points":{"type":"array","items":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}}},"color":{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}},"colors":{"type":"array"},"indices":{"type":"array","items":{"type":"integer"}}}}}}}}}}"#
-    );
-    #[allow(dead_code)]
-    const _UNUSED: [&str; 4] = [TIME, VEC3, QUAT, COLOR];
-
-    #[cfg(test)]
-    mod tests {
-        /// Every series of the Foxglove layout in docs/ names a channel of the log and a field of its
-        /// schema (a renamed field would leave an empty plot in the user's Foxglove).
-        #[test]
-        fn the_foxglove_layout_plots_fields_that_the_channels_have() {
-            let layout: serde_json::Value =
-                serde_json::from_str(include_str!("../../../docs/foxglove-layout.json")).expect("layout is JSON");
-            let mut n = 0;
-            for (id, panel) in layout["configById"].as_object().unwrap() {
-                for path in panel["paths"].as_array().into_iter().flatten() {
-                    let v = path["value"].as_str().unwrap();
-                    let (topic, field) = v.split_once('.').unwrap();
-                    let field = field.split('[').next().unwrap();
-                    let (_, _, schema) = super::super::CHANNELS
-                        .iter()
-                        .find(|c| c.0 == topic)
-                        .unwrap_or_else(|| panic!("{id}: no channel {topic}"));
-                    let s: serde_json::Value = serde_json::from_str(schema).unwrap();
-                    assert!(s["properties"][field].is_object(), "{id}: {topic} has no field {field}");
-                    n += 1;
-                }
-            }
-            assert!(n >= 15, "{n} series");
-            let scene = &layout["configById"]["3D!cdprscene"]["topics"]["/cdpr/scene"]["visible"];
-            assert_eq!(scene, true);
-        }
-
-        #[test]
-        fn schemas_are_json() {
-            for s in [
-                super::CABLE_LENGTHS,
-                super::CABLE_TENSIONS,
-                super::POSE_ERROR,
-                super::LOOP_TIMING,
-                super::SERVO_STATUS,
-                super::POSE_IN_FRAME,
-                super::LOG,
-                super::SCENE_UPDATE,
-            ] {
-                serde_json::from_str::<serde_json::Value>(s).unwrap_or_else(|e| panic!("{e}: {s}"));
-            }
-        }
-    }
 }

@@ -13,7 +13,10 @@ use signal_hook::consts::{SIGINT, SIGTERM};
 use signal_hook::iterator::Signals;
 
 use crate::live::Live;
-use crate::{mcap_log, mock, robot_arg, traj};
+use cdpr_sim::virtual_robot::{self as mock, Probe};
+
+use crate::args::{parse, robot as robot_arg, sim::SimArgs};
+use crate::mcap_log;
 
 /// `mock-bus` options.
 #[derive(Args, Debug)]
@@ -30,7 +33,7 @@ pub struct MockBusArgs {
     #[arg(long, value_name = "PATH")]
     pub link: Option<PathBuf>,
     /// Where the simulated platform rests at the start, X,Y[,PHI] in m and rad (default: frame centre).
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = parse::pose, allow_hyphen_values = true)]
     pub start: Option<SVector<f64, 3>>,
     /// Answer at once instead of pacing replies at the baud rate and return delay.
     #[arg(long)]
@@ -54,7 +57,7 @@ pub struct MockBusArgs {
     pub disturbance: f64,
     /// The simulated plant.
     #[command(flatten)]
-    pub sim: mock::SimArgs,
+    pub sim: SimArgs,
     /// Serve the plant's truth live over the Foxglove WebSocket protocol on HOST:PORT (default
     /// 127.0.0.1:8765): `/cdpr/pose/true`, the true tensions on `/cdpr/cables/tension` and the robot
     /// on `/cdpr/scene`, at 50 Hz (the channels of the run log; the controller's side is `run`'s).
@@ -102,7 +105,7 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     );
     let mut live = match &a.live {
         Some(addr) => {
-            let l = Live::start(addr, &mcap_log::CHANNELS)?;
+            let l = Live::start(addr, &crate::channels::CHANNELS)?;
             eprintln!("cdpr-cli mock-bus: live view on ws://{} (the plant's truth)", l.addr);
             Some(TruthView::new(l, &loaded.plant_base()))
         }
@@ -170,7 +173,7 @@ impl TruthView {
     }
 
     /// One sample of the plant, every 20 ms of the server's loop (never blocks on a viewer).
-    fn publish(&mut self, probe: &dyn mock::Probe) {
+    fn publish(&mut self, probe: &dyn Probe) {
         let (Some(p), Some(f)) = (probe.true_pose(), probe.tensions()) else { return };
         let ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
         let (p, f): ([f64; 3], [f64; 4]) = (p.into(), f.into());
@@ -178,13 +181,13 @@ impl TruthView {
             "cycle": self.samples, "desired": null, "estimated": null, "true": f, "f_min": self.f_min, "f_max": self.f_max });
         let max = self.f_max.iter().copied().fold(0.0, f64::max);
         let mut messages = vec![
-            (mcap_log::POSE_TRUE, mcap_log::pose_message(ns, &p)),
-            (mcap_log::TENSIONS, tension),
-            (mcap_log::SCENE, mcap_log::robot_scene(ns, &self.anchors, &self.attach, max, &p, &f, None)),
+            (crate::channels::POSE_TRUE, mcap_log::pose_message(ns, &p)),
+            (crate::channels::TENSIONS, tension),
+            (crate::channels::SCENE, mcap_log::robot_scene(ns, &self.anchors, &self.attach, max, &p, &f, None)),
         ];
         // The frame once a second, for viewers that join at any time.
         if self.samples % 50 == 0 {
-            messages.push((mcap_log::SCENE, mcap_log::frame_scene(ns, &self.anchors, &[])));
+            messages.push((crate::channels::SCENE, mcap_log::frame_scene(ns, &self.anchors, &[])));
         }
         self.samples += 1;
         for (channel, v) in messages {

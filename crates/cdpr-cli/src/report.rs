@@ -12,10 +12,11 @@ use clap::Args;
 use plotters::style::RGBColor;
 use serde::Serialize;
 
-use crate::control_loop::{MinMax, Percentiles, percentiles_us};
+use crate::args::robot as robot_arg;
+use crate::exit;
 use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
 use crate::run_log::{self, RunLog};
-use crate::{exit, robot_arg};
+use cdpr_host::stats::{MinMax, Percentiles, percentiles_us};
 
 /// `report` options.
 #[derive(Args, Debug)]
@@ -147,33 +148,18 @@ impl Limits {
 /// does (without it, translation only).
 fn summarise(log: &RunLog, lc: Option<f64>, plots: Vec<String>) -> Summary {
     let n = log.len();
-    let start_event = log.events.iter().find(|e| e.1 == 2).map(|e| e.2.as_str());
-    // `run` logs "<trajectory> on <port> at <rate> Hz, <control> control, <N> samples" at its start.
-    let plan_samples = start_event
-        .and_then(|e| e.rsplit(", ").next())
-        .and_then(|s| s.strip_suffix(" samples"))
-        .and_then(|s| s.parse::<usize>().ok());
+    let plan_samples = log.meta.get("plan_samples").and_then(|s| s.parse::<usize>().ok()).filter(|&p| p > 0);
     let faults: Vec<String> = log.events.iter().filter(|e| e.1 >= 3).map(|e| e.2.clone()).collect();
-    let interrupt =
-        faults.iter().find(|f| f.starts_with("Ctrl-C") || f.starts_with("SIGTERM") || f.starts_with("second Ctrl-C"));
-    let stop = faults.iter().find(|f| {
-        !f.starts_with("Ctrl-C")
-            && !f.starts_with("SIGTERM")
-            && !f.starts_with("second Ctrl-C")
-            && !f.starts_with("interrupt")
-    });
-    let (outcome, message) = if let Some(i) = interrupt {
-        ("interrupted", Some(i.clone()))
-    } else if let Some(s) = stop {
-        ("safety_stop", Some(s.clone()))
-    } else if plan_samples.is_some_and(|p| n >= p) {
-        ("completed", None)
-    } else {
-        let why = if log.complete { "no stop event: the bus was lost" } else { "the log was cut short" };
-        (
-            "ended_early",
-            Some(format!("{n} of {} planned cycles; {why}", plan_samples.map_or("?".into(), |p| p.to_string()))),
-        )
+    // The run's own outcome record; a log without one was cut short (or its run lost the bus).
+    let (outcome, message) = match &log.outcome {
+        Some((o, m)) => (o.clone(), m.clone()),
+        None => {
+            let why = if log.complete { "no outcome record" } else { "the log was cut short" };
+            (
+                "ended_early".to_string(),
+                Some(format!("{n} of {} planned cycles; {why}", plan_samples.map_or("?".into(), |p| p.to_string()))),
+            )
+        }
     };
     let duration = if n > 1 { log.t[n - 1] - log.t[0] } else { 0.0 };
     let mut periods: Vec<f64> = log.period.iter().skip(1).copied().collect();
@@ -183,7 +169,13 @@ fn summarise(log: &RunLog, lc: Option<f64>, plots: Vec<String>) -> Summary {
         let max = e.iter().copied().fold(0.0, f64::max);
         (max, (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt())
     };
-    let (track_max, track_rms) = err(&log.pose_set, &log.pose_est, lc.unwrap_or(0.0));
+    // The cycle's own tracking error where the log has it (`run` writes it); older logs, from the poses.
+    let (track_max, track_rms) = if log.tracking.is_empty() {
+        err(&log.pose_set, &log.pose_est, lc.unwrap_or(0.0))
+    } else {
+        let max = log.tracking.iter().copied().fold(0.0, f64::max);
+        (max, (log.tracking.iter().map(|x| x * x).sum::<f64>() / log.tracking.len() as f64).sqrt())
+    };
     // `run`'s true error is the translation only.
     let truth = (!log.pose_true.is_empty()).then(|| err(&log.pose_true, &log.pose_set, 0.0));
     let range = |rows: &[[f64; 4]], whole: bool| -> Option<MinMax> {
@@ -204,7 +196,7 @@ fn summarise(log: &RunLog, lc: Option<f64>, plots: Vec<String>) -> Summary {
         complete: log.complete,
         robot: log.meta.get("robot").cloned(),
         control: log.meta.get("control").cloned(),
-        outcome: outcome.to_string(),
+        outcome,
         message,
         samples: n,
         plan_samples,

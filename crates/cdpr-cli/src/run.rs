@@ -1,32 +1,38 @@
-//! `run circle | path FILE | goto X Y [PHI]`: pre-flight check, ramp from the current pose, the real-time
-//! loop, the summary. The same code drives a serial port, the pty of `mock-bus`, and `--mock`.
+//! `run circle | path FILE | goto X Y [PHI]`: locate, plan, pre-flight check, arm, the session on the
+//! bus (a serial port, the pty of `mock-bus`, `--mock`) or on the firmware, the summary.
+//!
+//! This module parses and prints; the session (`cdpr_core::session`) runs the cycle, and
+//! `cdpr_host::run` drives it on the bus.
 
+use std::cell::RefCell;
 use std::io::IsTerminal as _;
 use std::path::PathBuf;
 
 use anyhow::Context as _;
 use cdpr_core::control::ControlKind;
-use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
-use cdpr_core::fk::{FkSettings, pose_from_encoders};
-use cdpr_core::nalgebra::{SVector, Vector3};
-use cdpr_core::trajectory::Circle;
-use cdpr_servo::{Feedback, Goal};
+use cdpr_core::cycle::{Cycle, CycleConfig};
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::preflight::{self, Limits};
+use cdpr_core::session::{self, SampledPlan, Session, SessionConfig};
+use cdpr_core::trajectory::plan::{self as plans, Shape, Timing};
+use cdpr_host::firmware;
+use cdpr_host::rig::{Rig, Target};
+use cdpr_host::run::{RunHooks, follow};
+use cdpr_host::shell::{self, reading};
+use cdpr_host::stats::LoopStats;
+use cdpr_servo::ServoId;
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
-use crate::bus_args::serial_options;
-use crate::control_loop::{self, LoopStats, Outcome};
+use crate::args::bus::{BusArgs, serial_options};
+use crate::args::limits::{PlanLimits, check_rate};
+use crate::args::parse;
+use crate::args::robot::{self as robot_arg, LoadedRobot};
+use crate::args::shape::{CircleShape, PathShape, check_speed};
+use crate::args::sim::SimArgs;
 use crate::exit;
-use crate::firmware_run;
-use crate::ids::servo_ids;
 use crate::mcap_log::{LogInfo, LogStats, Logger};
-use crate::mock::SimArgs;
-use crate::plan_limits::PlanLimits;
-use crate::preflight;
 use crate::progress::Progress;
-use crate::rig::{Rig, Target};
-use crate::robot_arg;
-use crate::traj::{self, Plan, Shape, Timing};
 
 /// `run`'s trajectories.
 #[derive(Subcommand, Debug)]
@@ -45,33 +51,23 @@ pub struct Common {
     /// Robot: `seed` (default), `seed-literal`, or a TOML description file (see `config`).
     #[arg(long, value_name = "FILE")]
     pub robot: Option<String>,
-    /// Serial device of the USB-RS485 adapter, or the pty printed by `mock-bus`.
-    #[arg(long, value_name = "PATH", required_unless_present = "mock", conflicts_with = "mock")]
-    pub port: Option<String>,
-    /// Run the virtual servo bus and the simulator in this process instead of a port.
-    #[arg(long)]
-    pub mock: bool,
+    /// Where the servos are.
+    #[command(flatten)]
+    pub bus: BusArgs,
     /// With --mock: run on the wall clock with wire-time emulation instead of simulated time.
     #[arg(long, requires = "mock")]
     pub realtime: bool,
     /// With --mock: where the simulated platform rests at the start, X,Y[,PHI] in m and rad
     /// (default: the trajectory's start; for `goto`, the centre of the frame).
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = traj::parse_pose, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = parse::pose, allow_hyphen_values = true)]
     pub start: Option<SVector<f64, 3>>,
-    /// Bus baud rate, bit/s.
-    #[arg(long, default_value_t = 1_000_000)]
-    pub baud: u32,
-    /// RS485 adapter without automatic direction switching: drive its transmitter by RTS (`high`:
-    /// RTS asserted = transmit, `low`: cleared = transmit); set the servos' return delay to >= 100 us.
-    #[arg(long, value_name = "high|low", value_parser = ["high", "low"], conflicts_with = "mock")]
-    pub rts: Option<String>,
     /// With --mock: the simulated plant (its seed and kind; its disturbance is --disturbance).
     #[command(flatten)]
     pub sim: SimArgs,
     /// Controller.
     #[arg(long, default_value = "hybrid", value_parser = ["position", "tension", "hybrid"])]
     pub control: String,
-    /// Control rate, Hz.
+    /// Control rate, Hz (at most 5000).
     #[arg(long, default_value_t = 200.0)]
     pub rate: f64,
     /// Write an MCAP log (Foxglove; channels in docs/logs.md).
@@ -106,42 +102,6 @@ pub struct Common {
     pub link_baud: u32,
 }
 
-/// The circle's geometry and speed (shared by `run circle` and `check circle`).
-#[derive(Args, Debug, Clone)]
-pub struct CircleShape {
-    /// Radius R, m.
-    #[arg(long, default_value_t = cdpr_core::seed::CIRCLE_RADIUS)]
-    pub radius: f64,
-    /// Centre x',y', m.
-    #[arg(long, value_name = "X,Y", value_parser = traj::parse_xy, default_value = "-0.125,-0.110", allow_hyphen_values = true)]
-    pub center: [f64; 2],
-    /// Number of turns (fractions allowed).
-    #[arg(long, default_value_t = 1.0)]
-    pub laps: f64,
-    /// Path speed, m/s.
-    #[arg(long, default_value_t = 0.05)]
-    pub speed: f64,
-    /// Start angle s, degrees.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub start_angle: f64,
-    /// Turn clockwise.
-    #[arg(long)]
-    pub clockwise: bool,
-}
-
-impl CircleShape {
-    /// The shape and its timing under the limits `lim` (whose speed this circle's `--speed` replaces).
-    pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape, Timing)> {
-        if self.speed.is_nan() || self.speed <= 0.0 {
-            return Err(exit::coded(exit::USAGE, "--speed must be positive"));
-        }
-        let dir = if self.clockwise { -1 } else { 1 };
-        let circle = Circle::new(self.center, self.radius, self.start_angle.to_radians(), dir, self.laps, 0.0)
-            .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
-        Ok((Shape::Circle(circle), Timing { speed: self.speed, ..lim }))
-    }
-}
-
 /// `run circle`.
 #[derive(Args, Debug)]
 pub struct CircleArgs {
@@ -149,33 +109,6 @@ pub struct CircleArgs {
     pub shape: CircleShape,
     #[command(flatten)]
     pub common: Common,
-}
-
-/// A path file and its speed (shared by `run path` and `check path`).
-#[derive(Args, Debug, Clone)]
-pub struct PathShape {
-    /// CSV (`.csv`: x,y[,phi] in m per row) or SVG path data / an SVG file (first `d` attribute).
-    pub file: PathBuf,
-    /// Metres per SVG user unit (0.001: the drawing is in mm). SVG's y axis is flipped.
-    #[arg(long, default_value_t = 0.001)]
-    pub svg_scale: f64,
-    /// Offset added to the scaled SVG coordinates, X,Y in m.
-    #[arg(long, value_name = "X,Y", value_parser = traj::parse_xy, default_value = "0,0", allow_hyphen_values = true)]
-    pub svg_offset: [f64; 2],
-    /// Path speed, m/s.
-    #[arg(long, default_value_t = 0.05)]
-    pub speed: f64,
-}
-
-impl PathShape {
-    /// The shape and its timing under the limits `lim` (whose speed this path's `--speed` replaces).
-    pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape, Timing)> {
-        if self.speed.is_nan() || self.speed <= 0.0 {
-            return Err(exit::coded(exit::USAGE, "--speed must be positive"));
-        }
-        let pts = traj::read_path(&self.file, self.svg_scale, self.svg_offset)?;
-        Ok((Shape::Polyline(pts), Timing { speed: self.speed, ..lim }))
-    }
 }
 
 /// `run path FILE`.
@@ -228,259 +161,108 @@ struct PreflightSummary {
     tension_planned_n: [f64; 2],
 }
 
-/// What to follow after the ramp.
-enum Goal2 {
-    Shape(Shape, Timing),
-    Pose(Vector3<f64>, Timing),
+/// What to follow after the ramp from where the platform is.
+enum Motion {
+    /// A shape, after a ramp to its start.
+    Follow {
+        /// The shape.
+        shape: Shape<3>,
+        /// Its timing.
+        timing: Timing,
+    },
+    /// A straight move to a pose.
+    MoveTo {
+        /// The pose.
+        pose: SVector<f64, 3>,
+        /// Its timing.
+        timing: Timing,
+    },
+}
+
+/// What every `run` settles before it touches a port: the robot, the controller, the cycle.
+pub struct Prepared {
+    /// The robot.
+    pub loaded: LoadedRobot,
+    /// Control period, s.
+    pub period: f64,
+    /// The cycle's configuration (the robot file's platform).
+    pub config: CycleConfig,
 }
 
 /// Runs a `run` subcommand.
 pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
-    let (common, goal) = match cmd {
+    let (common, motion) = match cmd {
         RunCommand::Circle(a) => {
             let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
-            (&a.common, Goal2::Shape(shape, timing))
+            (&a.common, Motion::Follow { shape, timing })
         }
         RunCommand::Path(a) => {
             let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
-            (&a.common, Goal2::Shape(shape, timing))
+            (&a.common, Motion::Follow { shape, timing })
         }
         RunCommand::Goto(a) => {
-            (&a.common, Goal2::Pose(Vector3::new(a.x, a.y, a.phi.unwrap_or(0.0)), a.common.plan.timing(a.speed)))
+            check_speed(a.speed)?;
+            let pose = SVector::from([a.x, a.y, a.phi.unwrap_or(0.0)]);
+            (&a.common, Motion::MoveTo { pose, timing: a.common.plan.timing(a.speed) })
         }
     };
-    execute(common, goal)
+    let prepared = prepare(common)?;
+    if common.firmware {
+        return firmware(common, &prepared, &motion);
+    }
+    on_bus(common, &prepared, &motion)
 }
 
-fn execute(c: &Common, goal: Goal2) -> anyhow::Result<u8> {
-    if !(c.rate > 0.0 && c.rate.is_finite() && c.stop_decel > 0.0) {
-        return Err(exit::coded(exit::USAGE, "--rate and --stop-decel must be positive"));
+/// Checks the arguments and loads the robot.
+fn prepare(c: &Common) -> anyhow::Result<Prepared> {
+    check_rate(c.rate)?;
+    if !(c.stop_decel > 0.0 && c.stop_decel.is_finite()) {
+        return Err(exit::coded(
+            exit::USAGE,
+            format!("--stop-decel {} must be a positive number of m/s^2", c.stop_decel),
+        ));
     }
     c.plan.validate()?;
-    let loaded = robot_arg::load(c.robot.as_deref())?;
-    let robot = &loaded.robot;
-    let kind = ControlKind::parse(&c.control).context("unknown controller")?;
-    let period = 1.0 / c.rate;
-    if !(c.plan.disturbance >= 0.0 && c.plan.disturbance.is_finite()) {
-        return Err(exit::coded(exit::USAGE, "--disturbance must be finite and >= 0"));
-    }
-    if c.live.is_some() && c.mock && !c.realtime {
+    if c.live.is_some() && c.bus.mock && !c.realtime {
         return Err(exit::coded(
             exit::USAGE,
             "--live with --mock needs --realtime (simulated time runs far ahead of a viewer)",
         ));
     }
-    if c.firmware {
-        return firmware(c, &loaded, kind, period, &goal);
-    }
-    let target = match &c.port {
-        Some(p) => Target::Port(p.clone(), serial_options(c.rts.as_deref(), c.baud)),
-        None => {
-            let start = c.start.unwrap_or_else(|| match &goal {
-                Goal2::Shape(shape, _) => shape.start(),
-                Goal2::Pose(..) => robot.centre_pose(),
-            });
-            Target::Mock { realtime: c.realtime, start, plant: Box::new(c.sim.plant(c.plan.disturbance)) }
-        }
-    };
-    let mut rig = Rig::open(&target, c.baud, &loaded.plant_base())?;
-
-    // Where the platform is now: FK on the encoder lengths (reading only; nothing is written yet).
-    let ids = servo_ids();
-    let mut fb = [Feedback::default(); 4];
-    if let Err(e) = rig.bus.sync_read_feedback(&ids, &mut fb) {
-        // No servo answers: the port may be cdpr firmware's host link (found by the hello). Not on an
-        // RTS-switched RS485 adapter, which is a bus.
-        if let Target::Port(path, options) = &target
-            && options.rts_direction.is_none()
-        {
-            drop(rig);
-            if !c.quiet {
-                eprintln!("cdpr-cli: no servo answers on {path}; asking for cdpr firmware there (up to 6 s)");
-            }
-            if firmware_run::detect(path, c.link_baud)? {
-                if !c.quiet {
-                    eprintln!("cdpr-cli: cdpr firmware answers on {path}: running through it (as --firmware)");
-                }
-                return firmware(c, &loaded, kind, period, &goal);
-            }
-            return Err(exit::coded(
-                exit::BUS,
-                format!(
-                    "cannot read the servos on {path}: {e}; nor does cdpr firmware answer a hello there at {} baud",
-                    c.link_baud
-                ),
-            ));
-        }
-        return Err(exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)));
-    }
-    let steps: [i32; 4] = std::array::from_fn(|i| fb[i].position);
-    let lengths = SVector::<f64, 4>::from_fn(|i, _| robot.cable(i).winch.length(steps[i]));
-    let fk = pose_from_encoders(robot, &steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())
-        .map_err(|e| {
-            exit::coded(exit::REFUSED, format!("cannot locate the platform from the encoder lengths {lengths:?}: {e}"))
-        })?;
-    if !fk.converged {
-        return Err(exit::coded(
-            exit::REFUSED,
-            format!(
-                "the encoder lengths {:?} m do not fit any pose (FK residual {:.2} mm); run `home` first",
-                lengths.as_slice(),
-                fk.residual * 1e3
-            ),
-        ));
-    }
-    let current = fk.pose;
-
-    // The plan: a ramp from here to the start, then the trajectory.
-    let (name, plan) = plan_for(c, robot, &goal, &current, period)?;
+    let loaded = robot_arg::load(c.robot.as_deref())?;
+    let kind = ControlKind::parse(&c.control).context("unknown controller")?;
+    let period = 1.0 / c.rate;
+    let mut config = CycleConfig::new(kind, period);
+    (config.mass, config.inertia) = loaded.platform(c.plan.mass);
     check_calibration(c, &loaded, kind)?;
-
-    // Pre-flight: refuse before anything reaches the bus.
-    let mut cycle_config = CycleConfig::new(kind, period);
-    (cycle_config.mass, cycle_config.inertia) = loaded.platform(c.plan.mass);
-    let report = preflight(c, robot, &cycle_config, &plan)?;
-
-    // Log, signals, progress.
-    let live = c.live.as_deref().map(crate::live::Live::start_for_log).transpose()?;
-    let mut logger = match (&c.log, live) {
-        (None, None) => None,
-        (p, live) => {
-            let path_xy = plan.path_xy();
-            let info = LogInfo { robot: loaded.name.clone(), control: c.control.clone(), rate_hz: c.rate, path_xy };
-            Some(Logger::start(p.as_deref(), robot, info, live)?)
-        }
-    };
-    let interrupts = crate::signals::install()?;
-    let mut progress = Progress::new(plan.samples.len(), c.quiet);
-    if let Some(l) = logger.as_mut() {
-        l.event(
-            0.0,
-            "info",
-            format!(
-                "{} on {} at {} Hz, {} control, {} samples",
-                name,
-                rig.label,
-                c.rate,
-                c.control,
-                plan.samples.len()
-            ),
-        );
-    }
-    progress.note(&format!(
-        "{} on {}: {} samples ({:.1} s at {} Hz), platform at x = {:.4} m, y = {:.4} m, phi = {:.4} rad",
-        name,
-        rig.label,
-        plan.samples.len(),
-        plan.duration(),
-        c.rate,
-        current[0],
-        current[1],
-        current[2]
-    ));
-
-    // Arm: hold the present positions, then torque on.
-    let hold: [(cdpr_servo::ServoId, Goal); 4] =
-        std::array::from_fn(|i| (ids[i], Goal { position: fb[i].position, ..Goal::default() }));
-    let armed = rig
-        .bus
-        .sync_write_goals(&hold)
-        .and_then(|_| ids.iter().try_for_each(|&id| rig.bus.set_torque(id, true).map(|_| ())));
-    if let Err(e) = armed {
-        let msg = format!("cannot enable the servos on {}: {e}", rig.label);
-        if let Some(l) = logger.take() {
-            l.finish()?;
-        }
-        return Err(exit::coded(exit::BUS, msg));
-    }
-    // The servos now hold their present positions: that is the goal they report from here on.
-    for f in fb.iter_mut() {
-        f.goal_position = f.position;
-    }
-
-    let cycle = Cycle::new(robot, cycle_config, loaded.sensor_or_nominal(), current)
-        .map_err(|e| exit::coded(exit::USAGE, format!("controller settings: {e}")))?;
-    let runner_config = RunnerConfig {
-        stop_decel: c.stop_decel,
-        hold_after_interrupt: std::io::stdin().is_terminal(),
-        ..Default::default()
-    };
-    let mut runner = Runner::new(cycle, runner_config).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
-    let (outcome, stats) =
-        control_loop::run(&mut rig, robot, &plan, &mut runner, logger.as_mut(), &mut progress, &interrupts, fb);
-    progress.finish();
-    // A log that cannot be finished does not hide the outcome: the summary says so and the exit code
-    // stays the outcome's.
-    let (log_stats, log_error) = crate::mcap_log::finish(logger.take());
-    let summary = Summary {
-        robot: loaded.name.clone(),
-        control: c.control.clone(),
-        port: rig.label.clone(),
-        trajectory: name,
-        start_pose: current.into(),
-        preflight: PreflightSummary {
-            min_margin_n: report.min_margin_n,
-            max_motor_speed: report.max_motor_speed,
-            tension_planned_n: [report.tensions_n.min, report.tensions_n.max],
-        },
-        stats,
-        log: log_stats,
-        log_error: log_error.clone(),
-    };
-    if c.json {
-        outln!("{}", serde_json::to_string_pretty(&summary)?);
-    } else {
-        print_human(&summary);
-    }
-    if let Some(e) = &log_error {
-        eprintln!("cdpr-cli: error: {e}");
-    }
-    let code = match &outcome {
-        Outcome::Completed if log_error.is_some() => exit::ERROR,
-        Outcome::Completed => exit::OK,
-        Outcome::Interrupted { .. } => exit::INTERRUPTED,
-        Outcome::SafetyStop(m) => {
-            eprintln!("cdpr-cli: safety stop: {m}");
-            exit::SAFETY
-        }
-        Outcome::BusLost(m) => {
-            eprintln!("cdpr-cli: error: {m}; the run was stopped");
-            exit::BUS
-        }
-    };
-    Ok(code)
+    Ok(Prepared { loaded, period, config })
 }
 
 /// The plan from `current`: a ramp to the start, then the trajectory (or the move, for `goto`).
 fn plan_for(
     c: &Common,
     robot: &cdpr_core::SeedRobot,
-    goal: &Goal2,
-    current: &Vector3<f64>,
+    motion: &Motion,
+    current: &SVector<f64, 3>,
     period: f64,
-) -> anyhow::Result<(&'static str, Plan)> {
-    let ramp_timing = c.plan.ramp();
-    Ok(match goal {
-        Goal2::Shape(shape, timing) => {
-            (shape.name(), traj::build_plan(robot, Some(current), shape, *timing, ramp_timing, period)?)
+) -> anyhow::Result<(&'static str, SampledPlan<3>)> {
+    let refused = |e: plans::PlanError| match e {
+        plans::PlanError::MotorLimit(_) | plans::PlanError::Sampling(_) => exit::coded(exit::USAGE, e.to_string()),
+        _ => exit::coded(exit::REFUSED, e.to_string()),
+    };
+    Ok(match motion {
+        Motion::Follow { shape, timing } => {
+            (shape.name(), plans::build(robot, Some(current), shape, *timing, c.plan.ramp(), period).map_err(refused)?)
         }
-        Goal2::Pose(p, timing) => {
-            let mut plan = Plan::new(period);
-            plan.push("goto", traj::ramp(robot, current, p, *timing, period)?);
-            if plan.samples.is_empty() {
-                plan.push(
-                    "hold",
-                    vec![traj::Sample { t: 0.0, pose: *current, vel: Vector3::zeros(), acc: Vector3::zeros() }],
-                );
-            }
-            ("goto", plan)
+        Motion::MoveTo { pose, timing } => {
+            ("goto", plans::move_to(robot, current, pose, *timing, period).map_err(refused)?)
         }
     })
 }
 
 /// Hybrid control senses tension through the servos' loads: without a load calibration it runs on
 /// the SM30's nominal figures (a few newtons off, docs/calibration.md).
-fn check_calibration(c: &Common, loaded: &robot_arg::LoadedRobot, kind: ControlKind) -> anyhow::Result<()> {
+fn check_calibration(c: &Common, loaded: &LoadedRobot, kind: ControlKind) -> anyhow::Result<()> {
     if kind == ControlKind::Hybrid && loaded.sensor.is_none() {
         let msg = format!(
             "{} has no load calibration: hybrid control runs on the SM30's nominal load-to-tension figures \
@@ -500,9 +282,9 @@ fn preflight(
     c: &Common,
     robot: &cdpr_core::SeedRobot,
     config: &CycleConfig,
-    plan: &Plan,
+    plan: &SampledPlan<3>,
 ) -> anyhow::Result<preflight::Report> {
-    let limits = c.plan.preflight(robot, &config.control);
+    let limits = Limits::of(robot, config, c.plan.disturbance, c.plan.max_motor_speed);
     let report = preflight::check(robot, plan, &limits, None);
     if let Some(v) = &report.first_violation {
         if c.json {
@@ -520,48 +302,267 @@ fn preflight(
     Ok(report)
 }
 
-/// `--firmware`: the same plan and checks, run by the firmware on its own bus.
-fn firmware(
+/// The log (file, live view, or both) of a run of `plan` at `rate_hz`, if asked for.
+pub fn start_logger(
     c: &Common,
-    loaded: &robot_arg::LoadedRobot,
-    kind: ControlKind,
-    period: f64,
-    goal: &Goal2,
-) -> anyhow::Result<u8> {
-    let robot = &loaded.robot;
-    check_calibration(c, loaded, kind)?;
-    let mut config = CycleConfig::new(kind, period);
-    (config.mass, config.inertia) = loaded.platform(c.plan.mass);
-    let runner = RunnerConfig { stop_decel: c.stop_decel, hold_after_interrupt: false, ..Default::default() };
+    loaded: &LoadedRobot,
+    plan: &SampledPlan<3>,
+    rate_hz: f64,
+) -> anyhow::Result<Option<Logger>> {
+    let live = c.live.as_deref().map(crate::live::Live::start_for_log).transpose()?;
+    Ok(match (&c.log, live) {
+        (None, None) => None,
+        (p, live) => {
+            let info = LogInfo {
+                robot: loaded.name.clone(),
+                control: c.control.clone(),
+                rate_hz,
+                path_xy: plan.path_xy(),
+                plan_samples: plan.samples.len(),
+            };
+            Some(Logger::start(p.as_deref(), &loaded.robot, info, live)?)
+        }
+    })
+}
+
+/// The run on a bus: a serial port, the pty of `mock-bus`, or the in-process mock.
+fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
+    let robot = &p.loaded.robot;
+    let target = match &c.bus.port {
+        Some(port) => Target::Port(port.clone(), serial_options(c.bus.rts.as_deref(), c.bus.baud)),
+        None => {
+            let start = c.start.unwrap_or_else(|| match motion {
+                Motion::Follow { shape, .. } => shape.start(),
+                Motion::MoveTo { .. } => robot.centre_pose(),
+            });
+            Target::Mock { realtime: c.realtime, start, plant: Box::new(c.sim.plant(c.plan.disturbance)) }
+        }
+    };
+    let mut rig = Rig::open(&target, c.bus.baud, &p.loaded.plant_base()).map_err(exit::host)?;
+    let ids = ServoId::of_cables::<4>();
+
+    // Where the platform is now: the session's locate on the encoders (reading only; nothing is written).
+    let fb = match shell::read(&mut rig, &ids) {
+        Ok(fb) => fb,
+        Err(e) => {
+            // No servo answers: the port may be cdpr firmware's host link (found by the hello). Not on
+            // an RTS-switched RS485 adapter, which is a bus.
+            if let Target::Port(path, options) = &target
+                && options.rts_direction.is_none()
+            {
+                drop(rig);
+                if !c.quiet {
+                    eprintln!("cdpr-cli: no servo answers on {path}; asking for cdpr firmware there (up to 6 s)");
+                }
+                if firmware::detect(path, c.link_baud).map_err(exit::host)? {
+                    if !c.quiet {
+                        eprintln!("cdpr-cli: cdpr firmware answers on {path}: running through it (as --firmware)");
+                    }
+                    return firmware(c, p, motion);
+                }
+                return Err(exit::coded(
+                    exit::BUS,
+                    format!(
+                        "cannot read the servos on {path}: {e}; nor does cdpr firmware answer a hello there at {} baud",
+                        c.link_baud
+                    ),
+                ));
+            }
+            return Err(exit::coded(exit::BUS, format!("cannot read the servos on {}: {e}", rig.label)));
+        }
+    };
+    let mut readings = fb.map(|f| reading(&f));
+    let current = session::locate(robot, &fb.map(|f| f.position))
+        .map_err(|e| exit::coded(exit::REFUSED, format!("{e} (`cdpr-cli home` declares where the platform is)")))?;
+
+    // The plan: a ramp from here to the start, then the trajectory; refused before anything reaches the bus.
+    let (name, plan) = plan_for(c, robot, motion, &current, p.period)?;
+    let report = preflight(c, robot, &p.config, &plan)?;
+
+    let logger = RefCell::new(start_logger(c, &p.loaded, &plan, c.rate)?);
     let interrupts = crate::signals::install()?;
-    let plan_period = firmware_run::PLAN_PERIOD.max(period);
-    let checked = config;
-    let plan_for = |current: &Vector3<f64>| {
-        let (name, plan) = plan_for(c, robot, goal, current, plan_period)?;
-        preflight(c, robot, &checked, &plan)?;
+    let progress = RefCell::new(Progress::new(plan.samples.len(), c.quiet));
+    let event = |t: f64, level: &'static str, text: String| {
+        if let Some(l) = logger.borrow_mut().as_mut() {
+            l.event(t, level, text);
+        }
+    };
+    event(
+        0.0,
+        "info",
+        format!("{name} on {} at {} Hz, {} control, {} samples", rig.label, c.rate, c.control, plan.samples.len()),
+    );
+    progress.borrow().note(&format!(
+        "{} on {}: {} samples ({:.1} s at {} Hz), platform at x = {:.4} m, y = {:.4} m, phi = {:.4} rad",
+        name,
+        rig.label,
+        plan.samples.len(),
+        plan.duration(),
+        c.rate,
+        current[0],
+        current[1],
+        current[2]
+    ));
+
+    // Arm: hold the present positions, then torque on.
+    let hold = session::arm(&mut readings);
+    if let Err(e) = shell::arm(&mut rig, &ids, &hold) {
+        let msg = format!("cannot enable the servos on {}: {e} (torque state unknown)", rig.label);
+        if let Some(l) = logger.borrow_mut().take() {
+            l.finish()?;
+        }
+        return Err(exit::coded(exit::BUS, msg));
+    }
+    let cycle = Cycle::new(robot, p.config, p.loaded.sensor_or_nominal(), current)
+        .map_err(|e| exit::coded(exit::USAGE, format!("controller settings: {e}")))?;
+    // On a terminal a Ctrl-C stops and holds until a second one releases the torque; elsewhere (a
+    // script, a service) the run ends once stopped.
+    let config = SessionConfig {
+        stop_decel: c.stop_decel,
+        hold_after_interrupt: std::io::stdin().is_terminal(),
+        ..Default::default()
+    };
+    let mut session = Session::new(cycle, config).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
+    let notify = |msg: &str| {
+        eprintln!("cdpr-cli: {msg}");
+        event(0.0, "warning", msg.to_string());
+    };
+    let mut request = crate::signals::requests(&interrupts, &notify);
+    let mut mean_period = p.period;
+    let mut record = |r: &cdpr_host::record::CycleRecord, progress_k: f64| {
+        // Live loop rate for the progress display: periods averaged over about 50 cycles.
+        if r.period > 0.0 {
+            mean_period += (r.period - mean_period) * 0.02;
+        }
+        let rate = if mean_period > 0.0 { 1.0 / mean_period } else { 0.0 };
+        progress.borrow_mut().update(progress_k as usize, r.phase, rate, r.tracking_error);
+        if let Some(l) = logger.borrow_mut().as_mut() {
+            l.cycle(r.clone());
+        }
+    };
+    let mut on_event = |t: f64, level: &'static str, text: String| {
+        if level != "info" {
+            eprintln!("cdpr-cli: {text}");
+        }
+        event(t, level, text);
+    };
+    let label = rig.label.clone();
+    let done = follow(
+        &mut rig,
+        ids,
+        robot,
+        &plan,
+        &mut session,
+        readings,
+        RunHooks { request: &mut request, record: &mut record, event: &mut on_event },
+    );
+    progress.borrow().finish();
+    if let Some(l) = logger.borrow_mut().as_mut() {
+        l.outcome(done.stats.duration_s, &done.outcome, done.stats.message.as_deref());
+    }
+    // A log that cannot be finished does not hide the outcome: the summary says so and the exit code
+    // stays the outcome's.
+    let (log_stats, log_error) = crate::mcap_log::finish(logger.borrow_mut().take());
+    let summary = Summary {
+        robot: p.loaded.name.clone(),
+        control: c.control.clone(),
+        port: label,
+        trajectory: name,
+        start_pose: current.into(),
+        preflight: PreflightSummary {
+            min_margin_n: report.min_margin_n,
+            max_motor_speed: report.max_motor_speed,
+            tension_planned_n: [report.tensions_n.min, report.tensions_n.max],
+        },
+        stats: done.stats,
+        log: log_stats,
+        log_error: log_error.clone(),
+    };
+    if c.json {
+        outln!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print_human(&summary);
+    }
+    Ok(exit::finish(&done.outcome, summary.stats.message.as_deref(), log_error.as_deref()))
+}
+
+/// `--firmware`: the same plan and checks, run by the firmware on its own bus.
+fn firmware(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
+    let robot = &p.loaded.robot;
+    let session = SessionConfig { stop_decel: c.stop_decel, hold_after_interrupt: false, ..Default::default() };
+    let interrupts = crate::signals::install()?;
+    let plan_period = firmware::PLAN_PERIOD.max(p.period);
+    let logger: RefCell<Option<Logger>> = RefCell::new(None);
+    let progress = RefCell::new(Progress::new(0, true));
+    let port = c.bus.port.as_deref().unwrap_or_default();
+    let mut plan_for = |current: &SVector<f64, 3>| -> anyhow::Result<(&'static str, SampledPlan<3>)> {
+        let (name, plan) = plan_for(c, robot, motion, current, plan_period)?;
+        preflight(c, robot, &p.config, &plan)?;
         Ok((name, plan))
     };
-    let setup = firmware_run::Setup {
-        loaded,
-        config,
-        runner,
-        control: c.control.clone(),
-        log: c.log.clone(),
-        live: c.live.clone(),
-        quiet: c.quiet,
+    let mut started_err = None;
+    let mut started = |plan: &SampledPlan<3>, hello: &cdpr_link::HelloReply| {
+        // The same channels as a host-driven run, filled from the telemetry: file, live view, or both.
+        match start_logger(c, &p.loaded, plan, c.rate) {
+            Ok(l) => *logger.borrow_mut() = l,
+            Err(e) => started_err = Some(e),
+        }
+        let pr = Progress::new(plan.samples.len(), c.quiet);
+        pr.note(&format!(
+            "on {port} ({} at {:.0} MHz, firmware loop {} Hz): {} plan samples every {} ms",
+            hello.board,
+            hello.cpu_hz as f64 * 1e-6,
+            c.rate,
+            plan.samples.len(),
+            plan.period * 1e3
+        ));
+        *progress.borrow_mut() = pr;
     };
-    let port = c.port.as_deref().unwrap_or_default();
-    let firmware_run::Finished { ended, stats, plan, log, log_error } =
-        firmware_run::execute(port, c.link_baud, setup, &plan_for, &interrupts)?;
-    let start = plan.samples.first().map_or([0.0; 3], |s| s.pose.into());
+    let notify = |msg: &str| eprintln!("cdpr-cli: {msg}");
+    let mut request = crate::signals::requests(&interrupts, &notify);
+    let mut record = |r: &cdpr_host::record::CycleRecord, k: f64| {
+        let rate = if r.period > 0.0 { 1.0 / r.period } else { 0.0 };
+        progress.borrow_mut().update(k as usize, r.phase, rate, r.tracking_error);
+        if let Some(l) = logger.borrow_mut().as_mut() {
+            l.cycle(r.clone());
+        }
+    };
+    let mut event = |t: f64, level: &'static str, text: String| {
+        progress.borrow().note(&text);
+        if let Some(l) = logger.borrow_mut().as_mut() {
+            l.event(t, level, text);
+        }
+    };
+    let setup = firmware::Setup { robot, sensor: p.loaded.sensor_or_nominal(), config: p.config, session };
+    let hooks = firmware::Hooks {
+        plan_for: &mut plan_for,
+        started: &mut started,
+        request: &mut request,
+        record: &mut record,
+        event: &mut event,
+    };
+    let run = match firmware::execute(port, c.link_baud, setup, hooks) {
+        Ok(r) => r,
+        Err(firmware::Failed::Host(e)) => return Err(exit::host(e)),
+        Err(firmware::Failed::Caller(e)) => return Err(e),
+    };
+    if let Some(e) = started_err {
+        return Err(e);
+    }
+    progress.borrow().finish();
+    if let Some(l) = logger.borrow_mut().as_mut() {
+        l.outcome(run.stats.duration_s, &run.outcome, run.stats.message.as_deref());
+    }
+    let (log, log_error) = crate::mcap_log::finish(logger.borrow_mut().take());
+    let start = run.plan.samples.first().map_or([0.0; 3], |s| s.pose.into());
+    let s = &run.stats;
     if c.json {
         let j = serde_json::json!({
-            "robot": loaded.name, "control": c.control, "port": port, "start_pose": start,
-            "firmware": stats, "log": log, "log_error": log_error,
+            "robot": p.loaded.name, "control": c.control, "port": port, "start_pose": start,
+            "firmware": s, "log": log, "log_error": log_error,
         });
         outln!("{}", serde_json::to_string_pretty(&j)?);
     } else {
-        let s = &stats;
         outln!("outcome           {}{}", s.outcome, s.message.as_ref().map_or(String::new(), |m| format!(" ({m})")));
         outln!("firmware          {} at {:.0} MHz on {port}", s.board, s.cpu_hz as f64 * 1e-6);
         outln!(
@@ -594,19 +595,7 @@ fn firmware(
             outln!("log               {} ({} messages, {} dropped)", l.path, total, l.dropped);
         }
     }
-    Ok(match ended {
-        firmware_run::Ended::Completed if log_error.is_some() => exit::ERROR,
-        firmware_run::Ended::Completed => exit::OK,
-        firmware_run::Ended::Interrupted => exit::INTERRUPTED,
-        firmware_run::Ended::SafetyStop(m) => {
-            eprintln!("cdpr-cli: safety stop: {m}");
-            exit::SAFETY
-        }
-        firmware_run::Ended::Lost(m) => {
-            eprintln!("cdpr-cli: error: {m}; the run was stopped");
-            exit::BUS
-        }
-    })
+    Ok(exit::finish(&run.outcome, s.message.as_deref(), log_error.as_deref()))
 }
 
 fn print_human(s: &Summary) {

@@ -57,6 +57,10 @@ pub struct RunLog {
     /// Per cycle: slack, over-tension, saturated (cable or pose), infeasible, goal mismatch,
     /// estimate lost.
     pub flags: Vec<[bool; 6]>,
+    /// The cycle's own tracking error per cycle, m (`/cdpr/pose/error` `tracking`), where logged.
+    pub tracking: Vec<f64>,
+    /// The run's outcome record (`/cdpr/outcome`): outcome and message, if the run wrote one.
+    pub outcome: Option<(String, Option<String>)>,
     /// `/cdpr/events`: loop time (s), level (2 info, 3 warning, 4 error), text.
     pub events: Vec<(f64, u8, String)>,
 }
@@ -186,6 +190,19 @@ fn read_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<RunLog> {
             mask("goal_mismatch"),
             on("estimate_lost"),
         ]);
+    }
+    for (_, v) in get("/cdpr/pose/error").iter().take(n) {
+        if let Some(t) = v.get("tracking").and_then(Value::as_f64) {
+            log.tracking.push(t);
+        }
+    }
+    if log.tracking.len() != n {
+        log.tracking.clear();
+    }
+    if let Some((_, v)) = get("/cdpr/outcome").last() {
+        let outcome = v.get("outcome").and_then(Value::as_str).unwrap_or("").to_string();
+        let message = v.get("message").and_then(Value::as_str).map(str::to_string);
+        log.outcome = Some((outcome, message));
     }
     // Events carry wall-clock stamps (the run's start plus loop time): the first cycle's stamp and
     // loop time put them on the loop's clock.

@@ -8,9 +8,11 @@ use cdpr_servo::{BusConfig, ServoId};
 use clap::Args;
 use serde::Serialize;
 
-use crate::bus_args::BusArgs;
-use crate::rig::ServoBus;
-use crate::{exit, robot_arg};
+use crate::args::bus::BusArgs;
+use crate::args::ids::parse_ids;
+use crate::args::robot as robot_arg;
+use crate::exit;
+use cdpr_host::rig::ServoBus;
 
 /// `scan` options.
 #[derive(Args, Debug)]
@@ -45,27 +47,6 @@ pub struct Found {
     alarms: String,
 }
 
-/// Parses `A-B` or `a,b,c` into IDs 0-253.
-pub fn parse_ids(s: &str) -> anyhow::Result<Vec<ServoId>> {
-    let bad = || exit::coded(exit::USAGE, format!("--ids: expected A-B or a,b,c with IDs 0-253, found `{s}`"));
-    let mut out = Vec::new();
-    for part in s.split(',') {
-        let part = part.trim();
-        let (a, b) = match part.split_once('-') {
-            Some((a, b)) => (a.trim().parse::<u8>().map_err(|_| bad())?, b.trim().parse::<u8>().map_err(|_| bad())?),
-            None => {
-                let v = part.parse::<u8>().map_err(|_| bad())?;
-                (v, v)
-            }
-        };
-        if a > b || b > ServoId::MAX_UNICAST {
-            return Err(bad());
-        }
-        out.extend((a..=b).filter_map(ServoId::unicast));
-    }
-    Ok(out)
-}
-
 fn reg(bus: &mut ServoBus, id: ServoId, r: &Register) -> anyhow::Result<i32> {
     Ok(bus.read_register(id, r)?.value)
 }
@@ -96,7 +77,7 @@ pub fn describe(bus: &mut ServoBus, id: ServoId) -> anyhow::Result<Found> {
 pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
     let ids = parse_ids(&a.ids)?;
     let robot = robot_arg::load(None)?;
-    let mut rig = a.bus.open(&robot)?;
+    let mut rig = a.bus.open(&robot, None)?;
     let normal = *rig.bus.config();
     rig.bus.set_config(BusConfig { latency_margin: Duration::from_millis(a.timeout_ms), retries: 0, ..normal });
     let mut found = Vec::new();

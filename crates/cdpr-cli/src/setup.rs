@@ -9,10 +9,11 @@ use cdpr_servo::register;
 use cdpr_servo::{BusErrorKind, ServoId};
 use clap::Args;
 
-use crate::bus_args::BusArgs;
-use crate::rig::ServoBus;
-use crate::scan::parse_ids;
-use crate::{exit, mock, robot_arg};
+use crate::args::bus::BusArgs;
+use crate::args::ids::parse_ids;
+use crate::args::robot as robot_arg;
+use crate::exit;
+use cdpr_host::rig::ServoBus;
 
 /// `setup` options.
 #[derive(Args, Debug)]
@@ -56,7 +57,8 @@ pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
     };
     let baud_code = match a.new_baud {
         Some(b) => Some(
-            mock::baud_code(b)
+            cdpr_servo::register::code_from_baud(b)
+                .map(i32::from)
                 .ok_or_else(|| exit::coded(exit::USAGE, format!("--new-baud {b} is not a Feetech baud rate")))?,
         ),
         None => None,
@@ -91,7 +93,7 @@ pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
         }
     }
     let robot = robot_arg::load(None)?;
-    let mut rig = a.bus.open(&robot)?;
+    let mut rig = a.bus.open(&robot, None)?;
     let bus_err = |e: cdpr_servo::BusError| exit::coded(exit::BUS, e.to_string());
     for &id in &ids {
         rig.bus.set_torque(id, false).map_err(bus_err)?;
@@ -129,7 +131,7 @@ pub fn run(a: &SetupArgs) -> anyhow::Result<u8> {
             // Drop the bus first: the port is opened exclusively (ref §9).
             drop(rig);
             let at_new = BusArgs { baud, ..a.bus.clone() };
-            let mut rig = at_new.open(&robot)?;
+            let mut rig = at_new.open(&robot, None)?;
             let silent = silent_at(&mut rig.bus, &now, &rig.label)?;
             let answered: Vec<ServoId> = now.iter().copied().filter(|id| !silent.contains(id)).collect();
             for &id in &answered {
@@ -204,7 +206,7 @@ fn baud_registers_hold(bus: &mut ServoBus, ids: &[ServoId], code: i32, baud: u32
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rig::{Rig, Target};
+    use cdpr_host::rig::{Rig, Target};
 
     fn mock_rig() -> Rig {
         let robot = robot_arg::load(None).expect("the seed robot loads");

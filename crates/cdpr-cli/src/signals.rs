@@ -40,3 +40,33 @@ pub fn install() -> anyhow::Result<Arc<Interrupts>> {
     })?;
     Ok(state)
 }
+
+/// The session's requests from the signals so far, one per new signal: the first Ctrl-C asks for a
+/// stop, a second for the torque's release, SIGTERM for a stop that ends the run. `notify` is told
+/// what each means (for stderr and the log).
+pub fn requests<'a>(
+    interrupts: &'a Interrupts,
+    notify: &'a dyn Fn(&str),
+) -> impl FnMut() -> Option<cdpr_core::session::Interrupt> + 'a {
+    use cdpr_core::session::Interrupt;
+    let (mut ints, mut term) = (0usize, false);
+    move || {
+        let now = interrupts.ints();
+        if now > ints {
+            ints = now;
+            return Some(if now >= 2 {
+                notify("second Ctrl-C: torque released");
+                Interrupt::Release
+            } else {
+                notify("Ctrl-C: decelerating to a stop (a second Ctrl-C releases the torque)");
+                Interrupt::Request
+            });
+        }
+        if interrupts.terminated() && !term {
+            term = true;
+            notify("SIGTERM: decelerating to a stop, then ending the run");
+            return Some(Interrupt::Terminate);
+        }
+        None
+    }
+}

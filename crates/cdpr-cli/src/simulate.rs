@@ -14,25 +14,26 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use cdpr_core::control::ControlKind;
-use cdpr_core::cycle::RunOutput;
-use cdpr_core::cycle::{Cycle, CycleConfig, Runner, RunnerConfig};
-use cdpr_core::fk::{FkSettings, pose_from_encoders};
+use cdpr_core::cycle::{Cycle, CycleConfig};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::sensing::TensionSensor;
+use cdpr_core::session::{self, Observed, SampledPlan, Session, SessionConfig};
 use cdpr_core::trajectory::Circle;
+use cdpr_core::trajectory::plan::{self as plans, Shape};
+use cdpr_host::record::{Recorder, Truth};
 use cdpr_sim::scenario::{Curve, calibrate};
 use cdpr_sim::{Plant, Record, run_plan, run_plan_observed};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use crate::control_loop;
+use crate::args::limits::{PlanLimits, check_rate};
+use crate::args::robot as robot_arg;
+use crate::args::shape::check_speed;
+use crate::args::sim::SimArgs;
+use crate::exit;
 use crate::live::Live;
-use crate::mcap_log::{CycleRecord, LogInfo, Logger};
-use crate::mock::SimArgs;
-use crate::plan_limits::PlanLimits;
+use crate::mcap_log::{LogInfo, Logger};
 use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
-use crate::traj::{self, Shape};
-use crate::{exit, robot_arg};
 use plotters::style::RGBColor;
 
 /// Run the seed circle (Table 4) or a curve near the workspace edge (Table 5) in simulation.
@@ -148,15 +149,10 @@ const TABLE_ANGLES: [f64; 5] = [0.0, 72.0, 144.0, 216.0, 288.0];
 
 /// Runs the subcommand.
 pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
-    for (name, v, ok) in [
-        ("--disturbance", args.plan.disturbance, args.plan.disturbance >= 0.0),
-        ("--speed", args.speed, args.speed > 0.0),
-        ("--rate", args.rate, args.rate > 0.0),
-        ("--stop-decel", args.stop_decel, args.stop_decel > 0.0),
-    ] {
-        if !v.is_finite() || !ok {
-            return Err(exit::coded(exit::USAGE, format!("{name} {v} is out of range")));
-        }
+    check_speed(args.speed)?;
+    check_rate(args.rate)?;
+    if !(args.stop_decel > 0.0 && args.stop_decel.is_finite()) {
+        return Err(exit::coded(exit::USAGE, format!("--stop-decel {} is out of range", args.stop_decel)));
     }
     args.plan.validate()?;
     let loaded = robot_arg::load(args.robot.as_deref())?;
@@ -172,10 +168,9 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         ControlArg::Hybrid => vec![ControlKind::Hybrid],
         ControlArg::All => vec![ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid],
     };
-    let period = 1.0 / args.rate;
     let plant = args.sim.plant(args.plan.disturbance);
     let sensor = if args.calibrate {
-        calibrate(&robot, &plant, period).map_err(|e| anyhow::anyhow!("calibrating the tension sensors: {e}"))?
+        calibrate(&robot, &plant).map_err(|e| anyhow::anyhow!("calibrating the tension sensors: {e}"))?
     } else {
         loaded.sensor_or_nominal()
     };
@@ -195,6 +190,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
                 control: kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(","),
                 rate_hz: args.rate,
                 path_xy,
+                plan_samples: 0,
             };
             Some(Logger::start(None, &robot, info, Some(live))?)
         }
@@ -233,99 +229,64 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
 fn simulate_one(
     args: &SimulateArgs,
     (robot, base, platform): (&cdpr_core::SeedRobot, &cdpr_core::SeedRobot, (f64, f64)),
-    shape: &Shape,
+    shape: &Shape<3>,
     kind: ControlKind,
     plant_config: cdpr_sim::PlantConfig,
     sensor: TensionSensor<4>,
     live: Option<&mut Logger>,
-) -> anyhow::Result<(Record<4>, traj::Plan)> {
+) -> anyhow::Result<(Record<4>, SampledPlan<3>)> {
     let period = 1.0 / args.rate;
     // The plant is the built-in robot with its seeded errors; `--robot` is only the controller's model.
     let mut plant = Plant::new(base, plant_config, shape.start()).context("the start pose of the simulated robot")?;
-    let steps = plant.readings().map(|r| r.position);
-    let fk = pose_from_encoders(robot, &steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())?;
-    anyhow::ensure!(fk.converged, "the encoder lengths fit no pose (FK residual {:.2} mm)", fk.residual * 1e3);
+    let located = session::locate(robot, &plant.readings().map(|r| r.position)).map_err(|e| anyhow::anyhow!("{e}"))?;
     let timing = args.plan.timing(args.speed);
-    let plan = traj::build_plan(robot, Some(&fk.pose), shape, timing, args.plan.ramp(), period)?;
+    let plan = plans::build(robot, Some(&located), shape, timing, args.plan.ramp(), period)
+        .map_err(|e| exit::coded(exit::REFUSED, e.to_string()))?;
     let mut config = CycleConfig::new(kind, period);
     (config.mass, config.inertia) = platform;
-    let cycle = Cycle::new(robot, config, sensor, fk.pose).map_err(|e| anyhow::anyhow!("controller settings: {e}"))?;
-    let mut runner = Runner::new(cycle, RunnerConfig { stop_decel: args.stop_decel, ..Default::default() })
+    let cycle = Cycle::new(robot, config, sensor, located).map_err(|e| anyhow::anyhow!("controller settings: {e}"))?;
+    let mut runner = Session::new(cycle, SessionConfig { stop_decel: args.stop_decel, ..Default::default() })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let cap = plan.samples.len() + (10.0 / period).ceil() as usize;
     let record = match live {
         None => run_plan(robot, &mut plant, &plan, &mut runner, cap)?,
         Some(logger) => {
             let mut pace = Pace::new(robot, &plan, logger);
-            run_plan_observed(robot, &mut plant, &plan, &mut runner, cap, &mut |out, t, p| pace.cycle(out, t, p))?
+            run_plan_observed(robot, &mut plant, &plan, &mut runner, cap, &mut |c, p| pace.cycle(c, p))?
         }
     };
     Ok((record, plan))
 }
 
-/// Paces a simulated run to the wall clock and hands each cycle to the live view, as `run`'s loop
-/// hands its cycles to the log: the same record, with the plant's truth; no bus (bus time 0), and
-/// the compute time is the cycle's step plus the plant's integration.
+/// Paces a simulated run to the wall clock and hands each cycle to the live view, as a run on the bus
+/// hands its cycles to the log: the same record (`cdpr_host::record`), with the plant's truth; no bus
+/// (bus time 0).
 struct Pace<'a> {
     robot: &'a cdpr_core::SeedRobot,
-    plan: &'a traj::Plan,
+    plan: &'a SampledPlan<3>,
     logger: &'a mut Logger,
-    k: u64,
+    recorder: Recorder,
     start: Option<(Instant, f64)>,
-    woke: Instant,
-    goals: [i32; 4],
 }
 
 impl<'a> Pace<'a> {
-    fn new(robot: &'a cdpr_core::SeedRobot, plan: &'a traj::Plan, logger: &'a mut Logger) -> Pace<'a> {
-        Pace { robot, plan, logger, k: 0, start: None, woke: Instant::now(), goals: [0; 4] }
+    fn new(robot: &'a cdpr_core::SeedRobot, plan: &'a SampledPlan<3>, logger: &'a mut Logger) -> Pace<'a> {
+        Pace { robot, plan, logger, recorder: Recorder::new(), start: None }
     }
 
-    fn cycle(&mut self, out: &RunOutput<3, 4>, t: f64, plant: &Plant<4>) {
-        let compute = self.woke.elapsed().as_secs_f64();
-        let (wall0, t0) = *self.start.get_or_insert((Instant::now(), t));
-        let c = &out.cycle;
-        if let Some(g) = c.goals {
-            self.goals = g;
-        }
-        let readings = plant.readings();
-        let steps: [i32; 4] = std::array::from_fn(|i| readings[i].position);
-        let phase = match out.phase {
-            cdpr_core::cycle::Phase::Follow => self.plan.segment_of(out.progress as usize),
-            p => p.name(),
-        };
+    fn cycle(&mut self, c: &Observed<'_, 3, 4>, plant: &Plant<4>) {
+        let (wall0, t0) = *self.start.get_or_insert((Instant::now(), c.deadline));
         // Sleep to this cycle's wall-clock deadline; the lateness is the jitter.
-        let deadline = wall0 + Duration::from_secs_f64((t - t0).max(0.0));
+        let deadline = wall0 + Duration::from_secs_f64((c.deadline - t0).max(0.0));
         let now = Instant::now();
         if deadline > now {
             std::thread::sleep(deadline - now);
         }
-        let jitter = Instant::now().saturating_duration_since(deadline).as_secs_f64();
-        self.logger.cycle(CycleRecord {
-            cycle: self.k,
-            t: t - t0,
-            phase,
-            commanded: c.lengths.into(),
-            commanded_steps: self.goals,
-            measured: std::array::from_fn(|i| self.robot.cable(i).winch.length(steps[i])),
-            measured_steps: steps,
-            tension_set: c.tensions_set.into(),
-            tension_est: Some(c.tensions_est.into()),
-            tension_true: Some(plant.tensions().into()),
-            pose_set: out.set.pose.into(),
-            pose_est: c.pose_est.into(),
-            pose_true: Some(plant.true_pose().into()),
-            flags: control_loop::flag_bits(&c.flags),
-            period: self.plan.period,
-            jitter,
-            bus_time: 0.0,
-            compute_time: compute,
-            servo: std::array::from_fn(|i| {
-                [readings[i].speed, readings[i].load, 0, 0, 0, i32::from(readings[i].status)]
-            }),
-        });
-        self.k += 1;
-        self.woke = Instant::now();
+        let late = Instant::now().saturating_duration_since(deadline).as_secs_f64();
+        let truth = Truth { pose: plant.true_pose(), tensions: plant.tensions() };
+        let phase = cdpr_host::run::segment(self.plan, c.out);
+        let paced = Observed { start: c.deadline + late, ..*c };
+        self.logger.cycle(self.recorder.record(self.robot, &paced, phase, None, Some(truth)));
     }
 }
 
@@ -337,13 +298,13 @@ fn curve_name(c: Curve) -> &'static str {
 }
 
 /// The samples of the curve's segment.
-fn curve_range(plan: &traj::Plan, rec: &Record<4>) -> std::ops::Range<usize> {
+fn curve_range(plan: &SampledPlan<3>, rec: &Record<4>) -> std::ops::Range<usize> {
     let first = plan.segments.iter().find(|s| s.name != "ramp").map_or(0, |s| s.first) as f64;
     let from = rec.at_plan_index(first);
     from..rec.t.len()
 }
 
-fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>, plan: &traj::Plan) -> Report {
+fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>, plan: &SampledPlan<3>) -> Report {
     let all = rec.summary();
     let range = curve_range(plan, rec);
     let s = rec.summary_of(range.clone());
@@ -365,7 +326,10 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         Some(o) => (
             o.name().to_string(),
             match o {
-                cdpr_core::cycle::Outcome::SafetyStop(r) => Some(r.to_string()),
+                cdpr_core::session::Outcome::SafetyStop(r) => Some(r.to_string()),
+                o @ (cdpr_core::session::Outcome::BusLost { .. }
+                | cdpr_core::session::Outcome::LinkLost
+                | cdpr_core::session::Outcome::PlanUnderrun { .. }) => Some(o.to_string()),
                 _ => None,
             },
         ),
@@ -463,7 +427,7 @@ fn write_outputs(
     kind: ControlKind,
     circle: &Circle,
     rec: &Record<4>,
-    _plan: &traj::Plan,
+    _plan: &SampledPlan<3>,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     let name = kind.name();

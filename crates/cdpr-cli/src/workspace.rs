@@ -12,8 +12,9 @@ use cdpr_core::trajectory::Circle;
 use cdpr_core::workspace::{WrenchBox, feasibility, planar_grid};
 use clap::Args;
 
+use crate::args::robot as robot_arg;
+use crate::exit;
 use crate::plot::map::{Map, Overlay};
-use crate::{exit, robot_arg, traj};
 
 /// Points of the overlaid trajectory, evenly spaced along its arc length.
 const OVERLAY_POINTS: usize = 720;
@@ -88,7 +89,7 @@ pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
                 Some(overlay(robot, "circle", &c, &required))
             }
             (false, Some(file)) => {
-                let path = traj::read_path(file, 0.001, [0.0, 0.0])?;
+                let path = crate::args::parse::path_file(file, 0.001, [0.0, 0.0])?;
                 let name = file.file_name().map_or("path".into(), |n| n.to_string_lossy().into_owned());
                 Some(overlay(robot, &name, &path, &required))
             }

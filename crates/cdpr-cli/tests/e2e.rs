@@ -16,7 +16,7 @@
 
 use std::time::Duration;
 
-use cdpr_e2e::{MockBus, json_stdout, read_mcap, run, run_killed, scratch, signal};
+use cdpr_e2e::{MockBus, json_stdout, read_mcap, run, run_killed, scratch, signal, terminal_stdin, topic_messages};
 
 const BIN: &str = env!("CARGO_BIN_EXE_cdpr-cli");
 /// Near the circle's start (0.225, -0.110), so the ramp is short.
@@ -130,7 +130,7 @@ fn a_mock_killed_mid_run_stops_the_run_with_a_clear_message_and_a_readable_log()
     assert!(err.contains("lost the port") || err.contains("bus error"), "stderr:\n{err}");
     assert!(err.contains(&path), "the message names the port:\n{err}");
     let s = json_stdout(&out);
-    assert_eq!(s["outcome"], "port_lost");
+    assert_eq!(s["outcome"], "bus_lost");
     let m = read_mcap(&log).expect("the log of a failed run still reads");
     let n = m.counts.get("/cdpr/timing").copied().unwrap_or(0);
     assert!(n > 50, "{:?}", m.counts);
@@ -238,6 +238,138 @@ fn ctrl_c_decelerates_to_a_stop_and_exits_130() {
     assert_eq!(s["outcome"], "interrupted");
     assert!(s["samples"].as_u64().unwrap() < s["plan_samples"].as_u64().unwrap());
     assert!(read_mcap(&log).unwrap().complete);
+    // The log says how it ended, and the stop decelerated along the path: the set pose's speed, from
+    // consecutive set poses, falls through the stop (from the circle's 50 mm/s to rest at 0.5 m/s^2:
+    // about 0.1 s), never rising by more than the set pose's rounding in the log.
+    let outcome = topic_messages(&log, "/cdpr/outcome");
+    assert_eq!(outcome.len(), 1, "{outcome:?}");
+    assert_eq!(outcome[0]["outcome"], "interrupted");
+    assert_eq!(outcome[0]["interrupt"], "request");
+    let speeds = stop_speeds(&log);
+    assert!(speeds.len() >= 10, "{} stop cycles", speeds.len());
+    assert!(speeds[0] > 0.03 && *speeds.last().unwrap() < 0.005, "{speeds:?}");
+    assert!(speeds.windows(2).all(|w| w[1] <= w[0] + 1e-3), "the speed falls through the stop: {speeds:?}");
+}
+
+/// The set pose's speed (m/s) in the cycles of a log's `stop` phase, from consecutive set poses of a
+/// 200 Hz run: the session advances the plan by each cycle's deadline, one 5 ms period apart however
+/// late the cycle starts (the logged start times carry the wall clock's jitter).
+fn stop_speeds(log: &std::path::Path) -> Vec<f64> {
+    let lengths = topic_messages(log, "/cdpr/cables/length");
+    let sets = topic_messages(log, "/cdpr/pose/set");
+    let xy = |v: &serde_json::Value| {
+        [v["pose"]["position"]["x"].as_f64().unwrap(), v["pose"]["position"]["y"].as_f64().unwrap()]
+    };
+    (1..lengths.len().min(sets.len()))
+        .filter(|&k| lengths[k]["phase"] == "stop")
+        .map(|k| {
+            let (a, b) = (xy(&sets[k - 1]), xy(&sets[k]));
+            (b[0] - a[0]).hypot(b[1] - a[1]) / 0.005
+        })
+        .collect()
+}
+
+#[test]
+fn an_alarm_during_a_ctrl_c_stop_decides_the_exit_code() {
+    // Ctrl-C at 1.5 s starts a slow stop (0.05 m/s^2 from 50 mm/s: one second); servo 3 reports an
+    // overload at 2.0 s, in the middle of it. The run ends as the safety stop it then was: exit 5,
+    // the fault in the summary and in the log's outcome record.
+    let _turn = serial();
+    let dir = scratch("ctrlc-alarm");
+    let log = dir.join("a.mcap");
+    let mock = MockBus::spawn(BIN, &[START, "--alarm", "3:overload", "--alarm-after", "2.0"]);
+    let child = std::process::Command::new(BIN)
+        .args(["run", "circle", "--port", &mock.path, "--laps", "1", "--stop-decel", "0.05", "--json", "-q"])
+        .args(["--log", log.to_str().unwrap()])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(child.id(), "INT");
+    let out = child.wait_with_output().unwrap();
+    let _ = mock.stop();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(5), "{err}");
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "safety_stop");
+    assert!(s["message"].as_str().unwrap().contains("servo 3") && err.contains("overload"), "{err}");
+    let outcome = topic_messages(&log, "/cdpr/outcome");
+    assert_eq!(outcome[0]["outcome"], "safety_stop", "{outcome:?}");
+    assert_eq!(outcome[0]["reason"], "alarm");
+    assert_eq!(outcome[0]["cable"], 3);
+}
+
+#[test]
+fn sigterm_ends_a_run_held_for_a_terminal_with_143_and_its_summary() {
+    // With a terminal on stdin a Ctrl-C stops and holds (until a second one); SIGTERM, which no one at
+    // a terminal sends, decelerates and then ends the run: exit 143 and the summary.
+    let (_terminal, stdin) = terminal_stdin();
+    let child = std::process::Command::new(BIN)
+        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--json", "-q"])
+        .stdin(stdin)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    signal(child.id(), "TERM");
+    let t0 = std::time::Instant::now();
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(143), "{err}");
+    // The stop from 50 mm/s takes 0.1 s; the run must not hold (allow 5 s for a loaded machine).
+    assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "interrupted");
+    assert!(s["message"].as_str().unwrap().contains("SIGTERM"), "{s}");
+}
+
+#[test]
+fn a_second_ctrl_c_releases_a_held_run() {
+    // A terminal on stdin: the first Ctrl-C stops and holds (supervised), the second releases the
+    // torque and ends the run: exit 130, the summary says so.
+    let (_terminal, stdin) = terminal_stdin();
+    let child = std::process::Command::new(BIN)
+        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--json", "-q"])
+        .stdin(stdin)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    signal(child.id(), "INT");
+    // Held: still running a second later (the stop takes 0.1 s).
+    std::thread::sleep(Duration::from_secs(1));
+    signal(child.id(), "INT");
+    let out = child.wait_with_output().unwrap();
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("torque released"), "{err}");
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "interrupted");
+    assert!(s["message"].as_str().unwrap().contains("torque released"), "{s}");
+    // It held for the second between the signals: about 200 cycles at 200 Hz after the stop.
+    assert!(s["duration_s"].as_f64().unwrap() > 2.5, "{s}");
+}
+
+#[test]
+fn rates_speeds_and_ramp_times_out_of_range_are_refused_with_exit_2() {
+    // Before these bounds, `--rate 1e9` and `--speed 1e-9` asked for terabytes of plan.
+    for args in [
+        &["run", "circle", "--mock", "--rate", "1e9"][..],
+        &["simulate", "circle", "--rate", "1e9"],
+        &["run", "circle", "--mock", "--speed", "1e-9"],
+        &["run", "circle", "--mock", "--rate=-5"],
+        &["home", "--mock", "--pose=0.2,-0.1", "--ramp-s", "1e9"],
+        &["check", "circle", "--speed", "NaN"],
+    ] {
+        let out = run(BIN, args, Duration::from_secs(30));
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("out of range") || err.contains("must be"), "{args:?}: {err}");
+    }
 }
 
 #[test]

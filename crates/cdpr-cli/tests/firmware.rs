@@ -279,7 +279,7 @@ fn bad_messages_get_faults_and_nothing_moves(board: Board) {
     let robot = cdpr_core::seed::robot();
     let sensor = cdpr_core::sensing::TensionSensor::nominal(&robot);
     let config = cdpr_core::cycle::CycleConfig::new(cdpr_core::control::ControlKind::Hybrid, 0.02);
-    let runner = cdpr_core::cycle::RunnerConfig::default();
+    let runner = cdpr_core::session::SessionConfig::default();
     let mut msgs = cdpr_link::host::upload(&robot, &sensor, &config, &runner, [1, 2, 3, 4], 0.5, 1);
     if let ToFirmware::Cable { cable, .. } = &mut msgs[1] {
         cable.f_min = cable.f_max + 1.0;

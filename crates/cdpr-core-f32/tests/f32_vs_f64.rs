@@ -3,26 +3,29 @@
 
 use cdpr_core::cycle as c64;
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::session as s64;
+use cdpr_core::session::locate;
 use cdpr_core_f32 as f32core;
 use cdpr_core_f32::cycle as c32;
 use cdpr_core_f32::nalgebra::SVector as SVector32;
-use cdpr_sim::scenario::{Curve, Scenario, locate};
+use cdpr_core_f32::session as s32;
+use cdpr_sim::scenario::{Curve, Scenario};
 use cdpr_sim::{Plant, PlantConfig};
 
 /// The f64 plan seen through the f32 core's `Plan` trait (`SampledPlan` needs std, which the f32 build
 /// leaves out).
-struct Plan32<'a>(&'a c64::SampledPlan<3>);
+struct Plan32<'a>(&'a s64::SampledPlan<3>);
 
-impl c32::Plan<3> for Plan32<'_> {
+impl s32::Plan<3> for Plan32<'_> {
     fn period(&self) -> f32 {
-        c64::Plan::period(self.0) as f32
+        s64::Plan::period(self.0) as f32
     }
     fn len(&self) -> usize {
-        c64::Plan::len(self.0)
+        s64::Plan::len(self.0)
     }
-    fn sample(&self, k: usize) -> c32::PlanSample<3> {
-        let s = c64::Plan::sample(self.0, k);
-        c32::PlanSample { pose: narrow(&s.pose), velocity: narrow(&s.velocity), acceleration: narrow(&s.acceleration) }
+    fn sample(&self, k: usize) -> s32::PlanSample<3> {
+        let s = s64::Plan::sample(self.0, k);
+        s32::PlanSample { pose: narrow(&s.pose), velocity: narrow(&s.velocity), acceleration: narrow(&s.acceleration) }
     }
 }
 
@@ -39,10 +42,10 @@ fn scenario(period: f64) -> Scenario {
     Scenario { period, calibrate: false, ..Scenario::new(Curve::SeedCircle, PlantConfig::seed()) }
 }
 
-fn runners(period: f64, plant: &Plant<4>) -> (c64::Runner<3, 4>, c32::Runner<3, 4>) {
+fn runners(period: f64, plant: &Plant<4>) -> (s64::Session<3, 4>, s32::Session<3, 4>) {
     let robot64 = cdpr_core::seed::robot();
     let robot32 = f32core::seed::robot();
-    let start = locate(&robot64, &plant.readings()).unwrap();
+    let start = locate(&robot64, &plant.readings().map(|r| r.position)).unwrap();
     let kind64 = cdpr_core::control::ControlKind::Hybrid;
     let kind32 = f32core::control::ControlKind::Hybrid;
     let cycle64 = c64::Cycle::new(
@@ -60,8 +63,8 @@ fn runners(period: f64, plant: &Plant<4>) -> (c64::Runner<3, 4>, c32::Runner<3, 
     )
     .unwrap();
     (
-        c64::Runner::new(cycle64, c64::RunnerConfig::default()).unwrap(),
-        c32::Runner::new(cycle32, c32::RunnerConfig::default()).unwrap(),
+        s64::Session::new(cycle64, s64::SessionConfig::default()).unwrap(),
+        s32::Session::new(cycle32, s32::SessionConfig::default()).unwrap(),
     )
 }
 
@@ -160,8 +163,8 @@ fn both_builds_track_the_seed_circle_alike() {
             break;
         }
     }
-    assert_eq!(done, Some(c32::Outcome::Completed), "the f32 run completes");
-    assert_eq!(rec64.outcome, Some(c64::Outcome::Completed), "the f64 run completes");
+    assert_eq!(done, Some(s32::Outcome::Completed), "the f32 run completes");
+    assert_eq!(rec64.outcome, Some(s64::Outcome::Completed), "the f64 run completes");
     let worst64 = rec64.summary().max_error;
     assert!(worst64 < 3e-3, "the f64 loop tracks ({:.3} mm)", worst64 * 1e3);
     eprintln!("closed loop: f32 {:.4} mm, f64 {:.4} mm", worst32 * 1e3, worst64 * 1e3);

@@ -61,6 +61,7 @@ fn benches(c: &mut Criterion) {
         wrench_set: SVector::from([0.5, -0.5, 0.0]),
         tensions: Some(measured),
         dt: 1e-3,
+        level: cdpr_core::control::TensionLevel::FULL,
     };
     c.bench_function("hybrid_step", |b| b.iter(|| controller.step(&robot, black_box(&input))));
 
@@ -85,6 +86,7 @@ fn benches(c: &mut Criterion) {
         velocity: SVector::from([0.03, 0.04, 0.0]),
         acceleration: SVector::from([0.01, -0.01, 0.0]),
         wrench: SVector::zeros(),
+        tension: cdpr_core::control::TensionLevel::FULL,
     };
     let mut cycle = Cycle::new(&robot, CycleConfig::new(ControlKind::Hybrid, 1e-3), sensor, pose).unwrap();
     let mut t = 0.0;

@@ -161,6 +161,52 @@ pub fn narrowed_limits<const M: usize>(limits: &Limits<M>, margin: Real) -> Resu
     limits.try_narrowed(margin).map_err(ConfigError::Limits)
 }
 
+/// The tension level the distribution plans at: each cable's limits scaled by `scale` (the internal
+/// force scales with them; the wrench balance does not), with `f_min` raised to at least `floor` N. A
+/// pretension ramp (homing) runs `scale` from 0 to 1; a calibration holds at a low level, where the
+/// stretch is small but every cable stays taut. It is an input of each cycle, never a second robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TensionLevel {
+    /// Scale of the limits (1: the robot's own), >= 0.
+    pub scale: Real,
+    /// Smallest planned lower limit, N (0: none).
+    pub floor: Real,
+}
+
+impl TensionLevel {
+    /// The robot's own limits.
+    pub const FULL: TensionLevel = TensionLevel { scale: 1.0, floor: 0.0 };
+
+    /// `scale` of the limits with lower limits of at least `floor` N.
+    pub const fn new(scale: Real, floor: Real) -> Self {
+        TensionLevel { scale, floor }
+    }
+
+    /// The limits the distribution plans within at this level, narrowed by `margin` (at most a
+    /// quarter of each scaled range, so that a low level keeps room between its bounds).
+    pub fn limits<const M: usize>(&self, raw: &Limits<M>, margin: Real) -> Limits<M> {
+        let mut l = *raw;
+        for i in 0..M {
+            let lo = (raw.f_min[i] * self.scale).max(self.floor);
+            let hi = (raw.f_max[i] * self.scale).max(lo);
+            let m = margin.min(0.25 * (hi - lo));
+            l.f_min[i] = lo + m;
+            l.f_max[i] = hi - m;
+        }
+        l
+    }
+
+    fn is_valid(&self) -> bool {
+        self.scale.is_finite() && self.scale >= 0.0 && self.floor.is_finite() && self.floor >= 0.0
+    }
+}
+
+impl Default for TensionLevel {
+    fn default() -> Self {
+        TensionLevel::FULL
+    }
+}
+
 /// What the controller gets each cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ControlInput<const N: usize, const M: usize> {
@@ -172,6 +218,8 @@ pub struct ControlInput<const N: usize, const M: usize> {
     pub tensions: Option<SVector<Real, M>>,
     /// Time since the previous cycle, s (the integral and rate bounds of the force loop use it).
     pub dt: Real,
+    /// The tension level to plan at ([`TensionLevel::FULL`]: the robot's limits).
+    pub level: TensionLevel,
 }
 
 /// What the controller flags about its own command (bit i = cable i).
@@ -214,7 +262,10 @@ pub struct Command<const N: usize, const M: usize> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Controller<const M: usize> {
     config: ControlConfig,
+    /// The robot's own limits, and those the distribution plans within at `level`.
+    raw: Limits<M>,
     limits: Limits<M>,
+    level: TensionLevel,
     correction: SVector<Real, M>,
     /// The position loop's present correction (the first N entries; six cover every motion pattern).
     pose_dx: [Real; 6],
@@ -234,7 +285,9 @@ impl<const M: usize> Controller<M> {
         let limits = narrowed_limits(robot.limits(), config.tension_margin)?;
         Ok(Controller {
             config,
+            raw: *robot.limits(),
             limits,
+            level: TensionLevel::FULL,
             correction: SVector::zeros(),
             pose_dx: [0.0; 6],
             frozen: false,
@@ -277,6 +330,18 @@ impl<const M: usize> Controller<M> {
         }
         if !(input.dt.is_finite() && input.dt >= 0.0) {
             return Err(CoreError::NotFinite { what: "control time step" });
+        }
+        if input.level != self.level {
+            if !input.level.is_valid() {
+                return Err(CoreError::NotFinite { what: "tension level" });
+            }
+            // The robot's own level keeps the margin exactly as validated at construction.
+            self.limits = if input.level == TensionLevel::FULL {
+                self.raw.narrowed(self.config.tension_margin)
+            } else {
+                input.level.limits(&self.raw, self.config.tension_margin)
+            };
+            self.level = input.level;
         }
         // IK into local storage: `inverse` would copy the result out once more (the hot path).
         let mut kin_set = Kinematics::zeros();
@@ -476,7 +541,7 @@ mod tests {
     use crate::tension::{exact, null_vector};
 
     fn input(pose: SVector<Real, 3>, tensions: Option<SVector<Real, 4>>) -> ControlInput<3, 4> {
-        ControlInput { pose_set: pose, wrench_set: SVector::zeros(), tensions, dt: 1e-3 }
+        ControlInput { pose_set: pose, wrench_set: SVector::zeros(), tensions, dt: 1e-3, level: TensionLevel::FULL }
     }
 
     /// Hooke's law on a rest length: the tension a cable of rest length `l0` carries at length `l`.
@@ -518,6 +583,32 @@ mod tests {
             assert!(cmd.tensions_set[i] >= 1.5 - 1e-9 && cmd.tensions_set[i] <= 19.5 + 1e-9); // margin 0.5 N
         }
         assert_eq!(cmd.tension_status, TensionStatus::Feasible);
+    }
+
+    #[test]
+    fn a_tension_level_plans_within_the_scaled_limits_and_level_zero_plans_nothing() {
+        let robot = seed::robot();
+        let mut c = Controller::new(&robot, ControlConfig::new(ControlKind::Tension)).unwrap();
+        let p = seed::circle_pose(1.0);
+        let full = c.clone().step(&robot, &input(p, None)).unwrap();
+        // 0.55 of [1, 20] N with lower limits of at least 3.5 N is [3.5, 11] N, narrowed by the 0.5 N
+        // margin to [4, 10.5] N; the closed form plans inside it (to its 1e-9 N tolerance).
+        let low = ControlInput { level: TensionLevel::new(0.55, 3.5), ..input(p, None) };
+        let cmd = c.step(&robot, &low).unwrap();
+        assert!(cmd.tensions_set.iter().all(|f| (4.0 - 1e-9..=10.5 + 1e-9).contains(f)), "{}", cmd.tensions_set);
+        assert_eq!(cmd.tension_status, TensionStatus::Feasible);
+        assert!(cmd.tensions_set.max() < full.tensions_set.max());
+        // Level zero: no tension planned, so the rest lengths are the geometric ones (homing's start).
+        let zero = ControlInput { level: TensionLevel::new(0.0, 0.0), ..input(p, None) };
+        let cmd = c.step(&robot, &zero).unwrap();
+        let k = inverse(&robot, &p).unwrap();
+        assert!(cmd.tensions_set.abs().max() < 1e-9, "{}", cmd.tensions_set);
+        assert!((cmd.lengths - k.lengths).abs().max() < 1e-12);
+        // Back at the robot's own level, the command is a fresh controller's.
+        assert_eq!(c.step(&robot, &input(p, None)).unwrap(), full);
+        // A level that is not a number is refused.
+        let bad = ControlInput { level: TensionLevel::new(Real::NAN, 0.0), ..input(p, None) };
+        assert!(c.step(&robot, &bad).is_err());
     }
 
     #[test]

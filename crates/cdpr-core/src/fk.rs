@@ -153,6 +153,43 @@ pub fn pose_from_encoders<P: MotionPattern<N>, const N: usize, const M: usize>(
     forward(robot, &geometric_lengths(robot, &rest, tensions), guess, settings)
 }
 
+/// Why the platform could not be located from the encoders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LocateError {
+    /// A reading is out of the winch's range, or the lengths are not finite.
+    Core(CoreError),
+    /// The encoder lengths fit no pose: the winches were never homed, or a cable is off its drum.
+    NoFit {
+        /// Norm of the length residual where forward kinematics stopped, m.
+        residual: Real,
+    },
+}
+
+impl core::fmt::Display for LocateError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LocateError::Core(e) => write!(f, "cannot locate the platform from the encoders: {e}"),
+            LocateError::NoFit { residual } => write!(
+                f,
+                "the encoder lengths fit no pose (forward kinematics residual {:.2} mm): home the robot first",
+                residual * 1e3
+            ),
+        }
+    }
+}
+
+/// Where the platform is before anything moves: forward kinematics of the encoder lengths, taken as
+/// unstretched, from the frame's centre. Every shell locates the platform this way (the host before
+/// it plans, the firmware at its commit, the simulator at its start).
+pub fn locate<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    steps: &[i32; M],
+) -> Result<SVector<Real, N>, LocateError> {
+    let r = pose_from_encoders(robot, steps, &SVector::zeros(), &robot.centre_pose(), &FkSettings::default())
+        .map_err(LocateError::Core)?;
+    if r.converged { Ok(r.pose) } else { Err(LocateError::NoFit { residual: r.residual }) }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

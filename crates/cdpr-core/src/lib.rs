@@ -36,6 +36,7 @@ pub mod pulley;
 pub mod robot;
 pub mod seed;
 pub mod sensing;
+pub mod session;
 pub mod stiffness;
 pub mod stretch;
 pub mod tension;
@@ -47,6 +48,8 @@ pub mod workspace;
 pub mod calibration;
 #[cfg(feature = "std")]
 pub mod description;
+#[cfg(feature = "std")]
+pub mod preflight;
 
 pub use error::{CoreError, ModelError};
 

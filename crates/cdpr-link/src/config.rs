@@ -94,7 +94,7 @@ pub struct CycleSettings {
     pub fk: FkSettings,
 }
 
-/// Settings of the run around the cycle (`cdpr_core::cycle::RunnerConfig`).
+/// Settings of the session around the cycle (`cdpr_core::session::SessionConfig`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunnerConfig {
     /// Deceleration of a controlled stop along the path, m/s^2.

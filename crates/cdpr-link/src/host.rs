@@ -5,8 +5,9 @@ use crate as link;
 use crate::ToFirmware;
 use cdpr_core::SeedRobot;
 use cdpr_core::control::{ControlConfig, ControlKind};
-use cdpr_core::cycle::{CycleConfig, RunnerConfig};
+use cdpr_core::cycle::CycleConfig;
 use cdpr_core::sensing::TensionSensor;
+use cdpr_core::session::SessionConfig;
 
 fn v3(v: &cdpr_core::nalgebra::Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
@@ -17,7 +18,7 @@ pub fn upload(
     robot: &SeedRobot,
     sensor: &TensionSensor<4>,
     config: &CycleConfig,
-    runner: &RunnerConfig,
+    runner: &SessionConfig,
     servo_ids: [u8; 4],
     watchdog: f64,
     telemetry_every: u16,

@@ -62,6 +62,9 @@ pub enum ToFirmware {
     Stop,
     /// Keeps the firmware's watchdog from stopping the robot; no reply.
     Heartbeat,
+    /// Torque off on every servo at once and the run ends ([`crate::Outcome::Released`]): the host's
+    /// second Ctrl-C.
+    Release,
 }
 
 /// The kind of a [`ToFirmware`] message, without its data (what [`ToHost::Ack`] acknowledges).
@@ -91,6 +94,8 @@ pub enum MessageKind {
     Stop,
     /// [`ToFirmware::Heartbeat`].
     Heartbeat,
+    /// [`ToFirmware::Release`].
+    Release,
 }
 
 impl ToFirmware {
@@ -109,6 +114,7 @@ impl ToFirmware {
             ToFirmware::Start => MessageKind::Start,
             ToFirmware::Stop => MessageKind::Stop,
             ToFirmware::Heartbeat => MessageKind::Heartbeat,
+            ToFirmware::Release => MessageKind::Release,
         }
     }
 }

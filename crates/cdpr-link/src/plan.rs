@@ -7,7 +7,7 @@ use serde::de::{self, SeqAccess, Visitor};
 use serde::ser::SerializeSeq;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// One sample of a planar plan (`cdpr_core::cycle::PlanSample<3>`): pose (x, y in m, phi in rad) and
+/// One sample of a planar plan (`cdpr_core::session::PlanSample<3>`): pose (x, y in m, phi in rad) and
 /// its first and second time derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct PlanSample {

@@ -10,7 +10,7 @@ use crate::error::FrameErrorKind;
 use crate::message::MessageKind;
 use crate::name::Name;
 
-/// Where the run is (`cdpr_core::cycle::Phase`).
+/// Where the run is (`cdpr_core::session::Phase`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Phase {
     /// Following the plan at full speed.
@@ -86,6 +86,9 @@ pub struct Telemetry {
     pub overruns: u32,
     /// Stack never touched since boot, bytes (the firmware's high-water mark).
     pub stack_free: u16,
+    /// The cycle's tracking error: its pose estimate's distance from the set pose, m (the one its
+    /// supervisor judges).
+    pub tracking_error: f32,
 }
 
 /// An input the core's algorithms refused (`cdpr_core::CoreError`); names of inputs travel as
@@ -210,12 +213,12 @@ pub enum StopReason {
     Controller(CoreError),
 }
 
-/// How a run ended (`cdpr_core::cycle::Outcome`).
+/// How a run ended (`cdpr_core::session::Outcome`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Outcome {
     /// The plan ran to its end.
     Completed,
-    /// Stopped on the host's `Stop` (or the watchdog: a [`Fault::Watchdog`] precedes it).
+    /// Stopped on the host's `Stop`.
     Interrupted,
     /// Stopped under control after a safety trigger.
     SafetyStop(StopReason),
@@ -225,6 +228,16 @@ pub enum Outcome {
         /// The servo that stopped answering.
         servo: u8,
     },
+    /// The host went silent (a [`Fault::Watchdog`] precedes it): the firmware stopped under control.
+    LinkLost,
+    /// The plan ran dry (a [`Fault::PlanUnderrun`] precedes it): the firmware stopped under control on
+    /// the samples it had.
+    Underrun {
+        /// The first sample it needed and did not have.
+        needed: u32,
+    },
+    /// The host's `Release`: torque off on every servo.
+    Released,
 }
 
 /// The protocol's stages, in order; a message of a later stage is refused in an earlier one with

@@ -131,6 +131,7 @@ fn telemetry() -> Telemetry {
         period_us: 10_003,
         overruns: 2,
         stack_free: 417,
+        tracking_error: 0.0012,
     }
 }
 
@@ -170,6 +171,7 @@ fn all_to_firmware() -> Vec<ToFirmware> {
         ToFirmware::Start,
         ToFirmware::Stop,
         ToFirmware::Heartbeat,
+        ToFirmware::Release,
     ]
 }
 
@@ -254,6 +256,9 @@ fn all_to_host() -> Vec<ToHost> {
         ToHost::Done(Outcome::Completed),
         ToHost::Done(Outcome::Interrupted),
         ToHost::Done(Outcome::BusLost { servo: 3 }),
+        ToHost::Done(Outcome::LinkLost),
+        ToHost::Done(Outcome::Underrun { needed: 4_000_000 }),
+        ToHost::Done(Outcome::Released),
         ToHost::Armed { pose: [0.1, -0.2, 0.05], positions: [100, -200, 300, -400] },
     ];
     let kinds = [
@@ -269,6 +274,7 @@ fn all_to_host() -> Vec<ToHost> {
         MessageKind::Start,
         MessageKind::Stop,
         MessageKind::Heartbeat,
+        MessageKind::Release,
     ];
     v.extend(kinds.into_iter().map(|of| ToHost::Ack { of }));
     v.extend(all_stop_reasons().into_iter().map(|r| ToHost::Done(Outcome::SafetyStop(r))));
@@ -309,7 +315,7 @@ fn message_kinds_name_their_variant() {
             seen.push(kind);
         }
     }
-    assert_eq!(seen.len(), 12, "every kind appears once among the variants: {seen:?}");
+    assert_eq!(seen.len(), 13, "every kind appears once among the variants: {seen:?}");
 }
 
 #[test]
@@ -375,8 +381,8 @@ fn raw_frame(body: &[u8]) -> Vec<u8> {
 
 #[test]
 fn checksummed_bytes_that_are_no_message_are_told_apart() {
-    // Tag 12 is past the last ToFirmware variant; trailing bytes after a whole Commit; a bool of 2.
-    assert_eq!(decode_one::<ToFirmware>(&raw_frame(&[12])), Err(FrameError::Message(MessageError::Invalid)));
+    // Tag 13 is past the last ToFirmware variant; trailing bytes after a whole Commit; a bool of 2.
+    assert_eq!(decode_one::<ToFirmware>(&raw_frame(&[13])), Err(FrameError::Message(MessageError::Invalid)));
     assert_eq!(
         decode_one::<ToFirmware>(&raw_frame(&[6, 1, 2])),
         Err(FrameError::Message(MessageError::TrailingBytes { count: 2 }))
@@ -543,6 +549,7 @@ fn largest_frames_fit() {
         period_us: u32::MAX,
         overruns: u32::MAX,
         stack_free: u16::MAX,
+        tracking_error: f32::MAX,
         ..telemetry()
     };
     let worst_cycle = CycleSettings {
@@ -583,7 +590,7 @@ fn largest_frames_fit() {
         assert_eq!(frame_of(&msg).len(), size, "{:?}", msg.kind());
     }
     let to_host = [
-        (ToHost::Telemetry(worst_telemetry), 150),
+        (ToHost::Telemetry(worst_telemetry), 154),
         (ToHost::Armed { pose: [0.1, -0.2, 0.0], positions: [i32::MIN; 4] }, 37),
         (ToHost::Ack { of: MessageKind::Heartbeat }, 6),
         (

@@ -1,10 +1,11 @@
 //! `cdpr.Controller` (the core's controller, one step at a time, around any plant) and `cdpr.simulate`
-//! (the simulator `cdpr_sim` driven through the one control cycle, `cdpr_core::cycle::Runner`, as the
+//! (the simulator `cdpr_sim` driven through the one control cycle, `cdpr_core::session::Session`, as the
 //! CLI's `simulate` does).
 
 use cdpr_core::control::{Command, ConfigError, ControlConfig, ControlInput, ControlKind, Controller};
-use cdpr_core::cycle::{Cycle, CycleConfig, Flags, Outcome, PlanSample, Runner, RunnerConfig, SampledPlan};
+use cdpr_core::cycle::{Cycle, CycleConfig, Flags};
 use cdpr_core::sensing::TensionSensor;
+use cdpr_core::session::{Outcome, PlanSample, SampledPlan, Session, SessionConfig};
 use cdpr_core::{MotionPattern, Robot, SeedRobot};
 use cdpr_sim::{Plant, PlantConfig, Record, Summary};
 use nalgebra::SVector;
@@ -28,7 +29,7 @@ fn parse_kind(kind: &str) -> Result<ControlKind, Error> {
 const CONTROL_GAINS: &str = "tension_margin, force_gain, pose_gain, project_null_space, max_length_correction, \
                              max_length_rate, max_pose_correction, pose_time_constant, max_pose_rate";
 
-/// The cycle's settings (`CycleConfig`, its `SupervisorConfig`, `RunnerConfig`), accepted by `simulate`.
+/// The cycle's settings (`CycleConfig`, its `SupervisorConfig`, `SessionConfig`), accepted by `simulate`.
 const CYCLE_GAINS: &str = "tension_filter, servo_lag, mass, inertia, slack_tension, grace, over_tension_factor, \
                            tracking_limit, stop_decel";
 
@@ -77,7 +78,7 @@ fn apply_control_gains(config: &mut ControlConfig, gains: Option<&Bound<'_, PyDi
 /// runner's, applied to the core's defaults.
 fn apply_cycle_gains(
     config: &mut CycleConfig,
-    runner: &mut RunnerConfig,
+    runner: &mut SessionConfig,
     gains: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<()> {
     let Some(gains) = gains else { return Ok(()) };
@@ -154,6 +155,7 @@ fn step_one<P: MotionPattern<N>, const N: usize, const M: usize>(
         wrench_set: wrench.map_or_else(SVector::zeros, SVector::from_column_slice),
         tensions: tensions.map(SVector::from_column_slice),
         dt,
+        level: cdpr_core::control::TensionLevel::FULL,
     };
     ctl.step(robot, &input).map(|c| cmd(&c)).map_err(|error| Error::Core { context: "step".into(), error })
 }
@@ -311,16 +313,17 @@ fn run_one(
     robot: &SeedRobot,
     plan: &SampledPlan<3>,
     config: &CycleConfig,
-    runner: &RunnerConfig,
+    runner: &SessionConfig,
     plant: &PlantConfig,
     sensor: TensionSensor<4>,
 ) -> Result<Run, Error> {
     let core = |error| Error::Core { context: "simulate".into(), error };
     let start = plan.samples.first().map(|s| s.pose).ok_or_else(|| Error::input("the trajectory has no samples"))?;
     let mut p = Plant::new(robot, *plant, start).map_err(core)?;
-    let located = cdpr_sim::scenario::locate(robot, &p.readings()).map_err(core)?;
+    let located = cdpr_core::session::locate(robot, &p.readings().map(|r| r.position))
+        .map_err(|e| Error::input(format!("simulate: {e}")))?;
     let cycle = Cycle::new(robot, *config, sensor, located)?;
-    let mut runner = Runner::new(cycle, *runner)?;
+    let mut runner = Session::new(cycle, *runner)?;
     let record = cdpr_sim::run(robot, &mut p, plan, &mut runner).map_err(core)?;
     let summary = record.summary();
     Ok(Run { record, summary })
@@ -453,7 +456,7 @@ pub fn simulate<'py>(
         return Err(Error::input(format!("disturbance {disturbance} N must be finite and non-negative")).into());
     }
     let mut config = CycleConfig::new(ControlKind::Hybrid, period);
-    let mut runner = RunnerConfig::default();
+    let mut runner = SessionConfig::default();
     apply_cycle_gains(&mut config, &mut runner, gains)?;
     let mut plant = if ideal { PlantConfig::ideal() } else { PlantConfig::seed() };
     plant.disturbance = disturbance;
@@ -481,8 +484,7 @@ pub fn simulate<'py>(
             let runs = py.allow_threads(|| -> Result<Vec<Result<Run, Error>>, Error> {
                 // One sensor for every controller: calibrated once on the plant, or nominal.
                 let sensor = if calibrate {
-                    cdpr_sim::scenario::calibrate(r, &plant, period)
-                        .map_err(|e| Error::input(format!("simulate: {e}")))?
+                    cdpr_sim::scenario::calibrate(r, &plant).map_err(|e| Error::input(format!("simulate: {e}")))?
                 } else {
                     TensionSensor::nominal(r)
                 };

@@ -35,6 +35,18 @@ impl ServoId {
     pub const fn is_broadcast(self) -> bool {
         self.0 == 0xFE
     }
+
+    /// The IDs of a robot's `M` cables as `setup` numbers them: servo ID i drives cable i, from 1
+    /// (at most 253 cables).
+    pub const fn of_cables<const M: usize>() -> [ServoId; M] {
+        let mut ids = [ServoId(1); M];
+        let mut i = 0;
+        while i < M {
+            ids[i] = ServoId(if i < 253 { i as u8 + 1 } else { 253 });
+            i += 1;
+        }
+        ids
+    }
 }
 
 impl fmt::Display for ServoId {

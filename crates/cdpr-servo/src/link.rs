@@ -1,5 +1,6 @@
-//! Wire-time emulation, and an in-process link that connects a client [`crate::Bus`] straight to a
-//! [`VirtualBus`] without a pseudo-terminal. This is the thin layer that reads the clock.
+//! Wire-time emulation, and in-process links that connect a client [`crate::Bus`] straight to a
+//! [`VirtualBus`] without a pseudo-terminal: [`VirtualLink`] on the wall clock (paced at the baud rate
+//! if asked), [`SimLink`] on simulated time. This is the thin layer that reads the clock.
 
 use std::collections::VecDeque;
 use std::io;
@@ -144,6 +145,59 @@ impl Port for VirtualLink {
         while self.rx.front().is_some_and(|&(t, _)| t <= now) {
             self.rx.pop_front();
         }
+        Ok(())
+    }
+}
+
+/// Simulated time in seconds, shared by the loop that moves it and the [`SimLink`] that stamps the
+/// bytes it carries with it.
+#[derive(Clone, Debug, Default)]
+pub struct SimTime(std::sync::Arc<std::sync::atomic::AtomicU64>);
+
+impl SimTime {
+    /// Now, s.
+    pub fn get(&self) -> f64 {
+        f64::from_bits(self.0.load(std::sync::atomic::Ordering::SeqCst))
+    }
+
+    /// Moves the clock to `t`, s.
+    pub fn set(&self, t: f64) {
+        self.0.store(t.to_bits(), std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+/// The virtual bus on simulated time: bytes arrive at once, and the servos act at the simulated
+/// instant of [`SimTime`]. No wire time: a run on it goes as fast as the CPU allows.
+pub struct SimLink {
+    bus: VirtualBus,
+    time: SimTime,
+    rx: VecDeque<u8>,
+}
+
+impl SimLink {
+    /// The link to `bus` on the clock `time`.
+    pub fn new(bus: VirtualBus, time: SimTime) -> Self {
+        SimLink { bus, time, rx: VecDeque::new() }
+    }
+}
+
+impl Port for SimLink {
+    fn write_all(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.bus.receive(self.time.get(), bytes);
+        while let Some(t) = self.bus.poll_transmit() {
+            self.rx.extend(t.bytes);
+        }
+        Ok(())
+    }
+    fn read_timeout(&mut self, buf: &mut [u8], _timeout: Duration) -> io::Result<usize> {
+        let n = buf.len().min(self.rx.len());
+        for (b, x) in buf.iter_mut().zip(self.rx.drain(..n)) {
+            *b = x;
+        }
+        Ok(n)
+    }
+    fn discard_input(&mut self) -> io::Result<()> {
+        self.rx.clear();
         Ok(())
     }
 }

@@ -5,11 +5,12 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use cdpr_core::control::ControlKind;
-use cdpr_core::cycle::{Cycle, CycleConfig, PlanSample, Runner, RunnerConfig, SampledPlan};
+use cdpr_core::cycle::{Cycle, CycleConfig};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::seed;
 use cdpr_core::sensing::TensionSensor;
-use cdpr_sim::scenario::locate;
+use cdpr_core::session::locate;
+use cdpr_core::session::{PlanSample, SampledPlan, Session, SessionConfig};
 use cdpr_sim::{Plant, PlantConfig, run_plan};
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 
@@ -31,7 +32,7 @@ fn benches(c: &mut Criterion) {
         }),
     );
     let plant0 = Plant::new(&robot, PlantConfig::seed(), start).unwrap();
-    let located = locate(&robot, &plant0.readings()).unwrap();
+    let located = locate(&robot, &plant0.readings().map(|r| r.position)).unwrap();
     let mut g = c.benchmark_group("simulator");
     g.sample_size(20).measurement_time(Duration::from_secs(6));
     g.bench_function("hybrid_1s_at_1khz", |b| {
@@ -44,7 +45,7 @@ fn benches(c: &mut Criterion) {
                     located,
                 )
                 .unwrap();
-                (plant0.clone(), Runner::new(cycle, RunnerConfig::default()).unwrap())
+                (plant0.clone(), Session::new(cycle, SessionConfig::default()).unwrap())
             },
             |(mut p, mut r)| black_box(run_plan(&robot, &mut p, &plan, &mut r, 1000).unwrap()),
             BatchSize::SmallInput,

@@ -18,9 +18,10 @@
 
 use cdpr_core::SeedRobot;
 use cdpr_core::control::ControlKind;
-use cdpr_core::cycle::{Cycle, CycleConfig, Outcome, Runner, RunnerConfig};
+use cdpr_core::cycle::{Cycle, CycleConfig};
 use cdpr_core::sensing::TensionSensor;
-use cdpr_sim::scenario::{Curve, Scenario, ScenarioError, calibrate, locate};
+use cdpr_core::session::{Outcome, Session, SessionConfig, locate};
+use cdpr_sim::scenario::{Curve, Scenario, ScenarioError, calibrate};
 use cdpr_sim::{Plant, PlantConfig, Record, ServoModel, run};
 
 /// Seeds per configuration.
@@ -122,11 +123,13 @@ fn run_one(
     let plan = sc.plan().map_err(ScenarioError::Trajectory)?;
     let start = plan.samples.first().map(|s| s.pose).unwrap_or_else(|| robot.centre_pose());
     let mut plant = Plant::new(robot, sc.plant, start).map_err(ScenarioError::Core)?;
-    let located = locate(robot, &plant.readings()).map_err(ScenarioError::Core)?;
+    let located =
+        locate(robot, &plant.readings().map(|r| r.position)).map_err(|e| ScenarioError::Config(e.to_string()))?;
     let cycle = Cycle::new(robot, CycleConfig::new(kind, sc.period), sensor, located)
         .map_err(|e| ScenarioError::Config(e.to_string()))?;
-    let mut runner = Runner::new(cycle, RunnerConfig::default()).map_err(|e| ScenarioError::Config(e.to_string()))?;
-    run(robot, &mut plant, &plan, &mut runner).map_err(ScenarioError::Core)
+    let mut session =
+        Session::new(cycle, SessionConfig::default()).map_err(|e| ScenarioError::Config(e.to_string()))?;
+    run(robot, &mut plant, &plan, &mut session).map_err(ScenarioError::Core)
 }
 
 fn cases() -> Vec<Case> {
@@ -175,8 +178,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut sc = Scenario::new(Curve::SeedCircle, PlantConfig { seed, ..case.plant });
             sc.period = PERIOD;
             sc.calibrate = false;
-            let sensor =
-                if case.calibrated { calibrate(&robot, &sc.plant, PERIOD)? } else { TensionSensor::nominal(&robot) };
+            let sensor = if case.calibrated { calibrate(&robot, &sc.plant)? } else { TensionSensor::nominal(&robot) };
             for (k, kind) in KINDS.iter().enumerate() {
                 stats[k].add(seed, &run_one(&sc, &robot, *kind, sensor)?);
             }

@@ -16,8 +16,8 @@
 //! - Fixed-step semi-implicit Euler; everything random comes from one seed.
 //!
 //! [`Plant`] implements cdpr-servo's `ServoPhysics`, so the same plant stands behind the virtual bus;
-//! [`run`] is the in-process shell around `cdpr_core::cycle::Runner`, the one loop that also drives
-//! servos.
+//! [`PlantShell`] is the in-process shell of `cdpr_core::session`, driven by the same loop that drives
+//! servos on a bus ([`run`]).
 
 // `!(x >= 0.0)` rejects NaN too; cables are indexed by number, as in the paper's equations.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
@@ -28,7 +28,8 @@ mod run;
 pub mod scenario;
 #[cfg(test)]
 mod tests;
+pub mod virtual_robot;
 
 pub use plant::{ModelErrors, Plant, PlantConfig, ServoModel, ServoReading};
 pub use rng::Rng;
-pub use run::{Record, Summary, run, run_plan, run_plan_observed, stop_reason};
+pub use run::{PlantShell, Record, Summary, run, run_plan, run_plan_observed, stop_reason};

@@ -1,14 +1,17 @@
 //! The in-process shell around the one control loop: the plant stands where the bus would be.
 //!
-//! Each cycle does exactly what the CLI's loop does on a bus, in the same order and at the same
-//! instants: the runner steps on the readings of the last transaction, then the transaction at the
-//! cycle's time writes the goals and reads the servos back. What is recorded beside it (true pose,
+//! The loop is the session's own ([`cdpr_core::session::Driver`], the one the host's bus runs), so each
+//! cycle does exactly what a run on a bus does, in the same order and at the same instants: the
+//! session steps on the readings of the last transaction, then the transaction at the cycle's time
+//! writes the goals and reads the servos back. What is recorded beside it (true pose,
 //! true tensions) is read from the plant for judging the run, never passed to the controller.
 
 use cdpr_core::PlanarRobot;
-use cdpr_core::cycle::{Flags, Outcome, Phase, Plan, Reading, RunOutput, Runner, StopReason};
+use cdpr_core::cycle::{Flags, Reading, StopReason};
 use cdpr_core::error::CoreError;
-use cdpr_core::nalgebra::SVector;
+use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_core::session::station::LoadShell;
+use cdpr_core::session::{self, Driver, Ended, Failure, Observed, Outcome, Phase, Plan, Session, SessionOutput, Shell};
 
 use crate::plant::Plant;
 
@@ -126,7 +129,7 @@ impl<const M: usize> Record<M> {
         self.progress.iter().position(|&u| u >= k - 1e-9).unwrap_or(self.t.len().saturating_sub(1))
     }
 
-    fn push(&mut self, out: &RunOutput<3, M>, t: f64, truth: (SVector<f64, 3>, SVector<f64, M>)) {
+    fn push(&mut self, out: &SessionOutput<3, M>, t: f64, truth: (SVector<f64, 3>, SVector<f64, M>)) {
         self.t.push(t);
         self.progress.push(out.progress);
         self.phase.push(out.phase);
@@ -141,52 +144,130 @@ impl<const M: usize> Record<M> {
     }
 }
 
-/// Runs `plan` through `runner` against `plant`, one control period per cycle on the plant's clock,
-/// until the runner ends the run (or `max_cycles`, then the outcome stays `None`).
+/// The plant where the bus would be: a [`Shell`] whose clock is the plant's own and whose transaction
+/// integrates the plant to the cycle's time, sets the goals and reads the servos back. Each cycle
+/// calls `observe(cycle, plant)` after the transaction.
+pub struct PlantShell<'a, const M: usize> {
+    /// The plant.
+    pub plant: &'a mut Plant<M>,
+    t: f64,
+    wall0: std::time::Instant,
+    error: Option<CoreError>,
+    record: Option<&'a mut Record<M>>,
+    observe: &'a mut dyn FnMut(&Observed<'_, 3, M>, &Plant<M>),
+}
+
+impl<'a, const M: usize> PlantShell<'a, M> {
+    /// A shell on `plant` that records into `record` (if any) and calls `observe` after each cycle.
+    pub fn new(
+        plant: &'a mut Plant<M>,
+        record: Option<&'a mut Record<M>>,
+        observe: &'a mut dyn FnMut(&Observed<'_, 3, M>, &Plant<M>),
+    ) -> Self {
+        let t = plant.time();
+        PlantShell { plant, t, wall0: std::time::Instant::now(), error: None, record, observe }
+    }
+
+    /// The integration error that ended the run, if one did.
+    pub fn error(&self) -> Option<CoreError> {
+        self.error
+    }
+
+    /// Arms the plant's servos where they are (as a shell arms a bus: hold the present positions) and
+    /// returns the readings the session starts from.
+    pub fn arm_here(&mut self) -> [Reading; M] {
+        let mut r = self.plant.readings();
+        let hold = session::arm(&mut r);
+        self.plant.set_goals(&hold);
+        self.plant.readings()
+    }
+}
+
+impl<const M: usize> LoadShell<3, M> for PlantShell<'_, M> {
+    /// The simulated user hangs the weight at once.
+    fn place_load(&mut self, w: &SVector<f64, 3>) -> bool {
+        self.plant.apply_force(Vector3::new(w[0], w[1], 0.0));
+        true
+    }
+}
+
+impl<const M: usize> Shell<3, M> for PlantShell<'_, M> {
+    fn wait_until(&mut self, t: f64) -> f64 {
+        self.t = t;
+        t
+    }
+
+    fn transact(&mut self, goals: Option<(&[i32; M], &[i32; M])>) -> Result<[Reading; M], Failure> {
+        if let Err(e) = self.plant.advance_to(self.t) {
+            // The plant cannot go on (a pose outside its frame): a bus that is gone, for the session.
+            self.error = Some(e);
+            return Err(Failure { cable: 0, gone: true });
+        }
+        if let Some((g, v)) = goals {
+            self.plant.set_goals_at(g, v);
+        }
+        Ok(self.plant.readings())
+    }
+
+    fn arm(&mut self, hold: &[i32; M]) -> Result<(), Failure> {
+        self.plant.set_goals(hold);
+        Ok(())
+    }
+
+    /// Wall time, for the step's and the plant's timings (the plant's clock is simulated).
+    fn stopwatch(&self) -> f64 {
+        self.wall0.elapsed().as_secs_f64()
+    }
+
+    fn observe(&mut self, c: &Observed<'_, 3, M>) {
+        if let Some(r) = self.record.as_deref_mut() {
+            r.push(c.out, c.deadline, (self.plant.true_pose(), self.plant.tensions()));
+        }
+        (self.observe)(c, self.plant);
+    }
+}
+
+/// Runs `plan` through `session` against `plant`, one control period per cycle on the plant's clock,
+/// until the session ends (or `max_cycles`, then the outcome stays `None`).
 pub fn run_plan<const M: usize, L: Plan<3> + ?Sized>(
     robot: &PlanarRobot<M>,
     plant: &mut Plant<M>,
     plan: &L,
-    runner: &mut Runner<3, M>,
+    session: &mut Session<3, M>,
     max_cycles: usize,
 ) -> Result<Record<M>, CoreError> {
-    run_plan_observed(robot, plant, plan, runner, max_cycles, &mut |_, _, _| {})
+    run_plan_observed(robot, plant, plan, session, max_cycles, &mut |_, _| {})
 }
 
-/// [`run_plan`], calling `observe(output, t, plant)` after each cycle's transaction (t on the plant's
-/// clock, s): a live view or a real-time pacer watches the run without changing it.
+/// [`run_plan`], calling `observe(cycle, plant)` after each cycle's transaction: a live view or a
+/// real-time pacer watches the run without changing it.
 pub fn run_plan_observed<const M: usize, L: Plan<3> + ?Sized>(
     robot: &PlanarRobot<M>,
     plant: &mut Plant<M>,
     plan: &L,
-    runner: &mut Runner<3, M>,
+    session: &mut Session<3, M>,
     max_cycles: usize,
-    observe: &mut dyn FnMut(&RunOutput<3, M>, f64, &Plant<M>),
+    observe: &mut dyn FnMut(&Observed<'_, 3, M>, &Plant<M>),
 ) -> Result<Record<M>, CoreError> {
     let period = plan.period();
     if !(period > 0.0 && period.is_finite()) {
         return Err(CoreError::NotFinite { what: "plan period" });
     }
-    let mut record = Record { slack_threshold: runner.cycle().config().supervision.slack_tension, ..Record::default() };
-    // As `run` arms a bus: read the servos, then hold where they are (the goal they report from then).
-    plant.set_goals(&plant.readings().map(|r| r.position));
-    let mut readings: [Reading; M] = plant.readings();
+    let mut record =
+        Record { slack_threshold: session.cycle().config().supervision.slack_tension, ..Record::default() };
     let t0 = plant.time();
-    for k in 0..max_cycles {
-        // Drift-free schedule, as the CLI's clock: deadline k is t0 + k T.
-        let t = t0 + k as f64 * period;
-        let out = runner.step(robot, t, plan, &readings);
-        plant.advance_to(t)?;
-        if let Some(g) = out.cycle.goals {
-            plant.set_goals_at(&g, &out.cycle.speeds);
+    let ended = {
+        let mut shell = PlantShell::new(plant, Some(&mut record), observe);
+        let readings = shell.arm_here();
+        let mut driver = Driver::new(t0, period, readings);
+        let ended = driver.run(session, robot, plan, &mut shell, max_cycles as u64);
+        if let Some(e) = shell.error() {
+            return Err(e);
         }
-        readings = plant.readings();
-        record.push(&out, t, (plant.true_pose(), plant.tensions()));
-        observe(&out, t, plant);
-        if let Some(o) = out.done {
-            record.outcome = Some(o);
-            break;
-        }
+        ended
+    };
+    if let Ended::Outcome(o) = ended {
+        record.outcome = Some(o);
     }
     Ok(record)
 }
@@ -196,10 +277,10 @@ pub fn run<const M: usize, L: Plan<3> + ?Sized>(
     robot: &PlanarRobot<M>,
     plant: &mut Plant<M>,
     plan: &L,
-    runner: &mut Runner<3, M>,
+    session: &mut Session<3, M>,
 ) -> Result<Record<M>, CoreError> {
     let cap = plan.len() + (10.0 / plan.period()).ceil() as usize;
-    run_plan(robot, plant, plan, runner, cap)
+    run_plan(robot, plant, plan, session, cap)
 }
 
 /// The reason a record's run stopped early, if it did.

@@ -1,14 +1,15 @@
 //! Physical facts the simulator and the one control cycle must show, each from simulated runs.
 
 use cdpr_core::control::ControlKind;
-use cdpr_core::cycle::{Cycle, CycleConfig, Outcome, PlanSample, Runner, RunnerConfig, SampledPlan};
+use cdpr_core::cycle::{Cycle, CycleConfig};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::seed;
 use cdpr_core::sensing::TensionSensor;
+use cdpr_core::session::{Outcome, PlanSample, SampledPlan, Session, SessionConfig, locate};
 
 use crate::plant::{Plant, PlantConfig};
 use crate::run::run;
-use crate::scenario::{Curve, Scenario, calibrate, locate};
+use crate::scenario::{Curve, Scenario, calibrate};
 
 fn hold_plan(pose: SVector<f64, 3>, seconds: f64, period: f64) -> SampledPlan<3> {
     let mut plan = SampledPlan::new(period);
@@ -27,11 +28,11 @@ fn an_ideal_plant_without_disturbance_holds_the_platform_still() {
         &robot,
         CycleConfig::new(ControlKind::Tension, 1e-3),
         TensionSensor::nominal(&robot),
-        locate(&robot, &plant.readings()).unwrap(),
+        locate(&robot, &plant.readings().map(|r| r.position)).unwrap(),
     )
     .unwrap();
-    let mut runner = Runner::new(cycle, RunnerConfig::default()).unwrap();
-    let rec = run(&robot, &mut plant, &hold_plan(start, 0.5, 1e-3), &mut runner).unwrap();
+    let mut session = Session::new(cycle, SessionConfig::default()).unwrap();
+    let rec = run(&robot, &mut plant, &hold_plan(start, 0.5, 1e-3), &mut session).unwrap();
     assert_eq!(rec.outcome, Some(Outcome::Completed));
     let s = rec.summary();
     // Homed at the planned tensions, the platform only settles the servos' following error and the
@@ -96,7 +97,7 @@ fn the_same_seed_gives_the_same_numbers() {
 fn calibration_from_static_holds_recovers_the_load_gains() {
     let robot = seed::robot();
     let plant = PlantConfig::seed();
-    let fitted = calibrate(&robot, &plant, 1e-3).unwrap();
+    let fitted = calibrate(&robot, &plant).unwrap();
     let nominal = TensionSensor::nominal(&robot);
     let truth = Plant::new(&robot, plant, seed::circle_pose(0.0)).unwrap();
     for i in 0..4 {

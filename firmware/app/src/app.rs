@@ -4,10 +4,10 @@
 use core::mem::{ManuallyDrop, MaybeUninit};
 
 use cdpr_core_f32::PlanarRobot;
-use cdpr_core_f32::cycle::{Cycle, CycleConfig, Plan, PlanSample, Reading, Runner, RunnerConfig};
-use cdpr_core_f32::fk::pose_from_encoders;
+use cdpr_core_f32::cycle::{Cycle, CycleConfig, Reading};
 use cdpr_core_f32::nalgebra::SVector;
 use cdpr_core_f32::sensing::TensionSensor;
+use cdpr_core_f32::session::{self, Interrupt, LocateError, Plan as _, PlanSample, Session, SessionConfig};
 use cdpr_core_f32::{Cable, Robot};
 use cdpr_link as link;
 use cdpr_link::{Fault, MessageKind, Name, Stage, ToFirmware, ToHost};
@@ -121,7 +121,7 @@ struct Armed {
     robot: PlanarRobot<SERVOS>,
     config: CycleConfig,
     sensor: TensionSensor<SERVOS>,
-    runner: RunnerConfig,
+    runner: SessionConfig,
     bus: ServoBus,
     watchdog_us: u32,
     telemetry_every: u16,
@@ -129,7 +129,7 @@ struct Armed {
 
 /// A run in progress.
 struct Running {
-    runner: Runner<3, SERVOS>,
+    runner: Session<3, SERVOS>,
     readings: [Reading; SERVOS],
     cycles: u32,
     elapsed_us: u64,
@@ -141,12 +141,7 @@ struct Running {
     host_us: u32,
     watchdog_fired: bool,
     underrun_reported: bool,
-    /// Transactions failed in a row.
-    bus_misses: u8,
 }
-
-/// Failed transactions in a row that end a run (each already retried once within its cycle).
-const BUS_MISSES: u8 = 3;
 
 /// The firmware application.
 pub struct App {
@@ -244,7 +239,7 @@ impl App {
             let silent = board.micros().wrapping_sub(self.last_frame_us);
             if !run.watchdog_fired && silent > armed.watchdog_us {
                 run.watchdog_fired = true;
-                run.runner.interrupt();
+                run.runner.link_lost();
                 Self::fault(board, Fault::Watchdog { silent: silent as f32 * 1e-6 });
             }
         }
@@ -324,9 +319,13 @@ impl App {
             }
             ToFirmware::Stop if running => {
                 if let Some(run) = self.run.as_mut() {
-                    run.runner.interrupt();
+                    run.runner.interrupt(Interrupt::Request);
                 }
                 Self::ack(board, kind);
+            }
+            ToFirmware::Release if running => {
+                Self::ack(board, kind);
+                self.release(board);
             }
             _ => self.out_of_order(board, kind),
         }
@@ -438,7 +437,6 @@ impl App {
             host_us: 0,
             watchdog_fired: false,
             underrun_reported: false,
-            bus_misses: 0,
         });
         Ok(())
     }
@@ -449,7 +447,7 @@ struct Parts {
     cables: [Cable; SERVOS],
     config: CycleConfig,
     sensor: TensionSensor<SERVOS>,
-    runner: RunnerConfig,
+    runner: SessionConfig,
     ids: [ServoId; SERVOS],
     watchdog_us: u32,
     telemetry_every: u16,
@@ -543,25 +541,34 @@ fn hold_here<B: Board>(board: &mut B, armed: &Armed, steps: &[i32; SERVOS]) -> R
         )
         .map_err(|_| bus_fault(BusFault::Goal(ids[0])))?;
         board.bus_send(&frame[..n]);
-        let on = [[1u8]; SERVOS];
-        let n = encode_sync_write(
-            &mut frame,
-            TORQUE_ENABLE.address,
-            1,
-            ids.iter().zip(on.iter()).map(|(id, b)| (*id, &b[..])),
-        )
-        .map_err(|_| bus_fault(BusFault::Goal(ids[0])))?;
-        board.bus_send(&frame[..n]);
+        torque(board, &ids, true);
         Ok(())
     }
 }
 
-/// The runner for a run starting at the located pose `start`.
+/// Torque on or off on every servo, in one SYNC_WRITE.
 #[inline(never)]
 #[optimize(size)]
-fn new_runner(armed: &Armed, start: SVector<f32, 3>) -> Result<Runner<3, SERVOS>, Fault> {
+fn torque<B: Board>(board: &mut B, ids: &[ServoId; SERVOS], on: bool) {
+    let mut frame = [0u8; 32];
+    let value = [[u8::from(on)]; SERVOS];
+    // Four one-byte entries always fit the 32-byte frame.
+    if let Ok(n) = encode_sync_write(
+        &mut frame,
+        TORQUE_ENABLE.address,
+        1,
+        ids.iter().zip(value.iter()).map(|(id, b)| (*id, &b[..])),
+    ) {
+        board.bus_send(&frame[..n]);
+    }
+}
+
+/// The session of a run starting at the located pose `start`.
+#[inline(never)]
+#[optimize(size)]
+fn new_runner(armed: &Armed, start: SVector<f32, 3>) -> Result<Session<3, SERVOS>, Fault> {
     let cycle = Cycle::new(&armed.robot, armed.config, armed.sensor, start).map_err(|e| convert::config_fault(&e))?;
-    Runner::new(cycle, armed.runner).map_err(|e| convert::config_fault(&e))
+    Session::new(cycle, armed.runner).map_err(|e| convert::config_fault(&e))
 }
 
 impl App {
@@ -588,12 +595,11 @@ impl App {
         run.worst_compute_us = run.worst_compute_us.max(compute_us);
         let k = out.progress as u32;
         plan.advance_floor(k);
-        if let Some(needed) = plan.take_underrun()
+        if let Some(session::StopCause::Underrun { needed }) = out.stop_began
             && !run.underrun_reported
         {
             run.underrun_reported = true;
-            run.runner.interrupt();
-            Self::fault(board, Fault::PlanUnderrun { needed, received: plan.received() });
+            Self::fault(board, Fault::PlanUnderrun { needed: needed as u32, received: plan.received() });
         }
         let b0 = board.micros();
         let bus = match out.cycle.goals {
@@ -604,20 +610,25 @@ impl App {
         match bus {
             Ok(r) => {
                 run.readings = r;
-                run.bus_misses = 0;
+                run.runner.transaction_ok();
             }
-            // One late transaction (a servo busy writing EEPROM, a loaded emulator) costs a cycle on
-            // the last readings; only a bus that stays silent ends the run.
-            Err(_) if run.bus_misses + 1 < BUS_MISSES => run.bus_misses += 1,
+            // The session's policy (`session::FAILED_TRANSACTIONS`, the host's too): a late transaction
+            // (a servo busy writing EEPROM, a loaded emulator) costs a cycle on the last readings; only
+            // a bus that stays silent ends the run.
             Err(e) => {
-                // Without the bus nothing can be commanded: the servos hold their last goals.
-                let servo = match e {
-                    BusFault::Silent(id) | BusFault::Garbled(id) | BusFault::Goal(id) => id.get(),
+                let id = match e {
+                    BusFault::Silent(id) | BusFault::Garbled(id) | BusFault::Goal(id) => id,
                 };
-                Self::fault(board, bus_fault(e));
-                Self::send(board, &ToHost::Done(link::Outcome::BusLost { servo }));
-                self.end();
-                return;
+                let cable = armed.bus.ids().iter().position(|i| *i == id).unwrap_or(0);
+                // A goal the register cannot hold will not fit the next cycle either.
+                let gone = matches!(e, BusFault::Goal(_));
+                if run.runner.transaction_failed(cable, gone).is_some() {
+                    // Without the bus nothing can be commanded: the servos hold their last goals.
+                    Self::fault(board, bus_fault(e));
+                    Self::send(board, &ToHost::Done(link::Outcome::BusLost { servo: id.get() }));
+                    self.end();
+                    return;
+                }
             }
         }
         if run.cycles % armed.telemetry_every as u32 == 0 || out.done.is_some() {
@@ -641,6 +652,7 @@ impl App {
                 period_us: run.period_us,
                 overruns: run.overruns,
                 stack_free: board.stack_free().unwrap_or(0).min(u16::MAX as u32) as u16,
+                tracking_error: c.tracking_error,
             };
             let h0 = board.micros();
             Self::send(board, &ToHost::Telemetry(tel));
@@ -653,6 +665,17 @@ impl App {
         }
     }
 
+    /// Torque off on every servo at once (the host's second Ctrl-C) and the run ends.
+    #[inline(never)]
+    #[optimize(size)]
+    fn release<B: Board>(&mut self, board: &mut B) {
+        if let Some(armed) = self.model.armed() {
+            torque(board, armed.bus.ids(), false);
+        }
+        Self::send(board, &ToHost::Done(link::Outcome::Released));
+        self.end();
+    }
+
     fn end(&mut self) {
         self.run = None;
         self.plan = None;
@@ -660,30 +683,20 @@ impl App {
     }
 }
 
-/// Where forward kinematics of the encoders (unstretched, from the frame's centre) puts the platform.
+/// Where the session's locate (forward kinematics of the encoders) puts the platform.
 #[optimize(size)]
 fn locate(robot: &PlanarRobot<SERVOS>, steps: &[i32; SERVOS]) -> Result<SVector<f32, 3>, Fault> {
-    let fk = pose_from_encoders(robot, steps, &SVector::zeros(), &robot.centre_pose(), &Default::default()).map_err(
-        |e| Fault::Invalid {
-            cable: None,
-            field: Name::truncated("encoders"),
-            problem: link::Problem::OutOfRange,
-            value: match e {
-                cdpr_core_f32::error::CoreError::StepsOutOfRange { steps, .. } => steps,
-                _ => f32::NAN,
-            },
+    session::locate(robot, steps).map_err(|e| Fault::Invalid {
+        cable: None,
+        field: Name::truncated("encoders"),
+        problem: link::Problem::OutOfRange,
+        value: match e {
+            LocateError::Core(cdpr_core_f32::error::CoreError::StepsOutOfRange { steps, .. }) => steps,
+            // The encoder lengths fit no pose: the winches were never homed, or a cable is off its drum.
+            LocateError::NoFit { residual } => residual,
+            LocateError::Core(_) => f32::NAN,
         },
-    )?;
-    if !fk.converged {
-        // The encoder lengths fit no pose: the winches were never homed, or a cable is off its drum.
-        return Err(Fault::Invalid {
-            cable: None,
-            field: Name::truncated("encoders"),
-            problem: link::Problem::OutOfRange,
-            value: fk.residual,
-        });
-    }
-    Ok(fk.pose)
+    })
 }
 
 fn invalid(field: &str, problem: link::Problem, value: f32) -> Fault {

@@ -2,12 +2,13 @@
 //! reports back to the link's: field for field, the validation left to the core.
 
 use cdpr_core_f32::control::{ConfigError, ControlConfig, ControlKind};
-use cdpr_core_f32::cycle::{CycleConfig, Flags, Outcome, Phase, RunnerConfig, StopReason, SupervisorConfig};
+use cdpr_core_f32::cycle::{CycleConfig, Flags, StopReason, SupervisorConfig};
 use cdpr_core_f32::error::{CoreError, ModelError};
 use cdpr_core_f32::fk::FkSettings;
 use cdpr_core_f32::nalgebra::{Matrix3, Vector3};
 use cdpr_core_f32::pulley::Pulley;
 use cdpr_core_f32::sensing::LoadCalibration;
+use cdpr_core_f32::session::{Outcome, Phase, SessionConfig};
 use cdpr_core_f32::{Cable, Winch};
 use cdpr_link as link;
 use cdpr_link::{Name, Problem};
@@ -99,8 +100,8 @@ pub fn cycle(control: ControlConfig, c: &link::CycleSettings) -> CycleConfig {
 }
 
 /// The runner's configuration.
-pub fn runner(c: &link::RunnerConfig) -> RunnerConfig {
-    RunnerConfig { stop_decel: c.stop_decel, min_stop: c.min_stop, hold_after_interrupt: c.hold_after_interrupt }
+pub fn runner(c: &link::RunnerConfig) -> SessionConfig {
+    SessionConfig { stop_decel: c.stop_decel, min_stop: c.min_stop, hold_after_interrupt: c.hold_after_interrupt }
 }
 
 fn index(i: usize) -> u8 {
@@ -190,8 +191,13 @@ pub fn stop_reason(r: &StopReason) -> link::StopReason {
 pub fn outcome(o: &Outcome) -> link::Outcome {
     match o {
         Outcome::Completed => link::Outcome::Completed,
-        Outcome::Interrupted => link::Outcome::Interrupted,
+        Outcome::Interrupted(cdpr_core_f32::session::Interrupt::Release) => link::Outcome::Released,
+        Outcome::Interrupted(_) => link::Outcome::Interrupted,
         Outcome::SafetyStop(r) => link::Outcome::SafetyStop(stop_reason(r)),
+        Outcome::LinkLost => link::Outcome::LinkLost,
+        Outcome::PlanUnderrun { needed } => link::Outcome::Underrun { needed: *needed as u32 },
+        // The app ends a run on a lost bus itself, naming the servo.
+        Outcome::BusLost { .. } => link::Outcome::BusLost { servo: 0 },
     }
 }
 

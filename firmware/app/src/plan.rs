@@ -1,10 +1,8 @@
-//! The plan as the host streams it: a ring of the next samples, read by the runner through the
-//! core's `Plan` trait. A sample the runner needs that has not arrived (or was overwritten) is an
-//! underrun, which stops the run.
+//! The plan as the host streams it: a ring of the next samples, read by the session through the
+//! core's `Plan` trait. The session never reads past the samples that arrived (`available`): it stops
+//! on them, an underrun.
 
-use core::cell::Cell;
-
-use cdpr_core_f32::cycle::{Plan, PlanSample};
+use cdpr_core_f32::session::{Plan, PlanSample};
 
 /// Samples held ahead: the Mega's RAM allows a short ring (8 samples of 36 bytes; 0.16 s at the
 /// host's 20 ms plan period, refilled three at a time), a Cortex-M a long one.
@@ -35,7 +33,6 @@ pub struct StreamPlan {
     ring: [PlanSample<3>; CAPACITY],
     /// The oldest index the runner may still read (its present sample).
     floor: u32,
-    underrun: Cell<Option<u32>>,
 }
 
 impl StreamPlan {
@@ -43,7 +40,7 @@ impl StreamPlan {
     pub fn new(period: f32, len: u32) -> Self {
         let zero =
             PlanSample { pose: Default::default(), velocity: Default::default(), acceleration: Default::default() };
-        StreamPlan { period, len, received: 0, ring: [zero; CAPACITY], floor: 0, underrun: Cell::new(None) }
+        StreamPlan { period, len, received: 0, ring: [zero; CAPACITY], floor: 0 }
     }
 
     /// Samples received so far.
@@ -86,11 +83,6 @@ impl StreamPlan {
     pub fn advance_floor(&mut self, k: u32) {
         self.floor = self.floor.max(k);
     }
-
-    /// The first sample the runner wanted and did not have, if any (cleared by reading it).
-    pub fn take_underrun(&self) -> Option<u32> {
-        self.underrun.take()
-    }
 }
 
 impl Plan<3> for StreamPlan {
@@ -102,16 +94,18 @@ impl Plan<3> for StreamPlan {
         self.len as usize
     }
 
+    fn available(&self) -> usize {
+        self.received as usize
+    }
+
     fn sample(&self, k: usize) -> PlanSample<3> {
         let k32 = k as u32;
         let held = k32 < self.received && k32 + CAPACITY as u32 >= self.received;
         if held {
             return self.ring[k % CAPACITY];
         }
-        if self.underrun.get().is_none() {
-            self.underrun.set(Some(k32));
-        }
-        // The newest sample is the nearest thing to a plan the robot has; the run stops on it.
+        // Not reached through the session, which stops within `available`; the newest sample is the
+        // nearest thing to a plan the robot has.
         self.ring[(self.received.max(1) as usize - 1) % CAPACITY]
     }
 }

@@ -14,13 +14,14 @@ use cdpr_core::calibration::{FitOptions, Frame, Sample, fit};
 use cdpr_core::control::ControlKind;
 use cdpr_core::description::{CalibrationRecord, Description};
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::session::station::Averages;
 use cdpr_sim::Rng;
 use clap::Args;
 
-use super::station::{Averages, Prompt, Station};
-use super::{BusTarget, locate, targets, today, write_robot};
+use super::prompt::Prompt;
+use super::{BusStation, BusTarget, targets, today, write_robot};
+use crate::args::robot as robot_arg;
 use crate::exit;
-use crate::robot_arg;
 
 /// `calibrate geometry` options.
 #[derive(Args, Debug)]
@@ -42,7 +43,7 @@ pub struct GeometryArgs {
     #[arg(long, default_value_t = 50, requires = "sheet")]
     pub free: usize,
     /// The home pose the robot was homed at (`home --pose`), X,Y[,PHI]; with --mock, the start.
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = crate::traj::parse_pose, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y[,PHI]", value_parser = crate::args::parse::pose, allow_hyphen_values = true)]
     pub home: Option<SVector<f64, 3>>,
     /// Robot before calibration: `seed` (default), `seed-literal` or a description file.
     #[arg(long, value_name = "FILE")]
@@ -81,63 +82,52 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
     let robot = loaded.robot.clone();
     let mut rig = a.bus.open(&loaded)?;
     let simulated = rig.probe.is_some();
-    let interrupts = crate::signals::install()?;
-    let start = locate(&mut rig, &robot)?;
+    let home_default = a.bus.start_pose(&loaded);
+    let seed = a.bus.sim.seed;
     // Closed on the sensed tensions while moving (open loop on a geometry not yet calibrated leaves some
     // cables newtons below plan), frozen for each sample so that the drums stand still.
-    let mut st =
-        Station::new(&mut rig, &robot, ControlKind::Hybrid, 3.0, loaded.sensor_or_nominal(), start, &interrupts)?;
-    st.set_level(TENSION_LEVEL)?;
-    let mut rng = Rng::new(a.bus.sim.seed ^ 0x5EED_CA1B);
-    let mut samples: Vec<Sample<4>> = Vec::new();
-    let take = |avg: &Averages, known: Option<SVector<f64, 3>>| -> anyhow::Result<Sample<4>> {
-        // Still (the drums turning slower than 20 steps/s, 0.5 mm/s of cable) and taut.
-        if avg.speed_max > 20 || avg.tension_min < 0.5 {
-            return Err(exit::coded(
-                exit::SAFETY,
-                format!(
-                    "the platform was not still and taut for the sample (speed {} steps/s, tension {:.2} N)",
-                    avg.speed_max, avg.tension_min
-                ),
-            ));
-        }
-        Ok(Sample { steps: avg.steps.map(|s| s.round() as i32), tensions: avg.tensions, known })
-    };
-    let (frame, method) = match (a.sheet, a.self_poses) {
-        (Some(grid), _) => {
-            let pts = match &a.targets {
-                Some(p) => targets::read_csv(p)?,
-                None => targets::grid(&robot, grid)?,
-            };
-            let prompt = (!simulated).then(Prompt::new);
-            for (k, p) in pts.iter().enumerate() {
-                let target = SVector::from([p[0], p[1], 0.0]);
-                st.move_to(target, SVector::zeros(), 0.3)?;
-                if simulated {
-                    place(&mut st, &target, a.placement_error_mm * 1e-3, a.placement_error_mrad * 1e-3, &mut rng)?;
-                } else {
-                    jog(&mut st, k, &target, prompt.as_ref().expect("a prompt on hardware"))?;
+    let (samples, frame, method) =
+        super::with_station(&mut rig, &loaded, ControlKind::Hybrid, loaded.sensor_or_nominal(), |st| {
+            let start = st.pose;
+            st.set_level(TENSION_LEVEL, 3.0)?;
+            let mut rng = Rng::new(seed ^ 0x5EED_CA1B);
+            let mut samples: Vec<Sample<4>> = Vec::new();
+            let (frame, method) = match (a.sheet, a.self_poses) {
+                (Some(grid), _) => {
+                    let pts = match &a.targets {
+                        Some(p) => targets::read_csv(p)?,
+                        None => targets::grid(&robot, grid)?,
+                    };
+                    let prompt = (!simulated).then(Prompt::new);
+                    for (k, p) in pts.iter().enumerate() {
+                        let target = SVector::from([p[0], p[1], 0.0]);
+                        st.move_to(target, SVector::zeros(), 0.3)?;
+                        if simulated {
+                            place(st, &target, a.placement_error_mm * 1e-3, a.placement_error_mrad * 1e-3, &mut rng)?;
+                        } else {
+                            jog(st, k, &target, prompt.as_ref().expect("a prompt on hardware"))?;
+                        }
+                        let avg = st.hold(st.pose, SVector::zeros(), 0.5, None)?;
+                        samples.push(take(&avg, Some(target))?);
+                        eprintln!("cdpr-cli: target {} of {} sampled", k + 1, pts.len());
+                    }
+                    visit_free(st, &robot, a.free, &mut rng, &mut samples)?;
+                    (Frame::KnownPoints, format!("sheet {}x{} + {} free", grid.0, grid.1, a.free))
                 }
-                let avg = st.hold(st.pose, SVector::zeros(), 0.5, None)?;
-                samples.push(take(&avg, Some(target))?);
-                eprintln!("cdpr-cli: target {} of {} sampled", k + 1, pts.len());
-            }
-            visit_free(&mut st, &robot, a.free, &mut rng, &mut samples, &take)?;
-            (Frame::KnownPoints, format!("sheet {}x{} + {} free", grid.0, grid.1, a.free))
-        }
-        (None, Some(n)) => {
-            let home = a.home.unwrap_or_else(|| a.bus.start_pose(&loaded));
-            // The first sample is at home, whose pose is known; then N poses over the sheet's square.
-            st.move_to(start, SVector::zeros(), 0.5)?;
-            let avg = st.hold(start, SVector::zeros(), 0.5, None)?;
-            samples.push(take(&avg, None)?);
-            visit_free(&mut st, &robot, n, &mut rng, &mut samples, &take)?;
-            (Frame::Home(home), format!("self {n}"))
-        }
-        _ => unreachable!("clap requires --sheet or --self"),
-    };
-    st.move_to(start, SVector::zeros(), 0.2)?;
-    st.set_level(1.0)?;
+                (None, Some(n)) => {
+                    let home = a.home.unwrap_or(home_default);
+                    // The first sample is at home, whose pose is known; then N poses over the sheet's square.
+                    st.move_to(start, SVector::zeros(), 0.5)?;
+                    let avg = st.hold(start, SVector::zeros(), 0.5, None)?;
+                    samples.push(take(&avg, None)?);
+                    visit_free(st, &robot, n, &mut rng, &mut samples)?;
+                    (Frame::Home(home), format!("self {n}"))
+                }
+                _ => unreachable!("clap requires --sheet or --self"),
+            };
+            st.move_to(start, SVector::zeros(), 0.2)?;
+            Ok((samples, frame, method))
+        })?;
 
     let mut options = FitOptions::new(frame);
     if simulated {
@@ -209,20 +199,31 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
     Ok(exit::OK)
 }
 
-/// Turns a hold's averages into a sample (checking stillness and tautness).
-type TakeSample = dyn Fn(&Averages, Option<SVector<f64, 3>>) -> anyhow::Result<Sample<4>>;
+/// Turns a hold's averages into a sample, checking that the platform was still (the drums turning
+/// slower than 20 steps/s, 0.5 mm/s of cable) and every cable taut.
+fn take(avg: &Averages<4>, known: Option<SVector<f64, 3>>) -> anyhow::Result<Sample<4>> {
+    if avg.speed_max > 20 || avg.tension_min < 0.5 {
+        return Err(exit::coded(
+            exit::SAFETY,
+            format!(
+                "the platform was not still and taut for the sample (speed {} steps/s, tension {:.2} N); the servos hold it there (torque on)",
+                avg.speed_max, avg.tension_min
+            ),
+        ));
+    }
+    Ok(Sample { steps: avg.steps.map(|s| s.round() as i32), tensions: avg.tensions, known })
+}
 
 /// Visits `n` free poses drawn uniformly over the wrench-feasible workspace (phi = 0; for +-4 N and
 /// 50 mm inside its edge, where every cable keeps its tension at the low set tension despite the
 /// geometry errors) and samples each: the fit is only as good as the poses it has seen, so they cover
 /// where the robot works, not only the sheet.
 fn visit_free(
-    st: &mut Station,
+    st: &mut BusStation<'_, '_>,
     robot: &cdpr_core::SeedRobot,
     n: usize,
     rng: &mut Rng,
     samples: &mut Vec<Sample<4>>,
-    take: &TakeSample,
 ) -> anyhow::Result<()> {
     let (lo, hi) = (robot.frame_min(), robot.frame_max());
     let required = cdpr_core::workspace::WrenchBox::symmetric::<cdpr_core::PlanarPose>(4.0, 0.0);
@@ -253,11 +254,17 @@ fn visit_free(
 
 /// The simulated user puts the platform on `target` within the stated error: they look at the real
 /// platform (the simulator's true pose, as an eye sees it) and nudge the set pose until it sits there.
-fn place(st: &mut Station, target: &SVector<f64, 3>, error: f64, rot: f64, rng: &mut Rng) -> anyhow::Result<()> {
+fn place(
+    st: &mut BusStation<'_, '_>,
+    target: &SVector<f64, 3>,
+    error: f64,
+    rot: f64,
+    rng: &mut Rng,
+) -> anyhow::Result<()> {
     let (r, a) = (error * rng.uniform().sqrt(), rng.range(0.0, 2.0 * std::f64::consts::PI));
     let aim = target + SVector::from([r * a.cos(), r * a.sin(), rng.range(-rot, rot)]);
     for _ in 0..8 {
-        let Some(now) = st.true_pose() else { break };
+        let Some(now) = st.shell().truth().map(|t| t.pose) else { break };
         let miss = aim - now;
         if miss.fixed_rows::<2>(0).norm() < 2e-5 && miss[2].abs() < 2e-4 {
             break;
@@ -270,7 +277,7 @@ fn place(st: &mut Station, target: &SVector<f64, 3>, error: f64, rot: f64, rng: 
 
 /// On hardware the user jogs the platform onto the target from the keyboard: `dx dy [dphi]` in mm
 /// (and mrad) moves it, an empty line takes the sample. The hold stays supervised meanwhile.
-fn jog(st: &mut Station, k: usize, target: &SVector<f64, 3>, prompt: &Prompt) -> anyhow::Result<()> {
+fn jog(st: &mut BusStation<'_, '_>, k: usize, target: &SVector<f64, 3>, prompt: &Prompt) -> anyhow::Result<()> {
     eprintln!(
         "cdpr-cli: target {} at ({:.1}, {:.1}) mm: type `dx dy [dphi]` (mm, mrad) to jog, Enter alone when the \
          platform's centre is on the target",
@@ -280,7 +287,7 @@ fn jog(st: &mut Station, k: usize, target: &SVector<f64, 3>, prompt: &Prompt) ->
     );
     loop {
         let mut line = None;
-        st.hold_until(|| {
+        st.hold_until(|_| {
             line = prompt.poll();
             line.is_some()
         })?;

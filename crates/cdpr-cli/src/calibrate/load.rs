@@ -1,5 +1,6 @@
-//! `calibrate load`: each servo's load-to-tension gain, offset and friction from static holds with a
-//! known weight (`cdpr_core::sensing::fit`), guided, written into the robot file.
+//! `calibrate load`: each servo's load-to-tension gain, offset, friction and back-EMF from holds with a
+//! known weight and steady sweeps (`cdpr_core::session::load`, the procedure `simulate --calibrate`
+//! runs too), guided, written into the robot file.
 //!
 //! The platform holds still under tension control at 3 x 3 poses over the middle of the workspace, at
 //! two pretension levels, with nothing hung on it and with the known weight pulling along +x and along
@@ -16,16 +17,14 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 use cdpr_core::control::ControlKind;
 use cdpr_core::description::CalibrationRecord;
-use cdpr_core::kinematics::inverse;
-use cdpr_core::nalgebra::SVector;
-use cdpr_core::sensing::{Hold, TensionSensor, fit, fit_motion};
+use cdpr_core::sensing::TensionSensor;
+use cdpr_core::session::load::{LoadError, LoadPlan, calibrate_load};
 use clap::Args;
 use serde::Serialize;
 
-use super::station::{Prompt, Station};
-use super::{BusTarget, locate, today, write_robot};
+use super::{BusTarget, today, write_robot};
+use crate::args::robot as robot_arg;
 use crate::exit;
-use crate::robot_arg;
 
 /// `calibrate load` options.
 #[derive(Args, Debug)]
@@ -63,116 +62,55 @@ struct ServoResult {
 
 /// Runs `calibrate load`.
 pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
-    if !(a.weight > 0.0 && a.weight.is_finite()) {
-        return Err(exit::coded(exit::USAGE, format!("--weight {} must be a positive mass in kg", a.weight)));
+    if !(a.weight > 0.0 && a.weight.is_finite() && a.weight <= 10.0) {
+        return Err(exit::coded(
+            exit::USAGE,
+            format!("--weight {} must be a mass in kg, above 0 and at most 10", a.weight),
+        ));
     }
     let loaded = robot_arg::load(a.robot.as_deref())?;
     let robot = loaded.robot.clone();
     let mut rig = a.bus.open(&loaded)?;
-    let interrupts = crate::signals::install()?;
-    let start = locate(&mut rig, &robot)?;
     let nominal = TensionSensor::nominal(&robot);
-    let force = a.weight * 9.81;
-    let prompt = rig.probe.is_none().then(Prompt::new);
-    let mut holds = Vec::new();
-    let mut moving = Vec::new();
-    // The holds circle the pose, so the drums turn: 3.5 N keeps the estimate clear of slack.
-    // Closed loop: the holds circle anyway, and open loop would leave a cable near slack at a corner.
-    let mut st = Station::new(&mut rig, &robot, ControlKind::Hybrid, 3.5, nominal, start, &interrupts)?;
-    for level in [0.55, 0.75] {
-        st.set_level(level)?;
-        for xy in cdpr_core::seed::LOAD_HOLD_POSES {
-            let pose = SVector::from([xy[0], xy[1], 0.0]);
-            for dir in [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]] {
-                let w = SVector::from([dir[0] * force, dir[1] * force, 0.0]);
-                let applied = [w[0], w[1]];
-                if !st.apply_force(applied) {
-                    // On hardware the user hangs (or removes) the weight while the robot holds.
-                    let what = match dir {
-                        [0.0, 0.0] => "remove the weight".to_string(),
-                        [1.0, _] => format!("hang {} kg pulling along +x", a.weight),
-                        _ => format!("hang {} kg pulling along +y", a.weight),
-                    };
-                    eprintln!("cdpr-cli: at ({:.0}, {:.0}) mm: {what}, then press Enter", xy[0] * 1e3, xy[1] * 1e3);
-                    let p = prompt.as_ref().expect("a prompt on hardware");
-                    st.hold_until(|| p.poll().is_some())?;
-                }
-                // Plan for the known load so the hold stays where it is meant to be.
-                st.move_to(pose, w, 0.5)?;
-                let avg = st.hold(pose, w, 4.0, Some((0.002, 2.0)))?;
-                // Averaged over the hold, every cable must have carried a clear tension.
-                if avg.tensions.min() < 1.0 {
-                    return Err(exit::coded(
-                        exit::SAFETY,
-                        format!("a cable went slack during the hold at ({:.0}, {:.0}) mm", xy[0] * 1e3, xy[1] * 1e3),
-                    ));
-                }
-                let kin = inverse(&robot, &pose).map_err(|e| anyhow::anyhow!("hold pose: {e}"))?;
-                // Averaged over motion both ways: no friction side to fit (approach 0).
-                holds.push(Hold {
-                    structure: kin.structure,
-                    wrench: w,
-                    loads: avg.loads,
-                    approach: [0.0; 4],
-                    speeds: [0.0; 4],
-                });
-            }
-        }
-        // Moving holds: steady sweeps through the middle pose, both ways along x and y, at two speeds,
-        // with nothing hung on. Friction flips with the direction at any speed; the back-EMF grows with
-        // the speed: the two speeds tell them apart.
-        st.apply_force([0.0, 0.0]);
-        let mid = cdpr_core::seed::LOAD_HOLD_POSES[4];
-        let centre = SVector::from([mid[0], mid[1], 0.0]);
-        let kin = inverse(&robot, &centre).map_err(|e| anyhow::anyhow!("sweep pose: {e}"))?;
-        for speed in [0.01, 0.025] {
-            for axis in [SVector::from([0.05, 0.0, 0.0]), SVector::from([0.0, 0.05, 0.0])] {
-                for sense in [1.0, -1.0] {
-                    let avg = st.sweep(centre - axis * sense, centre + axis * sense, speed, SVector::zeros())?;
-                    let approach = std::array::from_fn(|i| {
-                        // Winding in when the speed's sign, times the winch's sense, says so.
-                        let winding = -(robot.cable(i).winch.direction as f64);
-                        let v = avg.speeds[i] * winding;
-                        if v.abs() < 5.0 { 0.0 } else { v.signum() }
-                    });
-                    moving.push(Hold {
-                        structure: kin.structure,
-                        wrench: SVector::zeros(),
-                        loads: avg.loads,
-                        approach,
-                        speeds: avg.speeds,
-                    });
-                }
-            }
-        }
-        st.apply_force([0.0, 0.0]);
-    }
-    st.set_level(1.0)?;
+    let plan = LoadPlan::seed(a.weight);
+    // Closed loop on the sensed tensions: the holds circle anyway, and open loop would leave a cable
+    // near slack at a corner of the frame on a geometry not yet calibrated.
+    let fitted = super::with_station(&mut rig, &loaded, ControlKind::Hybrid, nominal, |st| {
+        calibrate_load(st, &robot, &nominal, &plan).map_err(|e| match e {
+            LoadError::Station(s) => anyhow::Error::new(s),
+            LoadError::Slack { .. } => exit::coded(exit::SAFETY, format!("load calibration: {e}")),
+            e => exit::coded(exit::REFUSED, format!("load calibration: {e}")),
+        })
+    })?;
     let truth = rig.probe.as_ref().and_then(|p| p.true_calibration());
-    let fitted = fit(&holds, &nominal, 1e3)
-        .and_then(|still| fit_motion(&moving, &still))
-        .map_err(|e| exit::coded(exit::REFUSED, format!("load calibration: {e}")))?;
+    let sensor = fitted.sensor;
     let results: Vec<ServoResult> = (0..4)
         .map(|i| ServoResult {
             servo: i as u8 + 1,
-            newton_per_count: fitted.servos[i].newton_per_count,
-            offset_n: fitted.servos[i].offset,
-            friction_n: fitted.servos[i].friction,
+            newton_per_count: sensor.servos[i].newton_per_count,
+            offset_n: sensor.servos[i].offset,
+            friction_n: sensor.servos[i].friction,
             nominal_newton_per_count: nominal.servos[i].newton_per_count,
             plant_newton_per_count: truth.map(|t| t[i].newton_per_count),
-            back_emf_counts_per_step_s: fitted.servos[i].back_emf,
+            back_emf_counts_per_step_s: sensor.servos[i].back_emf,
             nominal_back_emf: nominal.servos[i].back_emf,
             plant_back_emf: truth.map(|t| t[i].back_emf),
         })
         .collect();
     let mut d = loaded.description.clone();
-    d.set_sensor(&fitted);
+    d.set_sensor(&sensor);
     let record = CalibrationRecord {
-        method: format!("holds with {} kg at 9 poses and 2 pretension levels, sweeps at 10 and 25 mm/s", a.weight),
+        method: format!(
+            "holds with {} kg at {} poses and {} pretension levels, sweeps at {} mm/s",
+            a.weight,
+            plan.poses.len(),
+            plan.levels.len(),
+            plan.sweep_speeds.iter().map(|v| format!("{:.0}", v * 1e3)).collect::<Vec<_>>().join(" and ")
+        ),
         date: today(),
         residual_rms_mm: None,
         holdout_error_mm: None,
-        samples: Some(holds.len()),
+        samples: Some(fitted.holds.len()),
     };
     d.calibration.get_or_insert_with(Default::default).load = Some(record);
     write_robot(&d, &a.out).with_context(|| format!("writing {}", a.out.display()))?;
@@ -180,7 +118,7 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
         outln!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({ "servos": results, "holds": holds.len(), "out": a.out })
+                &serde_json::json!({ "servos": results, "holds": fitted.holds.len(), "sweeps": fitted.sweeps.len(), "out": a.out })
             )?
         );
     } else {

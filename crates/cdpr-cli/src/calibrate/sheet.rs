@@ -8,7 +8,7 @@ use anyhow::Context as _;
 use clap::Args;
 
 use super::targets;
-use crate::robot_arg;
+use crate::args::robot as robot_arg;
 
 /// `calibrate sheet` options.
 #[derive(Args, Debug)]

@@ -14,23 +14,19 @@
 //!
 //! Everything with a time scale is in seconds (gains per second, filter constants, grace times), and
 //! the cycle measures its own time step from the times it is given, so one tuning holds at any rate.
-//! No allocation, `no_std`. The shells around it (the simulator, the CLI on a bus) only move readings
-//! in and goals out; [`Runner`] adds the plan's time scaling and the stop/hold phases.
-#[cfg(feature = "std")]
-mod plan;
-mod runner;
+//! No allocation, `no_std`. The shells around it (the simulator, the host's bus, the firmware) only
+//! move readings in and goals out; [`crate::session::Session`] adds the procedures (a plan to follow,
+//! a hold, a pretension ramp), the stop and hold phases and the outcome.
 mod supervisor;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 use crate::Real;
-#[cfg(feature = "std")]
-pub use plan::{SampledPlan, Segment};
-pub use runner::{Outcome, Phase, Plan, PlanSample, RunOutput, Runner, RunnerConfig};
-pub use supervisor::{ALARM_BITS, StopReason, Supervisor, SupervisorConfig, alarm_names};
+pub use supervisor::{ALARM_BITS, SLACK_PLAN_FACTOR, StopReason, Supervisor, SupervisorConfig, alarm_names};
 
 use nalgebra::SVector;
 
+pub use crate::control::TensionLevel;
 use crate::control::{Command, ConfigError, ControlConfig, ControlInput, ControlKind, Controller};
 use crate::fk::{FkSettings, pose_from_encoders};
 use crate::pattern::MotionPattern;
@@ -63,12 +59,20 @@ pub struct SetPoint<const N: usize> {
     pub acceleration: SVector<Real, N>,
     /// A known external wrench on the platform besides inertia (a hung weight, a tool), N and N m.
     pub wrench: SVector<Real, N>,
+    /// The tension level to plan at (a pretension ramp, a calibration's low level; else full).
+    pub tension: TensionLevel,
 }
 
 impl<const N: usize> SetPoint<N> {
     /// A still set-point at `pose`.
     pub fn still(pose: SVector<Real, N>) -> Self {
-        SetPoint { pose, velocity: SVector::zeros(), acceleration: SVector::zeros(), wrench: SVector::zeros() }
+        SetPoint {
+            pose,
+            velocity: SVector::zeros(),
+            acceleration: SVector::zeros(),
+            wrench: SVector::zeros(),
+            tension: TensionLevel::FULL,
+        }
     }
 }
 
@@ -257,6 +261,11 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         &self.pose_est
     }
 
+    /// The time of the last step, if any (s).
+    pub fn last_time(&self) -> Option<Real> {
+        self.last_t
+    }
+
     /// One control cycle at time `t` (s, any origin, never decreasing).
     pub fn step<P: MotionPattern<N>>(
         &mut self,
@@ -319,6 +328,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
             &f_est,
             readings,
             self.sent.as_ref(),
+            self.last.as_ref().map(|c| &c.tensions_set),
             tracking_error,
             estimate_lost,
             &mut flags,
@@ -338,6 +348,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
             wrench_set: set.wrench + inertial,
             tensions: (hybrid && sensed).then_some(f_est),
             dt,
+            level: set.tension,
         };
         let mut speeds = [0i32; M];
         let goals = match self.controller.step(robot, &input) {

@@ -23,6 +23,10 @@ pub fn alarm_names(bits: u8) -> impl Iterator<Item = &'static str> {
     NAMES.into_iter().filter(move |(b, _)| bits & b != 0).map(|(_, n)| n)
 }
 
+/// A cable planned below this many times the slack threshold is not judged slack (see
+/// [`Supervisor::check`]): twice the threshold keeps the estimate's half-newton error at rest clear of it.
+pub const SLACK_PLAN_FACTOR: Real = 2.0;
+
 /// Thresholds of the supervisor, each defined once.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SupervisorConfig {
@@ -195,7 +199,12 @@ impl<const M: usize> Supervisor<M> {
     }
 
     /// Checks one cycle; sets `flags` and returns the most urgent reason to stop, if any. `sent` is the
-    /// goal sent in the transaction these readings came from (`None` before the first).
+    /// goal sent in the transaction these readings came from (`None` before the first), `planned` the
+    /// tensions planned for it.
+    ///
+    /// A cable is judged slack only where its plan asks for at least [`SLACK_PLAN_FACTOR`] times the
+    /// slack threshold (or nothing is planned yet): a pretension ramp starts from cables barely taut, and
+    /// an estimate of a fraction of a newton cannot tell a slack cable from one planned that low.
     #[allow(clippy::too_many_arguments)]
     pub fn check<P: MotionPattern<N>, const N: usize>(
         &mut self,
@@ -204,6 +213,7 @@ impl<const M: usize> Supervisor<M> {
         tensions: &SVector<Real, M>,
         readings: &[Reading; M],
         sent: Option<&[i32; M]>,
+        planned: Option<&SVector<Real, M>>,
         tracking_error: Real,
         estimate_lost: bool,
         flags: &mut Flags,
@@ -232,7 +242,8 @@ impl<const M: usize> Supervisor<M> {
             } else {
                 self.over_for[i] = 0.0;
             }
-            if f < c.slack_tension || f.is_nan() {
+            let judged = planned.is_none_or(|p| !(p[i] < SLACK_PLAN_FACTOR * c.slack_tension));
+            if judged && (f < c.slack_tension || f.is_nan()) {
                 flags.slack |= bit(i);
                 self.slack_for[i] += dt;
                 if self.slack_for[i] >= c.grace {

@@ -14,7 +14,7 @@ use crate::tension::{Choice, exact};
 
 /// Readings of servos holding the platform still at `pose` under its closed-form tensions, as the
 /// nominal calibration reads them (load = tension / gain).
-fn still_readings(pose: SVector<Real, 3>) -> [Reading; 4] {
+pub(crate) fn still_readings(pose: SVector<Real, 3>) -> [Reading; 4] {
     let robot = seed::robot();
     let k = inverse(&robot, &pose).unwrap();
     let f = exact(&k.structure, &SVector::zeros(), robot.limits(), Choice::ClampedClosedForm).unwrap().tensions;
@@ -145,44 +145,6 @@ fn tracking_error_above_the_limit_stops() {
     assert!((out.tracking_error - 0.02).abs() < 1e-4);
 }
 
-#[test]
-fn an_interrupt_decelerates_then_holds_and_the_hold_stays_supervised() {
-    let robot = seed::robot();
-    let p = seed::circle_pose(0.0);
-    let plan = {
-        let mut plan = SampledPlan::new(1e-3);
-        plan.push(
-            "still",
-            (0..5000).map(|_| PlanSample { pose: p, velocity: SVector::zeros(), acceleration: SVector::zeros() }),
-        );
-        plan
-    };
-    let config = RunnerConfig { hold_after_interrupt: true, ..Default::default() };
-    let mut runner = Runner::new(cycle(ControlKind::Tension), config).unwrap();
-    let mut r = still_readings(p);
-    let mut phases = std::vec::Vec::new();
-    for k in 0..400 {
-        if k == 10 {
-            runner.interrupt();
-        }
-        if k == 200 {
-            r[0].status = 0x04; // overheat while holding
-        }
-        let out = runner.step(&robot, k as Real * 1e-3, &plan, &r);
-        phases.push(out.phase);
-        for g in 0..4 {
-            r[g].goal = out.cycle.goals.unwrap()[g];
-        }
-        if let Some(done) = out.done {
-            assert!(k >= 200, "the hold after an interrupt lasts until a safety trigger ({k})");
-            assert_eq!(done, Outcome::SafetyStop(StopReason::Alarm { cable: 0, bits: 0x04 }));
-            assert!(phases.contains(&Phase::Stop) && phases.contains(&Phase::Hold));
-            return;
-        }
-    }
-    panic!("the alarm during the hold did not end the run");
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
 
@@ -219,6 +181,7 @@ proptest! {
             velocity: SVector::zeros(),
             acceleration: SVector::from([acc, 0.0, 0.0]),
             wrench: SVector::zeros(),
+            tension: TensionLevel::FULL,
         };
         for k in 0..3 {
             let out = c.step(&robot, t + k as Real * 1e-3, &set, &readings);

@@ -276,8 +276,18 @@ proptest! {
         prop_assume!(oracle.is_feasible());
         let d = dykstra(&k.structure, &w2, &LIMITS, &SVector::zeros(), &DykstraSettings::default());
         prop_assert!(d.is_feasible(), "{:?}", d.status);
-        prop_assert!((d.tensions - oracle.tensions).abs().max() < 1e-6);
         prop_assert!(d.residual < 1e-9 && d.margin >= -1e-9);
+        // Both solve min |f|^2 over the same convex set, whose minimiser f* is the projection of 0:
+        // any feasible f has |f|^2 >= |f*|^2 + |f - f*|^2. Dykstra's polished answer is exact to
+        // rounding; the interior-point QP stops a little inside the bounds (seen: 2.5e-6 N off an
+        // active bound at r = 2), or a little outside them (its constraints hold to ~1e-10 N, which
+        // moves |f|^2 of ~250 N^2 by ~1e-9). So Dykstra's norm is at most the QP's, and the two differ
+        // by no more than the QP's own suboptimality allows, within a relative 1e-9 of |f|^2.
+        let (nd, nq) = (d.tensions.norm_squared(), oracle.tensions.norm_squared());
+        let tol = 1e-9 * (1.0 + nq);
+        prop_assert!(nd <= nq + tol, "Dykstra |f|^2 {nd} above the QP's {nq}");
+        prop_assert!((d.tensions - oracle.tensions).norm_squared() <= (nq - nd).max(0.0) + tol,
+            "Dykstra {} vs QP {}", d.tensions, oracle.tensions);
     }
 }
 

@@ -49,6 +49,8 @@ mod timed;
 #[cfg(feature = "std")]
 pub mod csv;
 #[cfg(feature = "std")]
+pub mod plan;
+#[cfg(feature = "std")]
 pub mod svg;
 
 #[cfg(test)]

@@ -36,6 +36,7 @@ fn main() -> ! {
         period_us: 50_002,
         overruns: 0,
         stack_free: 1_910,
+        tracking_error: 0.0012,
     }));
     let mut buf = [0u8; cdpr_link::MAX_FRAME];
     let t0 = board.cycles();

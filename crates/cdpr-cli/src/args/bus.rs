@@ -1,11 +1,13 @@
-//! `--port PATH | --mock` and `--baud` for the maintenance commands (`scan`, `setup`, `home`).
+//! `--port PATH | --mock`, `--baud` and `--rts`: where the servos are, for every command that talks to
+//! them (`run`, `scan`, `setup`, `home`, the calibrations).
 
+use cdpr_host::rig::{Rig, Target};
 use cdpr_servo::port::{RtsDirection, SerialOptions};
 use cdpr_sim::PlantConfig;
 use clap::Args;
 
-use crate::rig::{Rig, Target};
-use crate::robot_arg::LoadedRobot;
+use super::robot::LoadedRobot;
+use crate::exit;
 
 /// Where the servos are.
 #[derive(Args, Debug, Clone)]
@@ -32,14 +34,23 @@ pub fn serial_options(rts: Option<&str>, baud: u32) -> SerialOptions {
 }
 
 impl BusArgs {
-    /// Opens the bus.
-    pub fn open(&self, robot: &LoadedRobot) -> anyhow::Result<Rig> {
+    /// Opens the bus: the port, or the mock's plant (`plant`, the seed plant if none) at the robot's
+    /// frame centre.
+    pub fn open(&self, robot: &LoadedRobot, plant: Option<PlantConfig>) -> anyhow::Result<Rig> {
+        self.open_at(robot, robot.robot.centre_pose(), plant)
+    }
+
+    /// [`BusArgs::open`] with the mock's platform resting at `start`.
+    pub fn open_at(
+        &self,
+        robot: &LoadedRobot,
+        start: cdpr_core::nalgebra::SVector<f64, 3>,
+        plant: Option<PlantConfig>,
+    ) -> anyhow::Result<Rig> {
         let target = match &self.port {
             Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
-            None => {
-                Target::Mock { realtime: false, start: robot.robot.centre_pose(), plant: Box::new(PlantConfig::seed()) }
-            }
+            None => Target::Mock { realtime: false, start, plant: Box::new(plant.unwrap_or_else(PlantConfig::seed)) },
         };
-        Rig::open(&target, self.baud, &robot.plant_base())
+        Rig::open(&target, self.baud, &robot.plant_base()).map_err(exit::host)
     }
 }

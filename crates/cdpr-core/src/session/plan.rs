@@ -3,7 +3,7 @@
 use crate::Real;
 use std::vec::Vec;
 
-use super::runner::{Plan, PlanSample};
+use super::procedure::{Plan, PlanSample};
 
 /// One named part of a plan.
 #[derive(Clone, Debug, PartialEq)]
@@ -43,6 +43,17 @@ impl<const N: usize> SampledPlan<N> {
     /// The segment sample `k` belongs to.
     pub fn segment_of(&self, k: usize) -> &'static str {
         self.segments.iter().rev().find(|s| s.first <= k).map_or("", |s| s.name)
+    }
+
+    /// The planned path's first two coordinates (x, y), at most about 2000 points (a log's scene).
+    pub fn path_xy(&self) -> Vec<[Real; 2]> {
+        let every = (self.samples.len() / 2000).max(1);
+        self.samples.iter().step_by(every).map(|s| [s.pose[0], if N > 1 { s.pose[1] } else { 0.0 }]).collect()
+    }
+
+    /// Time of sample `k` from the plan's start, s.
+    pub fn time_of(&self, k: usize) -> Real {
+        k as Real * self.period
     }
 
     /// Duration, s.

@@ -2,65 +2,22 @@
 //!
 //! Servos 1-4 (cables 1-4) are set up as on the real robot after `setup`: multi-turn mode (angle limits
 //! 0/0, phase bit 4), return delay 0, at the baud rate asked for, torque on and holding: the state after
-//! `setup` and `home`. Behind them stands the physical simulator `cdpr_sim::Plant` (its own platform
-//! mass, elastic cables, SM30-like servos with their own position loops whose duty is the load
-//! reading, model errors the controller does not know about, a random disturbance), homed at the start
-//! pose under the planned pretension. [`SimArgs`] chooses it as `simulate` does.
+//! `setup` and `home`. Behind them stands the physical simulator [`Plant`] (its own platform mass,
+//! elastic cables, SM30-like servos with their own position loops whose duty is the load reading, model
+//! errors the controller does not know about, a random disturbance), homed at the start pose under the
+//! planned pretension. A [`Probe`] reads the plant's truth for summaries and logs, never for the
+//! controller.
 
 use std::sync::{Arc, Mutex};
 
-use anyhow::Context as _;
 use cdpr_core::SeedRobot;
+use cdpr_core::error::CoreError;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::sensing::LoadCalibration;
 use cdpr_servo::register::{self, PHASE_MULTI_TURN};
-use cdpr_servo::{ServoPhysics, VirtualBus, VirtualServo};
-use cdpr_sim::{Plant, PlantConfig};
-use clap::{Args, ValueEnum};
+use cdpr_servo::{ServoId, ServoPhysics, VirtualBus, VirtualServo};
 
-use crate::ids::servo_ids;
-
-/// The simulated plant's options (`run --mock`, `mock-bus`, `simulate`).
-#[derive(Args, Debug, Clone)]
-pub struct SimArgs {
-    /// Seed of every random draw of the simulated plant (geometry, sensors, disturbance, noise).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Simulated plant: `seed` (anchors 2 mm off, drums 0.2 %, torque per duty +-3 %: errors the
-    /// controller does not know) or `ideal` (its geometry and sensing as the controller believes).
-    #[arg(long, value_enum, default_value = "seed")]
-    pub plant: PlantArg,
-}
-
-/// The plant.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
-pub enum PlantArg {
-    /// Unknown errors as on a real build.
-    Seed,
-    /// A perfect geometry and sensing model.
-    Ideal,
-}
-
-impl PlantArg {
-    /// Name for summaries.
-    pub fn name(self) -> &'static str {
-        match self {
-            PlantArg::Seed => "seed",
-            PlantArg::Ideal => "ideal",
-        }
-    }
-}
-
-impl SimArgs {
-    /// The plant configuration with the largest random disturbance `disturbance` (N).
-    pub fn plant(&self, disturbance: f64) -> PlantConfig {
-        let base = match self.plant {
-            PlantArg::Seed => PlantConfig::seed(),
-            PlantArg::Ideal => PlantConfig::ideal(),
-        };
-        PlantConfig { seed: self.seed, disturbance, ..base }
-    }
-}
+use crate::plant::{Plant, PlantConfig};
 
 /// Read access to the simulated plant's truth, for summaries and logs (never for the controller).
 pub trait Probe: Send {
@@ -83,25 +40,41 @@ pub struct MockBus {
     pub probe: Box<dyn Probe>,
 }
 
-/// The Feetech baud-rate code (register 6) of a rate, if it is one of the eight the servos support.
-pub fn baud_code(baud: u32) -> Option<i32> {
-    [1_000_000, 500_000, 250_000, 128_000, 115_200, 76_800, 57_600, 38_400]
-        .iter()
-        .position(|&b| b == baud)
-        .map(|i| i as i32)
+/// Why the simulated robot could not be built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MockError {
+    /// Not one of the eight Feetech baud rates.
+    Baud(u32),
+    /// The plant refused its start pose (outside the frame, cables out of range).
+    Start(CoreError),
 }
 
+impl std::fmt::Display for MockError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MockError::Baud(b) => write!(
+                f,
+                "{b} bit/s is not a Feetech baud rate (1000000, 500000, 250000, 128000, 115200, 76800, 57600, 38400)"
+            ),
+            MockError::Start(e) => write!(f, "the start pose of the simulated robot: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for MockError {}
+
 /// Builds the simulated robot at `start` (x, y, phi) on a bus at `baud`, with the plant `config`.
-pub fn mock_bus(robot: &SeedRobot, start: &SVector<f64, 3>, baud: u32, config: PlantConfig) -> anyhow::Result<MockBus> {
-    let code = baud_code(baud).with_context(|| {
-        format!(
-            "{baud} bit/s is not a Feetech baud rate (1000000, 500000, 250000, 128000, 115200, 76800, 57600, 38400)"
-        )
-    })?;
-    let plant = Plant::new(robot, config, *start).context("the start pose of the simulated robot")?;
+pub fn mock_bus(
+    robot: &SeedRobot,
+    start: &SVector<f64, 3>,
+    baud: u32,
+    config: PlantConfig,
+) -> Result<MockBus, MockError> {
+    let code = register::code_from_baud(baud).ok_or(MockError::Baud(baud))?;
+    let plant = Plant::new(robot, config, *start).map_err(MockError::Start)?;
     let shared = Arc::new(Mutex::new(plant));
     let physics: Box<dyn ServoPhysics> = Box::new(shared.clone());
-    let servos = servo_ids()
+    let servos = ServoId::of_cables::<4>()
         .iter()
         .map(|&id| {
             let mut s = VirtualServo::new(id);
@@ -110,7 +83,7 @@ pub fn mock_bus(robot: &SeedRobot, start: &SVector<f64, 3>, baud: u32, config: P
             let phase = s.get(&register::PHASE);
             s.set(&register::PHASE, phase | i32::from(PHASE_MULTI_TURN));
             s.set(&register::RETURN_DELAY, 0);
-            s.set(&register::BAUD, code);
+            s.set(&register::BAUD, i32::from(code));
             // Holding where the plant is (multi-turn: register position = plant steps).
             let at = physics.state(id).map_or(0, |st| st.position);
             s.set(&register::GOAL_POSITION, at);

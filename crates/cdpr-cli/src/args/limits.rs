@@ -1,10 +1,25 @@
 //! The motion and pre-flight limits that `run` and `check` share, so both judge a trajectory alike.
 
+use cdpr_core::preflight::DEFAULT_MAX_MOTOR_SPEED;
+use cdpr_core::trajectory::plan::Timing;
 use clap::Args;
 
 use crate::exit;
-use crate::preflight::{self, DEFAULT_MAX_MOTOR_SPEED};
-use crate::traj::Timing;
+
+/// Control rates a run may ask for, Hz: up to 5 kHz, six times what the bus carries at 1 Mbit/s
+/// (862 Hz for four servos): above that a loop only waits on the wire.
+pub const MAX_RATE: f64 = 5000.0;
+
+/// Refuses a control rate that is not in (0, [`MAX_RATE`]] Hz, naming the flag.
+pub fn check_rate(rate: f64) -> anyhow::Result<()> {
+    if !(rate > 0.0 && rate <= MAX_RATE) {
+        return Err(exit::coded(
+            exit::USAGE,
+            format!("--rate {rate} Hz is out of range: give more than 0 and at most {MAX_RATE} Hz"),
+        ));
+    }
+    Ok(())
+}
 
 /// Path timing and pre-flight options (flattened into `run` and `check`).
 #[derive(Args, Debug, Clone)]
@@ -42,27 +57,23 @@ impl PlanLimits {
         self.timing(self.ramp_speed)
     }
 
-    /// What the pre-flight check holds every sample to, for commands of the controller `control`.
-    pub fn preflight(
-        &self,
-        robot: &cdpr_core::SeedRobot,
-        control: &cdpr_core::control::ControlConfig,
-    ) -> preflight::Limits {
-        preflight::Limits {
-            disturbance: self.disturbance,
-            mass: self.mass,
-            max_motor_speed: self.max_motor_speed,
-            command_band: preflight::command_band(robot, control),
-        }
-    }
-
     /// Refuses non-positive limits, naming the flags.
     pub fn validate(&self) -> anyhow::Result<()> {
-        if !(self.accel > 0.0 && self.jerk > 0.0 && self.ramp_speed > 0.0 && self.max_motor_speed > 0.0) {
+        let finite = [self.accel, self.jerk, self.ramp_speed, self.max_motor_speed].iter().all(|v| v.is_finite());
+        if !(finite && self.accel > 0.0 && self.jerk > 0.0 && self.ramp_speed > 0.0 && self.max_motor_speed > 0.0) {
             return Err(exit::coded(
                 exit::USAGE,
-                "--accel, --jerk, --ramp-speed and --max-motor-speed must be positive",
+                "--accel, --jerk, --ramp-speed and --max-motor-speed must be positive numbers",
             ));
+        }
+        super::shape::check_speed(self.ramp_speed).map_err(|_| {
+            exit::coded(exit::USAGE, format!("--ramp-speed {} m/s is out of range (0.0001 to 2 m/s)", self.ramp_speed))
+        })?;
+        if !(self.disturbance >= 0.0 && self.disturbance.is_finite()) {
+            return Err(exit::coded(exit::USAGE, "--disturbance must be finite and >= 0"));
+        }
+        if !(self.mass > 0.0 && self.mass.is_finite()) {
+            return Err(exit::coded(exit::USAGE, format!("--mass {} kg must be a positive number", self.mass)));
         }
         Ok(())
     }

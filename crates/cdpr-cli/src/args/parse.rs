@@ -1,0 +1,46 @@
+//! Poses, points and path files on the command line, in SI units (m, rad).
+
+use std::path::Path;
+
+use cdpr_core::nalgebra::SVector;
+use cdpr_core::trajectory::{self as core_traj, OwnedPolyline};
+
+use crate::exit;
+
+/// Reads a path file: CSV (`.csv`, a header naming the columns with units, `x_mm`/`x_m`, `y_mm`/`y_m`,
+/// optional `phi_deg`/`phi_rad`) or SVG path data (anything else: the `d` attribute's text, or an SVG
+/// document whose first path is taken), `svg_scale` m per SVG unit, y flipped, `svg_offset` added.
+/// Errors name the file and the line and column, or the SVG command. Bad files exit with [`exit::USAGE`].
+pub fn path_file(path: &Path, svg_scale: f64, svg_offset: [f64; 2]) -> anyhow::Result<OwnedPolyline<3>> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))?;
+    let is_csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    let r = if is_csv {
+        core_traj::csv::read_planar_pose(&text)
+    } else {
+        let data = core_traj::svg::path_data(&text).unwrap_or(&text);
+        let options = core_traj::svg::SvgOptions { scale: svg_scale, offset: svg_offset, ..Default::default() };
+        core_traj::svg::read_planar_pose(data, &options, 0.0)
+    };
+    r.map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", path.display())))
+}
+
+/// Parses `X,Y` (m).
+pub fn xy(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    if v.len() != 2 {
+        return Err(format!("expected X,Y in m, found `{s}`"));
+    }
+    let p = |t: &str| t.parse::<f64>().map_err(|e| format!("`{t}`: {e}"));
+    Ok([p(v[0])?, p(v[1])?])
+}
+
+/// Parses `X,Y[,PHI]` (m, m, rad).
+pub fn pose(s: &str) -> Result<SVector<f64, 3>, String> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    if !(2..=3).contains(&v.len()) {
+        return Err(format!("expected X,Y[,PHI] in m and rad, found `{s}`"));
+    }
+    let p = |t: &str| t.parse::<f64>().map_err(|e| format!("`{t}`: {e}"));
+    Ok(SVector::from([p(v[0])?, p(v[1])?, if v.len() == 3 { p(v[2])? } else { 0.0 }]))
+}
