@@ -114,6 +114,10 @@ struct TableRow {
 /// The JSON summary of one run.
 #[derive(Serialize, Debug)]
 struct Report {
+    /// With `--calibrate`: the load calibration `calibrate load` would write for this plant (the same
+    /// procedure, `cdpr_core::session::load`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    calibration: Option<Vec<ServoCalibration>>,
     curve: &'static str,
     control: &'static str,
     plant: &'static str,
@@ -142,6 +146,16 @@ struct Report {
     infeasible_samples: usize,
     saturated_samples: usize,
     table: Vec<TableRow>,
+}
+
+/// One servo's fitted load calibration (the keys of `calibrate load --json`).
+#[derive(Serialize, Debug, Clone)]
+struct ServoCalibration {
+    servo: u8,
+    newton_per_count: f64,
+    offset_n: f64,
+    friction_n: f64,
+    back_emf_counts_per_step_s: f64,
 }
 
 /// Table 4's angles, degrees.
@@ -204,7 +218,23 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         let (record, plan) =
             simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor, logger.as_mut())
                 .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
-        let report = report(args, curve, kind, &record, &plan);
+        let mut report = report(args, curve, kind, &record, &plan);
+        if args.calibrate {
+            report.calibration = Some(
+                sensor
+                    .servos
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| ServoCalibration {
+                        servo: i as u8 + 1,
+                        newton_per_count: c.newton_per_count,
+                        offset_n: c.offset,
+                        friction_n: c.friction,
+                        back_emf_counts_per_step_s: c.back_emf,
+                    })
+                    .collect(),
+            );
+        }
         if let Some(dir) = &args.out {
             write_outputs(dir, &robot, kind, &curve.circle(), &record, &plan)
                 .with_context(|| format!("writing {}", dir.display()))?;
@@ -336,6 +366,7 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         None => ("unfinished".to_string(), Some("the run did not end within its cycle cap".to_string())),
     };
     Report {
+        calibration: None,
         curve: curve_name(curve),
         control: kind.name(),
         plant: args.sim.plant.name(),

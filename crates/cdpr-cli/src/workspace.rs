@@ -54,7 +54,8 @@ pub struct WorkspaceArgs {
 
 /// Runs `workspace`.
 pub fn run(a: &WorkspaceArgs) -> anyhow::Result<u8> {
-    if a.nx < 2 || a.ny < 2 || a.nx * a.ny > 4_000_000 {
+    // Checked: a product past usize would wrap in a release build and ask for a wrong-sized grid.
+    if a.nx < 2 || a.ny < 2 || a.nx.checked_mul(a.ny).is_none_or(|n| n > 4_000_000) {
         return Err(exit::coded(exit::USAGE, "--nx and --ny must be at least 2 (and their product at most 4e6)"));
     }
     let loaded = robot_arg::load(a.robot.as_deref())?;

@@ -88,6 +88,23 @@ fn the_load_calibration_recovers_the_servos_gains() {
         let (b, bt) = (s["back_emf_counts_per_step_s"].as_f64().unwrap(), s["plant_back_emf"].as_f64().unwrap());
         assert!((b / bt - 1.0).abs() < 0.02, "servo {}: back-EMF fitted {b}, true {bt}", s["servo"]);
     }
+    // `simulate --calibrate` runs the same procedure (cdpr_core::session::load) on the same plant (seed
+    // 1, quiet, from the frame's centre, at the stations' 5 ms period): the in-process plant where the
+    // bus was, so the same gains to the last bit (seen: identical to 17 digits), asserted to 1e-12
+    // relative.
+    let sim = run(
+        BIN,
+        &["simulate", "circle", "--calibrate", "--seed", "1", "--speed", "0.2", "--json"],
+        Duration::from_secs(120),
+    );
+    assert_eq!(sim.status.code(), Some(0), "{}", stderr(&sim));
+    let cal = json_stdout(&sim)["calibration"].as_array().cloned().expect("simulate --calibrate reports its fit");
+    for (a, b) in r["servos"].as_array().unwrap().iter().zip(&cal) {
+        for key in ["newton_per_count", "offset_n", "friction_n", "back_emf_counts_per_step_s"] {
+            let (x, y) = (a[key].as_f64().unwrap(), b[key].as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-12 * x.abs().max(1.0), "servo {}: {key} {x} vs {y}", a["servo"]);
+        }
+    }
     // The file now carries the calibration: hybrid control takes it without a warning.
     let out = run(
         BIN,

@@ -85,10 +85,13 @@ fn a_foxglove_client_sees_the_scene_and_tensions_while_the_run_goes_on() {
     assert!(n >= 200, "{n} tension messages in 3 s at 200 Hz");
     assert_eq!(t["stamps_increase"], true);
     for m in t["first"].as_array().unwrap() {
-        for key in ["desired", "true"] {
+        // Planned tensions keep the controller's 0.5 N margin inside [f_min, f_max] = [1, 20] N; the
+        // plant's true tensions stay taut (above the 0.5 N slack threshold) and below the supervisor's
+        // 1.2 f_max = 24 N, or the run would have stopped.
+        for (key, lo, hi) in [("desired", 1.5 - 1e-6, 19.5 + 1e-6), ("true", 0.5, 24.0)] {
             let f = m[key].as_array().unwrap_or_else(|| panic!("{key}: {m}"));
             assert_eq!(f.len(), 4);
-            assert!(f.iter().all(|v| (0.0..30.0).contains(&v.as_f64().unwrap())), "{m}");
+            assert!(f.iter().all(|v| (lo..=hi).contains(&v.as_f64().unwrap())), "{key}: {m}");
         }
     }
     let c0 = t["first"][0]["cycle"].as_u64().unwrap();
@@ -129,14 +132,15 @@ fn mock_bus_serves_the_plants_truth_live() {
     let _ = drain.join();
 
     // 50 Hz for 1.5 s: about 75 samples (40 asked, for a loaded machine) of the resting plant's true
-    // tensions, which stay well inside [0, 30] N (f_max is 20 N); nothing desired or estimated.
+    // tensions, the pretension it was homed at: taut (above the 0.5 N slack threshold) and below the
+    // 20 N f_max; nothing desired or estimated.
     let t = &seen["topics"]["/cdpr/cables/tension"];
     assert!(t["count"].as_u64().unwrap() >= 40, "{t}");
     for m in t["first"].as_array().unwrap() {
         assert!(m["desired"].is_null() && m["estimated"].is_null(), "{m}");
         let f = m["true"].as_array().unwrap();
         assert_eq!(f.len(), 4);
-        assert!(f.iter().all(|v| (0.0..30.0).contains(&v.as_f64().unwrap())), "{m}");
+        assert!(f.iter().all(|v| (0.5..=20.0).contains(&v.as_f64().unwrap())), "{m}");
     }
     let ids = seen["topics"]["/cdpr/scene"]["entities"].as_array().unwrap();
     assert!(ids.iter().any(|i| i == "robot") && ids.iter().any(|i| i == "frame"), "{ids:?}");

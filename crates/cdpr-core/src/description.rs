@@ -583,6 +583,13 @@ mod tests {
             }
             assert!(text.contains("[defaults]") && text.contains("pattern = \"planar-pose\""));
         }
+        // An independent value, not the writer's own: Table 3's A1 at (590, -670) mm and A4 at
+        // (-940, -580) mm, as the file spells them.
+        let text = Description::of(&seed::robot(), "seed").to_toml();
+        assert!(
+            text.contains("anchor_mm = [590.0, -670.0]") && text.contains("anchor_mm = [-940.0, -580.0]"),
+            "{text}"
+        );
     }
 
     fn err(text: &str) -> String {

@@ -501,6 +501,20 @@ mod tests {
     }
 
     #[test]
+    fn a_winch_whose_range_leaves_the_multi_turn_range_is_refused_before_any_plan() {
+        // Cable 3's winch with its zero 30 000 steps off would put its longest commands beyond the
+        // servo's +-32767 steps. The robot itself refuses it (every length in [length_min, length_max]
+        // must map inside the range), so a command that passes the pre-flight's length and command
+        // checks is always inside the step range; the check's own step test is a guard behind them.
+        let robot = seed::robot();
+        let mut w = robot.cable(2).winch;
+        w.zero_offset = 30_000;
+        let e = robot.with_winch(2, w).unwrap_err();
+        assert!(matches!(e, crate::ModelError::StepRange { cable: 2, .. }), "{e}");
+        assert!(e.to_string().contains("cable 3"), "{e}");
+    }
+
+    #[test]
     fn the_inertial_wrench_weighs_rotation_by_the_inertia() {
         // A rotational acceleration of 1000 rad/s^2: with the plate's 1.67e-4 kg m^2 a 0.17 N m moment
         // (feasible); taken as a mass (0.1 kg) it would be a 100 N m moment.

@@ -2,7 +2,7 @@
 //! (the simulator `cdpr_sim` driven through the one control cycle, `cdpr_core::session::Session`, as the
 //! CLI's `simulate` does).
 
-use cdpr_core::control::{Command, ConfigError, ControlConfig, ControlInput, ControlKind, Controller};
+use cdpr_core::control::{Command, ControlConfig, ControlInput, ControlKind, Controller};
 use cdpr_core::cycle::{Cycle, CycleConfig, Flags};
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::session::{Outcome, PlanSample, SampledPlan, Session, SessionConfig};
@@ -18,6 +18,18 @@ use crate::batch::status_code;
 use crate::errors::Error;
 use crate::robot::{AnyRobot, PyRobot};
 use crate::trajectory::{self, PyPath, Timing};
+
+/// Control periods a controller or a simulation takes, s: 0.1 ms (10 kHz, ten times the simulator's
+/// own step) to 1 s. A period far below would make a simulation's plan larger than memory.
+const PERIODS: (f64, f64) = (1e-4, 1.0);
+
+/// Refuses a period outside [`PERIODS`], naming it.
+fn check_period(period: f64) -> Result<(), Error> {
+    if !(period >= PERIODS.0 && period <= PERIODS.1) {
+        return Err(Error::input(format!("period {period} s is out of range: give {} to {} s", PERIODS.0, PERIODS.1)));
+    }
+    Ok(())
+}
 
 fn parse_kind(kind: &str) -> Result<ControlKind, Error> {
     ControlKind::parse(kind).ok_or_else(|| {
@@ -193,9 +205,7 @@ impl PyController {
     #[pyo3(signature = (robot, kind = "hybrid", period = 1e-3, **gains))]
     fn new(robot: &PyRobot, kind: &str, period: f64, gains: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         let k = parse_kind(kind)?;
-        if !(period.is_finite() && period > 0.0) {
-            return Err(Error::from(ConfigError::Field { name: "period", value: period }).into());
-        }
+        check_period(period)?;
         let mut config = ControlConfig::new(k);
         apply_control_gains(&mut config, gains)?;
         let inner = match robot.inner() {

@@ -623,6 +623,10 @@ impl PyRobot {
         }
         let (xs, ys) = (xa.as_slice().unwrap_or(&[]), ya.as_slice().unwrap_or(&[]));
         let (nx, ny) = (xs.len(), ys.len());
+        // 16 million cells is a 4000 x 4000 map, some 1.5 GB of results: beyond it, a mistake.
+        if nx.checked_mul(ny).is_none_or(|n| n > 16_000_000) {
+            return Err(Error::input(format!("a {nx} x {ny} grid is too large: at most 16 million cells")).into());
+        }
         let out = with_robot!(&self.inner, r => {
             let required = resolve_box(r, wrench_box.as_ref())?;
             py.allow_threads(|| batch::workspace_map(r, xs, ys, phi, &required))

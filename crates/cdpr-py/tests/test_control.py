@@ -98,8 +98,11 @@ def test_controller_errors(robot, circle):
         cdpr.Controller(robot, tension_filter=0.0)
     with pytest.raises(cdpr.InputError, match=r"controller setting `force_gain` = -1 is out of range"):
         cdpr.Controller(robot, force_gain=-1.0)
-    with pytest.raises(cdpr.InputError, match=r"controller setting `period` = 0 is out of range"):
+    with pytest.raises(cdpr.InputError, match=r"period 0.0 s is out of range: give 0.0001 to 1.0 s"):
         cdpr.Controller(robot, period=0.0)
+    # A period far below the simulator's step would ask for more plan than memory holds: refused.
+    with pytest.raises(cdpr.InputError, match=r"period 1e-09 s is out of range"):
+        cdpr.simulate(robot, period=1e-9)
     c = cdpr.Controller(robot)
     with pytest.raises(cdpr.InputError, match=r"pose_set must have shape \(3,\), got \(2,\)"):
         c.step([0.0, 0.0])
@@ -140,7 +143,9 @@ def test_simulate_returns_arrays_for_the_three_controllers(short_runs):
         assert set(run["phase"]) == {"follow"} and len(run["phase"]) == k
         assert abs(run["progress"][-1] - 0.1) < 1e-9 and np.all(np.diff(run["progress"]) >= -1e-15)
         s = run["summary"]
-        assert s["samples"] == k and s["max_error"] < 0.01, (name, s)  # millimetres, not centimetres
+        # The plant's anchors are 2 mm off the model's and its drums 0.2 % large; 0.1 m from where it was
+        # homed that leaves well under their 2 mm (0.63-0.64 mm measured for all three controllers).
+        assert s["samples"] == k and s["max_error"] < 2e-3, (name, s)
         assert s["slack_samples"] == 0 and s["infeasible_samples"] == 0, (name, s)
         assert (run["tensions"] > 0).all()
         # The pose estimate (encoders, stretch-corrected, through FK on the uncalibrated model) stays

@@ -379,6 +379,10 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         if hybrid && !sensed {
             stop = stop.or(Some(StopReason::NoTensionEstimate));
         }
+        // A time that is not a number cannot schedule the next goal: the shell's clock is broken.
+        if !t.is_finite() {
+            stop = stop.or(Some(StopReason::Controller(crate::CoreError::NotFinite { what: "cycle time" })));
+        }
         Output {
             goals,
             speeds,

@@ -15,16 +15,23 @@ use crate::tension::{Choice, exact};
 /// Readings of servos holding the platform still at `pose` under its closed-form tensions, as the
 /// nominal calibration reads them (load = tension / gain).
 pub(crate) fn still_readings(pose: SVector<Real, 3>) -> [Reading; 4] {
+    try_still_readings(pose).expect("a pose the seed robot can hold")
+}
+
+/// [`still_readings`], `None` where the robot cannot hold the pose (no kinematics, steps out of range).
+fn try_still_readings(pose: SVector<Real, 3>) -> Option<[Reading; 4]> {
     let robot = seed::robot();
-    let k = inverse(&robot, &pose).unwrap();
-    let f = exact(&k.structure, &SVector::zeros(), robot.limits(), Choice::ClampedClosedForm).unwrap().tensions;
+    let k = inverse(&robot, &pose).ok()?;
+    let f = exact(&k.structure, &SVector::zeros(), robot.limits(), Choice::ClampedClosedForm).ok()?.tensions;
     let sensor = TensionSensor::nominal(&robot);
-    core::array::from_fn(|i| {
+    let mut out = [Reading::default(); 4];
+    for (i, r) in out.iter_mut().enumerate() {
         let c = robot.cable(i);
-        let steps = c.winch.steps(i, rest_length(k.lengths[i], f[i], c.ea)).unwrap();
+        let steps = c.winch.steps(i, rest_length(k.lengths[i], f[i], c.ea)).ok()?;
         let load = (f[i] / sensor.servos[i].newton_per_count).round() as i32;
-        Reading { position: steps, speed: 0, load, status: 0, goal: steps }
-    })
+        *r = Reading { position: steps, speed: 0, load, status: 0, goal: steps };
+    }
+    Some(out)
 }
 
 fn cycle(kind: ControlKind) -> Cycle<3, 4> {
@@ -145,23 +152,86 @@ fn tracking_error_above_the_limit_stops() {
     assert!((out.tracking_error - 0.02).abs() < 1e-4);
 }
 
+#[test]
+fn encoders_that_fit_no_pose_stop_as_a_lost_estimate_after_the_grace() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    let mut c = cycle(ControlKind::Tension);
+    let mut r = still_readings(p);
+    // Cable 1 reads 0.5 m longer than the others allow: no pose has these four lengths.
+    r[0].position += (0.5 / robot.cable(0).winch.length_per_step()) as i32;
+    let mut first = None;
+    for k in 0..300 {
+        let out = c.step(&robot, k as Real * 1e-3, &SetPoint::still(p), &r);
+        assert!(out.flags.estimate_lost, "cycle {k}: FK must not converge");
+        for g in 0..4 {
+            r[g].goal = out.goals.unwrap()[g];
+        }
+        if let Some(stop) = out.stop {
+            first = Some((k, stop));
+            break;
+        }
+    }
+    let (k, reason) = first.expect("a lost estimate stops");
+    assert!(matches!(reason, StopReason::EstimateLost { .. }), "{reason}");
+    // Counted from the first cycle (1 ms), the 100 ms grace ends at cycle 99.
+    assert!((99..102).contains(&k), "{k}");
+}
+
+#[test]
+fn a_hybrid_cycle_without_a_tension_estimate_stops_at_once() {
+    let robot = seed::robot();
+    let p = seed::circle_pose(0.0);
+    let mut sensor = TensionSensor::nominal(&robot);
+    // A calibration that gives no number (a file's NaN slipped through): no estimate to close the
+    // force loop on.
+    sensor.servos[2].newton_per_count = Real::NAN;
+    let mut c = Cycle::new(&robot, CycleConfig::new(ControlKind::Hybrid, 1e-3), sensor, p).unwrap();
+    let out = c.step(&robot, 0.0, &SetPoint::still(p), &still_readings(p));
+    // At the first cycle: the supervisor's NaN-as-over-tension waits for its grace, this does not.
+    assert_eq!(out.stop, Some(StopReason::NoTensionEstimate));
+    // Open-loop tension control does not need the estimate: it still plans and sends goals.
+    let mut c = Cycle::new(&robot, CycleConfig::new(ControlKind::Tension, 1e-3), sensor, p).unwrap();
+    let out = c.step(&robot, 0.0, &SetPoint::still(p), &still_readings(p));
+    assert!(out.goals.is_some());
+}
+
+/// A reading of one servo: mostly the still readings at the pose (a consistent robot), sometimes
+/// anything.
+fn reading_at(still: Reading, noise: (i32, i32, i32), status: u8, wild: Option<Reading>) -> Reading {
+    wild.unwrap_or(Reading {
+        position: still.position + noise.0,
+        speed: noise.1,
+        load: still.load + noise.2,
+        status,
+        goal: still.goal,
+    })
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(300))]
 
-    /// Random readings, set-points (finite and not), times and gains: the cycle never panics; with a
-    /// non-finite set-point or time it asks to stop instead of sending goals.
+    /// Readings, set-points, times and gains, mostly of a robot in a sound state (poses inside the
+    /// frame, consistent encoders, clear status bits) and sometimes not: the cycle never panics; when
+    /// it asks for no stop its goals are within the servos' multi-turn range; with a non-finite
+    /// set-point or time it asks to stop. (Counted once: 423 of 786 steps asked for no stop, so the
+    /// goals are checked in over half the cases, not only the stop in nearly all of them.)
     #[test]
-    fn the_cycle_never_panics(
-        pos in proptest::array::uniform4(-40000i32..40000),
-        speed in proptest::array::uniform4(-5000i32..5000),
-        load in proptest::array::uniform4(-1100i32..1100),
-        status in proptest::array::uniform4(0u8..=255),
-        goal in proptest::array::uniform4(-40000i32..40000),
-        pose in proptest::array::uniform3(prop_oneof![-(2.0 as Real)..2.0, Just(Real::NAN), Just(Real::INFINITY)]),
-        acc in prop_oneof![-(10.0 as Real)..10.0, Just(Real::NAN)],
-        t in prop_oneof![(0.0 as Real)..10.0, Just(Real::NAN), Just(-1.0)],
-        gain in prop_oneof![(0.0 as Real)..1000.0, Just(Real::NAN), Just(-1.0)],
-        margin in prop_oneof![(0.0 as Real)..12.0, Just(Real::NAN)],
+    fn the_cycle_never_panics_and_sends_only_goals_the_servos_take(
+        x in prop_oneof![9 => -(0.45 as Real)..0.35, 1 => -(2.0 as Real)..2.0],
+        y in prop_oneof![9 => -(0.45 as Real)..0.55, 1 => -(2.0 as Real)..2.0],
+        phi in prop_oneof![9 => -(0.05 as Real)..0.05, 1 => -(1.0 as Real)..1.0],
+        bad_pose in prop_oneof![19 => Just(None), 1 => prop_oneof![Just(Some(Real::NAN)), Just(Some(Real::INFINITY))]],
+        noise in proptest::array::uniform4((-3i32..3, -50i32..50, -5i32..5)),
+        status in proptest::array::uniform4(prop_oneof![19 => Just(0u8), 1 => 0u8..=255]),
+        wild in proptest::array::uniform4(prop_oneof![19 => Just(None), 1 => (-40000i32..40000, -5000i32..5000,
+            -1100i32..1100, 0u8..=255, -40000i32..40000).prop_map(|(position, speed, load, status, goal)| {
+            Some(Reading { position, speed, load, status, goal })
+        })]),
+        acc in prop_oneof![19 => -(2.0 as Real)..2.0, 1 => Just(Real::NAN)],
+        t in prop_oneof![19 => (0.0 as Real)..10.0, 1 => prop_oneof![Just(Real::NAN), Just(-1.0)]],
+        gain in prop_oneof![19 => (0.0 as Real)..100.0, 1 => prop_oneof![Just(Real::NAN), Just(-1.0)]],
+        margin in prop_oneof![19 => (0.0 as Real)..2.0, 1 => (2.0 as Real)..12.0, 1 => Just(Real::NAN)],
         kind in 0usize..3,
     ) {
         let robot = seed::robot();
@@ -169,24 +239,32 @@ proptest! {
         let mut config = CycleConfig::new(kind, 1e-3);
         config.control.force_gain = gain;
         config.control.tension_margin = margin;
-        let Ok(mut c) = Cycle::new(&robot, config, TensionSensor::nominal(&robot), seed::circle_pose(0.0)) else {
+        let pose = SVector::from([x, y, phi]);
+        let Ok(mut c) = Cycle::new(&robot, config, TensionSensor::nominal(&robot), pose) else {
             // A refused setting is an error, never a panic: that is the property.
             return Ok(());
         };
-        let readings: [Reading; 4] = core::array::from_fn(|i| Reading {
-            position: pos[i], speed: speed[i], load: load[i], status: status[i], goal: goal[i],
-        });
-        let set = SetPoint {
-            pose: SVector::from(pose),
-            velocity: SVector::zeros(),
-            acceleration: SVector::from([acc, 0.0, 0.0]),
-            wrench: SVector::zeros(),
-            tension: TensionLevel::FULL,
-        };
+        // Consistent readings where the pose has inverse kinematics, else the seed circle's.
+        let still = try_still_readings(pose).unwrap_or_else(|| still_readings(seed::circle_pose(0.0)));
+        let readings: [Reading; 4] = core::array::from_fn(|i| reading_at(still[i], noise[i], status[i], wild[i]));
+        let mut set = SetPoint::still(pose);
+        set.acceleration[0] = acc;
+        if let Some(b) = bad_pose {
+            set.pose[1] = b;
+        }
+        let finite = set.pose.iter().all(|v| v.is_finite()) && acc.is_finite() && t.is_finite();
         for k in 0..3 {
-            let out = c.step(&robot, t + k as Real * 1e-3, &set, &readings);
-            if !set.pose.iter().all(|x| x.is_finite()) || !acc.is_finite() {
-                prop_assert!(out.stop.is_some());
+            let tk = t + k as Real * 1e-3;
+            let out = c.step(&robot, tk, &set, &readings);
+            if !finite {
+                prop_assert!(out.stop.is_some(), "a non-finite input asks to stop");
+            }
+            if out.stop.is_none() {
+                let goals = out.goals.expect("no stop: goals to send");
+                for g in goals {
+                    prop_assert!(g.abs() <= crate::winch::MAX_STEPS, "goal {g} beyond the multi-turn range");
+                }
+                prop_assert!(out.speeds.iter().all(|v| (0..=32767).contains(v)));
             }
         }
     }
