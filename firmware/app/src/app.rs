@@ -174,14 +174,22 @@ impl App {
     /// Runs forever: host messages between ticks, one cycle per tick while running.
     pub fn run<B: Board>(&mut self, board: &mut B) -> ! {
         loop {
-            self.poll_host(board);
-            if let Some(kind) = self.pending.take() {
-                self.act(board, kind);
-            }
-            match board.poll_tick() {
-                Some(missed) if self.run.is_some() => self.tick(board, missed),
-                _ => board.idle(),
-            }
+            self.poll(board);
+        }
+    }
+
+    /// One iteration of the main loop: the host's messages, a pending commit or start, then one cycle
+    /// if a tick came while running (the board idles otherwise). [`Self::run`] repeats it; tests call
+    /// it a step at a time. Always inlined, so that the firmware's loop is the one it was.
+    #[inline(always)]
+    pub fn poll<B: Board>(&mut self, board: &mut B) {
+        self.poll_host(board);
+        if let Some(kind) = self.pending.take() {
+            self.act(board, kind);
+        }
+        match board.poll_tick() {
+            Some(missed) if self.run.is_some() => self.tick(board, missed),
+            _ => board.idle(),
         }
     }
 

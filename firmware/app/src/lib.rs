@@ -10,6 +10,8 @@ pub mod board;
 pub mod bus;
 pub mod convert;
 pub mod plan;
+#[cfg(test)]
+mod tests;
 
 pub use app::App;
 pub use board::Board;
