@@ -29,6 +29,8 @@ echo "== firmware: the Arduino Mega (avr-none), MPS2-AN386 and STM32F411 (thumbv
 (cd firmware/boards/stm32f411 && env -u RUSTUP_TOOLCHAIN cargo build --release)
 avr-size firmware/target/avr-none/release/cdpr-fw-mega.elf
 sh firmware/scripts/simavr-build.sh
+echo "== firmware/app on the host: its state machine against a fake board (tests/ of the app)"
+(cd firmware/app && env -u RUSTUP_TOOLCHAIN cargo test --quiet)
 echo "== firmware clippy (every board, every target: the bring-up examples and benchmarks too; warnings denied)"
 (cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 (cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)

@@ -8,6 +8,7 @@ use cdpr_core::cycle::Reading;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::session::station::LoadShell;
 use cdpr_core::session::{Failure, Interrupt, Observed, Shell};
+use cdpr_servo::transaction::Transaction;
 use cdpr_servo::{BusError, Feedback, Goal, ServoId};
 
 use crate::record::Truth;
@@ -65,7 +66,8 @@ pub struct Hooks<'a, const M: usize> {
 pub struct BusShell<'a, const M: usize> {
     rig: &'a mut Rig,
     ids: [ServoId; M],
-    goals: [(ServoId, Goal); M],
+    /// The cycle's transaction (the state machine the firmware runs too).
+    transaction: Transaction<M, 128>,
     feedback: [Feedback; M],
     hooks: Hooks<'a, M>,
     wall0: Instant,
@@ -78,10 +80,11 @@ pub struct BusShell<'a, const M: usize> {
 impl<'a, const M: usize> BusShell<'a, M> {
     /// The shell of `rig`'s servos `ids` at a control period of `period` s.
     pub fn new(rig: &'a mut Rig, ids: [ServoId; M], period: f64, hooks: Hooks<'a, M>) -> Self {
+        let baud = rig.baud;
         BusShell {
             rig,
             ids,
-            goals: ids.map(|id| (id, Goal::default())),
+            transaction: Transaction::new(ids, baud, 0),
             feedback: [Feedback::default(); M],
             hooks,
             wall0: Instant::now(),
@@ -141,17 +144,11 @@ impl<const M: usize> Shell<3, M> for BusShell<'_, M> {
     }
 
     fn transact(&mut self, goals: Option<(&[i32; M], &[i32; M])>) -> Result<[Reading; M], Failure> {
-        let r = match goals {
-            Some((g, v)) => {
-                for i in 0..M {
-                    self.goals[i].1 = Goal { position: g[i], speed: Some(v[i]), ..Goal::default() };
-                }
-                self.rig.bus.cycle(&self.goals, &self.ids, &mut self.feedback)
+        match self.rig.bus.control_cycle(&mut self.transaction, goals) {
+            Ok(fb) => {
+                self.feedback = fb;
+                Ok(fb.map(|f| reading(&f)))
             }
-            None => self.rig.bus.sync_read_feedback(&self.ids, &mut self.feedback),
-        };
-        match r {
-            Ok(_) => Ok(self.feedback.map(|f| reading(&f))),
             Err(e) => Err(self.failure(e)),
         }
     }

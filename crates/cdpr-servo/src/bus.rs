@@ -15,6 +15,7 @@ use crate::port::{Port, is_closed_error};
 use crate::register::{self, FEEDBACK_ADDRESS, FEEDBACK_LEN, PHASE_MULTI_TURN};
 use crate::status::StatusFlags;
 use crate::timing::transfer_time;
+use crate::transaction::{Step, Transaction};
 
 /// Bus settings. Deadlines are `transfer_time(request + replies, baud) + replies · return_delay +
 /// latency_margin` (ref §6 pitfall 2: derive the timeout from the frame length plus an adapter margin).
@@ -654,6 +655,74 @@ impl<P: Port> Bus<P> {
             Ok(alarms)
         })();
         self.stats.record(InstructionCode::SyncRead, cycle, started.elapsed(), result.is_ok(), retries);
+        result
+    }
+
+    /// One control cycle through the sans-IO transaction `t` (cdpr-servo's one state machine, which
+    /// the firmware runs too): the SYNC_WRITE of goal positions and speeds (if any) and the SYNC_READ
+    /// of every servo's feedback block in one burst, one retry for servos not heard, and the
+    /// stale-reply rule. Deadlines are the bytes' wire time plus [`BusConfig::return_delay`] per
+    /// reply and [`BusConfig::latency_margin`]. A servo known to lack SYNC_READ, or one that answers
+    /// neither attempt, is read with READ (ref §2) when [`BusConfig::sync_read_fallback`] is on.
+    pub fn control_cycle<const M: usize, const B: usize>(
+        &mut self,
+        t: &mut Transaction<M, B>,
+        goals: Option<(&[i32; M], &[i32; M])>,
+    ) -> Result<[Feedback; M], BusError> {
+        let started = Instant::now();
+        let request = Request::at(InstructionCode::SyncRead, FEEDBACK_ADDRESS, FEEDBACK_LEN);
+        let fail = |kind| BusError { servo: ServoId::BROADCAST, request, kind };
+        let margin = self.config.return_delay * M as u32 + self.config.latency_margin;
+        t.set_margin_us(margin.as_micros().min(u32::MAX as u128) as u32);
+        let now = |since: Instant| since.elapsed().as_micros() as u32;
+        let read: [bool; M] = core::array::from_fn(|i| !self.no_sync_read.contains(t.ids()[i]));
+        let mut frame = [0u8; MAX_FRAME];
+        let n = t
+            .begin_reading(now(started), goals, &read, &mut frame)
+            .map_err(|(servo, e)| BusError { servo, request, kind: BusErrorKind::Encode(e) })?;
+        self.tx.clear();
+        self.tx.extend_from_slice(&frame[..n]);
+        let retries0 = t.retries;
+        let result = (|| {
+            self.send().map_err(fail)?;
+            loop {
+                match t.poll(now(started), &mut frame) {
+                    // A failure leaves the servos not heard for the READ fallback below.
+                    Step::Done | Step::Failed(_) => break,
+                    Step::Send { len } => {
+                        self.tx.clear();
+                        self.tx.extend_from_slice(&frame[..len]);
+                        self.send().map_err(fail)?;
+                    }
+                    Step::Wait { until_us } => {
+                        let left = Duration::from_micros(until_us.wrapping_sub(now(started)) as u64);
+                        let k = self.port.read_timeout(&mut self.rx, left.min(Duration::from_millis(100))).map_err(|e| fail(Self::io_kind(e)))?;
+                        t.push(&self.rx[..k]);
+                    }
+                }
+            }
+            let mut out = *t.feedback();
+            for i in 0..M {
+                if t.answered(i) && read[i] {
+                    continue;
+                }
+                let id = t.ids()[i];
+                if read[i] && !self.config.sync_read_fallback {
+                    let waited = margin;
+                    let kind = BusErrorKind::Timeout { waited, retries: 1, last_decode_error: None };
+                    return Err(BusError { servo: id, request, kind });
+                }
+                // Read with READ from now on (ref §2): known to lack SYNC_READ, or silent to it twice.
+                let r = self.read_feedback(id)?;
+                self.no_sync_read.insert(id);
+                self.stats.fallback_reads += 1;
+                out[i] = r.value;
+                out[i].status = out[i].status | r.alarms;
+            }
+            Ok(out)
+        })();
+        let retries = (t.retries - retries0).min(u8::MAX as u32) as u8;
+        self.stats.record(InstructionCode::SyncRead, true, started.elapsed(), result.is_ok(), retries);
         result
     }
 

@@ -3,6 +3,7 @@
 //! Layers (see `README.md` of this crate):
 //! * codec (`no_std`, no allocator): [`checksum`], [`packet`], [`instruction`], [`decoder`], [`register`],
 //!   [`encoding`], [`units`], [`feedback`], [`status`], [`timing`], [`id`], [`error`], and the plant trait [`physics`];
+//! * the control cycle's transaction as a sans-IO state machine (`no_std`): [`transaction`];
 //! * client transport (feature `std`): `port`, `bus`, `bus_error`, `bus_stats`;
 //! * device side (feature `std`): `first_order`, `virtual_servo`, `fault`, `virtual_bus`, `link`, `pty`.
 //!
@@ -27,6 +28,7 @@ pub mod physics;
 pub mod register;
 pub mod status;
 pub mod timing;
+pub mod transaction;
 pub mod units;
 
 #[cfg(feature = "std")]
