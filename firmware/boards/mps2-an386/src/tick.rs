@@ -1,10 +1,8 @@
-//! The application's periodic tick: CMSDK APB timer 0 (IRQ 8) at PCLK, one interrupt a period.
-//!
-//! The handler counts the periods elapsed on the time base (`clock::cycles`), not its own runs: if it
-//! runs late by more than a period (interrupts masked, or the host descheduling QEMU), the timer's
-//! single interrupt flag has merged several expiries into one, and counting runs would lose ticks.
+//! The application's periodic tick: CMSDK APB timer 0 (IRQ 8) at PCLK, one interrupt a period,
+//! counted on the time base (`clock::cycles`) by `cdpr_fw_cortex_m::tick`, so that a handler late by
+//! more than a period (interrupts masked, or the host descheduling QEMU) loses no tick.
 
-use core::sync::atomic::{AtomicU32, Ordering};
+use cdpr_fw_cortex_m::tick::{self, MAX_PERIOD, Ticks, TimeBase};
 
 use crate::clock;
 use crate::mmio::Block;
@@ -22,22 +20,24 @@ const CTRL_IRQEN: u32 = 1 << 3;
 /// CMSDK APB timer 0 of the AN386 (hw/arm/mps2.c: 0x40000000, IRQ 8, PCLK = SYSCLK).
 const TIMER0: Block = Block::at(0x4000_0000);
 
-/// Ticks since boot, counted by the timer's interrupt handler (wraps).
-static TICKS: AtomicU32 = AtomicU32::new(0);
-/// The period in cycles, and the time (`clock::cycles`) of the next tick. Written with the timer
-/// stopped (`set_period_us`) or by its handler only.
-static PERIOD: AtomicU32 = AtomicU32::new(0);
-static NEXT: AtomicU32 = AtomicU32::new(0);
+/// The tick's deadlines are SYSCLK cycles.
+struct Cycles;
+
+impl TimeBase for Cycles {
+    fn now() -> u32 {
+        clock::cycles()
+    }
+}
+
+static TICKS: Ticks<Cycles> = Ticks::new();
 
 /// The consumer's side of the tick: which tick it has seen last.
-pub struct Tick {
-    seen: u32,
-}
+pub struct Tick(tick::Tick<Cycles>);
 
 impl Tick {
     /// A stopped tick (until `set_period_us`).
     pub const fn new() -> Self {
-        Tick { seen: 0 }
+        Tick(tick::Tick::new(&TICKS))
     }
 
     /// Restarts the timer with a period of `period_us` (0 stops it); the next tick is one period
@@ -49,56 +49,33 @@ impl Tick {
         cortex_m::peripheral::NVIC::unpend(Irq::Timer0);
         let cycles = u64::from(period_us) * u64::from(pclk_hz / 1_000_000);
         // The counter goes RELOAD..=0 and holds 0 for a cycle: RELOAD + 1 cycles a period.
-        let cycles = cycles.min(1 << 31) as u32;
+        let cycles = cycles.min(u64::from(MAX_PERIOD)) as u32;
         let reload = cycles.saturating_sub(1);
         // The counter too, so that the first tick is a full period away (QEMU also loads it on a
         // RELOAD write).
         TIMER0.write(RELOAD, reload);
         TIMER0.write(VALUE, reload);
-        self.seen = TICKS.load(Ordering::Relaxed);
-        PERIOD.store(cycles, Ordering::Relaxed);
-        if reload != 0 {
-            // The two clocks start a few cycles apart: the handler allows for it.
-            NEXT.store(clock::cycles().wrapping_add(cycles), Ordering::Relaxed);
+        // A RELOAD of 0 (a period of 0 or 1 cycle) is no period: the timer stays stopped.
+        // The two clocks start a few cycles apart: the handler allows for it.
+        if self.0.restart(if reload != 0 { cycles } else { 0 }).is_some() {
             TIMER0.write(CTRL, CTRL_EN | CTRL_IRQEN);
         }
     }
 
     /// Whether `poll` would return a tick.
     pub fn due(&self) -> bool {
-        TICKS.load(Ordering::Relaxed) != self.seen
+        self.0.due()
     }
 
     /// `Some(missed)` if a tick newer than the last one seen has come, with the ticks skipped in
     /// between (a caller late by more than a period gets the latest tick); `None` if none has.
     pub fn poll(&mut self) -> Option<u32> {
-        let now = TICKS.load(Ordering::Relaxed);
-        if now == self.seen {
-            return None;
-        }
-        let missed = now.wrapping_sub(self.seen).wrapping_sub(1);
-        self.seen = now;
-        Some(missed)
+        self.0.poll()
     }
 }
 
 /// Timer 0's interrupt handler (the vector table's entry 8): counts every tick time passed.
 pub extern "C" fn on_timer0() {
     TIMER0.write(INTCLEAR, 1);
-    let (period, mut next) = (PERIOD.load(Ordering::Relaxed), NEXT.load(Ordering::Relaxed));
-    if period == 0 {
-        return; // stopped
-    }
-    // A quarter period of slack: timer 0 and the time base started a few cycles apart, so the
-    // interrupt may come just before `next`. A handler late by more than 3/4 period counts the
-    // next tick early; the interrupt for it then finds nothing new, so none is counted twice.
-    let slack = period / 4;
-    let now = clock::cycles();
-    let mut n = 0u32;
-    while now.wrapping_sub(next) as i32 >= -(slack as i32) {
-        next = next.wrapping_add(period);
-        n += 1;
-    }
-    NEXT.store(next, Ordering::Relaxed);
-    TICKS.fetch_add(n, Ordering::Relaxed);
+    TICKS.on_periodic_interrupt();
 }

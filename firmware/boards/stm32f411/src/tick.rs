@@ -1,22 +1,13 @@
 //! TIM2, one 32-bit timer for both clocks: its counter runs free at 1 MHz (`micros`), and its
-//! compare channel 1 raises the application's periodic tick.
-//!
-//! The compare handler counts the periods elapsed on the counter, not its own runs, so that a
-//! handler held off past a period (interrupts masked) loses no tick: it counts every one passed.
+//! compare channel 1 raises the application's periodic tick, counted on the counter by
+//! `cdpr_fw_cortex_m::tick` so that a handler held off past a period (interrupts masked) loses no
+//! tick.
 
-use core::sync::atomic::{AtomicU32, Ordering};
-
+use cdpr_fw_cortex_m::tick::{self, MAX_PERIOD, Ticks, TimeBase};
 use cortex_m::peripheral::NVIC;
 
 use crate::clock::TIM2_HZ;
 use crate::pac::{self, Interrupt, interrupt};
-
-/// Ticks since boot, counted by the compare handler (wraps).
-static TICKS: AtomicU32 = AtomicU32::new(0);
-/// The period, µs (0: stopped), and the counter value of the next tick. Written with the compare
-/// interrupt off (`set_period_us`) or by its handler only.
-static PERIOD: AtomicU32 = AtomicU32::new(0);
-static NEXT: AtomicU32 = AtomicU32::new(0);
 
 fn tim2() -> &'static pac::tim2::RegisterBlock {
     // SAFETY: TIM2 is this module's alone (the board takes the peripherals once); a shared
@@ -42,15 +33,24 @@ pub fn micros() -> u32 {
     tim2().cnt().read().bits()
 }
 
-/// The consumer's side of the tick: which tick it has seen last.
-pub struct Tick {
-    seen: u32,
+/// The tick's deadlines are µs on the counter.
+struct Micros;
+
+impl TimeBase for Micros {
+    fn now() -> u32 {
+        micros()
+    }
 }
+
+static TICKS: Ticks<Micros> = Ticks::new();
+
+/// The consumer's side of the tick: which tick it has seen last.
+pub struct Tick(tick::Tick<Micros>);
 
 impl Tick {
     /// A stopped tick (until `set_period_us`).
     pub const fn new() -> Self {
-        Tick { seen: 0 }
+        Tick(tick::Tick::new(&TICKS))
     }
 
     /// Restarts the tick with a period of `period_us` (0 stops it); the next tick is one period
@@ -61,12 +61,7 @@ impl Tick {
         t.sr().write(|w| unsafe { w.bits(!1) }); // CC1IF is rc_w0: write 0 to clear it alone
         // A match the NVIC latched before the stop would otherwise count as a tick of the new period.
         NVIC::unpend(Interrupt::TIM2);
-        let period = period_us.min(1 << 31);
-        self.seen = TICKS.load(Ordering::Relaxed);
-        PERIOD.store(period, Ordering::Relaxed);
-        if period != 0 {
-            let next = micros().wrapping_add(period);
-            NEXT.store(next, Ordering::Relaxed);
+        if let Some(next) = self.0.restart(period_us.min(MAX_PERIOD)) {
             t.ccr1().write(|w| unsafe { w.bits(next) });
             t.dier().modify(|_, w| w.cc1ie().set_bit());
         }
@@ -75,13 +70,7 @@ impl Tick {
     /// `Some(missed)` if a tick newer than the last one seen has come, with the ticks skipped in
     /// between (a caller late by more than a period gets the latest tick); `None` if none has.
     pub fn poll(&mut self) -> Option<u32> {
-        let now = TICKS.load(Ordering::Relaxed);
-        if now == self.seen {
-            return None;
-        }
-        let missed = now.wrapping_sub(self.seen).wrapping_sub(1);
-        self.seen = now;
-        Some(missed)
+        self.0.poll()
     }
 }
 
@@ -89,24 +78,7 @@ impl Tick {
 fn TIM2() {
     let t = tim2();
     t.sr().write(|w| unsafe { w.bits(!1) });
-    let (period, mut next) = (PERIOD.load(Ordering::Relaxed), NEXT.load(Ordering::Relaxed));
-    if period == 0 {
-        return;
-    }
-    let mut n = 0u32;
-    loop {
-        let now = micros();
-        while now.wrapping_sub(next) as i32 >= 0 {
-            next = next.wrapping_add(period);
-            n += 1;
-        }
+    TICKS.on_compare_interrupt(|next| {
         t.ccr1().write(|w| unsafe { w.bits(next) });
-        // A compare value the counter has already passed would match only after a full wrap
-        // (71 min): if it passed while we wrote it, count that tick here too.
-        if (micros().wrapping_sub(next) as i32) < 0 {
-            break;
-        }
-    }
-    NEXT.store(next, Ordering::Relaxed);
-    TICKS.fetch_add(n, Ordering::Relaxed);
+    });
 }
