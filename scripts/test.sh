@@ -15,33 +15,48 @@ fi
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r scripts/requirements-test.txt
 export CDPR_PYTHON="$venv/bin/python"
 
-echo "== cargo fmt --check (and the firmware's sources, outside the workspace)"
+# Each stage's wall time, printed as a table at the end (BENCHMARKS.md records what they cost in CI).
+times=()
+stage_name=""
+stage_start=$SECONDS
+stage() {
+    if [ -n "$stage_name" ]; then times+=("$(printf '%5d s  %s' $((SECONDS - stage_start)) "$stage_name")"); fi
+    stage_name="$1"
+    stage_start=$SECONDS
+    if [ -n "$1" ]; then echo "== $1"; fi
+}
+
+stage "cargo fmt --check (and the firmware's sources, outside the workspace)"
 cargo fmt --all --check
 git ls-files -z 'firmware/*.rs' | xargs -0 rustfmt --check --edition 2024 --config-path rustfmt.toml
 
-echo "== cargo clippy (every crate and target, warnings denied)"
+stage "cargo clippy (every crate and target, warnings denied)"
 cargo clippy --workspace --all-targets -- -D warnings
 
-echo "== firmware: the Arduino Mega (avr-none), MPS2-AN386 and STM32F411 (thumbv7em) builds on the pinned nightly, and the simavr harness"
+stage "firmware: the Arduino Mega (avr-none), MPS2-AN386 and STM32F411 (thumbv7em) builds on the pinned nightly, and the simavr harness"
 # (Each board builds from its own directory so that its .cargo/config.toml and firmware/rust-toolchain.toml apply.)
 (cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo build --release)
 (cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo build --release)
 (cd firmware/boards/stm32f411 && env -u RUSTUP_TOOLCHAIN cargo build --release)
 avr-size firmware/target/avr-none/release/cdpr-fw-mega.elf
 sh firmware/scripts/simavr-build.sh
-echo "== firmware/app on the host: its state machine against a fake board (tests/ of the app)"
+stage "firmware/app and firmware/cortex-m on the host: the state machine against a fake board, the tick's catch-up"
 (cd firmware/app && env -u RUSTUP_TOOLCHAIN cargo test --quiet)
-echo "== firmware clippy (every board, every target: the bring-up examples and benchmarks too; warnings denied)"
+(cd firmware/cortex-m && env -u RUSTUP_TOOLCHAIN cargo test --quiet)
+stage "firmware clippy (every board, every target: the bring-up examples and benchmarks too; warnings denied)"
 (cd firmware/boards/arduino-mega && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 (cd firmware/boards/mps2-an386 && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 (cd firmware/boards/stm32f411 && env -u RUSTUP_TOOLCHAIN cargo clippy --release --all-targets -- -D warnings)
 
-echo "== cargo test (workspace; tests/firmware.rs runs both builds in their emulators)"
+stage "cargo test (workspace; tests/firmware.rs runs both builds in their emulators)"
 cargo test --workspace --exclude cdpr-py
 
-echo "== embedded builds of cdpr-core and the cdpr-servo codec (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
+stage "embedded builds of cdpr-core and the cdpr-servo codec (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
 RUSTFLAGS="-D warnings" cargo build -p cdpr-core -p cdpr-servo -p cdpr-link --no-default-features --target thumbv7em-none-eabihf
 RUSTFLAGS="-D warnings" cargo build -p cdpr-core-f32 --target thumbv7em-none-eabihf
 
-echo "== Python bindings: pip install ./crates/cdpr-py and pytest"
+stage "Python bindings: pip install ./crates/cdpr-py and pytest"
 bash scripts/test-python.sh
+stage ""
+echo "== stage times"
+printf '%s\n' "${times[@]}"

@@ -35,6 +35,7 @@ use crate::tension::{
 
 /// Which controller.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum ControlKind {
     /// Inverse kinematics only.
     Position,
@@ -68,6 +69,7 @@ impl ControlKind {
 /// Gains and limits, every value in SI units and independent of the control rate. Defaults are tuned
 /// on the simulator's seed plant (docs/paper-reproduction.md) and hold from 100 Hz to 1 kHz.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ControlConfig {
     /// Which controller.
     pub kind: ControlKind,

@@ -17,6 +17,7 @@ use crate::stretch::geometric_lengths;
 
 /// Iteration limits of [`forward`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FkSettings {
     /// Stop when an accepted step is shorter than this (m and rad, infinity norm).
     pub step_tolerance: Real,

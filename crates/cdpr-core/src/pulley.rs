@@ -10,6 +10,7 @@ use crate::math::{acos, atan, atan2, cos, sin, sqrt};
 
 /// A swivelling exit pulley.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Pulley {
     /// Pulley radius, m.
     pub radius: Real,

@@ -20,6 +20,7 @@ use crate::winch::Winch;
 
 /// One cable: where it leaves the frame, where it holds the platform, its limits and its winch.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Cable {
     /// Anchor a_i, the exit point on the frame, world frame, m. With a pulley it is the point on the
     /// swivel axis where the cable meets the pulley.

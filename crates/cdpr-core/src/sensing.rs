@@ -19,6 +19,7 @@ use nalgebra::SVector;
 
 /// Calibration of one servo's tension reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct LoadCalibration {
     /// Tension per load count (0.1 % duty), N. Its sign maps the servo's load sign to pulling.
     pub newton_per_count: Real,

@@ -19,6 +19,7 @@ pub const MAX_STEPS: i32 = 32767;
 
 /// One cable's winch: drum, lead screw, servo resolution, wiring direction and zero.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Winch {
     /// Drum diameter at the groove bottom, m.
     pub drum_diameter: Real,

@@ -8,11 +8,11 @@ use std::io::{Read as _, Write as _};
 use std::time::{Duration, Instant};
 
 use cdpr_core::SeedRobot;
-use cdpr_core::cycle::{CycleConfig, Flags, StopReason};
+use cdpr_core::cycle::{CycleConfig, StopReason};
 use cdpr_core::error::CoreError;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::sensing::TensionSensor;
-use cdpr_core::session::{Interrupt, Outcome, SampledPlan, SessionConfig};
+use cdpr_core::session::{Interrupt, Outcome, Phase, SampledPlan, SessionConfig};
 use cdpr_link as link;
 use cdpr_link::{Fault, MessageKind, ToFirmware, ToHost};
 use cdpr_servo::ServoId;
@@ -370,11 +370,10 @@ fn wait_armed(link: &mut Link) -> Result<SVector<f64, 3>, HostError> {
 /// One telemetry message as a cycle record (what the firmware does not report stays zero).
 pub fn record(robot: &SeedRobot, plan: &SampledPlan<3>, t: &link::Telemetry, n: u64) -> CycleRecord {
     use cdpr_core::session::Plan as _;
-    let f = &t.flags;
-    let phase = match t.phase {
-        link::Phase::Follow => plan.segment_of(t.consumed as usize),
-        link::Phase::Stop => "stop",
-        link::Phase::Hold => "hold",
+    let phase = match link::host::phase(t.phase) {
+        Phase::Follow => plan.segment_of(t.consumed as usize),
+        Phase::Stop => "stop",
+        Phase::Hold => "hold",
     };
     let set = plan.at(f64::from(t.progress)).pose;
     CycleRecord {
@@ -391,17 +390,7 @@ pub fn record(robot: &SeedRobot, plan: &SampledPlan<3>, t: &link::Telemetry, n: 
         pose_set: set.into(),
         pose_est: t.pose_est.map(f64::from),
         pose_true: None,
-        flags: Flags {
-            slack: f.slack.into(),
-            over_tension: f.over_tension.into(),
-            alarm: f.alarm.into(),
-            goal_mismatch: f.goal_mismatch.into(),
-            saturated: f.saturated.into(),
-            pose_saturated: f.pose_saturated,
-            infeasible: f.infeasible,
-            tracking: f.tracking,
-            estimate_lost: f.estimate_lost,
-        },
+        flags: link::host::flags(&t.flags),
         tracking_error: f64::from(t.tracking_error),
         period: f64::from(t.period_us) * 1e-6,
         jitter: 0.0,
@@ -427,12 +416,8 @@ fn follow(
     let mut sent = 0usize;
     let mut consumed = 0usize;
     let send_chunk = |link: &mut Link, sent: &mut usize| -> Result<(), HostError> {
-        let samples: Vec<link::PlanSample> = (*sent..n.min(*sent + link::SampleChunk::CAPACITY))
-            .map(|i| {
-                let s = &plan.samples[i];
-                link::host::sample(&s.pose, &s.velocity, &s.acceleration)
-            })
-            .collect();
+        let samples: Vec<link::PlanSample> =
+            (*sent..n.min(*sent + link::SampleChunk::CAPACITY)).map(|i| link::host::sample(&plan.samples[i])).collect();
         let chunk =
             link::SampleChunk::new(&samples).ok_or_else(|| HostError::new(Kind::Other, "an empty plan chunk"))?;
         link.send(&ToFirmware::Samples { first: *sent as u32, samples: chunk })?;

@@ -12,8 +12,12 @@
 //!   per frame, resynchronising at the next 0x00 after any error;
 //! - [`ToFirmware`] and [`ToHost`] are the messages of the two directions.
 //!
-//! The messages are plain `f32`/`i32`/`u8` data mirroring the core's types field for field (the crate
-//! does not depend on `cdpr-core`: the host runs the core in f64, the firmware in f32). `no_std`, no
+//! The messages carry the core's own types, in single precision as the firmware runs them
+//! (`cdpr-core-f32`: [`Cable`], [`LoadCalibration`], [`CycleConfig`], [`PlanSample`], [`Flags`],
+//! [`Phase`]), serialized by their serde derives, so that a field added to the core travels without a
+//! copy to keep in step; the host narrows its f64 values in one place ([`host`]). What the core holds
+//! as `&'static str` or `usize` (its errors, stop reasons and outcome) travels as the link's own
+//! [`StopReason`], [`CoreError`] and [`Outcome`], converted from the core's by `From`. `no_std`, no
 //! allocator, no panics on any input; the `std` feature (default) adds [`encode_to_vec`] and
 //! [`write_message`]. Not for: the session logic (which stage takes which message, timeouts, retries)
 //! of either end, which lives in the CLI and the firmware; the README gives the protocol's order.
@@ -31,26 +35,30 @@ mod frame;
 #[cfg(feature = "host")]
 pub mod host;
 mod message;
-mod model;
 mod name;
 mod plan;
 mod report;
 #[cfg(test)]
 mod tests;
 
+/// The firmware's core, whose types the messages carry.
+pub use cdpr_core_f32;
+pub use cdpr_core_f32::cycle::{CycleConfig, Flags};
+pub use cdpr_core_f32::sensing::LoadCalibration;
+pub use cdpr_core_f32::session::{Phase, SessionConfig};
+pub use cdpr_core_f32::{Cable, Winch};
 pub use checksum::{CRC_LEN, crc16};
-pub use config::{ControlConfig, ControlKind, CycleSettings, FkSettings, RunSettings, RunnerConfig, SupervisorConfig};
+pub use config::RunSettings;
 pub use decoder::{Decoder, Feed, FirmwareDecoder, HostDecoder};
 pub use error::{EncodeError, FrameError, FrameErrorKind, MessageError};
 pub use frame::{MAX_FRAME, encode, max_frame_len};
 #[cfg(feature = "std")]
 pub use frame::{encode_to_vec, write_message};
 pub use message::{HelloReply, Message, MessageKind, ToFirmware, ToHost};
-pub use model::{Cable, LoadCalibration, Pulley, Winch};
 pub use name::{NAME_LEN, Name};
 pub use plan::{PlanSample, SampleChunk};
-pub use report::{BusFault, CoreError, Fault, Flags, Outcome, Phase, Problem, Stage, StopReason, Telemetry};
+pub use report::{BusFault, CoreError, Fault, Outcome, Problem, Stage, StopReason, Telemetry};
 
 /// Version of the protocol: the host's `Hello` and the firmware's `HelloReply` carry it, and the
 /// firmware refuses a host of another version. Bumped on any change to a message's layout.
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;

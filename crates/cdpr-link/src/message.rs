@@ -5,8 +5,11 @@
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use crate::config::{ControlConfig, CycleSettings, RunSettings};
-use crate::model::{Cable, LoadCalibration};
+use cdpr_core_f32::Cable;
+use cdpr_core_f32::cycle::CycleConfig;
+use cdpr_core_f32::sensing::LoadCalibration;
+
+use crate::config::RunSettings;
 use crate::name::Name;
 use crate::plan::SampleChunk;
 use crate::report::{Fault, Outcome, Telemetry};
@@ -33,11 +36,10 @@ pub enum ToFirmware {
         /// Its calibration.
         calibration: LoadCalibration,
     },
-    /// The controller's configuration.
-    Control(ControlConfig),
-    /// The cycle's configuration besides the controller's.
-    Cycle(CycleSettings),
-    /// The runner's configuration, servo IDs, watchdog and telemetry rate.
+    /// The cycle's configuration: the controller's, supervision, the platform's mass and inertia, the
+    /// servos' lag, the tension filter, the period and forward kinematics.
+    Cycle(CycleConfig),
+    /// The session's configuration, servo IDs, watchdog and telemetry rate.
     Run(RunSettings),
     /// Validate the uploaded robot and configuration and arm it ([`Fault::Missing`] or
     /// [`Fault::Invalid`] if they are not complete and valid).
@@ -76,8 +78,6 @@ pub enum MessageKind {
     Cable,
     /// [`ToFirmware::Sensor`].
     Sensor,
-    /// [`ToFirmware::Control`].
-    Control,
     /// [`ToFirmware::Cycle`].
     Cycle,
     /// [`ToFirmware::Run`].
@@ -105,7 +105,6 @@ impl ToFirmware {
             ToFirmware::Hello { .. } => MessageKind::Hello,
             ToFirmware::Cable { .. } => MessageKind::Cable,
             ToFirmware::Sensor { .. } => MessageKind::Sensor,
-            ToFirmware::Control(_) => MessageKind::Control,
             ToFirmware::Cycle(_) => MessageKind::Cycle,
             ToFirmware::Run(_) => MessageKind::Run,
             ToFirmware::Commit => MessageKind::Commit,

@@ -3,21 +3,20 @@
 
 use core::fmt;
 
+use cdpr_core_f32::nalgebra::{ArrayStorage, SVector};
 use serde::de::{self, SeqAccess, Visitor};
 use serde::ser::SerializeSeq;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// One sample of a planar plan (`cdpr_core::session::PlanSample<3>`): pose (x, y in m, phi in rad) and
-/// its first and second time derivatives.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-pub struct PlanSample {
-    /// Pose x, y (m), phi (rad).
-    pub pose: [f32; 3],
-    /// Its rate, m/s and rad/s.
-    pub velocity: [f32; 3],
-    /// Its second rate, m/s^2 and rad/s^2.
-    pub acceleration: [f32; 3],
-}
+/// One sample of a planar plan, the core's (`cdpr_core::session::PlanSample<3>`, in f32): pose (x, y in
+/// m, phi in rad) and its first and second time derivatives, 36 bytes on the wire.
+pub type PlanSample = cdpr_core_f32::session::PlanSample<3>;
+
+/// A sample at rest at the origin: what an unused slot of a chunk holds.
+const EMPTY: PlanSample = {
+    const ZERO: SVector<f32, 3> = SVector::from_array_storage(ArrayStorage([[0.0; 3]; 1]));
+    PlanSample { pose: ZERO, velocity: ZERO, acceleration: ZERO }
+};
 
 /// One to [`SampleChunk::CAPACITY`] consecutive plan samples. On the wire a count followed by the
 /// samples; a count of 0 or above the capacity does not decode.
@@ -37,7 +36,7 @@ impl SampleChunk {
         if samples.is_empty() || samples.len() > Self::CAPACITY {
             return None;
         }
-        let mut out = [PlanSample::default(); Self::CAPACITY];
+        let mut out = [EMPTY; Self::CAPACITY];
         out[..samples.len()].copy_from_slice(samples);
         Some(SampleChunk { len: samples.len() as u8, samples: out })
     }
@@ -96,7 +95,7 @@ impl<'de> Visitor<'de> for ChunkVisitor {
                 return Err(de::Error::invalid_length(n, &self));
             }
         }
-        let mut samples = [PlanSample::default(); SampleChunk::CAPACITY];
+        let mut samples = [EMPTY; SampleChunk::CAPACITY];
         let mut len = 0usize;
         while let Some(s) = seq.next_element::<PlanSample>()? {
             if len == SampleChunk::CAPACITY {
@@ -116,8 +115,14 @@ impl<'de> Visitor<'de> for ChunkVisitor {
 mod tests {
     use super::*;
 
+    use cdpr_core_f32::nalgebra::Vector3;
+
     fn sample(k: f32) -> PlanSample {
-        PlanSample { pose: [k, -k, 0.5 * k], velocity: [1.0, 2.0, 3.0], acceleration: [-1.0, -2.0, k] }
+        PlanSample {
+            pose: Vector3::new(k, -k, 0.5 * k),
+            velocity: Vector3::new(1.0, 2.0, 3.0),
+            acceleration: Vector3::new(-1.0, -2.0, k),
+        }
     }
 
     #[test]

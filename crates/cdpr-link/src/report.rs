@@ -1,48 +1,17 @@
 //! What the firmware reports: telemetry each few cycles, how a run ended, and faults.
 //!
-//! [`Phase`], [`Flags`], [`Outcome`], [`StopReason`] and [`CoreError`] mirror the core's types of the same
-//! names (`f32`, cable and servo indices as `u8`, counted from 0 like the core's). [`Fault`] is the
-//! link's own: why the firmware refused a message or stopped.
+//! [`Telemetry`] carries the core's [`Phase`] and [`Flags`]. [`Outcome`], [`StopReason`] and
+//! [`CoreError`] are the core's types of the same names as the wire can carry them (names as [`Name`]s,
+//! cable indices as `u8`, counted from 0 like the core's), each made `From` the core's here, once.
+//! [`Fault`] is the link's own: why the firmware refused a message or stopped.
 
+use cdpr_core_f32::cycle::Flags;
+use cdpr_core_f32::session::Phase;
 use serde::{Deserialize, Serialize};
 
 use crate::error::FrameErrorKind;
 use crate::message::MessageKind;
 use crate::name::Name;
-
-/// Where the run is (`cdpr_core::session::Phase`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Phase {
-    /// Following the plan at full speed.
-    Follow,
-    /// Decelerating along the plan to a stop.
-    Stop,
-    /// Holding the pose where the stop ended.
-    Hold,
-}
-
-/// Per-cycle flags (`cdpr_core::cycle::Flags`); in each mask bit i is cable i.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub struct Flags {
-    /// Estimated tension below the slack threshold.
-    pub slack: u8,
-    /// Estimated tension above f_max.
-    pub over_tension: u8,
-    /// A servo reports an alarm bit.
-    pub alarm: u8,
-    /// A servo reports holding another goal than the one sent.
-    pub goal_mismatch: u8,
-    /// The force-loop correction hit its bound.
-    pub saturated: u8,
-    /// The position-loop correction hit its bound.
-    pub pose_saturated: bool,
-    /// The tension distribution at the set pose was infeasible.
-    pub infeasible: bool,
-    /// The pose estimate is further from the set pose than the tracking limit.
-    pub tracking: bool,
-    /// Forward kinematics did not converge this cycle.
-    pub estimate_lost: bool,
-}
 
 /// The state of the run, sent every `telemetry_every` cycles while a plan runs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -326,7 +295,7 @@ pub enum Fault {
     },
     /// `Commit` before this part was uploaded.
     Missing {
-        /// Which message is missing (`Cable`, `Sensor`, `Control`, `Cycle`, `Run`).
+        /// Which message is missing (`Cable`, `Sensor`, `Cycle`, `Run`).
         part: MessageKind,
         /// Cable or servo index, for `Cable` and `Sensor`.
         index: Option<u8>,
@@ -375,4 +344,101 @@ pub enum Fault {
         /// What went wrong.
         error: BusFault,
     },
+}
+
+use cdpr_core_f32 as core_f32;
+
+fn index(i: usize) -> u8 {
+    i.min(u8::MAX as usize) as u8
+}
+
+impl From<&core_f32::error::CoreError> for CoreError {
+    fn from(e: &core_f32::error::CoreError) -> CoreError {
+        use core_f32::error::CoreError as E;
+        match *e {
+            E::NotFinite { what } => CoreError::NotFinite { what: Name::truncated(what) },
+            E::OutsideFrame { axis, value, min, max } => CoreError::OutsideFrame { axis: index(axis), value, min, max },
+            E::ZeroLength { cable } => CoreError::ZeroLength { cable: index(cable) },
+            E::InsidePulley { cable } => CoreError::InsidePulley { cable: index(cable) },
+            E::Singular { what } => CoreError::Singular { what: Name::truncated(what) },
+            E::Redundancy { needed, actual } => CoreError::Redundancy { needed: index(needed), actual: index(actual) },
+            E::StepsOutOfRange { cable, steps } => CoreError::StepsOutOfRange { cable: index(cable), steps },
+            E::TensionMargin { cable, f_min, f_max, margin } => {
+                CoreError::TensionMargin { cable: index(cable), f_min, f_max, margin }
+            }
+            E::NegativeMargin { margin } => CoreError::NegativeMargin { margin },
+        }
+    }
+}
+
+impl From<&core_f32::cycle::StopReason> for StopReason {
+    fn from(r: &core_f32::cycle::StopReason) -> StopReason {
+        use core_f32::cycle::StopReason as R;
+        match *r {
+            R::Slack { cable, tension, seconds } => StopReason::Slack { cable: index(cable), tension, seconds },
+            R::OverTension { cable, tension, limit } => StopReason::OverTension { cable: index(cable), tension, limit },
+            R::Alarm { cable, bits } => StopReason::Alarm { cable: index(cable), bits },
+            R::GoalNotHeld { cable, sent, reported } => StopReason::GoalNotHeld { cable: index(cable), sent, reported },
+            R::Tracking { error, limit } => StopReason::Tracking { error, limit },
+            R::EstimateLost { seconds } => StopReason::EstimateLost { seconds },
+            R::NoTensionEstimate => StopReason::NoTensionEstimate,
+            R::Controller(e) => StopReason::Controller(CoreError::from(&e)),
+        }
+    }
+}
+
+impl Outcome {
+    /// The session's outcome as the wire carries it; `servo_ids` name the servo of a lost bus (the
+    /// core names its cable).
+    pub fn of(o: &core_f32::session::Outcome, servo_ids: &[u8]) -> Outcome {
+        use core_f32::session::{Interrupt, Outcome as O};
+        match o {
+            O::Completed => Outcome::Completed,
+            O::Interrupted(Interrupt::Release) => Outcome::Released,
+            O::Interrupted(_) => Outcome::Interrupted,
+            O::SafetyStop(r) => Outcome::SafetyStop(StopReason::from(r)),
+            O::LinkLost => Outcome::LinkLost,
+            O::PlanUnderrun { needed } => Outcome::Underrun { needed: (*needed).min(u32::MAX as usize) as u32 },
+            O::BusLost { cable } => Outcome::BusLost { servo: servo_ids.get(*cable).copied().unwrap_or(0) },
+        }
+    }
+}
+
+impl From<&core_f32::error::ModelError> for Fault {
+    /// A robot that does not validate.
+    fn from(e: &core_f32::error::ModelError) -> Fault {
+        use core_f32::error::ModelError as E;
+        let (cable, field, problem, value) = match *e {
+            E::NotFinite { cable, field } => (cable, field, Problem::NotFinite, f32::NAN),
+            E::NotPositive { cable, field, value, .. } => (cable, field, Problem::NotPositive, value),
+            E::BoundsOrder { cable, lower, lower_value, .. } => (Some(cable), lower, Problem::BoundsOrder, lower_value),
+            E::Direction { cable, value } => (Some(cable), "winch.direction", Problem::Direction, value as f32),
+            E::CollinearAnchors => (None, "anchor", Problem::CollinearAnchors, f32::NAN),
+            E::TooFewCables { cables, .. } => (None, "cables", Problem::OutOfRange, cables as f32),
+            E::StepRange { cable, needed, .. } => (Some(cable), "length_max", Problem::StepRange, needed),
+            E::PulleyAxis { cable } => (Some(cable), "pulley.axis", Problem::PulleyAxis, f32::NAN),
+        };
+        Fault::Invalid { cable: cable.map(index), field: Name::truncated(field), problem, value }
+    }
+}
+
+impl From<&core_f32::control::ConfigError> for Fault {
+    /// A configuration that does not validate.
+    fn from(e: &core_f32::control::ConfigError) -> Fault {
+        use core_f32::control::ConfigError as E;
+        use core_f32::error::CoreError as C;
+        let margin = |cable: Option<u8>, value| Fault::Invalid {
+            cable,
+            field: Name::truncated("tension_margin"),
+            problem: Problem::TensionMargin,
+            value,
+        };
+        match *e {
+            E::Field { name, value } => {
+                Fault::Invalid { cable: None, field: Name::truncated(name), problem: Problem::OutOfRange, value }
+            }
+            E::Limits(C::TensionMargin { cable, margin: m, .. }) => margin(Some(index(cable)), m),
+            E::Limits(_) => margin(None, f32::NAN),
+        }
+    }
 }

@@ -1,6 +1,11 @@
 //! Frame-level tests: round trips of every message, golden frames against an independent CRC, the
 //! decoder's error paths and resynchronisation, the frame-size budget, and random input.
 
+use cdpr_core_f32::control::{ControlConfig, ControlKind};
+use cdpr_core_f32::cycle::SupervisorConfig;
+use cdpr_core_f32::fk::FkSettings;
+use cdpr_core_f32::nalgebra::{Matrix3, Vector3};
+use cdpr_core_f32::pulley::Pulley;
 use proptest::prelude::*;
 
 use crate::*;
@@ -32,7 +37,11 @@ fn decode_one<M: Message + core::fmt::Debug>(bytes: &[u8]) -> Result<M, FrameErr
 }
 
 fn sample(k: f32) -> PlanSample {
-    PlanSample { pose: [0.1 * k, -0.2 * k, 0.01 * k], velocity: [1.5, -2.5, 0.25], acceleration: [-3.0, 4.0, k] }
+    PlanSample {
+        pose: Vector3::new(0.1 * k, -0.2 * k, 0.01 * k),
+        velocity: Vector3::new(1.5, -2.5, 0.25),
+        acceleration: Vector3::new(-3.0, 4.0, k),
+    }
 }
 
 fn winch() -> Winch {
@@ -50,9 +59,9 @@ fn winch() -> Winch {
 
 fn cable(pulley: bool) -> Cable {
     Cable {
-        anchor: [0.0, 1.0, 0.0],
-        attachment: [-0.05, 0.05, 0.0],
-        pulley: pulley.then_some(Pulley { radius: 0.01, frame: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] }),
+        anchor: Vector3::new(0.0, 1.0, 0.0),
+        attachment: Vector3::new(-0.05, 0.05, 0.0),
+        pulley: pulley.then_some(Pulley { radius: 0.01, frame: Matrix3::identity() }),
         f_min: 1.0,
         f_max: 20.0,
         length_min: 0.05,
@@ -77,8 +86,9 @@ fn control() -> ControlConfig {
     }
 }
 
-fn cycle() -> CycleSettings {
-    CycleSettings {
+fn cycle() -> CycleConfig {
+    CycleConfig {
+        control: control(),
         supervision: SupervisorConfig {
             slack_tension: 0.5,
             grace: 0.1,
@@ -104,7 +114,7 @@ fn cycle() -> CycleSettings {
 
 fn run() -> RunSettings {
     RunSettings {
-        runner: RunnerConfig { stop_decel: 0.5, min_stop: 0.05, hold_after_interrupt: false },
+        session: SessionConfig { stop_decel: 0.5, min_stop: 0.05, hold_after_interrupt: false },
         servo_ids: [1, 2, 3, 4],
         watchdog: 0.5,
         telemetry_every: 5,
@@ -156,10 +166,15 @@ fn all_to_firmware() -> Vec<ToFirmware> {
                 winding: 1.0,
             },
         },
-        ToFirmware::Control(control()),
-        ToFirmware::Control(ControlConfig { kind: ControlKind::Position, project_null_space: false, ..control() }),
-        ToFirmware::Control(ControlConfig { kind: ControlKind::Tension, ..control() }),
         ToFirmware::Cycle(cycle()),
+        ToFirmware::Cycle(CycleConfig {
+            control: ControlConfig { kind: ControlKind::Position, project_null_space: false, ..control() },
+            ..cycle()
+        }),
+        ToFirmware::Cycle(CycleConfig {
+            control: ControlConfig { kind: ControlKind::Tension, ..control() },
+            ..cycle()
+        }),
         ToFirmware::Run(run()),
         ToFirmware::Commit,
         ToFirmware::PlanHeader { period: 0.01, len: 100_000 },
@@ -265,7 +280,6 @@ fn all_to_host() -> Vec<ToHost> {
         MessageKind::Hello,
         MessageKind::Cable,
         MessageKind::Sensor,
-        MessageKind::Control,
         MessageKind::Cycle,
         MessageKind::Run,
         MessageKind::Commit,
@@ -315,7 +329,7 @@ fn message_kinds_name_their_variant() {
             seen.push(kind);
         }
     }
-    assert_eq!(seen.len(), 13, "every kind appears once among the variants: {seen:?}");
+    assert_eq!(seen.len(), 12, "every kind appears once among the variants: {seen:?}");
 }
 
 #[test]
@@ -326,17 +340,17 @@ fn golden_frames_are_byte_exact() {
     assert_eq!(frame_of(&ToFirmware::Hello { version: 1 }), hello);
     assert_eq!(decode_one::<ToFirmware>(&hello), Ok(ToFirmware::Hello { version: 1 }));
 
-    // PlanHeader { period: 0.01, len: 1000 }: tag 7, f32 0x3C23D70A little-endian, varint 1000 = E8 07.
-    let body = [0x07, 0x0A, 0xD7, 0x23, 0x3C, 0xE8, 0x07];
-    assert_eq!(crc_by_definition(&body), 0xCB14);
-    let header = [0x0A, 0x07, 0x0A, 0xD7, 0x23, 0x3C, 0xE8, 0x07, 0x14, 0xCB, 0x00];
+    // PlanHeader { period: 0.01, len: 1000 }: tag 6, f32 0x3C23D70A little-endian, varint 1000 = E8 07.
+    let body = [0x06, 0x0A, 0xD7, 0x23, 0x3C, 0xE8, 0x07];
+    assert_eq!(crc_by_definition(&body), 0x7375);
+    let header = [0x0A, 0x06, 0x0A, 0xD7, 0x23, 0x3C, 0xE8, 0x07, 0x75, 0x73, 0x00];
     let msg = ToFirmware::PlanHeader { period: 0.01, len: 1000 };
     assert_eq!(frame_of(&msg), header);
     assert_eq!(decode_one::<ToFirmware>(&header), Ok(msg));
 
-    // Ack { of: Start }: ToHost tag 1, MessageKind tag 9; CRC 0xBF17.
-    assert_eq!(crc_by_definition(&[0x01, 0x09]), 0xBF17);
-    assert_eq!(frame_of(&ToHost::Ack { of: MessageKind::Start }), [0x05, 0x01, 0x09, 0x17, 0xBF, 0x00]);
+    // Ack { of: Start }: ToHost tag 1, MessageKind tag 8; CRC 0xAF36.
+    assert_eq!(crc_by_definition(&[0x01, 0x08]), 0xAF36);
+    assert_eq!(frame_of(&ToHost::Ack { of: MessageKind::Start }), [0x05, 0x01, 0x08, 0x36, 0xAF, 0x00]);
 }
 
 #[test]
@@ -363,7 +377,7 @@ fn a_truncated_frame_is_rejected() {
     // A frame whose COBS is fine but carries fewer bytes than a tag and a CRC.
     assert_eq!(decode_one::<ToFirmware>(&[0x03, 0x07, 0x07, 0x00]), Err(FrameError::TooShort { len: 2 }));
     // Checksummed but cut inside the message: a message error, not a CRC one (a peer of another version).
-    let body = [0x07, 0x0A, 0xD7]; // PlanHeader with 2 of the 4 bytes of its period
+    let body = [0x06, 0x0A, 0xD7]; // PlanHeader with 2 of the 4 bytes of its period
     let r = decode_one::<ToFirmware>(&raw_frame(&body));
     assert_eq!(r, Err(FrameError::Message(MessageError::Truncated)));
 }
@@ -381,10 +395,10 @@ fn raw_frame(body: &[u8]) -> Vec<u8> {
 
 #[test]
 fn checksummed_bytes_that_are_no_message_are_told_apart() {
-    // Tag 13 is past the last ToFirmware variant; trailing bytes after a whole Commit; a bool of 2.
-    assert_eq!(decode_one::<ToFirmware>(&raw_frame(&[13])), Err(FrameError::Message(MessageError::Invalid)));
+    // Tag 12 is past the last ToFirmware variant; trailing bytes after a whole Commit; a bool of 2.
+    assert_eq!(decode_one::<ToFirmware>(&raw_frame(&[12])), Err(FrameError::Message(MessageError::Invalid)));
     assert_eq!(
-        decode_one::<ToFirmware>(&raw_frame(&[6, 1, 2])),
+        decode_one::<ToFirmware>(&raw_frame(&[5, 1, 2])),
         Err(FrameError::Message(MessageError::TrailingBytes { count: 2 }))
     );
     let mut run = frame_of(&ToFirmware::Run(run()));
@@ -406,8 +420,8 @@ fn a_flipped_bit_is_a_crc_error() {
     assert_eq!(
         decode_one::<ToFirmware>(&bad),
         Err(FrameError::Crc {
-            computed: crc_by_definition(&[0x07, 0x0A, 0xD6, 0x23, 0x3C, 0xE8, 0x07]),
-            received: 0xCB14
+            computed: crc_by_definition(&[0x06, 0x0A, 0xD6, 0x23, 0x3C, 0xE8, 0x07]),
+            received: 0x7375
         })
     );
 }
@@ -527,7 +541,7 @@ fn a_small_buffer_is_an_error_not_a_panic() {
 /// The cable with every varint at its longest and the pulley present: the largest message.
 fn worst_cable() -> Cable {
     Cable {
-        pulley: Some(Pulley { radius: 0.01, frame: [1.0; 9] }),
+        pulley: Some(Pulley { radius: 0.01, frame: Matrix3::repeat(1.0) }),
         winch: Winch { steps_per_rev: u32::MAX, direction: i32::MIN, zero_offset: i32::MIN, ..winch() },
         ..cable(true)
     }
@@ -552,7 +566,7 @@ fn largest_frames_fit() {
         tracking_error: f32::MAX,
         ..telemetry()
     };
-    let worst_cycle = CycleSettings {
+    let worst_cycle = CycleConfig {
         supervision: SupervisorConfig {
             goal_mismatch_cycles: u32::MAX,
             goal_tolerance: i32::MIN,
@@ -565,8 +579,8 @@ fn largest_frames_fit() {
     let to_firmware = [
         (ToFirmware::Cable { index: 255, cable: worst_cable() }, 126),
         (ToFirmware::Samples { first: u32::MAX, samples: three }, 119),
-        (ToFirmware::Cycle(worst_cycle), 72),
-        (ToFirmware::Control(control()), 39),
+        // The controller's part is fixed-size (34 bytes); supervision's two varints at their longest.
+        (ToFirmware::Cycle(worst_cycle), 106),
         (
             ToFirmware::Sensor {
                 index: 255,
@@ -689,7 +703,7 @@ proptest! {
     #[test]
     fn telemetry_round_trips_bit_for_bit(
         time in any::<f32>(), consumed in any::<u32>(), tensions in any::<[f32; 4]>(), goals in any::<[i32; 4]>(),
-        slack in any::<u8>(), overruns in any::<u32>(),
+        slack in 0u32..16, overruns in any::<u32>(),
     ) {
         let t = Telemetry { time, consumed, tensions_est: tensions, goals, overruns,
             flags: Flags { slack, ..Flags::default() }, ..telemetry() };

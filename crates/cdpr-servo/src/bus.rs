@@ -677,9 +677,11 @@ impl<P: Port> Bus<P> {
         let now = |since: Instant| since.elapsed().as_micros() as u32;
         let read: [bool; M] = core::array::from_fn(|i| !self.no_sync_read.contains(t.ids()[i]));
         let mut frame = [0u8; MAX_FRAME];
-        let n = t
-            .begin_reading(now(started), goals, &read, &mut frame)
-            .map_err(|(servo, e)| BusError { servo, request, kind: BusErrorKind::Encode(e) })?;
+        let n = t.begin_reading(now(started), goals, &read, &mut frame).map_err(|(servo, e)| BusError {
+            servo,
+            request,
+            kind: BusErrorKind::Encode(e),
+        })?;
         self.tx.clear();
         self.tx.extend_from_slice(&frame[..n]);
         let retries0 = t.retries;
@@ -696,7 +698,10 @@ impl<P: Port> Bus<P> {
                     }
                     Step::Wait { until_us } => {
                         let left = Duration::from_micros(until_us.wrapping_sub(now(started)) as u64);
-                        let k = self.port.read_timeout(&mut self.rx, left.min(Duration::from_millis(100))).map_err(|e| fail(Self::io_kind(e)))?;
+                        let k = self
+                            .port
+                            .read_timeout(&mut self.rx, left.min(Duration::from_millis(100)))
+                            .map_err(|e| fail(Self::io_kind(e)))?;
                         t.push(&self.rx[..k]);
                     }
                 }

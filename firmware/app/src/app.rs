@@ -6,8 +6,8 @@ use core::mem::{ManuallyDrop, MaybeUninit};
 use cdpr_core_f32::PlanarRobot;
 use cdpr_core_f32::cycle::{Cycle, CycleConfig, Reading};
 use cdpr_core_f32::nalgebra::SVector;
-use cdpr_core_f32::sensing::TensionSensor;
-use cdpr_core_f32::session::{self, Interrupt, LocateError, Plan as _, PlanSample, Session, SessionConfig};
+use cdpr_core_f32::sensing::{LoadCalibration, TensionSensor};
+use cdpr_core_f32::session::{self, Interrupt, LocateError, Plan as _, Session, SessionConfig};
 use cdpr_core_f32::{Cable, Robot};
 use cdpr_link as link;
 use cdpr_link::{Fault, MessageKind, Name, Stage, ToFirmware, ToHost};
@@ -17,16 +17,14 @@ use cdpr_servo::register::{GOAL_POSITION, TORQUE_ENABLE};
 
 use crate::board::Board;
 use crate::bus::{BusFault, SERVOS, ServoBus};
-use crate::convert;
 use crate::plan::{CAPACITY, Refused, StreamPlan};
 
 /// What was uploaded so far.
 #[derive(Clone, Copy)]
 struct Upload {
     cables: [Option<Cable>; SERVOS],
-    sensors: [Option<link::LoadCalibration>; SERVOS],
-    control: Option<link::ControlConfig>,
-    cycle: Option<link::CycleSettings>,
+    sensors: [Option<LoadCalibration>; SERVOS],
+    cycle: Option<CycleConfig>,
     run: Option<link::RunSettings>,
 }
 
@@ -77,7 +75,6 @@ impl Model {
             let u = &raw mut (*self.mem.as_mut_ptr()).upload;
             (&raw mut (*u).cables).write([None; SERVOS]);
             (&raw mut (*u).sensors).write([None; SERVOS]);
-            (&raw mut (*u).control).write(None);
             (&raw mut (*u).cycle).write(None);
             (&raw mut (*u).run).write(None);
         }
@@ -284,11 +281,7 @@ impl App {
                 };
                 Self::send(board, &ToHost::HelloReply(reply));
             }
-            ToFirmware::Cable { .. }
-            | ToFirmware::Sensor { .. }
-            | ToFirmware::Control(_)
-            | ToFirmware::Cycle(_)
-            | ToFirmware::Run(_)
+            ToFirmware::Cable { .. } | ToFirmware::Sensor { .. } | ToFirmware::Cycle(_) | ToFirmware::Run(_)
                 if matches!(self.stage, Stage::Uploading | Stage::Armed) =>
             {
                 // A changed robot is uploaded whole and committed again before it runs.
@@ -335,6 +328,14 @@ impl App {
                 Self::ack(board, kind);
                 self.release(board);
             }
+            // Armed, the servos hold the last run's goals with torque on: a host that gives up
+            // between runs (a second Ctrl-C before Start) still turns them off.
+            ToFirmware::Release if self.stage == Stage::Armed => {
+                if let Some(armed) = self.model.armed() {
+                    torque(board, armed.bus.ids(), false);
+                }
+                Self::ack(board, kind);
+            }
             _ => self.out_of_order(board, kind),
         }
     }
@@ -344,18 +345,7 @@ impl App {
     #[optimize(size)]
     fn take_samples<B: Board>(&mut self, board: &mut B, first: u32, samples: &link::SampleChunk) {
         let Some(plan) = self.plan.as_mut() else { return self.out_of_order(board, MessageKind::Samples) };
-        let mut chunk =
-            [PlanSample { pose: SVector::zeros(), velocity: SVector::zeros(), acceleration: SVector::zeros() };
-                link::SampleChunk::CAPACITY];
-        let n = samples.len();
-        for (d, s) in chunk.iter_mut().zip(samples.as_slice()) {
-            *d = PlanSample {
-                pose: SVector::from(s.pose),
-                velocity: SVector::from(s.velocity),
-                acceleration: SVector::from(s.acceleration),
-            };
-        }
-        match plan.push(first, &chunk[..n]) {
+        match plan.push(first, samples.as_slice()) {
             Ok(()) => Self::ack(board, MessageKind::Samples),
             Err(Refused::OutOfOrder { expected }) => {
                 Self::fault(board, Fault::SampleOrder { expected, received: first })
@@ -382,13 +372,12 @@ impl App {
         match *msg {
             ToFirmware::Cable { index, cable } => {
                 let slot = upload.cables.get_mut(index as usize).ok_or(bad_index(index))?;
-                *slot = Some(convert::cable(&cable));
+                *slot = Some(cable);
             }
             ToFirmware::Sensor { index, calibration } => {
                 let slot = upload.sensors.get_mut(index as usize).ok_or(bad_index(index))?;
                 *slot = Some(calibration);
             }
-            ToFirmware::Control(c) => upload.control = Some(c),
             ToFirmware::Cycle(c) => upload.cycle = Some(c),
             ToFirmware::Run(r) => upload.run = Some(r),
             _ => {}
@@ -468,7 +457,7 @@ struct Parts {
 #[inline(never)]
 #[optimize(size)]
 unsafe fn make_robot(cables: &[Cable; SERVOS], out: *mut PlanarRobot<SERVOS>) -> Result<(), Fault> {
-    let robot = Robot::new(*cables).map_err(|e| convert::model_fault(&e))?;
+    let robot = Robot::new(*cables).map_err(|e| Fault::from(&e))?;
     // SAFETY: the caller's promise.
     unsafe { out.write(robot) };
     Ok(())
@@ -487,12 +476,11 @@ fn validate(u: &Upload) -> Result<Parts, Fault> {
         let [Some(s0), Some(s1), Some(s2), Some(s3)] = u.sensors else {
             return Err(missing(MessageKind::Sensor, Some(first_gap(u.sensors.map(|c| c.is_some())))));
         };
-        let control = u.control.ok_or(missing(MessageKind::Control, None))?;
-        let cycle = u.cycle.ok_or(missing(MessageKind::Cycle, None))?;
+        let config = u.cycle.ok_or(missing(MessageKind::Cycle, None))?;
         let run = u.run.ok_or(missing(MessageKind::Run, None))?;
-        let config = convert::cycle(convert::control(&control), &cycle);
-        config.validate().map_err(|e| convert::config_fault(&e))?;
-        let runner = convert::runner(&run.runner);
+        config.validate().map_err(|e| Fault::from(&e))?;
+        run.session.validate().map_err(|e| Fault::from(&e))?;
+        let runner = run.session;
         let mut ids = [ServoId::BROADCAST; SERVOS];
         for i in 0..SERVOS {
             let id = ServoId::unicast(run.servo_ids[i]).filter(|id| !ids[..i].contains(id)).ok_or(Fault::Invalid {
@@ -509,7 +497,7 @@ fn validate(u: &Upload) -> Result<Parts, Fault> {
         if !(config.period >= 1e-4 && config.period <= 1.0) {
             return Err(invalid("period", link::Problem::OutOfRange, config.period));
         }
-        let sensor = TensionSensor { servos: [s0, s1, s2, s3].map(|s| convert::calibration(&s)) };
+        let sensor = TensionSensor { servos: [s0, s1, s2, s3] };
         Ok(Parts {
             cables: [c0, c1, c2, c3],
             config,
@@ -575,8 +563,8 @@ fn torque<B: Board>(board: &mut B, ids: &[ServoId; SERVOS], on: bool) {
 #[inline(never)]
 #[optimize(size)]
 fn new_runner(armed: &Armed, start: SVector<f32, 3>) -> Result<Session<3, SERVOS>, Fault> {
-    let cycle = Cycle::new(&armed.robot, armed.config, armed.sensor, start).map_err(|e| convert::config_fault(&e))?;
-    Session::new(cycle, armed.runner).map_err(|e| convert::config_fault(&e))
+    let cycle = Cycle::new(&armed.robot, armed.config, armed.sensor, start).map_err(|e| Fault::from(&e))?;
+    Session::new(cycle, armed.runner).map_err(|e| Fault::from(&e))
 }
 
 impl App {
@@ -645,14 +633,14 @@ impl App {
                 time: t,
                 consumed: k,
                 received: plan.received(),
-                phase: convert::phase(out.phase),
+                phase: out.phase,
                 progress: out.progress,
                 pose_est: [c.pose_est[0], c.pose_est[1], c.pose_est[2]],
                 tensions_est: [c.tensions_est[0], c.tensions_est[1], c.tensions_est[2], c.tensions_est[3]],
                 tensions_set: [c.tensions_set[0], c.tensions_set[1], c.tensions_set[2], c.tensions_set[3]],
                 goals: c.goals.unwrap_or(positions),
                 positions,
-                flags: convert::flags(&c.flags),
+                flags: c.flags,
                 compute_us,
                 worst_compute_us: run.worst_compute_us,
                 bus_us,
@@ -668,7 +656,8 @@ impl App {
         }
         run.cycles = run.cycles.wrapping_add(1);
         if let Some(o) = out.done {
-            Self::send(board, &ToHost::Done(convert::outcome(&o)));
+            let ids = armed.bus.ids().map(|id| id.get());
+            Self::send(board, &ToHost::Done(link::Outcome::of(&o, &ids)));
             self.end();
         }
     }

@@ -8,7 +8,6 @@
 pub mod app;
 pub mod board;
 pub mod bus;
-pub mod convert;
 pub mod plan;
 #[cfg(test)]
 mod tests;

@@ -341,7 +341,7 @@ impl Rig {
 
 /// A still plan of `len` samples at `pose`.
 fn still(pose: [f32; 3], len: usize) -> Vec<PlanSample> {
-    std::vec![PlanSample { pose, velocity: [0.0; 3], acceleration: [0.0; 3] }; len]
+    std::vec![PlanSample::still(pose.into()); len]
 }
 
 /// A straight move of `dx` m along x from `from`, in `len` samples with a cosine velocity profile (at
@@ -356,7 +356,7 @@ fn straight(from: [f32; 3], dx: f64, len: usize) -> Vec<PlanSample> {
             let pose = p0 + Vector3::x() * (dx * 0.5 * (1.0 - a.cos()));
             let velocity = Vector3::x() * (dx * 0.5 * w * a.sin());
             let acceleration = Vector3::x() * (dx * 0.5 * w * w * a.cos());
-            cdpr_link::host::sample(&pose, &velocity, &acceleration)
+            cdpr_link::host::sample(&cdpr_core::session::PlanSample { pose, velocity, acceleration })
         })
         .collect()
 }
@@ -510,8 +510,8 @@ fn a_full_run_arms_at_the_placed_pose_streams_telemetry_drives_the_bus_and_compl
             // pretension stretch planned at other tensions than the TENSION read and corrected with
             // it (L dF / EA: 1 m x 5 N / 10 kN = 0.5 mm at most). 1 mm holds both (0.4 mm measured);
             // a goal a tick late or a wrong stretch sign would not.
-            for (a, (est, set)) in t.pose_est.iter().zip(sample.pose).take(2).enumerate() {
-                near(*est, set as f64, 1e-3, &std::format!("tick {j}: pose axis {a}"));
+            for (a, (est, set)) in t.pose_est.iter().zip(sample.pose.iter()).take(2).enumerate() {
+                near(*est, *set as f64, 1e-3, &std::format!("tick {j}: pose axis {a}"));
             }
             assert!(t.tracking_error < 1e-3, "tick {j}: tracking {}", t.tracking_error);
             first_goals.get_or_insert(t.goals);
@@ -874,20 +874,25 @@ fn start_before_commit_is_refused_and_nothing_moves() {
         rig.request(&ToFirmware::Start),
         [ToHost::Fault(Fault::Missing { part: MessageKind::Samples, index: None })]
     );
-    // Stop and Release are for a run.
-    for (msg, kind) in [(ToFirmware::Stop, MessageKind::Stop), (ToFirmware::Release, MessageKind::Release)] {
-        assert_eq!(rig.request(&msg), [ToHost::Fault(Fault::OutOfOrder { message: kind, stage: Stage::Armed })]);
-    }
+    // Stop is for a run.
+    assert_eq!(
+        rig.request(&ToFirmware::Stop),
+        [ToHost::Fault(Fault::OutOfOrder { message: MessageKind::Stop, stage: Stage::Armed })]
+    );
     // No tick runs a cycle without a run.
     assert_eq!(rig.tick(), []);
     assert_nothing_written(&rig);
+    // Release is taken armed too (a host giving up between runs): torque off, no run to end.
+    assert_eq!(rig.request(&ToFirmware::Release), [ToHost::Ack { of: MessageKind::Release }]);
+    assert_eq!(rig.board.registers(&register::TORQUE_ENABLE), [0; SERVOS]);
+    assert_eq!(rig.board.stats().goal_position_writes, 0, "no goal reached the bus");
 }
 
 #[test]
 fn a_corrupted_frame_is_refused_and_the_next_one_taken() {
     let mut rig = Rig::new();
     let mut buf = [0u8; cdpr_link::MAX_FRAME];
-    // A plan header: no zero byte in its message (variant 7, 0.02 as f32, 100), so byte 2 is data in
+    // A plan header: no zero byte in its message (variant 6, 0.02 as f32, 100), so byte 2 is data in
     // COBS's first block; a bit flipped there fails the CRC.
     let mut frame =
         cdpr_link::encode(&ToFirmware::PlanHeader { period: 0.02, len: 100 }, &mut buf).expect("fits").to_vec();

@@ -82,6 +82,7 @@ pub const SINGLE_FK_STEP_TOLERANCE: f32 = 1e-3;
 
 /// Settings of the cycle beyond the controller's.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct CycleConfig {
     /// The controller.
     pub control: ControlConfig,
@@ -149,6 +150,7 @@ impl CycleConfig {
 
 /// Per-cycle flags (bit i = cable i).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Flags {
     /// Estimated tension below the slack threshold.
     pub slack: u32,

@@ -29,6 +29,7 @@ pub const SLACK_PLAN_FACTOR: Real = 2.0;
 
 /// Thresholds of the supervisor, each defined once.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SupervisorConfig {
     /// An estimated tension below this is slack, N. 0.5 N: a 0.5 mm steel wire of 1.5 m keeps less than
     /// half of its axial stiffness below ~0.75 N because of sag (Ernst, cdpr-math.md section 6).

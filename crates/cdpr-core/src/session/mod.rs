@@ -49,6 +49,7 @@ pub const UNDERRUN_SAMPLES: Real = 2.0;
 
 /// Where the session is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Phase {
     /// Following the procedure's plan at full speed (or holding its end, once done).
     Follow,
@@ -176,6 +177,7 @@ impl fmt::Display for Outcome {
 
 /// Settings of the session around the cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SessionConfig {
     /// Deceleration of a controlled stop along the path, m/s^2.
     pub stop_decel: Real,

@@ -10,6 +10,7 @@ use crate::trajectory::Timed;
 
 /// One sample of a plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct PlanSample<const N: usize> {
     /// Pose.
     pub pose: SVector<Real, N>,

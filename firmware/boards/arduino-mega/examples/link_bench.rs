@@ -10,6 +10,7 @@ use core::hint::black_box;
 
 use cdpr_firmware::Board;
 use cdpr_fw_mega::Mega;
+use cdpr_link::cdpr_core_f32::nalgebra::Vector3;
 use cdpr_link::{Flags, Phase, PlanSample, SampleChunk, Telemetry, ToFirmware, ToHost};
 use common::report;
 
@@ -47,7 +48,11 @@ fn main() -> ! {
     let crcc = board.cycles().wrapping_sub(t0);
     black_box(crc);
 
-    let sample = PlanSample { pose: [0.2, -0.1, 0.0], velocity: [0.01, 0.05, 0.0], acceleration: [-0.007, 0.001, 0.0] };
+    let sample = PlanSample {
+        pose: Vector3::new(0.2, -0.1, 0.0),
+        velocity: Vector3::new(0.01, 0.05, 0.0),
+        acceleration: Vector3::new(-0.007, 0.001, 0.0),
+    };
     let chunk =
         ToFirmware::Samples { first: 64, samples: SampleChunk::new(&[sample; 3]).unwrap_or_else(|| unreachable!()) };
     let mut frame = [0u8; cdpr_link::MAX_FRAME];
