@@ -51,9 +51,11 @@ stage "firmware clippy (every board, every target: the bring-up examples and ben
 stage "cargo test (workspace; tests/firmware.rs runs both builds in their emulators)"
 cargo test --workspace --exclude cdpr-py
 
-stage "embedded builds of cdpr-core and the cdpr-servo codec (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
-RUSTFLAGS="-D warnings" cargo build -p cdpr-core -p cdpr-servo -p cdpr-link --no-default-features --target thumbv7em-none-eabihf
-RUSTFLAGS="-D warnings" cargo build -p cdpr-core-f32 --target thumbv7em-none-eabihf
+stage "embedded checks of cdpr-core, the cdpr-servo codec and cdpr-link (thumbv7em-none-eabihf, no std, no allocator, warnings denied)"
+# (Checked, not built: the firmware's builds above already run codegen for the f32 core, the codec
+# and the link on thumbv7em; this adds the f64 core without std and every crate's warnings.)
+RUSTFLAGS="-D warnings" cargo check -p cdpr-core -p cdpr-servo -p cdpr-link --no-default-features --target thumbv7em-none-eabihf
+RUSTFLAGS="-D warnings" cargo check -p cdpr-core-f32 --target thumbv7em-none-eabihf
 
 stage "Python bindings: pip install ./crates/cdpr-py and pytest"
 bash scripts/test-python.sh
