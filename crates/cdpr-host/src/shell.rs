@@ -21,9 +21,7 @@ pub fn reading(f: &Feedback) -> Reading {
 
 /// Reads every servo's feedback block (nothing is written).
 pub fn read<const M: usize>(rig: &mut Rig, ids: &[ServoId; M]) -> Result<[Feedback; M], BusError> {
-    let mut fb = [Feedback::default(); M];
-    rig.bus.sync_read_feedback(ids, &mut fb)?;
-    Ok(fb)
+    rig.bus.sync_read_feedback(ids)
 }
 
 /// Arms the servos: holds each at `hold` (its present position, `cdpr_core::session::arm`), then

@@ -8,36 +8,28 @@
 
 use std::time::Duration;
 
-use cdpr_servo::bus::{BusConfig, Goal};
+use cdpr_servo::bus::BusConfig;
 use cdpr_servo::link::VirtualLink;
 use cdpr_servo::port::{Port, open_serial};
-use cdpr_servo::{Bus, Feedback, PtyOptions, PtyServer, ServoId, VirtualBus};
+use cdpr_servo::transaction::Transaction;
+use cdpr_servo::{Bus, PtyOptions, PtyServer, ServoId, VirtualBus};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
-fn ids() -> Vec<ServoId> {
-    (1..=4).filter_map(ServoId::new).collect()
+fn ids() -> [ServoId; 4] {
+    ServoId::of_cables::<4>()
 }
 
-fn cycle<P: Port>(
-    bus: &mut Bus<P>,
-    goals: &mut [(ServoId, Goal)],
-    ids: &[ServoId],
-    fb: &mut [Feedback; 4],
-    k: &mut i32,
-) {
+/// One control cycle through the transaction state machine the session's shells and the firmware run.
+fn cycle<P: Port>(bus: &mut Bus<P>, t: &mut Transaction<4, 128>, k: &mut i32) {
     *k = (*k + 1) % 1000;
-    for (_, g) in goals.iter_mut() {
-        g.position = 1500 + *k;
-    }
-    if let Err(e) = bus.cycle(goals, ids, fb) {
+    if let Err(e) = bus.control_cycle(t, Some((&[1500 + *k; 4], &[0; 4]))) {
         panic!("cycle failed: {e}");
     }
 }
 
 fn bench(c: &mut Criterion) {
     let ids = ids();
-    let mut goals: Vec<_> = ids.iter().map(|&i| (i, Goal { position: 2048, ..Goal::default() })).collect();
-    let mut fb = [Feedback::default(); 4];
+    let mut t = Transaction::<4, 128>::new(ids, 1_000_000, 0);
     // Return delay 0 on the virtual servos (factory default, ref §2); the bus expects none either.
     let config = BusConfig {
         baud: 1_000_000,
@@ -50,7 +42,7 @@ fn bench(c: &mut Criterion) {
 
     let mut bus = Bus::new(VirtualLink::new(VirtualBus::new(&ids), true), config);
     let mut k = 0;
-    g.bench_function("in_process", |b| b.iter(|| cycle(&mut bus, &mut goals, &ids, &mut fb, &mut k)));
+    g.bench_function("in_process", |b| b.iter(|| cycle(&mut bus, &mut t, &mut k)));
 
     let server = PtyServer::start(
         VirtualBus::new(&ids),
@@ -59,7 +51,7 @@ fn bench(c: &mut Criterion) {
     .expect("pty server");
     let port = open_serial(server.path().to_str().expect("utf-8"), 1_000_000).expect("open pty");
     let mut bus = Bus::new(port, config);
-    g.bench_function("pty", |b| b.iter(|| cycle(&mut bus, &mut goals, &ids, &mut fb, &mut k)));
+    g.bench_function("pty", |b| b.iter(|| cycle(&mut bus, &mut t, &mut k)));
     g.finish();
     drop(bus);
     let _ = server.stop();

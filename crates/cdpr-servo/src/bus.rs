@@ -9,7 +9,7 @@ use crate::decoder::StatusDecoder;
 use crate::error::DecodeError;
 use crate::feedback::Feedback;
 use crate::id::ServoId;
-use crate::instruction::{Instruction, InstructionCode, encode_sync_read, encode_sync_write};
+use crate::instruction::{Instruction, InstructionCode, encode_sync_write};
 use crate::packet::{MAX_FRAME, OVERHEAD, StatusPacket};
 use crate::port::{Port, is_closed_error};
 use crate::register::{self, FEEDBACK_ADDRESS, FEEDBACK_LEN, PHASE_MULTI_TURN};
@@ -99,17 +99,6 @@ impl IdSet {
         let i = id.get() as usize;
         self.0[i / 64] |= 1 << (i % 64);
     }
-}
-
-/// What [`Bus::collect`] does with a valid frame that is not an expected reply (a foreign ID, an ID
-/// already answered, or the wrong data length).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Foreign {
-    /// End the attempt with [`BusErrorKind::WrongId`] / [`BusErrorKind::WrongLength`] (unicast: the bus
-    /// is not what we think, so retry from a clean state).
-    Fail,
-    /// Skip it and keep waiting (SYNC_READ: the listed servos may still answer).
-    Skip,
 }
 
 /// Result of [`Bus::collect`] when the port did not fail.
@@ -216,7 +205,7 @@ impl<P: Port> Bus<P> {
             return Attempt::Failed(k);
         }
         let mut flags = StatusFlags::NONE;
-        let r = self.collect(&[id], data.len(), wait, Foreign::Fail, |_, p| {
+        let r = self.collect(&[id], data.len(), wait, |_, p| {
             data.copy_from_slice(p.params);
             flags = p.error;
         });
@@ -232,14 +221,16 @@ impl<P: Port> Bus<P> {
     /// The one receive loop: reads until every servo of `expected` has sent one status with
     /// `data_len` data bytes, or `wait` has passed. Each accepted reply goes to `on_reply` with its
     /// index in `expected`; replies are accepted in any order, each ID at most once (ref §1 rule 6,
-    /// §2). Other valid frames are an error or skipped, as `foreign` says. Garbage is skipped and the
-    /// last decode error kept for the timeout message. Port errors end the loop at once.
+    /// §2). Another valid frame (a foreign ID, an ID already answered, the wrong data length) ends the
+    /// attempt with [`BusErrorKind::WrongId`] / [`BusErrorKind::WrongLength`]: the bus is not what we
+    /// think, so it is retried from a clean state. Garbage is skipped and the last decode error kept
+    /// for the timeout message. Port errors end the loop at once. (SYNC_READ replies are the
+    /// transaction's to collect: [`Bus::control_cycle`].)
     fn collect(
         &mut self,
         expected: &[ServoId],
         data_len: usize,
         wait: Duration,
-        foreign: Foreign,
         mut on_reply: impl FnMut(usize, &StatusPacket<'_>),
     ) -> Result<Collected, BusErrorKind> {
         let end = Instant::now() + wait;
@@ -264,10 +255,10 @@ impl<P: Port> Bus<P> {
                     }
                     Some(_) => None,
                 };
-                match (problem, index, foreign) {
-                    (Some(kind), _, Foreign::Fail) => return Err(kind),
-                    (Some(_), _, Foreign::Skip) | (None, None, _) => {}
-                    (None, Some(i), _) => {
+                match (problem, index) {
+                    (Some(kind), _) => return Err(kind),
+                    (None, None) => {}
+                    (None, Some(i)) => {
                         on_reply(i, &p);
                         got.insert(p.id);
                         remaining -= 1;
@@ -557,105 +548,13 @@ impl<P: Port> Bus<P> {
         r.map_err(|kind| BusError { servo: ServoId::BROADCAST, request, kind })
     }
 
-    /// SYNC_READ of the feedback block from `ids` into `out` (same order). Servos that do not answer
-    /// are retried, then read with READ if [`BusConfig::sync_read_fallback`] is set (ref §2). Each
-    /// `out[i].status` holds register 65 OR the reply's status byte; the union of all is returned.
-    pub fn sync_read_feedback(&mut self, ids: &[ServoId], out: &mut [Feedback]) -> Result<StatusFlags, BusError> {
-        self.tx.clear();
-        self.feedback_transaction(ids, out, false)
-    }
-
-    /// One control cycle: SYNC_WRITE of `goals` and SYNC_READ of the feedback of `ids`, sent in one
-    /// write so the cycle costs one host round trip (ref §7).
-    pub fn cycle(
-        &mut self,
-        goals: &[(ServoId, Goal)],
-        ids: &[ServoId],
-        out: &mut [Feedback],
-    ) -> Result<StatusFlags, BusError> {
-        self.tx.clear();
-        self.encode_goals(goals)?;
-        self.feedback_transaction(ids, out, true)
-    }
-
-    /// Sends whatever is in `self.tx` plus a SYNC_READ, collects the replies, falls back per servo.
-    fn feedback_transaction(
-        &mut self,
-        ids: &[ServoId],
-        out: &mut [Feedback],
-        cycle: bool,
-    ) -> Result<StatusFlags, BusError> {
-        let started = Instant::now();
-        let request = Request::at(InstructionCode::SyncRead, FEEDBACK_ADDRESS, FEEDBACK_LEN);
-        if out.len() < ids.len() || ids.len() > 64 {
-            return Err(BusError {
-                servo: ServoId::BROADCAST,
-                request,
-                kind: BusErrorKind::InvalidArgument("output shorter than ID list, or more than 64 IDs"),
-            });
-        }
-        let mut got = [false; 64];
-        let mut alarms = StatusFlags::NONE;
-        let mut retries = 0u8;
-        let result = (|| {
-            loop {
-                // The IDs still to read this round, excluding those known to lack SYNC_READ.
-                let mut list = [ServoId::BROADCAST; 64];
-                let mut n = 0;
-                for (i, id) in ids.iter().enumerate() {
-                    if !got[i] && !self.no_sync_read.contains(*id) {
-                        list[n] = *id;
-                        n += 1;
-                    }
-                }
-                if n == 0 {
-                    if !self.tx.is_empty() {
-                        self.send().map_err(|kind| BusError { servo: ServoId::BROADCAST, request, kind })?;
-                        self.tx.clear();
-                    }
-                    break;
-                }
-                let mut buf = [0u8; MAX_FRAME];
-                let len = encode_sync_read(&mut buf, FEEDBACK_ADDRESS, FEEDBACK_LEN, &list[..n])
-                    .map_err(|e| BusError { servo: ServoId::BROADCAST, request, kind: BusErrorKind::Encode(e) })?;
-                self.tx.extend_from_slice(&buf[..len]);
-                let wait = self.deadline(self.tx.len() + n * (OVERHEAD + Feedback::LEN), n);
-                let silent = self.collect_sync(ids, &list[..n], out, &mut got, &mut alarms, wait, request)?;
-                self.tx.clear();
-                match silent {
-                    None => break,
-                    Some(_) if retries < self.config.retries => retries += 1,
-                    Some((id, last)) if !self.config.sync_read_fallback => {
-                        return Err(BusError {
-                            servo: id,
-                            request,
-                            kind: BusErrorKind::Timeout { waited: wait, retries, last_decode_error: last },
-                        });
-                    }
-                    Some(_) => {
-                        // Remaining servos are read one by one from now on (ref §2 fallback).
-                        for (i, id) in ids.iter().enumerate() {
-                            if !got[i] {
-                                self.no_sync_read.insert(*id);
-                            }
-                        }
-                    }
-                }
-            }
-            // Servos known to lack SYNC_READ.
-            for (i, id) in ids.iter().enumerate() {
-                if !got[i] {
-                    let r = self.read_feedback(*id)?;
-                    self.stats.fallback_reads += 1;
-                    out[i] = r.value;
-                    alarms = alarms | r.alarms;
-                    got[i] = true;
-                }
-            }
-            Ok(alarms)
-        })();
-        self.stats.record(InstructionCode::SyncRead, cycle, started.elapsed(), result.is_ok(), retries);
-        result
+    /// SYNC_READ of every servo's feedback block, through the one transaction state machine (as
+    /// [`Self::control_cycle`] without goals): one retry for servos not heard, then READ for them if
+    /// [`BusConfig::sync_read_fallback`] is set (ref §2). Each `status` holds register 65 OR the
+    /// reply's status byte.
+    pub fn sync_read_feedback<const M: usize>(&mut self, ids: &[ServoId; M]) -> Result<[Feedback; M], BusError> {
+        let mut t = Transaction::<M, 128>::new(*ids, self.config.baud, 0);
+        self.drive(&mut t, None, false)
     }
 
     /// One control cycle through the sans-IO transaction `t` (cdpr-servo's one state machine, which
@@ -668,6 +567,16 @@ impl<P: Port> Bus<P> {
         &mut self,
         t: &mut Transaction<M, B>,
         goals: Option<(&[i32; M], &[i32; M])>,
+    ) -> Result<[Feedback; M], BusError> {
+        self.drive(t, goals, true)
+    }
+
+    /// Drives `t` over the port; `cycle` says which statistics it counts in.
+    fn drive<const M: usize, const B: usize>(
+        &mut self,
+        t: &mut Transaction<M, B>,
+        goals: Option<(&[i32; M], &[i32; M])>,
+        cycle: bool,
     ) -> Result<[Feedback; M], BusError> {
         let started = Instant::now();
         let request = Request::at(InstructionCode::SyncRead, FEEDBACK_ADDRESS, FEEDBACK_LEN);
@@ -727,36 +636,7 @@ impl<P: Port> Bus<P> {
             Ok(out)
         })();
         let retries = (t.retries - retries0).min(u8::MAX as u32) as u8;
-        self.stats.record(InstructionCode::SyncRead, true, started.elapsed(), result.is_ok(), retries);
+        self.stats.record(InstructionCode::SyncRead, cycle, started.elapsed(), result.is_ok(), retries);
         result
-    }
-
-    /// Sends `self.tx` and gathers SYNC_READ replies from `listed` until all came or the deadline passed.
-    /// Returns the first silent servo and the last decode error, or `None` if all answered.
-    #[allow(clippy::too_many_arguments)]
-    fn collect_sync(
-        &mut self,
-        ids: &[ServoId],
-        listed: &[ServoId],
-        out: &mut [Feedback],
-        got: &mut [bool; 64],
-        alarms: &mut StatusFlags,
-        wait: Duration,
-        request: Request,
-    ) -> Result<Option<(ServoId, Option<DecodeError>)>, BusError> {
-        let fail = |kind| BusError { servo: ServoId::BROADCAST, request, kind };
-        self.send().map_err(fail)?;
-        // A reply that is not ours (a servo of another list, a wrong length) is skipped, not an error:
-        // the listed servos may still answer within the deadline.
-        let r = self.collect(listed, Feedback::LEN, wait, Foreign::Skip, |k, p| {
-            let Some(i) = ids.iter().position(|id| *id == listed[k]) else { return };
-            let mut fb = Feedback::decode(p.params).unwrap_or_default();
-            fb.status = fb.status | p.error;
-            *alarms = *alarms | p.error;
-            out[i] = fb;
-            got[i] = true;
-        });
-        let c = r.map_err(fail)?;
-        Ok(c.silent.map(|id| (id, c.last_decode_error)))
     }
 }

@@ -41,6 +41,20 @@ pub struct VirtualServo {
 }
 
 impl VirtualServo {
+    /// A servo with `id` as `cdpr-cli setup` and `home` leave one on a cable robot: multi-turn mode
+    /// (angle limits 0, the phase's multi-turn bit), return delay 0, torque on and holding `at` steps.
+    pub fn homed(id: ServoId, at: i32) -> Self {
+        let mut s = VirtualServo::new(id);
+        s.set(&register::MIN_ANGLE_LIMIT, 0);
+        s.set(&register::MAX_ANGLE_LIMIT, 0);
+        let phase = s.get(&register::PHASE);
+        s.set(&register::PHASE, phase | i32::from(PHASE_MULTI_TURN));
+        s.set(&register::RETURN_DELAY, 0);
+        s.set(&register::GOAL_POSITION, at);
+        s.set(&register::TORQUE_ENABLE, 1);
+        s
+    }
+
     /// A servo with `id`, SMS factory defaults, baud code 0 (1 Mbit/s) and single-turn limits 0–4095.
     pub fn new(id: ServoId) -> Self {
         let mut r = [0u8; 256];

@@ -8,7 +8,8 @@ use cdpr_servo::bus::{BusConfig, Goal};
 use cdpr_servo::fault::Fault;
 use cdpr_servo::port::open_serial;
 use cdpr_servo::register;
-use cdpr_servo::{Bus, BusErrorKind, Feedback, PtyOptions, PtyServer, ServoId, StatusFlags, VirtualBus, VirtualServo};
+use cdpr_servo::transaction::Transaction;
+use cdpr_servo::{Bus, BusErrorKind, PtyOptions, PtyServer, ServoId, StatusFlags, VirtualBus, VirtualServo};
 
 fn id(n: u8) -> ServoId {
     ServoId::new(n).expect("valid id")
@@ -92,10 +93,9 @@ fn sync_write_goals_reach_every_servo() {
 fn sync_read_returns_every_feedback_block() {
     let s = server();
     let mut bus = client(&s);
-    let ids: Vec<_> = (1..=4).map(id).collect();
-    let mut fb = [Feedback::default(); 4];
-    let alarms = bus.sync_read_feedback(&ids, &mut fb).expect("sync read");
-    assert!(alarms.is_empty());
+    let ids = [1, 2, 3, 4].map(id);
+    let fb = bus.sync_read_feedback(&ids).expect("sync read");
+    assert!(fb.iter().all(|f| f.status.is_empty()));
     let pos: Vec<i32> = fb.iter().map(|f| f.position).collect();
     // Single-turn: plant 4000 reads 4000, all within 0–4095.
     assert_eq!(pos, [1000, 2000, 3000, 4000]);
@@ -108,11 +108,12 @@ fn sync_read_returns_every_feedback_block() {
 fn cycle_writes_goals_and_reads_feedback_in_one_round_trip() {
     let s = server();
     let mut bus = client(&s);
-    let ids: Vec<_> = (1..=4).map(id).collect();
-    let goals: Vec<_> = ids.iter().map(|&i| (i, Goal { position: 2048, ..Goal::default() })).collect();
-    let mut fb = [Feedback::default(); 4];
-    bus.cycle(&goals, &ids, &mut fb).expect("cycle");
+    let ids = [1, 2, 3, 4].map(id);
+    let mut t = Transaction::<4, 128>::new(ids, 1_000_000, 0);
+    let fb = bus.control_cycle(&mut t, Some((&[2048; 4], &[0; 4]))).expect("cycle");
     assert!(fb.iter().all(|f| f.goal_position == 2048), "{fb:?}");
+    // One SYNC_WRITE and one SYNC_READ on the wire, in one write.
+    assert_eq!((s.stats().sync_write, s.stats().sync_read), (1, 1));
     assert_eq!(bus.stats().cycle.count, 1);
 }
 
@@ -121,14 +122,13 @@ fn sync_read_falls_back_to_read_for_a_servo_without_it() {
     let s = server();
     s.with_bus(|b| b.servo_mut(id(3)).map(|v| v.set_sync_read_supported(false)));
     let mut bus = client(&s);
-    let ids: Vec<_> = (1..=4).map(id).collect();
-    let mut fb = [Feedback::default(); 4];
-    bus.sync_read_feedback(&ids, &mut fb).expect("sync read with fallback");
+    let ids = [1, 2, 3, 4].map(id);
+    let fb = bus.sync_read_feedback(&ids).expect("sync read with fallback");
     assert_eq!(fb[2].position, 3000);
     assert!(bus.uses_read_fallback(id(3)) && !bus.uses_read_fallback(id(1)));
     // Second cycle: servo 3 is no longer listed, so no timeout is spent on it.
     let before = s.stats();
-    bus.sync_read_feedback(&ids, &mut fb).expect("second cycle");
+    bus.sync_read_feedback(&ids).expect("second cycle");
     let after = s.stats();
     assert_eq!((after.sync_read - before.sync_read, after.read - before.read), (1, 1));
     assert_eq!(bus.stats().fallback_reads, 2);
@@ -140,8 +140,8 @@ fn sync_read_without_fallback_names_the_silent_servo() {
     s.with_bus(|b| b.servo_mut(id(3)).map(|v| v.set_sync_read_supported(false)));
     let mut bus = client(&s);
     bus.set_config(BusConfig { sync_read_fallback: false, retries: 1, ..config() });
-    let ids: Vec<_> = (1..=4).map(id).collect();
-    let e = bus.sync_read_feedback(&ids, &mut [Feedback::default(); 4]).expect_err("servo 3 silent");
+    let ids = [1, 2, 3, 4].map(id);
+    let e = bus.sync_read_feedback(&ids).expect_err("servo 3 silent");
     let msg = e.to_string();
     assert!(msg.starts_with("servo 3: SYNC_READ 0x38 len 15: no reply within"), "{msg}");
     assert!(msg.contains("(1 retries)"), "{msg}");
@@ -156,9 +156,8 @@ fn alarm_bits_come_back_in_the_reply_not_as_a_bus_error() {
     assert!(r.alarms.contains(StatusFlags::OVERLOAD));
     let e = r.ok_if_no_alarm().expect_err("alarm surfaces on request");
     assert_eq!(e.to_string(), "servo 1: PING: servo reports alarm: overload");
-    let mut fb = [Feedback::default(); 1];
-    let alarms = bus.sync_read_feedback(&[id(1)], &mut fb).expect("sync read");
-    assert!(alarms.contains(StatusFlags::OVERLOAD) && fb[0].status.contains(StatusFlags::OVERLOAD));
+    let fb = bus.sync_read_feedback(&[id(1)]).expect("sync read");
+    assert!(fb[0].status.contains(StatusFlags::OVERLOAD));
 }
 
 #[test]
@@ -277,8 +276,7 @@ fn wire_emulation_still_answers_correctly_at_115200() {
     .expect("start");
     let mut bus = client(&s);
     bus.set_config(BusConfig { baud: 115_200, ..config() });
-    let mut fb = [Feedback::default(); 2];
-    bus.sync_read_feedback(&[id(1), id(2)], &mut fb).expect("sync read at 115200");
+    let fb = bus.sync_read_feedback(&[id(1), id(2)]).expect("sync read at 115200");
     assert!(fb.iter().all(|f| f.position == 2048));
 }
 

@@ -6,7 +6,8 @@ use std::time::Duration;
 use cdpr_servo::bus::{BusConfig, Goal};
 use cdpr_servo::link::VirtualLink;
 use cdpr_servo::register;
-use cdpr_servo::{Bus, Feedback, ServoId, VirtualBus};
+use cdpr_servo::transaction::Transaction;
+use cdpr_servo::{Bus, ServoId, VirtualBus};
 
 fn id(n: u8) -> ServoId {
     ServoId::new(n).expect("valid id")
@@ -23,13 +24,11 @@ fn bus(ids: &[ServoId]) -> Bus<VirtualLink> {
 fn servos_move_toward_their_goals() {
     let ids = [id(1), id(2)];
     let mut b = bus(&ids);
-    let goals =
-        [(id(1), Goal { position: 3000, ..Goal::default() }), (id(2), Goal { position: 1000, ..Goal::default() })];
-    let mut fb = [Feedback::default(); 2];
-    b.cycle(&goals, &ids, &mut fb).expect("cycle");
+    let mut t = Transaction::<2, 128>::new(ids, 1_000_000, 0);
+    b.control_cycle(&mut t, Some((&[3000, 1000], &[0, 0]))).expect("cycle");
     // Behaviour, not timing: after some time both have moved from 2048 toward their goal and not past it.
     std::thread::sleep(Duration::from_millis(50));
-    b.sync_read_feedback(&ids, &mut fb).expect("read");
+    let fb = b.sync_read_feedback(&ids).expect("read");
     assert!(fb[0].position > 2048 && fb[0].position <= 3000, "{:?}", fb[0]);
     assert!(fb[1].position < 2048 && fb[1].position >= 1000, "{:?}", fb[1]);
     assert!(fb[0].load >= 0 && fb[1].load <= 0, "load has the sign of the following error");
@@ -95,11 +94,14 @@ fn wire_emulation_at_1_mbaud_gives_the_same_answers() {
     let config =
         BusConfig { latency_margin: Duration::from_millis(5), eeprom_settle: Duration::ZERO, ..BusConfig::default() };
     let mut b = Bus::new(VirtualLink::new(VirtualBus::new(&ids), true), config);
+    // The acceleration once (the control cycle writes goals and speeds only), then ten cycles.
     let goals: Vec<_> =
         ids.iter().map(|&i| (i, Goal { position: 2048, speed: Some(100), acceleration: Some(5) })).collect();
-    let mut fb = [Feedback::default(); 4];
+    b.sync_write_goals(&goals).expect("goals");
+    let mut t = Transaction::<4, 128>::new(ids, 1_000_000, 0);
+    let mut fb = b.sync_read_feedback(&ids).expect("read");
     for _ in 0..10 {
-        b.cycle(&goals, &ids, &mut fb).expect("cycle");
+        fb = b.control_cycle(&mut t, Some((&[2048; 4], &[100; 4]))).expect("cycle");
     }
     assert!(fb.iter().all(|f| f.goal_position == 2048 && f.position == 2048));
     assert_eq!(b.read_register(id(3), &register::ACCELERATION).expect("read").value, 5);

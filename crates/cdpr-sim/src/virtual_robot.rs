@@ -14,7 +14,7 @@ use cdpr_core::SeedRobot;
 use cdpr_core::error::CoreError;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::sensing::LoadCalibration;
-use cdpr_servo::register::{self, PHASE_MULTI_TURN};
+use cdpr_servo::register;
 use cdpr_servo::{ServoId, ServoPhysics, VirtualBus, VirtualServo};
 
 use crate::plant::{Plant, PlantConfig};
@@ -77,17 +77,10 @@ pub fn mock_bus(
     let servos = ServoId::of_cables::<4>()
         .iter()
         .map(|&id| {
-            let mut s = VirtualServo::new(id);
-            s.set(&register::MIN_ANGLE_LIMIT, 0);
-            s.set(&register::MAX_ANGLE_LIMIT, 0);
-            let phase = s.get(&register::PHASE);
-            s.set(&register::PHASE, phase | i32::from(PHASE_MULTI_TURN));
-            s.set(&register::RETURN_DELAY, 0);
-            s.set(&register::BAUD, i32::from(code));
             // Holding where the plant is (multi-turn: register position = plant steps).
             let at = physics.state(id).map_or(0, |st| st.position);
-            s.set(&register::GOAL_POSITION, at);
-            s.set(&register::TORQUE_ENABLE, 1);
+            let mut s = VirtualServo::homed(id, at);
+            s.set(&register::BAUD, i32::from(code));
             s
         })
         .collect();
