@@ -585,6 +585,13 @@ fn firmware(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
         if let Some(f) = s.min_stack_free {
             outln!("stack             {f} bytes never touched");
         }
+        if s.rx_lost.host > 0 || s.rx_lost.bus > 0 {
+            outln!(
+                "bytes lost        {} from the host, {} on the servo bus (receiver overruns, framing errors)",
+                s.rx_lost.host,
+                s.rx_lost.bus
+            );
+        }
         outln!("tracking error    max {:.3} mm (FK on encoders, firmware)", s.max_tracking_error_m * 1e3);
         if let Some(t) = &s.tension_estimated_n {
             outln!("tension estimated {:.2} .. {:.2} N", t.min, t.max);

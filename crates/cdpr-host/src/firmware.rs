@@ -183,6 +183,7 @@ pub fn describe(f: &Fault) -> String {
         }
         Fault::Watchdog { silent } => format!("the host was silent for {:.0} ms (watchdog)", silent * 1e3),
         Fault::Bus { servo, error } => format!("servo {servo}: {error:?}"),
+        Fault::Lost { bytes } => format!("{bytes} bytes from the host lost or damaged on receipt"),
     }
 }
 
@@ -254,6 +255,9 @@ pub struct FirmwareStats {
     pub overruns: u32,
     /// Least stack never touched, bytes (stack painting), if the board measures it.
     pub min_stack_free: Option<u32>,
+    /// Bytes the firmware's receiver lost or got damaged from the host, and on the servo bus (its last
+    /// telemetry's counts, saturating at 255).
+    pub rx_lost: RxLost,
     /// Largest tracking error the firmware's cycles reported, m.
     pub max_tracking_error_m: f64,
     /// Estimated tensions, N.
@@ -264,6 +268,15 @@ pub struct FirmwareStats {
     pub bad_frames: u64,
     /// Plan chunks sent again because the firmware received them damaged.
     pub resent_chunks: u64,
+}
+
+/// Bytes the firmware's receivers lost or got damaged during a run.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct RxLost {
+    /// From the host.
+    pub host: u8,
+    /// On the servo bus.
+    pub bus: u8,
 }
 
 /// Everything a firmware run needs from the caller before the link opens.
@@ -436,6 +449,7 @@ fn follow(
     let mut records = Stats::new();
     let (mut periods, mut computes, mut buses, mut hosts) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut telemetry, mut overruns, mut duration, mut min_stack, mut resent) = (0u64, 0u32, 0.0f64, None, 0u64);
+    let mut rx_lost = RxLost::default();
     let mut faults = Vec::new();
     let mut in_flight = false;
     let mut chunk_start = 0usize;
@@ -490,6 +504,7 @@ fn follow(
                     hosts.push(f64::from(t.host_us) * 1e-6);
                 }
                 overruns = t.overruns;
+                rx_lost = RxLost { host: t.rx_lost_host, bus: t.rx_lost_bus };
                 duration = f64::from(t.time);
                 if t.stack_free > 0 {
                     min_stack =
@@ -533,6 +548,7 @@ fn follow(
         host_us: percentiles_us(&mut hosts),
         overruns,
         min_stack_free: min_stack,
+        rx_lost,
         max_tracking_error_m,
         tension_estimated_n: summary.tension_estimated_n,
         faults,

@@ -58,6 +58,12 @@ pub struct Telemetry {
     /// The cycle's tracking error: its pose estimate's distance from the set pose, m (the one its
     /// supervisor judges).
     pub tracking_error: f32,
+    /// Bytes from the host the firmware's receiver lost or got damaged since `Start` (its UART overran
+    /// or saw a framing error, or its receive ring was full), saturating at 255.
+    pub rx_lost_host: u8,
+    /// The same on the servo bus: what a noisy line or a slow main loop costs there (the replies'
+    /// checksums refuse what the losses damaged, and the transaction retries).
+    pub rx_lost_bus: u8,
 }
 
 /// An input the core's algorithms refused (`cdpr_core::CoreError`); names of inputs travel as
@@ -343,6 +349,12 @@ pub enum Fault {
         servo: u8,
         /// What went wrong.
         error: BusFault,
+    },
+    /// Bytes from the host were lost or damaged on receipt (the UART overran or saw a framing error,
+    /// or the receive ring was full); the frame they belonged to fails its CRC and is refused too.
+    Lost {
+        /// Bytes lost since the last report.
+        bytes: u32,
     },
 }
 

@@ -142,6 +142,8 @@ fn telemetry() -> Telemetry {
         overruns: 2,
         stack_free: 417,
         tracking_error: 0.0012,
+        rx_lost_host: 0,
+        rx_lost_bus: 2,
     }
 }
 
@@ -253,6 +255,8 @@ fn all_faults() -> Vec<Fault> {
         Fault::Bus { servo: 1, error: BusFault::WrongId { answered: 2 } },
         Fault::Bus { servo: 2, error: BusFault::WrongLength { expected: 15, received: 2 } },
         Fault::Bus { servo: 4, error: BusFault::Corrupt },
+        Fault::Lost { bytes: 3 },
+        Fault::Lost { bytes: u32::MAX },
     ]
 }
 
@@ -564,6 +568,8 @@ fn largest_frames_fit() {
         overruns: u32::MAX,
         stack_free: u16::MAX,
         tracking_error: f32::MAX,
+        rx_lost_host: u8::MAX,
+        rx_lost_bus: u8::MAX,
         ..telemetry()
     };
     let worst_cycle = CycleConfig {
@@ -604,7 +610,7 @@ fn largest_frames_fit() {
         assert_eq!(frame_of(&msg).len(), size, "{:?}", msg.kind());
     }
     let to_host = [
-        (ToHost::Telemetry(worst_telemetry), 154),
+        (ToHost::Telemetry(worst_telemetry), 156),
         (ToHost::Armed { pose: [0.1, -0.2, 0.0], positions: [i32::MIN; 4] }, 37),
         (ToHost::Ack { of: MessageKind::Heartbeat }, 6),
         (

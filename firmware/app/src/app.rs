@@ -138,6 +138,8 @@ struct Running {
     host_us: u32,
     watchdog_fired: bool,
     underrun_reported: bool,
+    /// The host's and the bus's lost-byte counts at `Start` (telemetry reports what a run added).
+    lost_at_start: (u32, u32),
 }
 
 /// The firmware application.
@@ -148,6 +150,8 @@ pub struct App {
     run: Option<Running>,
     decoder: link::FirmwareDecoder,
     last_frame_us: u32,
+    /// Bytes the host link's receiver lost or got damaged since boot (wraps).
+    host_lost: u32,
     board_name: &'static str,
     /// A `Commit` or `Start` to act on from the main loop.
     pending: Option<MessageKind>,
@@ -163,6 +167,7 @@ impl App {
             run: None,
             decoder: link::FirmwareDecoder::new(),
             last_frame_us: 0,
+            host_lost: 0,
             board_name,
             pending: None,
         }
@@ -230,7 +235,16 @@ impl App {
     #[inline(never)]
     #[optimize(size)]
     fn poll_host<B: Board>(&mut self, board: &mut B) {
-        while let Some(byte) = board.host_read() {
+        loop {
+            let byte = match board.host_read() {
+                Ok(Some(b)) => b,
+                Ok(None) => break,
+                Err(lost) => {
+                    self.host_lost = self.host_lost.wrapping_add(lost.bytes);
+                    Self::fault(board, Fault::Lost { bytes: lost.bytes });
+                    continue;
+                }
+            };
             match self.decoder.push(byte) {
                 None => {}
                 Some(Ok(msg)) => {
@@ -434,6 +448,7 @@ impl App {
             host_us: 0,
             watchdog_fired: false,
             underrun_reported: false,
+            lost_at_start: (self.host_lost, armed.bus.lost()),
         });
         Ok(())
     }
@@ -649,6 +664,8 @@ impl App {
                 overruns: run.overruns,
                 stack_free: board.stack_free().unwrap_or(0).min(u16::MAX as u32) as u16,
                 tracking_error: c.tracking_error,
+                rx_lost_host: since(self.host_lost, run.lost_at_start.0),
+                rx_lost_bus: since(armed.bus.lost(), run.lost_at_start.1),
             };
             let h0 = board.micros();
             Self::send(board, &ToHost::Telemetry(tel));
@@ -694,6 +711,11 @@ fn locate(robot: &PlanarRobot<SERVOS>, steps: &[i32; SERVOS]) -> Result<SVector<
             LocateError::Core(_) => f32::NAN,
         },
     })
+}
+
+/// What a wrapping count gained since `start`, saturated to a byte (the telemetry's field).
+fn since(count: u32, start: u32) -> u8 {
+    count.wrapping_sub(start).min(u8::MAX as u32) as u8
 }
 
 fn invalid(field: &str, problem: link::Problem, value: f32) -> Fault {

@@ -32,17 +32,25 @@ pub struct ServoBus {
     /// Replies are 21 bytes; 64 hold one and the start of the next (the full 258-byte decoder would
     /// cost the Mega 194 bytes of its 8 KB).
     t: Transaction<SERVOS, 64>,
+    /// Bytes the bus's receiver lost or got damaged since boot (wraps).
+    lost: u32,
 }
 
 impl ServoBus {
     /// A bus with these servos, cable `i` on `ids[i]`.
     pub fn new(ids: [ServoId; SERVOS]) -> Self {
-        ServoBus { t: Transaction::new(ids, BAUD, 0) }
+        ServoBus { t: Transaction::new(ids, BAUD, 0), lost: 0 }
     }
 
     /// The servo IDs.
     pub fn ids(&self) -> &[ServoId; SERVOS] {
         self.t.ids()
+    }
+
+    /// Bytes the bus's receiver lost or got damaged since boot (wraps): a reply they damaged fails
+    /// its checksum, and the transaction retries or fails as it would on a silent servo.
+    pub fn lost(&self) -> u32 {
+        self.lost
     }
 
     /// Sends the goals and goal speeds (if any) and reads every servo back, in one burst on the wire:
@@ -77,11 +85,12 @@ impl ServoBus {
             let mut len = 0;
             while len < chunk.len() {
                 match board.bus_read() {
-                    Some(b) => {
+                    Ok(Some(b)) => {
                         chunk[len] = b;
                         len += 1;
                     }
-                    None => break,
+                    Ok(None) => break,
+                    Err(lost) => self.lost = self.lost.wrapping_add(lost.bytes),
                 }
             }
             self.t.push(&chunk[..len]);

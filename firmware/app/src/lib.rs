@@ -13,7 +13,7 @@ pub mod plan;
 mod tests;
 
 pub use app::App;
-pub use board::Board;
+pub use board::{Board, LossCount, Lost};
 
 /// Runs the firmware on `board`, forever.
 pub fn run<B: Board>(board: &mut B) -> ! {

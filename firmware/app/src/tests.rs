@@ -27,7 +27,7 @@ use cdpr_link::{
     BusFault, Decoder, Fault, FrameErrorKind, HelloReply, MessageKind, Outcome, Phase, PlanSample, SampleChunk, Stage,
     Telemetry, ToFirmware, ToHost,
 };
-use cdpr_servo::register::{self, PHASE_MULTI_TURN};
+use cdpr_servo::register;
 use cdpr_servo::{
     Instruction, InstructionDecoder, InstructionStats, ServoCommand, ServoId, ServoPhysics, ServoState, StatusFlags,
     VirtualBus, VirtualServo,
@@ -35,7 +35,7 @@ use cdpr_servo::{
 
 use crate::bus::SERVOS;
 use crate::plan::CAPACITY;
-use crate::{App, Board};
+use crate::{App, Board, LossCount, Lost};
 
 /// The control and plan period of every test, s: the CLI's 50 Hz.
 const PERIOD: f64 = 0.02;
@@ -106,6 +106,14 @@ struct FakeBoard {
     period_us: Option<u32>,
     /// A tick the test fired and the firmware has not taken yet.
     tick: bool,
+    /// The host receiver's running count of lost bytes (the test drops bytes and counts them here),
+    /// and what the board reported of it.
+    host_lost: u32,
+    host_reported: LossCount,
+    /// Drop this many bytes of the next reply on the bus, counted in `bus_lost`.
+    bus_drop: usize,
+    bus_lost: u32,
+    bus_reported: LossCount,
 }
 
 impl FakeBoard {
@@ -113,21 +121,7 @@ impl FakeBoard {
     /// mode, return delay 0, torque on and holding where they are.
     fn new(steps: [i32; SERVOS], loads: [i32; SERVOS]) -> Self {
         let ids = ServoId::of_cables::<SERVOS>();
-        let servos = ids
-            .iter()
-            .zip(steps)
-            .map(|(&id, at)| {
-                let mut s = VirtualServo::new(id);
-                s.set(&register::MIN_ANGLE_LIMIT, 0);
-                s.set(&register::MAX_ANGLE_LIMIT, 0);
-                let phase = s.get(&register::PHASE);
-                s.set(&register::PHASE, phase | i32::from(PHASE_MULTI_TURN));
-                s.set(&register::RETURN_DELAY, 0);
-                s.set(&register::GOAL_POSITION, at);
-                s.set(&register::TORQUE_ENABLE, 1);
-                s
-            })
-            .collect();
+        let servos = ids.iter().zip(steps).map(|(&id, at)| VirtualServo::homed(id, at)).collect();
         let plant = Holding { ids, positions: steps, loads, torque: [true; SERVOS] };
         let mut bus = VirtualBus::with_physics(servos, Box::new(plant));
         // The plant's state into the feedback registers before the first instruction.
@@ -142,6 +136,11 @@ impl FakeBoard {
             muted: Vec::new(),
             period_us: None,
             tick: false,
+            host_lost: 0,
+            host_reported: LossCount::new(),
+            bus_drop: 0,
+            bus_lost: 0,
+            bus_reported: LossCount::new(),
         }
     }
 
@@ -164,8 +163,9 @@ impl FakeBoard {
 impl Board for FakeBoard {
     const NAME: &'static str = "fake-board";
 
-    fn host_read(&mut self) -> Option<u8> {
-        self.host_in.pop_front()
+    fn host_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.host_reported.check(self.host_lost, 32)?;
+        Ok(self.host_in.pop_front())
     }
 
     fn host_write(&mut self, bytes: &[u8]) {
@@ -181,16 +181,21 @@ impl Board for FakeBoard {
         self.bus.receive(self.now_us as f64 * 1e-6, bytes);
         while let Some(t) = self.bus.poll_transmit() {
             if !self.muted.contains(&t.servo) {
-                self.bus_rx.extend(t.bytes);
+                // A receiver overrun: the reply's first bytes never reach the ring.
+                let dropped = self.bus_drop.min(t.bytes.len());
+                self.bus_drop -= dropped;
+                self.bus_lost += dropped as u32;
+                self.bus_rx.extend(&t.bytes[dropped..]);
             }
         }
     }
 
-    fn bus_read(&mut self) -> Option<u8> {
+    fn bus_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.bus_reported.check(self.bus_lost, 32)?;
         // Each byte arrives a byte's time later; a read that finds none lets that time pass too, so
         // that the firmware's reply deadline comes on a silent bus.
         self.now_us += BYTE_US;
-        self.bus_rx.pop_front()
+        Ok(self.bus_rx.pop_front())
     }
 
     fn micros(&self) -> u32 {
@@ -669,9 +674,9 @@ fn one_servo_that_stops_answering_is_named_in_bus_lost() {
     let (_, ticks) = mute_bus_from(&[3], from);
     assert_eq!(ticks.len(), from + FAILED_TRANSACTIONS as usize);
     let last = ticks.last().expect("ticks");
-    // Cable index 2's servo, ID 3. (The fault calls it corrupt, not a timeout, because the other
-    // servos' replies came back in the same transaction; only the ID is asserted.)
-    assert!(matches!(faults(last)[..], [Fault::Bus { servo: 3, .. }]), "{:?}", faults(last));
+    // Cable index 2's servo, ID 3: a timeout, as the others' replies came and its did not (the
+    // retry asks it alone and it stays silent).
+    assert_eq!(faults(last), [Fault::Bus { servo: 3, error: BusFault::Timeout }]);
     assert_eq!(done(last), Some(Outcome::BusLost { servo: 3 }));
 }
 
@@ -908,4 +913,63 @@ fn a_corrupted_frame_is_refused_and_the_next_one_taken() {
         [ToHost::HelloReply(_)]
     ));
     assert_nothing_written(&rig);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// What the receivers lose
+
+#[test]
+fn bytes_lost_from_the_host_are_reported_and_the_next_frame_is_taken() {
+    let mut rig = Rig::new();
+    assert!(matches!(
+        rig.request(&ToFirmware::Hello { version: cdpr_link::PROTOCOL_VERSION })[..],
+        [ToHost::HelloReply(_)]
+    ));
+    // A plan header whose byte 2 the receiver lost (an overrun): the loss is reported as what it is,
+    // then the frame it damaged fails its CRC; the next frame is taken.
+    let mut buf = [0u8; cdpr_link::MAX_FRAME];
+    let mut frame =
+        cdpr_link::encode(&ToFirmware::PlanHeader { period: 0.02, len: 100 }, &mut buf).expect("fits").to_vec();
+    frame.remove(2);
+    rig.board.host_lost += 1;
+    rig.board.host_in.extend(frame);
+    match rig.poll()[..] {
+        [ToHost::Fault(Fault::Lost { bytes: 1 }), ToHost::Fault(Fault::Frame(_))] => {}
+        ref other => panic!("a lost byte: {other:?}"),
+    }
+    assert!(matches!(
+        rig.request(&ToFirmware::Hello { version: cdpr_link::PROTOCOL_VERSION })[..],
+        [ToHost::HelloReply(_)]
+    ));
+    assert_nothing_written(&rig);
+}
+
+#[test]
+fn bytes_lost_on_the_bus_cost_a_retry_and_show_in_telemetry() {
+    let mut rig = Rig::new();
+    let (pose, _) = rig.arm(ControlKind::Position, 1);
+    rig.plan(20, &still(pose, 20));
+    rig.start();
+    for j in 0..20 {
+        if j % 5 == 0 {
+            rig.send(&ToFirmware::Heartbeat);
+        }
+        if j == 5 {
+            // Three bytes of the next reply never reach the ring: its frame is damaged, the
+            // transaction asks again, and the cycle goes on.
+            rig.board.bus_drop = 3;
+        }
+        let before = rig.board.bus_frames.len();
+        let out = rig.tick();
+        assert!(faults(&out).is_empty(), "tick {j}: {out:?}");
+        let t = telemetry(&out).expect("every tick runs the cycle");
+        assert_eq!(rig.board.bus_frames.len() - before, if j == 5 { 2 } else { 1 }, "tick {j}: the retry");
+        assert_eq!(t.rx_lost_bus, if j >= 5 { 3 } else { 0 }, "tick {j}");
+        assert_eq!(t.rx_lost_host, 0, "tick {j}");
+        if let Some(o) = done(&out) {
+            assert_eq!(o, Outcome::Completed);
+            return;
+        }
+    }
+    panic!("the run did not complete");
 }

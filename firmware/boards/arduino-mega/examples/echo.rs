@@ -10,11 +10,11 @@ fn main() -> ! {
     let mut board = Mega::take();
     board.set_period_us(20_000);
     loop {
-        while let Some(b) = board.host_read() {
+        while let Ok(Some(b)) = board.host_read() {
             board.host_write(&[b]);
             board.bus_send(&[b]);
         }
-        while let Some(b) = board.bus_read() {
+        while let Ok(Some(b)) = board.bus_read() {
             board.host_write(&[b]);
         }
     }

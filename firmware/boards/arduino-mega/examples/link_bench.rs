@@ -38,6 +38,8 @@ fn main() -> ! {
         overruns: 0,
         stack_free: 1_910,
         tracking_error: 0.0012,
+        rx_lost_host: 0,
+        rx_lost_bus: 0,
     }));
     let mut buf = [0u8; cdpr_link::MAX_FRAME];
     let t0 = board.cycles();

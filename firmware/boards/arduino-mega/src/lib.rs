@@ -8,7 +8,7 @@ pub mod timers;
 pub mod uart;
 
 use avr_device::atmega2560 as pac;
-use cdpr_firmware::Board;
+use cdpr_firmware::{Board, LossCount, Lost};
 
 pub use uart::{BUS_DIR_ARDUINO_PIN, BUS_DIR_PORT_BIT, BUS_RX_SIZE, HOST_RX_SIZE};
 
@@ -34,6 +34,9 @@ pub struct Mega {
     last_tick: u32,
     /// The stack's high-water scan, a step per `stack_free` call.
     stack: stack::Sweep,
+    /// What the receivers' loss counts (ring overruns plus hardware errors) were last reported at.
+    host_losses: LossCount,
+    bus_losses: LossCount,
 }
 
 impl Mega {
@@ -51,6 +54,8 @@ impl Mega {
             tc3: dp.TC3,
             last_tick: 0,
             stack: stack::Sweep::new(),
+            host_losses: LossCount::new(),
+            bus_losses: LossCount::new(),
         };
         // a tick exists from boot (the app's `run` sets its own period first thing anyway)
         board.set_period_us(1_000);
@@ -68,22 +73,22 @@ impl Mega {
         missed
     }
 
-    /// Bytes lost because the host ring was full (saturates at 255).
+    /// Bytes lost because the host ring was full (wraps at 256).
     pub fn host_rx_overruns(&self) -> u8 {
         uart::HOST_RX.overruns()
     }
 
-    /// Bytes lost because the bus ring was full (saturates at 255).
+    /// Bytes lost because the bus ring was full (wraps at 256).
     pub fn bus_rx_overruns(&self) -> u8 {
         uart::BUS_RX.overruns()
     }
 
-    /// Bytes received on the bus with a framing error or after a hardware overrun (saturates).
+    /// Bytes received on the bus with a framing error or after a hardware overrun (wraps at 256).
     pub fn bus_rx_errors(&self) -> u8 {
         unsafe { (&raw const uart::BUS_RX_ERRORS).read_volatile() }
     }
 
-    /// Bytes received from the host with a framing error or after a hardware overrun (saturates).
+    /// Bytes received from the host with a framing error or after a hardware overrun (wraps at 256).
     pub fn host_rx_errors(&self) -> u8 {
         unsafe { (&raw const uart::HOST_RX_ERRORS).read_volatile() }
     }
@@ -95,8 +100,10 @@ impl Board for Mega {
     // more. A longer wait only costs time when a servo is silent, and then the run stops anyway.
     const REPLY_MARGIN_US: u32 = 8_000;
 
-    fn host_read(&mut self) -> Option<u8> {
-        uart::HOST_RX.pop()
+    fn host_read(&mut self) -> Result<Option<u8>, Lost> {
+        // Two wrapping byte counts summed wrap at 256 too.
+        self.host_losses.check(u32::from(self.host_rx_overruns().wrapping_add(self.host_rx_errors())), 8)?;
+        Ok(uart::HOST_RX.pop())
     }
 
     fn host_write(&mut self, bytes: &[u8]) {
@@ -107,8 +114,9 @@ impl Board for Mega {
         uart::bus_send(&self.usart1, bytes);
     }
 
-    fn bus_read(&mut self) -> Option<u8> {
-        uart::BUS_RX.pop()
+    fn bus_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.bus_losses.check(u32::from(self.bus_rx_overruns().wrapping_add(self.bus_rx_errors())), 8)?;
+        Ok(uart::BUS_RX.pop())
     }
 
     fn micros(&self) -> u32 {

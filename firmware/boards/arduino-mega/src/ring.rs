@@ -14,7 +14,7 @@ pub struct Ring<const N: usize> {
     head: UnsafeCell<u8>,
     /// Next slot the consumer reads; only the consumer stores it.
     tail: UnsafeCell<u8>,
-    /// Bytes dropped because the ring was full (saturates); producer-owned.
+    /// Bytes dropped because the ring was full (wraps at 256); producer-owned.
     overruns: UnsafeCell<u8>,
 }
 
@@ -49,7 +49,7 @@ impl<const N: usize> Ring<N> {
             let next = head.wrapping_add(1) & Self::MASK;
             if next == read_volatile(self.tail.get()) {
                 let o = read_volatile(self.overruns.get());
-                write_volatile(self.overruns.get(), o.saturating_add(1));
+                write_volatile(self.overruns.get(), o.wrapping_add(1));
                 return;
             }
             write_volatile((self.buf.get() as *mut u8).add(head as usize), byte);
@@ -96,7 +96,8 @@ impl<const N: usize> Ring<N> {
         unsafe { write_volatile(self.tail.get(), read_volatile(self.head.get())) }
     }
 
-    /// Bytes dropped because the main loop did not drain the ring in time (saturates at 255).
+    /// Bytes dropped because the main loop did not drain the ring in time (wraps at 256: the board
+    /// reports what it gained since it last looked).
     pub fn overruns(&self) -> u8 {
         unsafe { read_volatile(self.overruns.get()) }
     }

@@ -76,9 +76,9 @@ pub fn bus_release() {
 /// PD2 = RXD1 (Arduino pin 19): pulled up because the MAX485 floats its RO output while /RE is high.
 const RXD1_PORTD_BIT: u8 = 2;
 
-/// Receive errors flagged by the USART hardware (framing error or hardware overrun), saturating.
+/// Receive errors flagged by the USART hardware (framing error or hardware overrun), wrapping at 256.
 /// Written only by the RX interrupts; bytes with errors are still queued (the frame checksum
-/// decides), so these only tell how noisy a line is.
+/// decides); the board reports what these gained (`Board::host_read`, `bus_read`).
 pub static mut HOST_RX_ERRORS: u8 = 0;
 pub static mut BUS_RX_ERRORS: u8 = 0;
 
@@ -179,7 +179,7 @@ pub fn host_tx_enabled(u0: &pac::USART0) -> bool {
 #[inline(always)]
 fn count_error(status: u8, counter: *mut u8) {
     if status & (FE | DOR) != 0 {
-        unsafe { counter.write_volatile(counter.read_volatile().saturating_add(1)) }
+        unsafe { counter.write_volatile(counter.read_volatile().wrapping_add(1)) }
     }
 }
 

@@ -1,6 +1,6 @@
 //! `Mps2`: the `Board` of the AN386 — host link on UART0, servo bus on UART1, tick, clocks, stack.
 
-use cdpr_firmware::Board;
+use cdpr_firmware::{Board, LossCount, Lost};
 use cortex_m::peripheral::NVIC;
 
 use crate::ring::Ring;
@@ -29,6 +29,9 @@ pub struct Mps2 {
     tick: Tick,
     /// PCLK cycles per bit on the bus (UART1's BAUDDIV).
     bus_bit_cycles: u32,
+    /// What the rings' loss counts (overruns of the ring and of the UART) were last reported at.
+    host_losses: LossCount,
+    bus_losses: LossCount,
 }
 
 impl Mps2 {
@@ -53,7 +56,7 @@ impl Mps2 {
             NVIC::unmask(Irq::Timer0);
             NVIC::unmask(Irq::DualTimer);
         }
-        Some(Mps2 { tick: Tick::new(), bus_bit_cycles })
+        Some(Mps2 { tick: Tick::new(), bus_bit_cycles, host_losses: LossCount::new(), bus_losses: LossCount::new() })
     }
 
     /// Sleeps (WFI) until an interrupt (a received byte, a tick), unless a
@@ -98,8 +101,9 @@ impl Board for Mps2 {
         Mps2::idle(self);
     }
 
-    fn host_read(&mut self) -> Option<u8> {
-        HOST_RX.pop()
+    fn host_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.host_losses.check(HOST_RX.dropped(), 32)?;
+        Ok(HOST_RX.pop())
     }
 
     fn host_write(&mut self, bytes: &[u8]) {
@@ -125,8 +129,9 @@ impl Board for Mps2 {
         // returns no echo to drop.
     }
 
-    fn bus_read(&mut self) -> Option<u8> {
-        BUS_RX.pop()
+    fn bus_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.bus_losses.check(BUS_RX.dropped(), 32)?;
+        Ok(BUS_RX.pop())
     }
 
     fn micros(&self) -> u32 {

@@ -19,12 +19,12 @@ pub fn run(board: &mut Mps2) -> ! {
     let mut burst = [0u8; 1024];
     let (mut len, mut last_us) = (0usize, 0u32);
     loop {
-        while let Some(b) = board.host_read() {
+        while let Ok(Some(b)) = board.host_read() {
             board.host_write(&[b]);
             board.bus_send(&[b]);
         }
         while len < burst.len() {
-            let Some(b) = board.bus_read() else { break };
+            let Ok(Some(b)) = board.bus_read() else { break };
             burst[len] = b;
             len += 1;
             last_us = board.micros();

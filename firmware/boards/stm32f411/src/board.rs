@@ -1,7 +1,7 @@
 //! `Stm32f411`: the `Board` of an STM32F411 — host link on USART2, servo bus on USART1 through an
 //! RS485 transceiver with its direction on PA8, tick and clocks on TIM2, DWT cycle counter.
 
-use cdpr_firmware::Board;
+use cdpr_firmware::{Board, LossCount, Lost};
 use cortex_m::peripheral::{DWT, NVIC};
 
 use crate::clock::{self, PCLK1_HZ, PCLK2_HZ, SYSCLK_HZ};
@@ -45,6 +45,9 @@ pub fn bus_drive(transmit: bool) {
 /// The STM32F411 board. Only one exists (`take`): the rings have one consumer.
 pub struct Stm32f411 {
     tick: Tick,
+    /// What the rings' loss counts (overruns of the ring and of the USART) were last reported at.
+    host_losses: LossCount,
+    bus_losses: LossCount,
 }
 
 impl Stm32f411 {
@@ -90,15 +93,16 @@ impl Stm32f411 {
             NVIC::unmask(Interrupt::USART2);
             NVIC::unmask(Interrupt::TIM2);
         }
-        Some(Stm32f411 { tick: Tick::new() })
+        Some(Stm32f411 { tick: Tick::new(), host_losses: LossCount::new(), bus_losses: LossCount::new() })
     }
 }
 
 impl Board for Stm32f411 {
     const NAME: &'static str = "stm32f411";
 
-    fn host_read(&mut self) -> Option<u8> {
-        HOST_RX.pop()
+    fn host_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.host_losses.check(HOST_RX.dropped(), 32)?;
+        Ok(HOST_RX.pop())
     }
 
     fn host_write(&mut self, bytes: &[u8]) {
@@ -119,8 +123,9 @@ impl Board for Stm32f411 {
         bus_drive(false);
     }
 
-    fn bus_read(&mut self) -> Option<u8> {
-        BUS_RX.pop()
+    fn bus_read(&mut self) -> Result<Option<u8>, Lost> {
+        self.bus_losses.check(BUS_RX.dropped(), 32)?;
+        Ok(BUS_RX.pop())
     }
 
     fn micros(&self) -> u32 {
