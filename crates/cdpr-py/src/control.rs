@@ -459,9 +459,7 @@ pub fn simulate<'py>(
             .map_err(|_| Error::input("control must be a controller name or a list of names"))?,
     };
     let kinds = names.iter().map(|n| parse_kind(n)).collect::<Result<Vec<_>, _>>()?;
-    if !(period > 0.0 && period.is_finite()) {
-        return Err(Error::input(format!("period {period} s must be positive and finite")).into());
-    }
+    check_period(period)?;
     if !(disturbance >= 0.0 && disturbance.is_finite()) {
         return Err(Error::input(format!("disturbance {disturbance} N must be finite and non-negative")).into());
     }

@@ -98,10 +98,10 @@ def test_controller_errors(robot, circle):
         cdpr.Controller(robot, tension_filter=0.0)
     with pytest.raises(cdpr.InputError, match=r"controller setting `force_gain` = -1 is out of range"):
         cdpr.Controller(robot, force_gain=-1.0)
-    with pytest.raises(cdpr.InputError, match=r"period 0.0 s is out of range: give 0.0001 to 1.0 s"):
+    with pytest.raises(cdpr.InputError, match=r"period 0 s is out of range: give 0\.0001 to 1 s"):
         cdpr.Controller(robot, period=0.0)
     # A period far below the simulator's step would ask for more plan than memory holds: refused.
-    with pytest.raises(cdpr.InputError, match=r"period 1e-09 s is out of range"):
+    with pytest.raises(cdpr.InputError, match=r"period 0\.000000001 s is out of range: give 0\.0001 to 1 s"):
         cdpr.simulate(robot, period=1e-9)
     c = cdpr.Controller(robot)
     with pytest.raises(cdpr.InputError, match=r"pose_set must have shape \(3,\), got \(2,\)"):
