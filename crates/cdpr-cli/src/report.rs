@@ -4,7 +4,8 @@
 //! The summary is recomputed from the per-cycle messages with the same definitions as `run`'s (the
 //! same percentiles, errors against the same set pose, the same tension ranges), so on a complete
 //! log the two agree; what only `run` knew (bus retries, CPU time) is not in the log and not here.
-//! The outcome is read from the events: a controlled stop, an interrupt, or all planned samples run.
+//! The outcome is the log's typed outcome record (`/cdpr/outcome`, docs/logs.md); a log without one
+//! (a run killed before it ended) is reported as ended early.
 
 use std::path::{Path, PathBuf};
 
