@@ -4,8 +4,8 @@
 # their pytest suite. The venv is $CDPR_PYTHON's (scripts/test.sh makes .venv and sets it); without
 # it, .venv at the repository root is made here. Exits non-zero when the build or a test fails.
 # The benchmark (crates/cdpr-py/bench/bench.py) is not run here.
-# Usage: bash scripts/test-python.sh [install|test]   (both by default; scripts/test.sh builds the
-# wheel beside cargo test and runs pytest after it, since the log tests run the cdpr-cli it builds)
+# Usage: bash scripts/test-python.sh [install|test]   (both by default; the log tests run the cdpr-cli
+# that `cargo test` builds, so scripts/test.sh calls this after it)
 set -euo pipefail
 what="${1:-all}"
 cd "$(dirname "$0")/.."
