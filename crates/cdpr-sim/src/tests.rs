@@ -207,3 +207,71 @@ fn one_tuning_holds_at_100_200_and_1000_hz() {
         assert!((e.2 / reference.2 - 1.0).abs() < 0.2, "rms errors {errors:?}");
     }
 }
+
+/// The seed circle under hybrid control at 50 Hz, stepped as the firmware steps it: the cycle's time
+/// is its tick's, and the bus transaction (goals out, readings in) follows the cycle's compute time.
+/// `schedule(k)` gives cycle k's period and compute time, s. Returns the largest gap between the
+/// estimated and the true tension of any cable after the first second, and the outcome.
+fn estimate_gap(schedule: impl Fn(usize) -> (f64, f64)) -> (f64, Option<Outcome>) {
+    let robot = seed::robot();
+    let period = 0.02;
+    let mut sc = Scenario::new(Curve::SeedCircle, PlantConfig::seed());
+    sc.period = period;
+    sc.calibrate = false;
+    let plan = sc.plan().unwrap();
+    let start = plan.samples[0].pose;
+    let mut plant = Plant::new(&robot, sc.plant, start).unwrap();
+    let located = locate(&robot, &plant.readings().map(|r| r.position)).unwrap();
+    let config = CycleConfig::new(ControlKind::Hybrid, period);
+    let cycle = Cycle::new(&robot, config, TensionSensor::nominal(&robot), located).unwrap();
+    let mut session = Session::new(cycle, SessionConfig::default()).unwrap();
+    let mut readings = plant.readings();
+    let hold = cdpr_core::session::arm(&mut readings);
+    plant.set_goals(&hold);
+    let mut readings = plant.readings();
+    let t0 = plant.time();
+    let (mut t, mut gap) = (t0, 0.0f64);
+    for k in 0..(plan.samples.len() * 2) {
+        let (dt, compute) = schedule(k);
+        t += dt;
+        plant.advance_to(t).unwrap();
+        let truth = plant.tensions();
+        let out = session.step(&robot, t, &plan, &readings);
+        plant.advance_to(t + compute).unwrap();
+        if let Some(g) = out.cycle.goals {
+            plant.set_goals_at(&g, &out.cycle.speeds);
+        }
+        readings = plant.readings();
+        if t - t0 > 1.0 {
+            gap = gap.max((out.cycle.tensions_est - truth).abs().max());
+        }
+        if let Some(o) = out.done {
+            return (gap, Some(o));
+        }
+    }
+    (gap, None)
+}
+
+#[test]
+fn overrunning_and_late_ticks_do_not_stop_the_run_and_overruns_keep_the_estimate() {
+    // On time: 20 ms ticks, 18 ms of compute before the transaction (the Mega's hybrid cycle). The
+    // nominal load calibration leaves gaps of several newtons (the plant's load gains are 3 % off,
+    // its friction and stiction unmodelled): the reference the others are held to.
+    let (steady, o) = estimate_gap(|_| (0.02, 0.018));
+    // Every cycle overrunning its tick (compute, bus and telemetry 22.5 ms at 50 Hz on the Mega):
+    // back to back. Goals spanning the nominal period left the servos standing 2.5 ms a cycle, and
+    // the restarts' load readings stopped the run for slack within a second; spanning the measured
+    // period, the estimate is as good as on time (1 N of margin: the runs differ in timing only).
+    let (overrun, o2) = estimate_gap(|_| (0.0225, 0.018));
+    // Every tenth tick late by one to three periods (ticks skipped). The servos caught up at up to four
+    // times the speed and the run stopped (slack, or tracking); now the plan waits (a cycle advances
+    // it at most MAX_ADVANCE periods) and the run completes. The estimate is not yet held: the
+    // servos stand through a late tick, and their restart's acceleration duty in the load readings
+    // sets the hybrid loop ringing for more than 100 ms (23 N of gap measured).
+    let (late, o3) = estimate_gap(|k| (if k % 10 == 9 { 0.02 * (2 + (k / 10) % 3) as f64 } else { 0.02 }, 0.018));
+    eprintln!("tension estimate's gap: on time {steady:.2} N, overrunning {overrun:.2} N, late ticks {late:.2} N");
+    assert_eq!(o, Some(Outcome::Completed));
+    assert_eq!(o2, Some(Outcome::Completed), "overrunning");
+    assert_eq!(o3, Some(Outcome::Completed), "late ticks");
+    assert!(overrun < steady + 1.0, "on time {steady:.2} N, overrunning {overrun:.2} N");
+}

@@ -80,6 +80,10 @@ impl<const N: usize> SetPoint<N> {
 /// [`CycleConfig::new`]); a host that configures an f32 cycle (cdpr-link's upload) uses it too.
 pub const SINGLE_FK_STEP_TOLERANCE: f32 = 1e-3;
 
+/// The weight of each measured period in the estimate of when the next goal is due (an average over
+/// about four cycles).
+const PERIOD_AVERAGING: Real = 0.25;
+
 /// Settings of the cycle beyond the controller's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -214,6 +218,8 @@ pub struct Cycle<const N: usize, const M: usize> {
     /// Rate of the pose estimate over the last cycle (zero after a lost or first estimate).
     pose_rate: SVector<Real, N>,
     last_t: Option<Real>,
+    /// The period the next goal is expected after, s: the measured periods, averaged (see `step`).
+    period_est: Real,
     sent: Option<[i32; M]>,
     last: Option<Command<N, M>>,
 }
@@ -238,6 +244,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
             pose_est: start,
             pose_rate: SVector::zeros(),
             last_t: None,
+            period_est: config.period,
             sent: None,
             last: None,
         })
@@ -283,6 +290,13 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         if t.is_finite() {
             self.last_t = Some(t);
         }
+        // When the next goal will be due: the shell's periods averaged over a few cycles, never under
+        // the nominal one. A loop that overruns its tick runs back to back at its own period, and its
+        // goals must span that; one late tick must not stretch the next goals as if all were late.
+        if dt.is_finite() && dt > 0.0 {
+            self.period_est += (dt - self.period_est) * PERIOD_AVERAGING;
+        }
+        let next = self.period_est.max(self.config.period);
 
         // 1. Tensions from the servos' own loads.
         let loads = readings.map(|r| r.load);
@@ -337,7 +351,7 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         );
 
         // 4. The controller at the led set pose.
-        let lead = self.config.servo_lag + dt;
+        let lead = self.config.servo_lag + next;
         let pose_set = set.pose + set.velocity * lead + set.acceleration * (0.5 * lead * lead);
         let a = set.acceleration;
         let inertial = SVector::<Real, N>::from_fn(|i, _| {
@@ -358,9 +372,9 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
                 flags.saturated = cmd.flags.saturated;
                 flags.pose_saturated = cmd.flags.pose_saturated;
                 flags.infeasible = cmd.flags.infeasible;
-                // From the goal the servo holds now to the new one in one nominal period, rounded up: the
-                // next goal is due a period from now, and a late one only makes the servo wait there.
-                let per_period = 1.0 / self.config.period;
+                // From the goal the servo holds now to the new one by the time the next is due, rounded
+                // up; a later one only makes the servo wait there.
+                let per_period = 1.0 / next;
                 for (i, v) in speeds.iter_mut().enumerate() {
                     let d = (cmd.steps[i] as i64 - readings[i].goal as i64).unsigned_abs() as Real;
                     *v = if d == 0.0 { 0 } else { crate::math::ceil(d * per_period).clamp(1.0, 32767.0) as i32 };

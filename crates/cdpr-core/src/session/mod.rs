@@ -175,6 +175,11 @@ impl fmt::Display for Outcome {
     }
 }
 
+/// The most a cycle advances its plan, in nominal periods: a loop that overruns its tick a little keeps
+/// to the plan's schedule; a tick late by more delays the plan by the rest (a shell on a drift-free
+/// schedule, the host's, never comes near it).
+pub const MAX_ADVANCE: Real = 1.5;
+
 /// Settings of the session around the cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -371,7 +376,12 @@ impl<const N: usize, const M: usize> Session<N, M> {
         let available = plan.available().min(plan.len());
         let period = plan.period();
         let dt_plan = self.cycle.last_time().map_or(0.0, |l| if t.is_finite() && t > l { t - l } else { 0.0 });
-        // Time scaling: the plan advances with the clock (a late cycle does not slow it), times the rate.
+        // A late cycle (ticks skipped) advances the plan by at most MAX_ADVANCE nominal periods: the plan
+        // runs late instead of the servos catching up at a multiple of the planned speed, whose
+        // acceleration torque their load readings would carry into the tension estimate.
+        let dt_plan = dt_plan.min(MAX_ADVANCE * self.cycle.config().period);
+        // Time scaling: the plan advances with the clock (a cycle that is late by less than that does
+        // not slow it), times the rate.
         if self.started && period > 0.0 && self.outcome.is_none() {
             match self.phase {
                 Phase::Follow => {}
