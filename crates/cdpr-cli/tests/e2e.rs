@@ -301,11 +301,10 @@ fn an_alarm_during_a_ctrl_c_stop_decides_the_exit_code() {
     assert_eq!(outcome[0]["cable"], 3);
 }
 
-#[test]
-fn sigterm_ends_a_run_held_for_a_terminal_with_143_and_its_summary() {
-    // With a terminal on stdin a Ctrl-C stops and holds (until a second one); SIGTERM, which no one at
-    // a terminal sends, decelerates and then ends the run: exit 143 and the summary.
-    let (_terminal, stdin) = terminal_stdin();
+/// `run circle --mock --realtime --json` with a terminal on stdin (a Ctrl-C there stops and holds),
+/// two seconds into the circle; the terminal's other end, which must live as long as the run.
+fn circle_held_for_a_terminal() -> (serialport::TTYPort, std::process::Child) {
+    let (terminal, stdin) = terminal_stdin();
     let child = std::process::Command::new(BIN)
         .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--json", "-q"])
         .stdin(stdin)
@@ -314,6 +313,14 @@ fn sigterm_ends_a_run_held_for_a_terminal_with_143_and_its_summary() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs(2));
+    (terminal, child)
+}
+
+#[test]
+fn sigterm_ends_a_run_held_for_a_terminal_with_143_and_its_summary() {
+    // With a terminal on stdin a Ctrl-C stops and holds (until a second one); SIGTERM, which no one at
+    // a terminal sends, decelerates and then ends the run: exit 143 and the summary.
+    let (_terminal, child) = circle_held_for_a_terminal();
     signal(child.id(), "TERM");
     let t0 = std::time::Instant::now();
     let out = child.wait_with_output().unwrap();
@@ -330,15 +337,7 @@ fn sigterm_ends_a_run_held_for_a_terminal_with_143_and_its_summary() {
 fn a_second_ctrl_c_releases_a_held_run() {
     // A terminal on stdin: the first Ctrl-C stops and holds (supervised), the second releases the
     // torque and ends the run: exit 130, the summary says so.
-    let (_terminal, stdin) = terminal_stdin();
-    let child = std::process::Command::new(BIN)
-        .args(["run", "circle", "--mock", "--realtime", START, "--laps", "1", "--json", "-q"])
-        .stdin(stdin)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(2));
+    let (_terminal, child) = circle_held_for_a_terminal();
     signal(child.id(), "INT");
     // Held: still running a second later (the stop takes 0.1 s).
     std::thread::sleep(Duration::from_secs(1));

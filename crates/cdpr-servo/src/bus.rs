@@ -248,17 +248,12 @@ impl<P: Port> Bus<P> {
                     Ok(p) => p,
                 };
                 let index = expected.iter().position(|id| *id == p.id).filter(|_| !got.contains(p.id));
-                let problem = match index {
-                    None => Some(BusErrorKind::WrongId { actual: p.id }),
+                match index {
+                    None => return Err(BusErrorKind::WrongId { actual: p.id }),
                     Some(_) if p.params.len() != data_len => {
-                        Some(BusErrorKind::WrongLength { expected: data_len, actual: p.params.len() })
+                        return Err(BusErrorKind::WrongLength { expected: data_len, actual: p.params.len() });
                     }
-                    Some(_) => None,
-                };
-                match (problem, index) {
-                    (Some(kind), _) => return Err(kind),
-                    (None, None) => {}
-                    (None, Some(i)) => {
+                    Some(i) => {
                         on_reply(i, &p);
                         got.insert(p.id);
                         remaining -= 1;
