@@ -188,6 +188,49 @@ fn a_bad_robot_file_is_refused_with_the_field_named() {
 }
 
 #[test]
+fn config_prints_a_template_for_every_supported_type_and_other_robots_are_refused_with_the_reason() {
+    let dir = scratch("templates");
+    // A suspended type (2 cables for 2 degrees of freedom) and a fully constrained spatial one: each
+    // template is a file `config --robot` reads back to the same text (normalised).
+    for (pattern, cables) in [("planar-point", "2"), ("spatial-pose", "8"), ("planar-pose", "4")] {
+        let out = run(BIN, &["config", "--pattern", pattern, "--cables", cables], Duration::from_secs(30));
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        let text = String::from_utf8(out.stdout).unwrap();
+        assert!(text.contains(&format!("pattern = \"{pattern}\"")), "{text}");
+        assert_eq!(text.matches("[[cable]]").count(), cables.parse::<usize>().unwrap(), "{text}");
+        let file = dir.join(format!("{pattern}-{cables}.toml"));
+        std::fs::write(&file, &text).unwrap();
+        let back = run(BIN, &["config", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
+        assert_eq!(back.status.code(), Some(0), "{}", stderr(&back));
+        let body = |t: &str| t.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
+        assert_eq!(body(&String::from_utf8(back.stdout).unwrap()), body(&text));
+    }
+    // The suspended template says why it needs gravity.
+    let wall = run(BIN, &["config", "--pattern", "planar-point", "--cables", "2"], Duration::from_secs(30));
+    let wall = String::from_utf8(wall.stdout).unwrap();
+    assert!(wall.contains("gravity_m_s2 = [0.0, -9.81]") && wall.contains("[frame]"), "{wall}");
+    // Outside the set: exit 2 and the reason.
+    let out = run(BIN, &["config", "--pattern", "spatial-pose", "--cables", "5"], Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("spatial-pose with 5 cables is not supported: spatial-pose runs with 6 to 8 cables"));
+    // Every example robot reads; the commands that run only the seed's type say so and exit 2.
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
+    for name in ["seed", "planar-point-3", "wall-plotter", "maslow", "hangprinter", "ipanema-8"] {
+        let file = examples.join(format!("{name}.toml"));
+        let out = run(BIN, &["config", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
+        let check = run(BIN, &["check", "circle", "--robot", file.to_str().unwrap()], Duration::from_secs(60));
+        if name == "seed" {
+            assert_eq!(check.status.code(), Some(0), "{}", stderr(&check));
+        } else {
+            let err = stderr(&check);
+            assert_eq!(check.status.code(), Some(2), "{name}: {err}");
+            assert!(err.contains("cdpr-cli's commands run planar-pose robots with 4 cables so far"), "{err}");
+        }
+    }
+}
+
+#[test]
 fn mock_runs_in_process_on_simulated_time_and_report_the_true_error() {
     let out = run(
         BIN,

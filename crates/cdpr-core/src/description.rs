@@ -31,7 +31,14 @@
 //!
 //! [platform]                       # optional: what the controller takes the platform to weigh
 //! mass_kg = 0.1
-//! inertia_kg_m2 = 0.000167
+//! inertia_kg_m2 = 0.000167         # planar pose: about the normal; spatial pose: [Ixx, Iyy, Izz]
+//!                                  # (principal, platform frame) or a 3x3; point patterns: none
+//! # center_of_mass_mm = [0.0, 0.0] # platform frame; default the origin
+//! # gravity_m_s2 = [0.0, -9.81]    # [gx, gy] (planar) or [gx, gy, gz]; absent: a horizontal table
+//!
+//! [frame]                          # optional: the working box where the anchors do not span it
+//! min_mm = [-600.0, -800.0]        # (a wall plotter's two anchors lie on one line)
+//! max_mm = [600.0, 0.0]
 //!
 //! [calibration]                    # optional, written by `cdpr-cli calibrate`: how and when
 //! geometry = { method = "sheet 3x3", date = "2026-12-15", residual_rms_mm = [0.02, 0.03, 0.02, 0.02] }
@@ -42,13 +49,14 @@
 use std::fmt;
 use std::path::Path;
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
 use crate::pattern::MotionPattern;
+use crate::platform::Platform;
 use crate::pulley::Pulley;
-use crate::robot::{Cable, Robot};
+use crate::robot::{Cable, Layout, Robot};
 use crate::winch::Winch;
 
 /// What went wrong reading or building a robot description. The message names the file (when read
@@ -98,6 +106,15 @@ pub enum DescriptionError {
         /// What the file has.
         found: String,
     },
+    /// A value outside the platform's or frame's keys' range, or of the wrong shape for the pattern.
+    Invalid {
+        /// The file, if any.
+        path: Option<String>,
+        /// The key, e.g. `platform.gravity_m_s2`.
+        key: &'static str,
+        /// What is wrong with it.
+        message: String,
+    },
     /// The values are read but do not make a valid robot.
     Model {
         /// The file, if any.
@@ -108,13 +125,15 @@ pub enum DescriptionError {
 }
 
 impl DescriptionError {
-    fn with_path(mut self, p: &str) -> Self {
+    /// The same error naming file `p`.
+    pub fn with_path(mut self, p: &str) -> Self {
         match &mut self {
             DescriptionError::Io { .. } => {}
             DescriptionError::Parse { path, .. }
             | DescriptionError::Missing { path, .. }
             | DescriptionError::Dimension { path, .. }
             | DescriptionError::Shape { path, .. }
+            | DescriptionError::Invalid { path, .. }
             | DescriptionError::Model { path, .. } => *path = Some(p.to_string()),
         }
         self
@@ -154,6 +173,10 @@ impl fmt::Display for DescriptionError {
                 at(f, path)?;
                 write!(f, "the file describes {found}, but {expected} is needed")
             }
+            DescriptionError::Invalid { path, key, message } => {
+                at(f, path)?;
+                write!(f, "{key}: {message}")
+            }
             DescriptionError::Model { path, error } => {
                 at(f, path)?;
                 write!(f, "{error}")
@@ -179,9 +202,12 @@ pub struct Description {
     /// The cables, in order.
     #[serde(rename = "cable")]
     pub cables: Vec<CableDescription>,
-    /// The platform's mass and inertia as the controller takes them.
+    /// The platform's mass and inertia as the controller takes them, and gravity.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub platform: Option<PlatformDescription>,
+    /// The working box, where the anchors do not span it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<FrameDescription>,
     /// How the geometry and the load sensing were calibrated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration: Option<CalibrationDescription>,
@@ -193,8 +219,39 @@ pub struct Description {
 pub struct PlatformDescription {
     /// Mass, kg.
     pub mass_kg: f64,
-    /// Rotational inertia about the platform's normal, kg m^2.
-    pub inertia_kg_m2: f64,
+    /// Rotational inertia about the centre of mass, kg m^2: about the normal (planar pose), principal
+    /// or full in the platform frame (spatial pose); none for point patterns.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_kg_m2: Option<InertiaDescription>,
+    /// Centre of mass in the platform frame, mm; the origin if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center_of_mass_mm: Option<Vec<f64>>,
+    /// Gravity in the world frame, m/s^2: `[gx, gy]` for planar patterns (its component in the plane),
+    /// `[gx, gy, gz]` for spatial ones; absent for a horizontal table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity_m_s2: Option<Vec<f64>>,
+}
+
+/// `inertia_kg_m2`: a number (about the planar platform's normal), three principal moments, or a 3x3.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InertiaDescription {
+    /// About the normal of a planar platform.
+    Scalar(f64),
+    /// `[Ixx, Iyy, Izz]`, principal axes along the platform frame's.
+    Principal([f64; 3]),
+    /// A full symmetric 3x3 in the platform frame.
+    Full([[f64; 3]; 3]),
+}
+
+/// The `[frame]` table: the box the platform works in, mm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameDescription {
+    /// Lower corner, `[x, y]` or `[x, y, z]`, mm.
+    pub min_mm: Vec<f64>,
+    /// Upper corner, mm.
+    pub max_mm: Vec<f64>,
 }
 
 /// One servo's load calibration (`cdpr_core::sensing::LoadCalibration`; the speed threshold and the
@@ -343,7 +400,87 @@ impl Description {
             expected: format!("{M} cables"),
             found: format!("{} cables", self.cables.len()),
         })?;
-        Robot::new(cables).map_err(|error| DescriptionError::Model { path: None, error })
+        let layout = self.layout::<P, N>()?;
+        Robot::with_layout(cables, &layout).map_err(|error| DescriptionError::Model { path: None, error })
+    }
+
+    /// The frame box (`[frame]`) and whether gravity holds the platform (`[platform] gravity_m_s2`).
+    pub fn layout<P: MotionPattern<N>, const N: usize>(&self) -> Result<Layout, DescriptionError> {
+        let frame = match &self.frame {
+            None => None,
+            Some(f) => {
+                let lo = vector::<P, N>(&f.min_mm, "frame.min_mm", 1e-3)?;
+                let hi = vector::<P, N>(&f.max_mm, "frame.max_mm", 1e-3)?;
+                Some((lo, hi))
+            }
+        };
+        let suspended = self.platform_model::<P, N>()?.is_some_and(|p| p.has_gravity());
+        Ok(Layout { frame, suspended })
+    }
+
+    /// The platform the file describes (`[platform]`), SI, checked against the pattern: mass positive,
+    /// gravity and centre of mass with the pattern's coordinates, inertia only where the platform
+    /// turns and then required.
+    pub fn platform_model<P: MotionPattern<N>, const N: usize>(&self) -> Result<Option<Platform>, DescriptionError> {
+        let Some(p) = &self.platform else { return Ok(None) };
+        let invalid = |key, message: String| DescriptionError::Invalid { path: None, key, message };
+        if !(p.mass_kg > 0.0 && p.mass_kg.is_finite()) {
+            return Err(invalid("platform.mass_kg", format!("{} kg must be positive and finite", p.mass_kg)));
+        }
+        let gravity = match &p.gravity_m_s2 {
+            None => Vector3::zeros(),
+            Some(g) => vector::<P, N>(g, "platform.gravity_m_s2", 1.0)?,
+        };
+        let center_of_mass = match &p.center_of_mass_mm {
+            None => Vector3::zeros(),
+            Some(c) => vector::<P, N>(c, "platform.center_of_mass_mm", 1e-3)?,
+        };
+        let turns = P::AXES.iter().any(|&a| a >= 3);
+        let inertia = match (&p.inertia_kg_m2, turns, P::PLANAR) {
+            (None, false, _) => Matrix3::zeros(),
+            (Some(_), false, _) => {
+                return Err(invalid(
+                    "platform.inertia_kg_m2",
+                    format!("a {} platform does not turn: give mass_kg only", P::NAME),
+                ));
+            }
+            (None, true, true) => {
+                return Err(invalid("platform.inertia_kg_m2", "missing: the inertia about the normal, kg m^2".into()));
+            }
+            (None, true, false) => {
+                return Err(invalid(
+                    "platform.inertia_kg_m2",
+                    "missing: [Ixx, Iyy, Izz] (principal, platform frame) or a 3x3, kg m^2".into(),
+                ));
+            }
+            (Some(InertiaDescription::Scalar(i)), true, true) => Matrix3::from_diagonal(&Vector3::new(*i, *i, *i)),
+            (Some(InertiaDescription::Principal(d)), true, false) => Matrix3::from_diagonal(&Vector3::from(*d)),
+            (Some(InertiaDescription::Full(rows)), true, false) => Matrix3::from_fn(|i, j| rows[i][j]),
+            (Some(_), true, true) => {
+                return Err(invalid(
+                    "platform.inertia_kg_m2",
+                    "a planar platform takes one number, about its normal".into(),
+                ));
+            }
+            (Some(InertiaDescription::Scalar(_)), true, false) => {
+                return Err(invalid(
+                    "platform.inertia_kg_m2",
+                    "a spatial platform takes [Ixx, Iyy, Izz] or a 3x3, not one number".into(),
+                ));
+            }
+        };
+        if turns {
+            let symmetric = (inertia - inertia.transpose()).abs().max() <= 1e-12 * inertia.abs().max();
+            // Positive definite: its Cholesky factor exists. (For a planar platform only the normal's
+            // moment is used, the diagonal repeats it.)
+            if !inertia.iter().all(|x| x.is_finite()) || !symmetric || inertia.cholesky().is_none() {
+                return Err(invalid(
+                    "platform.inertia_kg_m2",
+                    "must be finite, symmetric and positive definite (every moment positive)".into(),
+                ));
+            }
+        }
+        Ok(Some(Platform { mass: p.mass_kg, inertia, center_of_mass, gravity }))
     }
 
     /// Reads a file and builds the robot; every error names the file.
@@ -426,6 +563,10 @@ impl Description {
             defaults,
             cables,
             platform: None,
+            frame: robot.layout().frame.map(|(lo, hi)| FrameDescription {
+                min_mm: coordinates::<P, N>(&lo),
+                max_mm: coordinates::<P, N>(&hi),
+            }),
             calibration: None,
         }
     }
@@ -459,6 +600,32 @@ impl Description {
             });
         }
     }
+}
+
+/// A point or vector key with the pattern's coordinates (2 planar, 3 spatial), finite, scaled to SI.
+fn vector<P: MotionPattern<N>, const N: usize>(
+    v: &[f64],
+    key: &'static str,
+    scale: f64,
+) -> Result<Vector3<f64>, DescriptionError> {
+    let invalid = |message: String| DescriptionError::Invalid { path: None, key, message };
+    let out = match (v, P::PLANAR) {
+        ([x, y], true) => Vector3::new(*x, *y, 0.0),
+        ([x, y, z], false) => Vector3::new(*x, *y, *z),
+        _ => {
+            let want = if P::PLANAR { "2 (x, y)" } else { "3 (x, y, z)" };
+            return Err(invalid(format!("has {} values; a {} robot takes {want}", v.len(), P::NAME)));
+        }
+    };
+    if !out.iter().all(|x| x.is_finite()) {
+        return Err(invalid("must be finite".into()));
+    }
+    Ok(out * scale)
+}
+
+/// A point as the file writes it, mm: x, y for planar patterns, x, y, z for spatial ones.
+fn coordinates<P: MotionPattern<N>, const N: usize>(v: &Vector3<f64>) -> Vec<f64> {
+    if P::PLANAR { vec![mm(v.x), mm(v.y)] } else { vec![mm(v.x), mm(v.y), mm(v.z)] }
 }
 
 fn mm(v: f64) -> f64 {
@@ -549,7 +716,12 @@ mod tests {
         sensor.servos[2].newton_per_count *= 1.03;
         sensor.servos[2].offset = 0.25;
         d.set_sensor(&sensor);
-        d.platform = Some(PlatformDescription { mass_kg: 0.12, inertia_kg_m2: 2e-4 });
+        d.platform = Some(PlatformDescription {
+            mass_kg: 0.12,
+            inertia_kg_m2: Some(InertiaDescription::Scalar(2e-4)),
+            center_of_mass_mm: None,
+            gravity_m_s2: None,
+        });
         d.calibration = Some(CalibrationDescription {
             geometry: Some(CalibrationRecord {
                 method: "sheet 3x3".into(),

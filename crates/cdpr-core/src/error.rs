@@ -48,7 +48,7 @@ pub enum ModelError {
     },
     /// The anchors all lie on one line, so the frame cannot hold the platform.
     CollinearAnchors,
-    /// Fewer cables than the motion pattern needs for redundancy (m >= n + 1).
+    /// Fewer cables than the motion pattern needs: m >= n + 1, or m >= n for a suspended robot.
     TooFewCables {
         /// Cables given.
         cables: usize,
@@ -94,7 +94,12 @@ impl fmt::Display for ModelError {
             }
             ModelError::CollinearAnchors => write!(f, "anchors are collinear"),
             ModelError::TooFewCables { cables, dof } => {
-                write!(f, "{cables} cables cannot hold {dof} degrees of freedom; at least {} are needed", dof + 1)
+                write!(
+                    f,
+                    "{cables} cables cannot hold {dof} degrees of freedom: at least {} are needed, or {dof} where \
+                     gravity pulls the platform against them ([platform] gravity_m_s2)",
+                    dof + 1
+                )
             }
             ModelError::StepRange { cable, needed, limit } => write!(
                 f,

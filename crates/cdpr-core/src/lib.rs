@@ -32,6 +32,7 @@ pub mod kinematics;
 pub mod limits;
 mod math;
 pub mod pattern;
+pub mod platform;
 pub mod pulley;
 pub mod robot;
 pub mod seed;
@@ -44,6 +45,8 @@ pub mod trajectory;
 pub mod winch;
 pub mod workspace;
 
+#[cfg(feature = "std")]
+pub mod any_robot;
 #[cfg(feature = "std")]
 pub mod calibration;
 #[cfg(feature = "std")]
@@ -86,7 +89,7 @@ pub(crate) const fn tol(double: f64, single: f32) -> Real {
 }
 pub use kinematics::Kinematics;
 pub use pattern::{MotionPattern, PlanarPoint, PlanarPose, SpatialPoint, SpatialPose};
-pub use robot::{Cable, Robot};
+pub use robot::{Cable, Layout, Robot};
 pub use tension::{Limits, TensionResult, TensionStatus};
 pub use winch::Winch;
 

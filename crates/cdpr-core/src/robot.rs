@@ -47,6 +47,7 @@ pub struct Cable {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Robot<P: MotionPattern<N>, const N: usize, const M: usize> {
     cables: [Cable; M],
+    layout: Layout,
     limits: Limits<M>,
     frame_min: Vector3<Real>,
     frame_max: Vector3<Real>,
@@ -60,16 +61,37 @@ pub struct Robot<P: MotionPattern<N>, const N: usize, const M: usize> {
     _pattern: PhantomData<P>,
 }
 
+/// What a robot needs besides its cables: the box the platform works in, and whether gravity holds the
+/// platform against the cables.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Layout {
+    /// The working box, lower and upper corner (world frame, m); by default the anchors' bounding box.
+    /// A wall plotter gives it: its two anchors lie on one line above the region it draws in.
+    pub frame: Option<(Vector3<Real>, Vector3<Real>)>,
+    /// True when the platform's weight pulls against the cables, so that n cables can hold n degrees
+    /// of freedom (a suspended robot); otherwise at least n + 1 are needed.
+    pub suspended: bool,
+}
+
 impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
-    /// Validates and builds a robot. Errors name the cable (counted from 1) and the field.
+    /// Validates and builds a fully constrained robot whose frame is its anchors' bounding box. Errors
+    /// name the cable (counted from 1) and the field.
     pub fn new(cables: [Cable; M]) -> Result<Self, ModelError> {
-        if M < N + 1 {
+        Self::with_layout(cables, &Layout::default())
+    }
+
+    /// Validates and builds a robot with a given frame box or held by gravity ([`Layout`]).
+    pub fn with_layout(cables: [Cable; M], layout: &Layout) -> Result<Self, ModelError> {
+        let needed = if layout.suspended { N } else { N + 1 };
+        if M < needed {
             return Err(ModelError::TooFewCables { cables: M, dof: N });
         }
         for (i, c) in cables.iter().enumerate() {
             validate_cable(i, c)?;
         }
-        if anchors_collinear(&cables) {
+        // Anchors on one line cannot pull the platform off that line; gravity can, in the box it is
+        // given.
+        if anchors_collinear(&cables) && !(layout.suspended && layout.frame.is_some()) {
             return Err(ModelError::CollinearAnchors);
         }
         let mut frame_min = cables[0].anchor;
@@ -79,6 +101,24 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
             frame_min = frame_min.inf(&c.anchor);
             frame_max = frame_max.sup(&c.anchor);
             reach = reach.max(c.attachment.norm());
+        }
+        if let Some((lo, hi)) = layout.frame {
+            if !lo.iter().chain(hi.iter()).all(|x| x.is_finite()) {
+                return Err(ModelError::NotFinite { cable: None, field: "frame" });
+            }
+            // The box must have size along every axis the platform translates in.
+            for &axis in P::AXES.iter().filter(|a| **a < 3) {
+                if !(hi[axis] > lo[axis]) {
+                    let field = ["frame width (x)", "frame height (y)", "frame depth (z)"][axis];
+                    return Err(ModelError::NotPositive {
+                        cable: None,
+                        field,
+                        value: (hi[axis] - lo[axis]) * 1e3,
+                        unit: "mm",
+                    });
+                }
+            }
+            (frame_min, frame_max) = (lo, hi);
         }
         let limits =
             Limits { f_min: SVector::from_fn(|i, _| cables[i].f_min), f_max: SVector::from_fn(|i, _| cables[i].f_max) };
@@ -95,6 +135,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
             frame_min,
             frame_max,
             characteristic_length,
+            layout: *layout,
             _pattern: PhantomData,
         })
     }
@@ -143,7 +184,12 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
         &self.limits
     }
 
-    /// Lower corner of the frame (the anchors' bounding box), m.
+    /// The frame box and suspension it was built with.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Lower corner of the frame (the anchors' bounding box, or the box the file gives), m.
     pub fn frame_min(&self) -> Vector3<Real> {
         self.frame_min
     }
@@ -172,7 +218,7 @@ impl<P: MotionPattern<N>, const N: usize, const M: usize> Robot<P, N, M> {
     pub fn with_winch(&self, i: usize, winch: Winch) -> Result<Self, ModelError> {
         let mut cables = self.cables;
         cables[i].winch = winch;
-        Self::new(cables)
+        Self::with_layout(cables, &self.layout)
     }
 
     /// The anchors' centroid with zero orientation: a cold-start guess for forward kinematics.

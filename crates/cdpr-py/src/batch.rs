@@ -5,6 +5,7 @@
 
 use cdpr_core::fk::{self, FkSettings};
 use cdpr_core::kinematics::{self, Kinematics};
+use cdpr_core::platform::Platform;
 use cdpr_core::stiffness;
 use cdpr_core::tension::{self, Choice, DykstraSettings, Infeasibility, Method, TensionResult, TensionStatus};
 use cdpr_core::workspace::{self, WrenchBox};
@@ -333,6 +334,7 @@ pub fn tensions<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     poses: &[f64],
     wrench: PerPose<'_>,
+    weight: Option<&Platform>,
     solver: &Solver,
 ) -> Result<TensionColumns<M>, RowError> {
     let reference = resolved_reference(robot, solver);
@@ -340,8 +342,9 @@ pub fn tensions<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     map_chunks(out.chunk(), solver.min_rows(), |start, mut chunk| {
         for k in 0..chunk.rows() {
             let i = start + k;
-            let kin = kinematics::inverse(robot, &row::<N>(poses, i)).map_err(|e| (i, e))?;
-            let w = wrench.get::<N>(i).unwrap_or_else(SVector::zeros);
+            let pose = row::<N>(poses, i);
+            let kin = kinematics::inverse(robot, &pose).map_err(|e| (i, e))?;
+            let w = wrench.get::<N>(i).unwrap_or_else(SVector::zeros) + weight_at::<P, N>(weight, &pose);
             chunk.set(k, &solve_one(robot, &kin, &w, solver, &reference));
         }
         Ok(())
@@ -386,12 +389,24 @@ impl FeasibilityRow {
         FeasibilityRow { feasible: false, margin: f64::NEG_INFINITY, closure: false, tension_factor: 0.0 };
 }
 
+/// The platform's weight at `pose` as an external wrench, if it is to be balanced.
+fn weight_at<P: MotionPattern<N>, const N: usize>(
+    weight: Option<&Platform>,
+    pose: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    weight.map_or_else(SVector::zeros, |p| p.weight::<P, N>(pose))
+}
+
 fn feasibility_at<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     kin: &Kinematics<N, M>,
     required: &WrenchBox<N>,
+    weight: Option<&Platform>,
 ) -> FeasibilityRow {
-    let f = workspace::feasibility(robot, kin, required);
+    // The weight shifts every wrench the cables must balance.
+    let w = weight_at::<P, N>(weight, &kin.pose);
+    let required = WrenchBox { lower: required.lower + w, upper: required.upper + w };
+    let f = workspace::feasibility(robot, kin, &required);
     FeasibilityRow {
         feasible: f.feasible,
         margin: f.margin,
@@ -405,11 +420,12 @@ pub fn wrench_feasible<P: MotionPattern<N> + Sync, const N: usize, const M: usiz
     robot: &Robot<P, N, M>,
     poses: &[f64],
     required: &WrenchBox<N>,
+    weight: Option<&Platform>,
 ) -> Result<Vec<FeasibilityRow>, RowError> {
     let mut out = vec![FeasibilityRow::UNREACHABLE; poses.len() / N];
     map_rows(&mut out, MIN_ROWS_PER_THREAD / 8, |i, r| {
         let kin = kinematics::inverse(robot, &row::<N>(poses, i))?;
-        *r = feasibility_at(robot, &kin, required);
+        *r = feasibility_at(robot, &kin, required, weight);
         Ok(())
     })?;
     Ok(out)
@@ -441,6 +457,7 @@ pub fn workspace_map<P: MotionPattern<N> + Sync, const N: usize, const M: usize>
     ys: &[f64],
     phi: f64,
     required: &WrenchBox<N>,
+    weight: Option<&Platform>,
 ) -> Option<Vec<FeasibilityRow>> {
     planar_pose::<P, N>(0.0, 0.0, phi)?;
     let nx = xs.len();
@@ -448,7 +465,7 @@ pub fn workspace_map<P: MotionPattern<N> + Sync, const N: usize, const M: usize>
     let ok: Result<(), RowError> = map_rows(&mut out, MIN_ROWS_PER_THREAD / 8, |i, r| {
         let pose = planar_pose::<P, N>(xs[i % nx], ys[i / nx], phi).unwrap_or_else(SVector::zeros);
         if let Ok(kin) = kinematics::inverse(robot, &pose) {
-            *r = feasibility_at(robot, &kin, required);
+            *r = feasibility_at(robot, &kin, required, weight);
         }
         Ok(())
     });
@@ -470,17 +487,20 @@ pub fn stiffness<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     poses: &[f64],
     given: PerPose<'_>,
     wrench: PerPose<'_>,
+    weight: Option<&Platform>,
     solver: &Solver,
 ) -> Result<Vec<StiffnessRow<N, M>>, RowError> {
     let reference = resolved_reference(robot, solver);
     let empty = StiffnessRow { elastic: [[0.0; N]; N], geometric: [[0.0; N]; N], tensions: [0.0; M] };
     let mut out = vec![empty; poses.len() / N];
     map_rows(&mut out, solver.min_rows() / 2, |i, r| {
-        let kin = kinematics::inverse(robot, &row::<N>(poses, i))?;
+        let pose = row::<N>(poses, i);
+        let kin = kinematics::inverse(robot, &pose)?;
         let f = match given.get::<M>(i) {
             Some(f) => f,
             None => {
-                solve_one(robot, &kin, &wrench.get::<N>(i).unwrap_or_else(SVector::zeros), solver, &reference).tensions
+                let w = wrench.get::<N>(i).unwrap_or_else(SVector::zeros) + weight_at::<P, N>(weight, &pose);
+                solve_one(robot, &kin, &w, solver, &reference).tensions
             }
         };
         let s = stiffness::cartesian(robot, &kin, &f);

@@ -186,9 +186,15 @@ pub fn calibration_fit<'py>(
     holdout: Option<&Bound<'py, PyAny>>,
     max_iterations: Option<i64>,
 ) -> PyResult<(PyRobot, Bound<'py, PyDict>)> {
-    // Calibration is defined for planar robots: every type the bindings support today is one. A new,
-    // non-planar variant of AnyRobot makes this match fail to compile, as it should.
-    let AnyRobot::PlanarPose4(r) = robot.inner();
+    // The fit (cdpr_core::calibration) is written for the seed's type: planar pose, four cables.
+    let AnyRobot::PlanarPose4(r) = robot.inner() else {
+        let t = robot.inner().robot_type();
+        return Err(Error::input(format!(
+            "calibration_fit needs a planar-pose robot with 4 cables so far, not {} with {} cables",
+            t.pattern, t.cables
+        ))
+        .into());
+    };
     let mut options = FitOptions::new(parse_frame(r, frame, home)?);
     let set = |field: &mut f64, v: Option<f64>| {
         if let Some(v) = v {
@@ -213,5 +219,5 @@ pub fn calibration_fit<'py>(
     let fitted = py.allow_threads(|| calibration::fit(r, &samples, &options)).map_err(Error::from)?;
     let name = format!("{} calibrated", robot.name_str().unwrap_or("robot"));
     let report = report_dict(py, &fitted.report)?;
-    Ok((PyRobot::from_parts(AnyRobot::PlanarPose4(fitted.robot), Some(name)), report))
+    Ok((PyRobot::from_parts(AnyRobot::PlanarPose4(fitted.robot), Some(name), robot), report))
 }

@@ -121,6 +121,16 @@ fn apply_cycle_gains(
     Ok(())
 }
 
+/// The error for what the controller and the simulator do not run yet: robots other than the seed's type.
+fn seed_type_only(what: &str, robot: &AnyRobot) -> Error {
+    let t = robot.robot_type();
+    Error::input(format!(
+        "{what} runs planar-pose robots with 4 cables so far (the control cycle and the simulated plant \
+         have no gravity nor other types yet), not {} with {} cables",
+        t.pattern, t.cables
+    ))
+}
+
 /// A controller with its own robot (the model it believes in).
 enum AnyController {
     PlanarPose4(SeedRobot, Controller<4>),
@@ -212,6 +222,7 @@ impl PyController {
             AnyRobot::PlanarPose4(r) => {
                 AnyController::PlanarPose4(r.clone(), Controller::new(r, config).map_err(Error::from)?)
             }
+            other => return Err(seed_type_only("Controller", other).into()),
         };
         Ok(PyController { inner, kind: k, period })
     }
@@ -514,6 +525,7 @@ pub fn simulate<'py>(
             })?;
             (runs, samples.s)
         }
+        other => return Err(seed_type_only("simulate", other).into()),
     };
     let mut dicts = Vec::new();
     for r in runs {

@@ -1,16 +1,17 @@
 //! `cdpr.Robot`: a thin, immutable handle over a core robot, plus `cdpr.WrenchBox`.
 //!
-//! The core's robot is generic over motion pattern and cable count; [`AnyRobot`] lists the types the
-//! bindings are compiled for (today the seed's planar-pose, 4-cable type) and [`with_robot!`] runs
-//! generic code on whichever one a handle holds. Adding a type is one enum variant, one match arm in
-//! the macro and one line in [`AnyRobot::from_description`].
+//! The core's robot is generic over motion pattern and cable count; the core's [`AnyRobot`] lists
+//! every supported type (`cdpr_core::any_robot`) and [`with_robot!`] runs generic code on whichever
+//! one a handle holds. A handle also keeps the file's platform: with gravity, the statics balance its
+//! weight as well as the wrench given.
 
 use std::path::PathBuf;
 
-use cdpr_core::description::{Description, DescriptionError as CoreDescriptionError};
+use cdpr_core::MotionPattern;
+use cdpr_core::description::{Description, DescriptionError as CoreDescriptionError, PlatformDescription};
 use cdpr_core::fk::FkSettings;
+use cdpr_core::platform::Platform;
 use cdpr_core::tension::{Choice, DykstraSettings};
-use cdpr_core::{MotionPattern, PlanarPose, SeedRobot};
 use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString};
@@ -21,27 +22,14 @@ use crate::errors::Error;
 use crate::results::{Feasibility, FkResult, StiffnessResult, TensionResult, TrajectorySamples, WorkspaceMap};
 use crate::trajectory::{self, PyPath, Timing};
 
-/// The robot types the bindings support.
-#[derive(Debug, Clone, PartialEq)]
-pub enum AnyRobot {
-    /// Planar pose (x, y, phi), four cables: the seed paper's robot.
-    PlanarPose4(SeedRobot),
-}
+pub use cdpr_core::any_robot::AnyRobot;
 
-/// Runs `$body` with `$r` bound to the concrete robot inside `$any`.
+/// Runs `$body` with `$r` bound to the concrete robot inside `$any` (the core's dispatch over every
+/// supported robot type).
 macro_rules! with_robot {
     ($any:expr, $r:ident => $body:expr) => {
-        match $any {
-            AnyRobot::PlanarPose4($r) => $body,
-        }
+        cdpr_core::with_any_robot!($any, $r => $body)
     };
-}
-
-/// Facts about a robot type, independent of the instance.
-fn type_of<P: MotionPattern<N>, const N: usize, const M: usize>(
-    _: &cdpr_core::Robot<P, N, M>,
-) -> (&'static str, usize, usize) {
-    (P::NAME, N, M)
 }
 
 /// The error with the file's name, for descriptions read from a file.
@@ -52,36 +40,37 @@ fn named(mut e: CoreDescriptionError, p: &std::path::Path) -> CoreDescriptionErr
         | CoreDescriptionError::Missing { path, .. }
         | CoreDescriptionError::Dimension { path, .. }
         | CoreDescriptionError::Shape { path, .. }
+        | CoreDescriptionError::Invalid { path, .. }
         | CoreDescriptionError::Model { path, .. } => *path = Some(p.display().to_string()),
     }
     e
 }
 
-impl AnyRobot {
-    /// The supported types, for messages.
-    const SUPPORTED: &'static str = "planar-pose with 4 cables";
+/// The robot a description describes, and its platform, if its type is supported (the core says why
+/// not).
+fn from_description(desc: &Description, path: Option<&std::path::Path>) -> Result<(AnyRobot, Option<Platform>), Error> {
+    let with_path = |e: CoreDescriptionError| {
+        Error::Description(match path {
+            Some(p) => named(e, p),
+            None => e,
+        })
+    };
+    let robot = AnyRobot::build(desc).map_err(with_path)?;
+    let platform = with_robot!(&robot, r => platform_of(r, desc)).map_err(with_path)?;
+    Ok((robot, platform))
+}
 
-    /// Builds the robot a description describes, if its type is supported.
-    fn from_description(desc: &Description, path: Option<&std::path::Path>) -> Result<Self, Error> {
-        let with_path = |e: CoreDescriptionError| {
-            Error::Description(match path {
-                Some(p) => named(e, p),
-                None => e,
-            })
-        };
-        match (desc.pattern.as_str(), desc.cables.len()) {
-            (PlanarPose::NAME, 4) => desc.build::<PlanarPose, 3, 4>().map(AnyRobot::PlanarPose4).map_err(with_path),
-            (pattern, m) => Err(Error::Description(CoreDescriptionError::Shape {
-                path: path.map(|p| p.display().to_string()),
-                expected: format!("{} (the robot type cdpr.Robot supports so far)", Self::SUPPORTED),
-                found: format!("{pattern} with {m} cables"),
-            })),
-        }
-    }
+/// The file's `[platform]` for robot `r`'s pattern.
+fn platform_of<P: MotionPattern<N>, const N: usize, const M: usize>(
+    _: &cdpr_core::Robot<P, N, M>,
+    desc: &Description,
+) -> Result<Option<Platform>, CoreDescriptionError> {
+    desc.platform_model::<P, N>()
+}
 
-    fn kind(&self) -> (&'static str, usize, usize) {
-        with_robot!(self, r => type_of(r))
-    }
+fn kind(robot: &AnyRobot) -> (&'static str, usize, usize) {
+    let t = robot.robot_type();
+    (t.pattern, t.dof, t.cables)
 }
 
 fn parse_choice(choice: &str) -> Result<Choice, Error> {
@@ -226,6 +215,8 @@ fn resolve_box<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
 pub struct PyRobot {
     inner: AnyRobot,
     name: Option<String>,
+    /// The file's `[platform]`: as written (for `to_toml`) and checked against the pattern.
+    platform: Option<(PlatformDescription, Platform)>,
 }
 
 fn vec_field<P: MotionPattern<N>, const N: usize, const M: usize>(
@@ -236,9 +227,15 @@ fn vec_field<P: MotionPattern<N>, const N: usize, const M: usize>(
 }
 
 impl PyRobot {
-    /// A handle over `inner`, named `name` (its description's name, used by `to_toml`).
-    pub fn from_parts(inner: AnyRobot, name: Option<String>) -> Self {
-        PyRobot { inner, name }
+    /// A handle over `inner`, named `name` (its description's name, used by `to_toml`), with the
+    /// platform of `like` (a robot it was fitted from).
+    pub fn from_parts(inner: AnyRobot, name: Option<String>, like: &PyRobot) -> Self {
+        PyRobot { inner, name, platform: like.platform.clone() }
+    }
+
+    /// The platform's weight at each pose, when the file gives gravity and `weight` is asked for.
+    fn weight(&self, weight: bool) -> Option<&Platform> {
+        self.platform.as_ref().map(|(_, p)| p).filter(|p| weight && p.has_gravity())
     }
 
     /// The robot inside.
@@ -257,14 +254,18 @@ impl PyRobot {
     /// The seed paper's robot with the crossed wiring that keeps its circle wrench-closure.
     #[staticmethod]
     fn seed() -> Self {
-        PyRobot { inner: AnyRobot::PlanarPose4(cdpr_core::seed::robot()), name: Some("seed".into()) }
+        PyRobot { inner: AnyRobot::PlanarPose4(cdpr_core::seed::robot()), name: Some("seed".into()), platform: None }
     }
 
     /// The seed paper's robot with Table 3's wiring taken literally (loses wrench closure on part
     /// of the circle).
     #[staticmethod]
     fn seed_literal() -> Self {
-        PyRobot { inner: AnyRobot::PlanarPose4(cdpr_core::seed::literal()), name: Some("seed-literal".into()) }
+        PyRobot {
+            inner: AnyRobot::PlanarPose4(cdpr_core::seed::literal()),
+            name: Some("seed-literal".into()),
+            platform: None,
+        }
     }
 
     /// A robot from a TOML description: a path (str or os.PathLike) or the TOML text itself. A str
@@ -290,18 +291,21 @@ impl PyRobot {
                 (Description::from_path(&path).map_err(Error::from)?, Some(path))
             }
         };
-        let inner = AnyRobot::from_description(&desc, path.as_deref())?;
-        Ok(PyRobot { inner, name: desc.name.clone() })
+        let (inner, platform) = from_description(&desc, path.as_deref())?;
+        let platform = desc.platform.clone().zip(platform);
+        Ok(PyRobot { inner, name: desc.name.clone(), platform })
     }
 
     /// The robot's TOML description (the format `from_toml` reads; lengths in mm as the keys say).
     fn to_toml(&self) -> String {
         let name = self.name.as_deref().unwrap_or("robot");
-        with_robot!(&self.inner, r => Description::of(r, name).to_toml())
+        let mut d = with_robot!(&self.inner, r => Description::of(r, name));
+        d.platform = self.platform.as_ref().map(|(p, _)| p.clone());
+        d.to_toml()
     }
 
     fn __repr__(&self) -> String {
-        let (pattern, _, m) = self.inner.kind();
+        let (pattern, _, m) = kind(&self.inner);
         match &self.name {
             Some(n) => format!("Robot(name='{n}', pattern='{pattern}', cables={m})"),
             None => format!("Robot(pattern='{pattern}', cables={m})"),
@@ -326,25 +330,25 @@ impl PyRobot {
     /// Motion pattern, e.g. 'planar-pose'.
     #[getter]
     fn pattern(&self) -> &'static str {
-        self.inner.kind().0
+        kind(&self.inner).0
     }
 
     /// Degrees of freedom n (3 for a planar pose (x, y, phi)).
     #[getter]
     fn dof(&self) -> usize {
-        self.inner.kind().1
+        kind(&self.inner).1
     }
 
     /// Number of cables m.
     #[getter]
     fn cable_count(&self) -> usize {
-        self.inner.kind().2
+        kind(&self.inner).2
     }
 
     /// Redundancy r = m - n.
     #[getter]
     fn redundancy(&self) -> usize {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         m - n
     }
 
@@ -456,7 +460,7 @@ impl PyRobot {
 
     /// Cable lengths (m) for poses of shape (N, dof): shape (N, m).
     fn inverse_kinematics(&self, py: Python<'_>, poses: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let rows = Rows::new(poses, "poses", n)?;
         let data = rows.data();
         let out = with_robot!(&self.inner, r => py.allow_threads(|| batch::inverse_kinematics(r, data)));
@@ -466,7 +470,7 @@ impl PyRobot {
     /// Structure matrices A = C^T (column i = [t_i ; (R b_i) x t_i] on the pattern's axes) for poses
     /// (N, dof): shape (N, dof, m). Statics: A f + w = 0.
     fn structure_matrix(&self, py: Python<'_>, poses: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let rows = Rows::new(poses, "poses", n)?;
         let data = rows.data();
         let out = with_robot!(&self.inner, r => py.allow_threads(|| batch::structure_matrix(r, data)));
@@ -480,7 +484,7 @@ impl PyRobot {
         poses: &Bound<'_, PyAny>,
         pose_rates: &Bound<'_, PyAny>,
     ) -> PyResult<Py<PyAny>> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let rows = Rows::new(poses, "poses", n)?;
         let rates = Shared::new(Some(pose_rates), "pose_rates", n, &rows.batch)?;
         let (data, rates) = (rows.data(), rates.per_pose());
@@ -500,7 +504,7 @@ impl PyRobot {
         warm_start: bool,
         max_iterations: u32,
     ) -> PyResult<FkResult> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let rows = Rows::new(lengths, "lengths", m)?;
         let guess = Shared::new(guess, "guess", n, &rows.batch)?;
         let settings = FkSettings { max_iterations, ..FkSettings::default() };
@@ -529,7 +533,9 @@ impl PyRobot {
     /// clamped_closed_form | min_norm | midpoint), dykstra or qp (towards `reference`: 'mean',
     /// 'zero' or m tensions; by default the mean for dykstra, zero for qp). `tolerance` (N) and
     /// `max_iterations` (sweeps) apply to dykstra. Infeasible poses are not errors: see `status`.
-    #[pyo3(signature = (poses, wrench = None, method = "closed_form", choice = "clamped_closed_form", reference = None, tolerance = 1e-7, max_iterations = 2000))]
+    /// When the file gives gravity the platform's weight is balanced too (`weight=False`: the bare
+    /// statics of `wrench`).
+    #[pyo3(signature = (poses, wrench = None, method = "closed_form", choice = "clamped_closed_form", reference = None, tolerance = 1e-7, max_iterations = 2000, weight = true))]
     #[allow(clippy::too_many_arguments)]
     fn tensions(
         &self,
@@ -541,15 +547,17 @@ impl PyRobot {
         reference: Option<&Bound<'_, PyAny>>,
         tolerance: f64,
         max_iterations: u32,
+        weight: bool,
     ) -> PyResult<TensionResult> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let solver = parse_solver(method, choice, reference, tolerance, max_iterations, m)?;
         let rows = Rows::new(poses, "poses", n)?;
         let wrench = Shared::new(wrench, "wrench", n, &rows.batch)?;
         let (data, w) = (rows.data(), wrench.per_pose());
         let b = rows.batch.clone();
+        let g = self.weight(weight);
         with_robot!(&self.inner, r => {
-            let out = py.allow_threads(|| batch::tensions(r, data, w, &solver)).map_err(|e| rows.row_error(e))?;
+            let out = py.allow_threads(|| batch::tensions(r, data, w, g, &solver)).map_err(|e| rows.row_error(e))?;
             let count = out.status.len();
             let feasible: Vec<bool> = out.status.iter().map(|&s| s == 0).collect();
             let feasible_count = feasible.iter().filter(|&&f| f).count();
@@ -570,21 +578,24 @@ impl PyRobot {
     }
 
     /// Wrench feasibility at poses (N, dof) for a `cdpr.WrenchBox` of required wrenches (default:
-    /// the zero wrench only), by the exact zonotope facet test.
-    #[pyo3(signature = (poses, wrench_box = None))]
+    /// the zero wrench only), by the exact zonotope facet test; with gravity in the file, each
+    /// required wrench plus the platform's weight (`weight=False`: without).
+    #[pyo3(signature = (poses, wrench_box = None, weight = true))]
     fn wrench_feasible(
         &self,
         py: Python<'_>,
         poses: &Bound<'_, PyAny>,
         wrench_box: Option<PyWrenchBox>,
+        weight: bool,
     ) -> PyResult<Feasibility> {
-        let (_, n, _) = self.inner.kind();
+        let (_, n, _) = kind(&self.inner);
         let rows = Rows::new(poses, "poses", n)?;
         let data = rows.data();
         let b = rows.batch.clone();
         let out = with_robot!(&self.inner, r => {
             let required = resolve_box(r, wrench_box.as_ref())?;
-            py.allow_threads(|| batch::wrench_feasible(r, data, &required)).map_err(|e| rows.row_error(e))?
+            let g = self.weight(weight);
+            py.allow_threads(|| batch::wrench_feasible(r, data, &required, g)).map_err(|e| rows.row_error(e))?
         });
         Ok(Feasibility {
             feasible: field(py, &out, &b, &[], |x| [x.feasible])?,
@@ -597,8 +608,10 @@ impl PyRobot {
     }
 
     /// Wrench-feasibility map over the grid x (nx,) by y (ny,) (m) at orientation `phi` (rad):
-    /// maps of shape (ny, nx), as numpy.meshgrid(x, y) lays them out.
-    #[pyo3(signature = (x, y, phi = 0.0, wrench_box = None))]
+    /// maps of shape (ny, nx), as numpy.meshgrid(x, y) lays them out; the platform's weight counts
+    /// as in `wrench_feasible`. Planar robots only.
+    #[pyo3(signature = (x, y, phi = 0.0, wrench_box = None, weight = true))]
+    #[allow(clippy::too_many_arguments)]
     fn workspace(
         &self,
         py: Python<'_>,
@@ -606,6 +619,7 @@ impl PyRobot {
         y: &Bound<'_, PyAny>,
         phi: f64,
         wrench_box: Option<PyWrenchBox>,
+        weight: bool,
     ) -> PyResult<WorkspaceMap> {
         let xa = float_array(x, "x")?;
         let ya = float_array(y, "y")?;
@@ -629,7 +643,8 @@ impl PyRobot {
         }
         let out = with_robot!(&self.inner, r => {
             let required = resolve_box(r, wrench_box.as_ref())?;
-            py.allow_threads(|| batch::workspace_map(r, xs, ys, phi, &required))
+            let g = self.weight(weight);
+            py.allow_threads(|| batch::workspace_map(r, xs, ys, phi, &required, g))
         })
         .ok_or_else(|| Error::input(format!("workspace maps need a planar robot, not {}", self.pattern())))?;
         let feasible = out.iter().filter(|x| x.feasible).count();
@@ -648,8 +663,9 @@ impl PyRobot {
     }
 
     /// Cartesian stiffness K = K_e + K_g at poses (N, dof) under `tensions` ((m,) or (N, m), N), or
-    /// by default under the tensions `method` gives for `wrench` (default zero).
-    #[pyo3(signature = (poses, tensions = None, wrench = None, method = "closed_form"))]
+    /// by default under the tensions `method` gives for `wrench` (default zero) and, with gravity in
+    /// the file, the platform's weight (`weight=False`: without).
+    #[pyo3(signature = (poses, tensions = None, wrench = None, method = "closed_form", weight = true))]
     fn stiffness(
         &self,
         py: Python<'_>,
@@ -657,8 +673,9 @@ impl PyRobot {
         tensions: Option<&Bound<'_, PyAny>>,
         wrench: Option<&Bound<'_, PyAny>>,
         method: &str,
+        weight: bool,
     ) -> PyResult<StiffnessResult> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let solver = parse_solver(method, "clamped_closed_form", None, 1e-7, 2000, m)?;
         let rows = Rows::new(poses, "poses", n)?;
         let given = Shared::new(tensions, "tensions", m, &rows.batch)?;
@@ -666,7 +683,9 @@ impl PyRobot {
         let (data, g, w) = (rows.data(), given.per_pose(), wrench.per_pose());
         let b = rows.batch.clone();
         with_robot!(&self.inner, r => {
-            let out = py.allow_threads(|| batch::stiffness(r, data, g, w, &solver)).map_err(|e| rows.row_error(e))?;
+            let out = py
+                .allow_threads(|| batch::stiffness(r, data, g, w, self.weight(weight), &solver))
+                .map_err(|e| rows.row_error(e))?;
             let flat = |part: &dyn Fn(usize, usize, usize) -> f64| -> Vec<f64> {
                 (0..out.len() * n * n).map(|k| part(k / (n * n), (k / n) % n, k % n)).collect()
             };
@@ -697,7 +716,7 @@ impl PyRobot {
         profile: &str,
         cable_speed_max: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<TrajectorySamples> {
-        let (_, n, m) = self.inner.kind();
+        let (_, n, m) = kind(&self.inner);
         let kind = trajectory::parse_profile(profile)?;
         if !(period > 0.0 && period.is_finite()) {
             return Err(Error::input(format!("period {period} s must be positive and finite")).into());

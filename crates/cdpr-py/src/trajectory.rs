@@ -1,7 +1,9 @@
 //! `cdpr.Path` and trajectory sampling (`Robot.sample_trajectory`): the core's paths timed by a
 //! rest-to-rest profile along arc length and sampled at the control period (cdpr-math.md section 9).
 
-use cdpr_core::trajectory::{Circle, Line, MotionLimits, OwnedPolyline, Path, ProfileKind, Sample, Trajectory};
+use cdpr_core::trajectory::{
+    Circle, Line, MotionLimits, OwnedPolyline, Path, PatternCircle, ProfileKind, Sample, Trajectory,
+};
 use cdpr_core::{MotionPattern, Robot};
 use nalgebra::SVector;
 use numpy::PyUntypedArrayMethods;
@@ -13,7 +15,7 @@ use crate::errors::Error;
 /// A path before it meets a robot's motion pattern.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PathSpec {
-    Circle { centre: [f64; 2], radius: f64, start: f64, direction: i32, laps: f64, phi: f64 },
+    Circle { centre: [f64; 2], radius: f64, start: f64, direction: i32, laps: f64, phi: f64, z: f64 },
     Line { from: Vec<f64>, to: Vec<f64>, rotation_length: f64 },
     Polyline { points: Vec<f64>, width: usize },
 }
@@ -39,20 +41,33 @@ impl PyPath {
     /// The seed circle as a value (the default trajectory of `simulate`).
     pub fn seed_circle_spec() -> Self {
         let (c, r) = (cdpr_core::seed::CIRCLE_CENTRE, cdpr_core::seed::CIRCLE_RADIUS);
-        PyPath { spec: PathSpec::Circle { centre: c, radius: r, start: 0.0, direction: 1, laps: 1.0, phi: 0.0 } }
+        PyPath {
+            spec: PathSpec::Circle { centre: c, radius: r, start: 0.0, direction: 1, laps: 1.0, phi: 0.0, z: 0.0 },
+        }
     }
 }
 
 #[pymethods]
 impl PyPath {
     /// A circle of `centre` (x, y) and `radius` (m) from angle `start` (rad), counter-clockwise for
-    /// `direction` = +1 and clockwise for -1, for `laps` turns, at orientation `phi` (rad).
+    /// `direction` = +1 and clockwise for -1, for `laps` turns, at orientation `phi` (rad) about the
+    /// normal; for spatial robots in the horizontal plane at height `z` (m).
     #[staticmethod]
-    #[pyo3(signature = (centre, radius, start = 0.0, direction = 1, laps = 1.0, phi = 0.0))]
-    fn circle(centre: (f64, f64), radius: f64, start: f64, direction: i32, laps: f64, phi: f64) -> PyResult<Self> {
+    #[pyo3(signature = (centre, radius, start = 0.0, direction = 1, laps = 1.0, phi = 0.0, z = 0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn circle(
+        centre: (f64, f64),
+        radius: f64,
+        start: f64,
+        direction: i32,
+        laps: f64,
+        phi: f64,
+        z: f64,
+    ) -> PyResult<Self> {
         let centre = [centre.0, centre.1];
-        Circle::new(centre, radius, start, direction, laps, phi).map_err(Error::Trajectory)?;
-        Ok(PyPath { spec: PathSpec::Circle { centre, radius, start, direction, laps, phi } })
+        let c = Circle::new(centre, radius, start, direction, laps, phi).map_err(Error::Trajectory)?;
+        PatternCircle::<cdpr_core::PlanarPose>::new(c, z).map_err(Error::Trajectory)?;
+        Ok(PyPath { spec: PathSpec::Circle { centre, radius, start, direction, laps, phi, z } })
     }
 
     /// The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one lap from s = 0, phi = 0.
@@ -87,8 +102,8 @@ impl PyPath {
 
     fn __repr__(&self) -> String {
         match &self.spec {
-            PathSpec::Circle { centre, radius, start, direction, laps, phi } => format!(
-                "Path.circle(centre=({}, {}), radius={radius}, start={start}, direction={direction}, laps={laps}, phi={phi})",
+            PathSpec::Circle { centre, radius, start, direction, laps, phi, z } => format!(
+                "Path.circle(centre=({}, {}), radius={radius}, start={start}, direction={direction}, laps={laps}, phi={phi}, z={z})",
                 centre[0], centre[1]
             ),
             PathSpec::Line { from, to, .. } => format!("Path.line({from:?}, {to:?})"),
@@ -163,10 +178,7 @@ pub fn sample<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     spec: &PathSpec,
     timing: &Timing,
-) -> Result<Samples, Error>
-where
-    Circle: Path<N>,
-{
+) -> Result<Samples, Error> {
     let pose = |v: &[f64], name: &str| -> Result<SVector<f64, N>, Error> {
         if v.len() != N {
             return Err(Error::input(format!(
@@ -178,9 +190,9 @@ where
         Ok(SVector::from_column_slice(v))
     };
     match spec {
-        PathSpec::Circle { centre, radius, start, direction, laps, phi } => {
+        PathSpec::Circle { centre, radius, start, direction, laps, phi, z } => {
             let c = Circle::new(*centre, *radius, *start, *direction, *laps, *phi).map_err(Error::Trajectory)?;
-            collect(robot, c, timing)
+            collect(robot, PatternCircle::<P>::new(c, *z).map_err(Error::Trajectory)?, timing)
         }
         PathSpec::Line { from, to, rotation_length } => {
             let line = Line::with_rotation_length::<P>(pose(from, "start")?, pose(to, "end")?, *rotation_length)

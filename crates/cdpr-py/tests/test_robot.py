@@ -46,20 +46,25 @@ def test_pickle_goes_through_the_description(literal, circle):
     assert np.abs(back.inverse_kinematics(circle) - literal.inverse_kinematics(circle)).max() < 1e-12
 
 
-def test_unsupported_robot_types_are_refused_clearly(robot, tmp_path):
-    text = robot.to_toml().replace("planar-pose", "planar-point")
-    with pytest.raises(cdpr.DescriptionError) as e:
-        cdpr.Robot.from_toml(text)
-    assert str(e.value) == (
-        "the file describes planar-point with 4 cables, but planar-pose with 4 cables "
-        "(the robot type cdpr.Robot supports so far) is needed"
-    )
+def test_every_supported_type_loads_and_the_rest_is_refused_with_the_reason(robot, tmp_path):
+    # The seed's geometry read as a planar point robot is a supported type (2 dof, 4 cables).
+    point = cdpr.Robot.from_toml(robot.to_toml().replace("planar-pose", "planar-point"))
+    assert (point.pattern, point.dof, point.cable_count, point.redundancy) == ("planar-point", 2, 4, 2)
+    assert point.inverse_kinematics(np.zeros(2)).shape == (4,)
+    # Three cables hold a planar pose only where gravity pulls against them.
     three = robot.to_toml()
     three = three[: three.rindex("[[cable]]")]
     path = tmp_path / "three.toml"
     path.write_text(three)
-    with pytest.raises(cdpr.DescriptionError, match=r"three\.toml: the file describes planar-pose with 3 cables"):
+    with pytest.raises(
+        cdpr.DescriptionError,
+        match=r"three\.toml: pattern: 3 cables cannot hold a planar-pose platform \(3 degrees of freedom\) "
+        r"without gravity: give \[platform\] gravity_m_s2",
+    ):
         cdpr.Robot.from_toml(path)
+    nine = robot.to_toml() + "\n".join(["[[cable]]", 'anchor_mm = [0.0, 700.0]', "attachment_mm = [0.0, 50.0]"] * 5)
+    with pytest.raises(cdpr.DescriptionError, match=r"planar-pose with 9 cables is not supported: .* 3 to 8 cables"):
+        cdpr.Robot.from_toml(nine)
 
 
 def test_invalid_descriptions_keep_the_core_messages(robot, tmp_path):

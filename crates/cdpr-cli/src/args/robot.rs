@@ -3,7 +3,9 @@
 
 use std::path::Path;
 
+use cdpr_core::any_robot::AnyRobot;
 use cdpr_core::description::{self, Description};
+use cdpr_core::platform::Platform;
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::{PlanarPose, SeedRobot};
 
@@ -19,6 +21,8 @@ pub struct LoadedRobot {
     pub description: Description,
     /// The servos' load calibration from the file, if every cable has one.
     pub sensor: Option<TensionSensor<4>>,
+    /// The file's `[platform]`, checked.
+    pub platform: Option<Platform>,
 }
 
 impl LoadedRobot {
@@ -30,8 +34,9 @@ impl LoadedRobot {
     /// The platform's mass and inertia for the planned inertial wrench (kg, kg m^2): the file's
     /// `[platform]`, else `mass` (`--mass`) with the seed plate's inertia scaled to it.
     pub fn platform(&self, mass: f64) -> (f64, f64) {
-        match &self.description.platform {
-            Some(p) => (p.mass_kg, p.inertia_kg_m2),
+        match &self.platform {
+            // A planar platform's inertia about its normal.
+            Some(p) => (p.mass, p.inertia[(2, 2)]),
             None => (mass, mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS),
         }
     }
@@ -50,21 +55,26 @@ pub fn load(spec: Option<&str>) -> anyhow::Result<LoadedRobot> {
     let name = spec.unwrap_or("seed");
     if let Some(robot) = description::builtin(name) {
         let description = Description::of(&robot, name);
-        return Ok(LoadedRobot { robot, name: name.to_string(), description, sensor: None });
+        return Ok(LoadedRobot { robot, name: name.to_string(), description, sensor: None, platform: None });
     }
     let path = Path::new(name);
-    let robot = Description::load::<PlanarPose, 3, 4>(path)
-        .map_err(|e| exit::coded(exit::USAGE, format!("robot description: {e}")))?;
-    // It loaded, so it parses: the description carries what the robot model does not.
-    let description =
-        Description::from_path(path).map_err(|e| exit::coded(exit::USAGE, format!("robot description: {e}")))?;
-    if let Some(p) = &description.platform {
-        if !(p.mass_kg > 0.0 && p.mass_kg.is_finite() && p.inertia_kg_m2 > 0.0 && p.inertia_kg_m2.is_finite()) {
-            return Err(exit::coded(
-                exit::USAGE,
-                format!("robot description: {name}: [platform] mass_kg and inertia_kg_m2 must be positive"),
-            ));
-        }
+    let usage = |e: String| exit::coded(exit::USAGE, format!("robot description: {e}"));
+    let (description, any) = AnyRobot::load(path).map_err(|e| usage(e.to_string()))?;
+    let t = any.robot_type();
+    let AnyRobot::PlanarPose4(robot) = any else {
+        return Err(usage(format!(
+            "{name}: the file describes a {} robot with {} cables; cdpr-cli's commands run planar-pose robots \
+             with 4 cables so far (Python's cdpr.Robot and `cdpr-cli config --pattern P --cables M` take every \
+             supported robot)",
+            t.pattern, t.cables
+        )));
+    };
+    let platform = description.platform_model::<PlanarPose, 3>().map_err(|e| usage(e.with_path(name).to_string()))?;
+    if platform.is_some_and(|p| p.has_gravity()) {
+        return Err(usage(format!(
+            "{name}: [platform] gravity_m_s2: the controller and the simulator do not model gravity yet; \
+             a planar-pose robot with 4 cables runs on a horizontal table (remove the key)"
+        )));
     }
     let sensor = description.sensor(&robot);
     if let Some(s) = &sensor {
@@ -81,5 +91,5 @@ pub fn load(spec: Option<&str>) -> anyhow::Result<LoadedRobot> {
             ));
         }
     }
-    Ok(LoadedRobot { robot, name: name.to_string(), description, sensor })
+    Ok(LoadedRobot { robot, name: name.to_string(), description, sensor, platform })
 }

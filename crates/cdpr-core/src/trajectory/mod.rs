@@ -62,7 +62,7 @@ pub use check::{CablePeaks, cable_peaks};
 pub use error::ParseError;
 pub use error::TrajectoryError;
 pub use joint::JointMove;
-pub use path::{Circle, Line, Path, position_dims};
+pub use path::{Circle, Line, Path, PatternCircle, position_dims};
 #[cfg(feature = "std")]
 pub use polyline::OwnedPolyline;
 pub use polyline::{Polyline, cumulative_lengths, cumulative_lengths_with_rotation};

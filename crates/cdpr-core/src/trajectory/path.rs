@@ -184,6 +184,55 @@ impl Path<3> for Circle {
     }
 }
 
+/// A [`Circle`] in any motion pattern's coordinates: in the plane for planar patterns, in the
+/// horizontal plane at height `z` for spatial ones, the platform held at `phi` about the normal
+/// (spatial pose: alpha = beta = 0, gamma = phi).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PatternCircle<P> {
+    circle: Circle,
+    z: Real,
+    _pattern: core::marker::PhantomData<P>,
+}
+
+impl<P> PatternCircle<P> {
+    /// `circle` at height `z` (m; ignored by planar patterns).
+    pub fn new(circle: Circle, z: Real) -> Result<Self, TrajectoryError> {
+        finite("circle height", z)?;
+        Ok(PatternCircle { circle, z, _pattern: core::marker::PhantomData })
+    }
+
+    /// The planar circle inside.
+    pub fn circle(&self) -> &Circle {
+        &self.circle
+    }
+}
+
+/// (x, y, phi) of the plane, and `z0` for the height, on pattern `P`'s axes.
+fn on_axes<P: MotionPattern<N>, const N: usize>(v: SVector<Real, 3>, z0: Real) -> SVector<Real, N> {
+    SVector::from_fn(|i, _| match P::AXES[i] {
+        0 => v[0],
+        1 => v[1],
+        2 => z0,
+        5 => v[2],
+        _ => 0.0,
+    })
+}
+
+impl<P: MotionPattern<N>, const N: usize> Path<N> for PatternCircle<P> {
+    fn length(&self) -> Real {
+        self.circle.arc_length()
+    }
+    fn pose(&self, s: Real) -> SVector<Real, N> {
+        on_axes::<P, N>(Path::<3>::pose(&self.circle, s), self.z)
+    }
+    fn tangent(&self, s: Real) -> SVector<Real, N> {
+        on_axes::<P, N>(Path::<3>::tangent(&self.circle, s), 0.0)
+    }
+    fn d2(&self, s: Real) -> SVector<Real, N> {
+        on_axes::<P, N>(Path::<3>::d2(&self.circle, s), 0.0)
+    }
+}
+
 impl Path<2> for Circle {
     fn length(&self) -> Real {
         self.arc_length()

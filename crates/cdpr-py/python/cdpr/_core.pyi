@@ -166,9 +166,16 @@ class Path:
 
     @staticmethod
     def circle(
-        centre: Tuple[float, float], radius: float, start: float = 0.0, direction: int = 1, laps: float = 1.0, phi: float = 0.0
+        centre: Tuple[float, float],
+        radius: float,
+        start: float = 0.0,
+        direction: int = 1,
+        laps: float = 1.0,
+        phi: float = 0.0,
+        z: float = 0.0,
     ) -> Path:
-        """A circle (m) from angle ``start`` (rad), counter-clockwise for direction +1, ``laps`` turns, at orientation phi."""
+        """A circle (m) from angle ``start`` (rad), counter-clockwise for direction +1, ``laps`` turns, at orientation phi;
+        for spatial robots in the horizontal plane at height ``z`` (m)."""
     @staticmethod
     def seed_circle() -> Path:
         """The seed paper's circle (eq. 7): R = 350 mm about (-125, -110) mm, one lap, phi = 0."""
@@ -379,13 +386,23 @@ class Robot:
         reference: Union[None, Literal["mean", "zero"], _ArrayLike] = None,
         tolerance: float = 1e-7,
         max_iterations: int = 2000,
+        weight: bool = True,
     ) -> TensionResult:
-        """Tensions balancing the external ``wrench`` ((n,) or (..., n), N and N m; default zero):
-        A f + w = 0 within [f_min, f_max]. Infeasible poses are reported in ``status``, not raised."""
-    def wrench_feasible(self, poses: _ArrayLike, wrench_box: Optional[WrenchBox] = None) -> Feasibility:
-        """Whether every wrench of ``wrench_box`` (default: zero only) can be balanced at each pose."""
+        """Tensions balancing the external ``wrench`` ((n,) or (..., n), N and N m; default zero), plus the platform's
+        weight when the file gives gravity (``weight=False``: without): A f + w = 0 within [f_min, f_max]. Infeasible
+        poses are reported in ``status``, not raised."""
+    def wrench_feasible(
+        self, poses: _ArrayLike, wrench_box: Optional[WrenchBox] = None, weight: bool = True
+    ) -> Feasibility:
+        """Whether every wrench of ``wrench_box`` (default: zero only), plus the platform's weight when the file gives
+        gravity, can be balanced at each pose."""
     def workspace(
-        self, x: _ArrayLike, y: _ArrayLike, phi: float = 0.0, wrench_box: Optional[WrenchBox] = None
+        self,
+        x: _ArrayLike,
+        y: _ArrayLike,
+        phi: float = 0.0,
+        wrench_box: Optional[WrenchBox] = None,
+        weight: bool = True,
     ) -> WorkspaceMap:
         """Wrench-feasibility map over the grid x (nx,) by y (ny,) at orientation phi; maps (ny, nx)."""
     def stiffness(
@@ -394,6 +411,7 @@ class Robot:
         tensions: Optional[_ArrayLike] = None,
         wrench: Optional[_ArrayLike] = None,
         method: _Method = "closed_form",
+        weight: bool = True,
     ) -> StiffnessResult:
         """Cartesian stiffness at poses under ``tensions`` ((m,) or (..., m)), or under the tensions
         ``method`` gives for ``wrench``."""
