@@ -169,6 +169,25 @@ def test_gravity_robots_balance_their_weight(name):
     assert not bare.feasible or np.abs(bare.tensions - f).max() > 0.1
 
 
+def test_the_crossing_cables_hold_every_turn_of_the_eight_cable_platform():
+    robot = load("ipanema-8")
+    centre = [0.0, 0.0, 0.6, 0.0, 0.0, 0.0]
+    # Full rank at the centre (the near-corner layout has rank 5 there: no moment about z) ...
+    a = robot.structure_matrix(centre)
+    assert np.linalg.matrix_rank(a) == 6
+    # ... and wrench closure: the zero wrench within [f_min, f_max] with margin, and the weight too.
+    assert robot.wrench_feasible(centre, weight=False).feasible
+    assert robot.wrench_feasible(centre).feasible
+    # Redundancy 2: two methods for it find tensions balancing the weight; they differ (different
+    # objectives), each inside the limits.
+    d = robot.tensions(centre, method="dykstra")
+    q = robot.tensions(centre, method="qp")
+    assert d.feasible and q.feasible
+    weight = np.array([0, 0, -9.81, 0, 0, 0])
+    for f in (d.tensions, q.tensions):
+        assert np.abs(a @ f + weight).max() < 1e-4  # Dykstra's stopping residual, as above
+
+
 def test_a_spatial_circle_lies_in_the_horizontal_plane_at_its_height():
     robot = load("hangprinter")
     path = cdpr.Path.circle((0.0, 0.0), 0.1, z=0.3)
