@@ -57,7 +57,7 @@ stage "embedded check of cdpr-core, the cdpr-servo codec and cdpr-link (thumbv7e
 # link's dependency cdpr-core-f32, a path dependency, is linted too.)
 RUSTFLAGS="-D warnings" cargo check -p cdpr-core -p cdpr-servo -p cdpr-link --no-default-features --target thumbv7em-none-eabihf
 
-stage "Python bindings: pip install ./crates/cdpr-py (a release build, as a user's) and pytest"
+stage "Python bindings: the abi3 wheel (maturin build, a release build), installed into a venv without Rust, and pytest against it"
 bash scripts/test-python.sh
 stage ""
 echo "== stage times"
