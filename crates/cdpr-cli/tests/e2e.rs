@@ -231,6 +231,76 @@ fn config_prints_a_template_for_every_supported_type_and_other_robots_are_refuse
 }
 
 #[test]
+fn workspace_maps_any_robot_with_its_weight() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
+    let dir = scratch("anyworkspace");
+    // The wall plotter on a grid with a column at x = 0, with no disturbance to hold (the default is
+    // +-2 N) but its weight: its cells agree with the 2 x 2 statics by hand. Each cable carries m g / (2 sin t) there, sin t = |y| / sqrt(0.36 + y^2), so the cells
+    // above y = -36.9 mm need more than f_max = 20 N, and below it (to the frame's -0.9 m) both
+    // tensions lie in [1.23, 20] N.
+    let plotter = examples.join("wall-plotter.toml");
+    let csv = dir.join("wall.csv");
+    let out = run(
+        BIN,
+        &[
+            "workspace",
+            "--robot",
+            plotter.to_str().unwrap(),
+            "--disturbance",
+            "0",
+            "--nx",
+            "11",
+            "--ny",
+            "89",
+            "--csv",
+            csv.to_str().unwrap(),
+        ],
+        Duration::from_secs(60),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut centre = 0;
+    for line in text.lines().skip(1) {
+        let v: Vec<&str> = line.split(',').collect();
+        let (x, y, feasible): (f64, f64, bool) = (v[0].parse().unwrap(), v[1].parse().unwrap(), v[3] == "1");
+        if x.abs() < 1e-9 {
+            centre += 1;
+            // The grid's step is 10 mm; a cell within 1 mm of the boundary is not judged.
+            if (y + 0.0369).abs() > 0.001 {
+                assert_eq!(feasible, y < -0.0369, "x = 0, y = {y}: {line}");
+            }
+        }
+    }
+    assert_eq!(centre, 89, "the grid has a column at x = 0");
+    // A spatial robot: a slice at --z, summarised as JSON, and drawn.
+    let hp = examples.join("hangprinter.toml");
+    let svg = dir.join("hp.svg");
+    let out = run(
+        BIN,
+        &["workspace", "--robot", hp.to_str().unwrap(), "--z", "0.3", "--json", "--svg", svg.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!(
+        (s["pattern"].as_str(), s["cables"].as_u64(), s["z_m"].as_f64()),
+        (Some("spatial-point"), Some(4), Some(0.3))
+    );
+    assert_eq!(s["weight"], true);
+    // The effector hangs inside the low anchors' triangle; the corners of the frame box are out.
+    let share = s["feasible_fraction"].as_f64().unwrap();
+    assert!(share > 0.05 && share < 0.5, "{s}");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("z = 0.3 m"));
+    // Options that do not apply to the robot are refused, naming why.
+    let out = run(BIN, &["workspace", "--robot", plotter.to_str().unwrap(), "--z", "0.1"], Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("--z slices spatial robots; planar-point is planar"), "{}", stderr(&out));
+    let out = run(BIN, &["workspace", "--robot", plotter.to_str().unwrap(), "--phi", "0.1"], Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("a planar-point platform does not turn"), "{}", stderr(&out));
+}
+
+#[test]
 fn mock_runs_in_process_on_simulated_time_and_report_the_true_error() {
     let out = run(
         BIN,

@@ -137,13 +137,14 @@ pub fn feasibility<P: MotionPattern<N>, const N: usize, const M: usize>(
 }
 
 #[cfg(feature = "std")]
-pub use grid::{Grid, planar_grid};
+pub use grid::{Grid, planar_grid, slice_grid};
 
 #[cfg(feature = "std")]
 mod grid {
     use super::*;
     use crate::PlanarRobot;
     use crate::kinematics::inverse;
+    use crate::platform::Platform;
 
     /// A planar grid of wrench-feasibility results, row-major in y then x (index `iy * nx + ix`).
     #[derive(Debug, Clone, PartialEq)]
@@ -180,6 +181,24 @@ mod grid {
         phi: Real,
         required: &WrenchBox<3>,
     ) -> Grid {
+        slice_grid(robot, x, y, nx, ny, &SVector::from([0.0, 0.0, phi]), required, None)
+    }
+
+    /// Evaluates wrench feasibility on an nx x ny grid of x over [x0, x1] and y over [y0, y1], every
+    /// other pose coordinate taken from `rest` (a spatial robot's height and orientation, a planar
+    /// pose's phi), split over the machine's cores. With `weight`, the platform's weight at each pose
+    /// is added to every wrench of `required`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn slice_grid<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
+        robot: &Robot<P, N, M>,
+        x: (Real, Real),
+        y: (Real, Real),
+        nx: usize,
+        ny: usize,
+        rest: &SVector<Real, N>,
+        required: &WrenchBox<N>,
+        weight: Option<&Platform>,
+    ) -> Grid {
         let lin = |(a, b): (Real, Real), n: usize| -> Vec<Real> {
             (0..n).map(|i| if n == 1 { a } else { a + (b - a) * i as Real / (n - 1) as Real }).collect()
         };
@@ -187,21 +206,32 @@ mod grid {
         let mut margin = vec![Real::NEG_INFINITY; nx * ny];
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(ny.max(1));
         let rows_per = ny.div_ceil(threads.max(1)).max(1);
+        let (ix, iy) = (axis_of::<P, N>(0), axis_of::<P, N>(1));
         std::thread::scope(|s| {
             for (chunk_index, chunk) in margin.chunks_mut(rows_per * nx.max(1)).enumerate() {
                 let (xs, ys) = (&xs, &ys);
                 s.spawn(move || {
                     for (k, out) in chunk.iter_mut().enumerate() {
-                        let iy = chunk_index * rows_per + k / nx;
-                        let pose = SVector::from([xs[k % nx], ys[iy], phi]);
+                        let row = chunk_index * rows_per + k / nx;
+                        let mut pose = *rest;
+                        if let (Some(ix), Some(iy)) = (ix, iy) {
+                            (pose[ix], pose[iy]) = (xs[k % nx], ys[row]);
+                        }
                         if let Ok(kin) = inverse(robot, &pose) {
-                            *out = feasibility(robot, &kin, required).margin;
+                            let w = weight.map_or_else(SVector::zeros, |p| p.weight::<P, N>(&pose));
+                            let shifted = WrenchBox { lower: required.lower + w, upper: required.upper + w };
+                            *out = feasibility(robot, &kin, &shifted).margin;
                         }
                     }
                 });
             }
         });
         Grid { xs, ys, margin }
+    }
+
+    /// The pose coordinate of spatial axis `axis` (0 = x, 1 = y, 2 = z, 5 = rotation about z).
+    pub(crate) fn axis_of<P: MotionPattern<N>, const N: usize>(axis: usize) -> Option<usize> {
+        P::AXES.iter().position(|&a| a == axis)
     }
 }
 

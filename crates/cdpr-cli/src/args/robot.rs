@@ -49,6 +49,29 @@ impl LoadedRobot {
     }
 }
 
+/// A robot of any supported type and the file it came from (for the commands that run every type).
+pub struct AnyLoaded {
+    /// The robot.
+    pub robot: AnyRobot,
+    /// `seed`, `seed-literal`, or the file path.
+    pub name: String,
+    /// The description it came from (a built-in robot's own description).
+    pub description: Description,
+}
+
+/// Loads `spec` as [`load`] does, for any supported robot type; a file the core refuses exits with
+/// [`exit::USAGE`] and the core's reason.
+pub fn load_any(spec: Option<&str>) -> anyhow::Result<AnyLoaded> {
+    let name = spec.unwrap_or("seed");
+    if let Some(robot) = description::builtin(name) {
+        let description = Description::of(&robot, name);
+        return Ok(AnyLoaded { robot: robot.into(), name: name.to_string(), description });
+    }
+    let (description, robot) =
+        AnyRobot::load(Path::new(name)).map_err(|e| exit::coded(exit::USAGE, format!("robot description: {e}")))?;
+    Ok(AnyLoaded { robot, name: name.to_string(), description })
+}
+
 /// Loads `spec`: a built-in name (`seed`, `seed-literal`) or a TOML description file. A bad file exits
 /// with [`exit::USAGE`]; the message names the file, the cable and the key (from cdpr-core).
 pub fn load(spec: Option<&str>) -> anyhow::Result<LoadedRobot> {

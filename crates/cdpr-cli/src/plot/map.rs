@@ -40,7 +40,7 @@ pub struct Map<'a> {
     pub ys: &'a [f64],
     /// Capacity margin, N, row-major (`iy * xs.len() + ix`); negative infeasible, `-inf` singular.
     pub margin: &'a [f64],
-    /// Cable anchors A1-A4 (x, y), m.
+    /// Cable anchors A1-Am (x, y), m.
     pub anchors: Vec<[f64; 2]>,
     /// A planned trajectory, if any.
     pub overlay: Option<Overlay>,
@@ -52,9 +52,11 @@ const SIDE_W: u32 = 230;
 const PLOT_W: f64 = 620.0;
 
 impl Map<'_> {
-    /// The largest finite margin, N (the top of the colour bar; at least a small positive value).
+    /// The largest finite margin, N (the top of the colour bar); 1 N when no point is feasible, so that
+    /// the empty map's bar still reads in newtons.
     pub fn best(&self) -> f64 {
-        self.margin.iter().copied().filter(|m| m.is_finite()).fold(0.0f64, f64::max).max(1e-6)
+        let best = self.margin.iter().copied().filter(|m| m.is_finite()).fold(0.0f64, f64::max);
+        if best > 0.0 { best } else { 1.0 }
     }
 
     /// The map as an SVG document.
@@ -144,12 +146,28 @@ impl Map<'_> {
                     .map_err(err)?;
             }
             for (i, a) in self.anchors.iter().enumerate() {
+                // A spatial robot's anchors above one another share a point of the map: one label
+                // names them all, at the first.
+                let same = |b: &[f64; 2]| (b[0] - a[0]).abs() < 1e-9 && (b[1] - a[1]).abs() < 1e-9;
+                if self.anchors[..i].iter().any(same) {
+                    continue;
+                }
+                let names: Vec<String> = self
+                    .anchors
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| same(b))
+                    .map(|(k, _)| format!("A{}", k + 1))
+                    .collect();
+                let label = names.join("/");
                 let p = (mm(a[0]), mm(a[1]));
                 chart.draw_series([Circle::new(p, 5, BLACK.filled())]).map_err(err)?;
-                // Labels inside the frame, towards its centre, so that they stay on the map.
-                let (hx, vy) = (if a[0] > 0.0 { -28 } else { 8 }, if a[1] > 0.0 { 6 } else { -20 });
+                // Labels inside the frame, towards the map's centre, so that they stay on the map.
+                let width = 10 * label.len() as i32;
+                let (cx, cy) = (mid(self.xs), mid(self.ys));
+                let (hx, vy) = (if a[0] > cx { -8 - width } else { 8 }, if a[1] > cy { 6 } else { -20 });
                 chart
-                    .draw_series([EmptyElement::at(p) + Text::new(format!("A{}", i + 1), (hx, vy), ("sans-serif", 16))])
+                    .draw_series([EmptyElement::at(p) + Text::new(label, (hx, vy), ("sans-serif", 16))])
                     .map_err(err)?;
             }
             self.side(&side, best)?;
@@ -164,7 +182,7 @@ impl Map<'_> {
         if self.margin.iter().any(|m| !m.is_finite()) {
             entries.push((Swatch::Square(SINGULAR), "singular / outside".to_string()));
         }
-        entries.push((Swatch::Dot, "anchors A1-A4".to_string()));
+        entries.push((Swatch::Dot, format!("anchors A1-A{}", self.anchors.len())));
         if let Some(o) = &self.overlay {
             let bad = o.feasible.iter().filter(|f| !**f).count();
             entries.push((Swatch::Line(PATH_OK, 2), format!("{} (planned)", o.name)));
@@ -224,6 +242,14 @@ enum Swatch {
     Square(RGBColor),
     Dot,
     Line(RGBColor, u32),
+}
+
+/// The middle of a grid's coordinates (0 for an empty one).
+fn mid(v: &[f64]) -> f64 {
+    match (v.first(), v.last()) {
+        (Some(a), Some(b)) => 0.5 * (a + b),
+        _ => 0.0,
+    }
 }
 
 /// Viridis by margin for feasible points (0 dark, `best` yellow), grey otherwise.
