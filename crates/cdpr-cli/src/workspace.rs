@@ -11,7 +11,7 @@ use cdpr_core::kinematics::inverse;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::platform::Platform;
 use cdpr_core::trajectory::{Circle, PatternCircle};
-use cdpr_core::workspace::{WrenchBox, feasibility, slice_grid};
+use cdpr_core::workspace::{WrenchBox, axis_of, feasibility_with_weight, slice_grid};
 use cdpr_core::{MotionPattern, PlanarPose, Robot, with_any_robot};
 use clap::Args;
 
@@ -89,7 +89,7 @@ fn map<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     // The weight counts wherever the file gives gravity: it is part of every wrench the cables hold.
     let weight = platform.as_ref().filter(|p| p.has_gravity());
     let (lo, hi) = (robot.frame_min(), robot.frame_max());
-    let axis = |k: usize| P::AXES.iter().position(|&x| x == k);
+    let axis = axis_of::<P, N>;
     let mut rest = SVector::<f64, N>::zeros();
     let z = match (axis(2), a.z) {
         (Some(i), z) => {
@@ -232,14 +232,10 @@ fn judge<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     required: &WrenchBox<N>,
     weight: Option<&Platform>,
 ) -> Overlay {
-    let (ix, iy) = (P::AXES.iter().position(|&x| x == 0), P::AXES.iter().position(|&x| x == 1));
+    let (ix, iy) = (axis_of::<P, N>(0), axis_of::<P, N>(1));
     let feasible = poses
         .iter()
-        .map(|q| {
-            let w = weight.map_or_else(SVector::zeros, |p| p.weight::<P, N>(q));
-            let shifted = WrenchBox { lower: required.lower + w, upper: required.upper + w };
-            inverse(robot, q).is_ok_and(|kin| feasibility(robot, &kin, &shifted).feasible)
-        })
+        .map(|q| inverse(robot, q).is_ok_and(|kin| feasibility_with_weight(robot, &kin, required, weight).feasible))
         .collect();
     let points = poses.iter().map(|q| [ix.map_or(0.0, |i| q[i]), iy.map_or(0.0, |i| q[i])]).collect();
     Overlay { name: name.to_string(), points, feasible, mark: None }

@@ -12,6 +12,7 @@ use nalgebra::{SMatrix, SVector};
 use crate::kinematics::Kinematics;
 use crate::math::{for_each_facet_normal, spd_factor};
 use crate::pattern::MotionPattern;
+use crate::platform::Platform;
 use crate::robot::Robot;
 use crate::tension::{Limits, null_vector, wrench_set_margin};
 
@@ -136,15 +137,27 @@ pub fn feasibility<P: MotionPattern<N>, const N: usize, const M: usize>(
     Feasibility { feasible: margin >= 0.0, margin, closure: wrench_closure(&kin.structure) }
 }
 
+/// [`feasibility`] with the platform's weight at the pose of `kin` added to every wrench of `required`
+/// (as given without `weight`): what the cables must hold when gravity acts on the platform.
+pub fn feasibility_with_weight<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    kin: &Kinematics<N, M>,
+    required: &WrenchBox<N>,
+    weight: Option<&Platform>,
+) -> Feasibility {
+    let Some(platform) = weight else { return feasibility(robot, kin, required) };
+    let w = platform.weight::<P, N>(&kin.pose);
+    feasibility(robot, kin, &WrenchBox { lower: required.lower + w, upper: required.upper + w })
+}
+
 #[cfg(feature = "std")]
-pub use grid::{Grid, planar_grid, slice_grid};
+pub use grid::{Grid, axis_of, planar_grid, slice_grid};
 
 #[cfg(feature = "std")]
 mod grid {
     use super::*;
     use crate::PlanarRobot;
     use crate::kinematics::inverse;
-    use crate::platform::Platform;
 
     /// A planar grid of wrench-feasibility results, row-major in y then x (index `iy * nx + ix`).
     #[derive(Debug, Clone, PartialEq)]
@@ -218,9 +231,7 @@ mod grid {
                             (pose[ix], pose[iy]) = (xs[k % nx], ys[row]);
                         }
                         if let Ok(kin) = inverse(robot, &pose) {
-                            let w = weight.map_or_else(SVector::zeros, |p| p.weight::<P, N>(&pose));
-                            let shifted = WrenchBox { lower: required.lower + w, upper: required.upper + w };
-                            *out = feasibility(robot, &kin, &shifted).margin;
+                            *out = feasibility_with_weight(robot, &kin, required, weight).margin;
                         }
                     }
                 });
@@ -230,7 +241,7 @@ mod grid {
     }
 
     /// The pose coordinate of spatial axis `axis` (0 = x, 1 = y, 2 = z, 5 = rotation about z).
-    pub(crate) fn axis_of<P: MotionPattern<N>, const N: usize>(axis: usize) -> Option<usize> {
+    pub fn axis_of<P: MotionPattern<N>, const N: usize>(axis: usize) -> Option<usize> {
         P::AXES.iter().position(|&a| a == axis)
     }
 }

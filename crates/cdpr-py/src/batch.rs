@@ -403,10 +403,7 @@ fn feasibility_at<P: MotionPattern<N> + Sync, const N: usize, const M: usize>(
     required: &WrenchBox<N>,
     weight: Option<&Platform>,
 ) -> FeasibilityRow {
-    // The weight shifts every wrench the cables must balance.
-    let w = weight_at::<P, N>(weight, &kin.pose);
-    let required = WrenchBox { lower: required.lower + w, upper: required.upper + w };
-    let f = workspace::feasibility(robot, kin, &required);
+    let f = workspace::feasibility_with_weight(robot, kin, required, weight);
     FeasibilityRow {
         feasible: f.feasible,
         margin: f.margin,

@@ -75,14 +75,9 @@ pub fn load_any(spec: Option<&str>) -> anyhow::Result<AnyLoaded> {
 /// Loads `spec`: a built-in name (`seed`, `seed-literal`) or a TOML description file. A bad file exits
 /// with [`exit::USAGE`]; the message names the file, the cable and the key (from cdpr-core).
 pub fn load(spec: Option<&str>) -> anyhow::Result<LoadedRobot> {
-    let name = spec.unwrap_or("seed");
-    if let Some(robot) = description::builtin(name) {
-        let description = Description::of(&robot, name);
-        return Ok(LoadedRobot { robot, name: name.to_string(), description, sensor: None, platform: None });
-    }
-    let path = Path::new(name);
+    let AnyLoaded { robot: any, name, description } = load_any(spec)?;
+    let name = name.as_str();
     let usage = |e: String| exit::coded(exit::USAGE, format!("robot description: {e}"));
-    let (description, any) = AnyRobot::load(path).map_err(|e| usage(e.to_string()))?;
     let t = any.robot_type();
     let AnyRobot::PlanarPose4(robot) = any else {
         return Err(usage(format!(
