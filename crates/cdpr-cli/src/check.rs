@@ -87,7 +87,7 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     // Judged for the default hybrid controller, whose corrections reach furthest, with the robot
     // file's platform as `run` uses it.
     let mut config = CycleConfig::new(ControlKind::Hybrid, period);
-    (config.mass, config.inertia) = loaded.platform(c.plan.mass);
+    config.platform = loaded.platform(c.plan.mass);
     let limits = Limits::of(robot, &config, c.plan.disturbance, c.plan.max_motor_speed);
     let keep = (c.json || c.svg.is_some()).then_some(if c.json { c.every.max(1) } else { 1 });
     let report = preflight::check(robot, &plan, &limits, keep);

@@ -142,7 +142,7 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     let located = session::locate(&homed, &fb.map(|f| f.position))
         .map_err(|e| exit::coded(exit::REFUSED, format!("the homed robot: {e}")))?;
     let mut config = CycleConfig::new(ControlKind::Tension, period);
-    (config.mass, config.inertia) = loaded.platform(cdpr_core::seed::PLATFORM_MASS);
+    config.platform = loaded.platform(cdpr_core::seed::PLATFORM_MASS);
     let cycle = Cycle::new(&homed, config, sensor, located).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
     let mut session =
         Session::new(cycle, SessionConfig::default()).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;

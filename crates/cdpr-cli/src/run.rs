@@ -233,7 +233,7 @@ fn prepare(c: &Common) -> anyhow::Result<Prepared> {
     let kind = ControlKind::parse(&c.control).context("unknown controller")?;
     let period = 1.0 / c.rate;
     let mut config = CycleConfig::new(kind, period);
-    (config.mass, config.inertia) = loaded.platform(c.plan.mass);
+    config.platform = loaded.platform(c.plan.mass);
     check_calibration(c, &loaded, kind)?;
     Ok(Prepared { loaded, period, config })
 }

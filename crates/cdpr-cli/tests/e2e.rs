@@ -301,6 +301,57 @@ fn workspace_maps_any_robot_with_its_weight() {
 }
 
 #[test]
+fn simulate_follows_a_circle_with_every_example_robot_on_its_own_plant() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
+    // Each example's file is the controller's model and the start of its plant (the seed plant's
+    // errors: anchors 2 mm off, drums 0.2 %, load gains 3 %, the platform 15 % heavier than the file
+    // says). Hybrid control at 200 Hz on a circle of the default centre (frame centre or anchors'
+    // centroid). Bounds: the anchor errors move the platform by up to ~3 mm (seen 0.3-1.4 mm), no
+    // true cable goes slack, and the planned circle stays inside the frame.
+    let cases: [(&str, &str, usize, &[&str]); 5] = [
+        ("planar-point-3", "planar-point", 3, &[]),
+        ("maslow", "planar-point", 4, &[]),
+        // Two cables hold the 0.25 kg pen at 1-4 N: the SM30's load reading is ~0.2 N a count and its
+        // back-EMF share, uncalibrated, errs by ~1 N per 10 mm/s of cable, and the seed's 2 N
+        // disturbance is as large as the pen's weight. At 10 mm/s under a 0.2 N disturbance the
+        // estimate stays above the 0.5 N slack threshold (seen: true tensions 0.97-4.0 N).
+        ("wall-plotter", "planar-point", 2, &["--speed", "0.01", "--disturbance", "0.2", "--radius", "0.06"]),
+        ("hangprinter", "spatial-point", 4, &[]),
+        // A 50 mm circle keeps the 6 x 8 cycle's debug build within seconds.
+        ("ipanema-8", "spatial-pose", 8, &["--radius", "0.05"]),
+    ];
+    for (name, pattern, cables, extra) in cases {
+        let file = examples.join(format!("{name}.toml"));
+        let mut args = vec!["simulate", "circle", "--robot", file.to_str().unwrap(), "--rate", "200", "--json"];
+        args.extend_from_slice(extra);
+        let out = run(BIN, &args, Duration::from_secs(240));
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
+        let s = json_stdout(&out);
+        assert_eq!(s["outcome"], "completed", "{name}: {s}");
+        assert_eq!((s["pattern"].as_str(), s["cables"].as_u64()), (Some(pattern), Some(cables as u64)), "{name}");
+        assert_eq!(s["z_m"].is_null(), pattern.starts_with("planar"), "{name}: {s}");
+        assert!(s["max_true_error_m"].as_f64().unwrap() < 0.003, "{name}: {s}");
+        assert_eq!(s["slack_samples"], 0, "{name}: {s}");
+        assert!(s["tension_min_n"].as_f64().unwrap() > 0.5, "{name}: {s}");
+    }
+    // Without tension feedback the Hangprinter's four stiff cables (EA / L ~ 10 N/mm) fight over the
+    // 2 mm anchor errors: position control loses a cable within the ramp and the supervisor stops
+    // the run on its slack; the hybrid loop above holds all four. On an ideal plant the geometry
+    // agrees and nothing fights.
+    let file = examples.join("hangprinter.toml");
+    let hp =
+        ["simulate", "circle", "--robot", file.to_str().unwrap(), "--rate", "200", "--json", "--control", "position"];
+    let out = run(BIN, &hp, Duration::from_secs(240));
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "safety_stop", "{s}");
+    assert!(s["message"].as_str().unwrap().contains("slack"), "{s}");
+    // Options of the seed's experiments are refused on other robots, with the reason.
+    let out = run(BIN, &["simulate", "edge", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(stderr(&out).contains("spatial-point with 4 cables"), "{}", stderr(&out));
+}
+
+#[test]
 fn mock_runs_in_process_on_simulated_time_and_report_the_true_error() {
     let out = run(
         BIN,

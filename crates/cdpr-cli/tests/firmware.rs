@@ -188,8 +188,9 @@ fn arduino_mega_in_simavr_runs_the_hybrid_loop_at_20_hz() {
     }
     let compute = f["compute_us"]["max"].as_f64().unwrap();
     assert!(compute < 30_000.0, "the cycle takes {compute} us at its slowest");
-    // RAM never touched at the worst point (stack painting): 1 906-1 915 of 8 192 bytes measured; the
-    // issue's target is 1 KB.
+    // RAM never touched at the worst point (stack painting): 1 263 of 8 192 bytes at 64dbbbd, 1 035
+    // since the cycle's configuration carries the platform model (mass, inertia matrix, centre of
+    // mass, gravity: 56 bytes more in each of its copies); the target is 1 KB.
     let free = f["min_stack_free"].as_u64().unwrap();
     assert!(free >= 1024, "only {free} bytes of stack never touched");
 }

@@ -159,6 +159,23 @@ pub fn inverse_unchecked_into<P: MotionPattern<N>, const N: usize, const M: usiz
     fill(robot, pose, &p, &rot, out)
 }
 
+/// [`inverse_unchecked_into`] at a placement given directly (position `p`, rotation `rot`), with
+/// `pose` only recorded: a simulator that integrates the rotation itself (not through the pose's
+/// Euler angles, singular at some orientations) takes its cable geometry from here.
+pub fn inverse_placed_into<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    pose: &SVector<Real, N>,
+    p: &Vector3<Real>,
+    rot: &nalgebra::Matrix3<Real>,
+    out: &mut Kinematics<N, M>,
+) -> Result<(), CoreError> {
+    check_finite(pose)?;
+    if !(p.iter().chain(rot.iter()).all(|x| x.is_finite())) {
+        return Err(CoreError::NotFinite { what: "placement" });
+    }
+    fill(robot, pose, p, rot, out)
+}
+
 #[inline(always)]
 fn fill<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,

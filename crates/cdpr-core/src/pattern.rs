@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use crate::math::{cos, sin};
 
 /// A motion pattern with `N` degrees of freedom (cdpyr and WireX use the same names).
-pub trait MotionPattern<const N: usize>: Copy + Default + core::fmt::Debug + 'static {
+pub trait MotionPattern<const N: usize>: Copy + Default + core::fmt::Debug + Send + Sync + 'static {
     /// Name used in robot description files, e.g. `"planar-pose"`.
     const NAME: &'static str;
     /// Indices into the spatial wrench (f_x, f_y, f_z, m_x, m_y, m_z) that this pattern controls.

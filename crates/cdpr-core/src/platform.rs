@@ -14,6 +14,11 @@ use crate::pattern::MotionPattern;
 
 /// What the planner takes the platform to be. `gravity` zero is a horizontal table (the seed).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(from = "[Real; 13]", into = "[Real; 13]")
+)]
 pub struct Platform {
     /// Mass, kg.
     pub mass: Real,
@@ -26,6 +31,28 @@ pub struct Platform {
     pub gravity: Vector3<Real>,
 }
 
+/// On the firmware link: mass, the inertia's upper triangle (xx, yy, zz, xy, xz, yz; it is
+/// symmetric), centre of mass, gravity as one flat array: one small deserializer where nalgebra's
+/// nested ones cost the ATmega2560 stack, and a `Cycle` frame within the link's 160 bytes.
+impl From<[Real; 13]> for Platform {
+    fn from(v: [Real; 13]) -> Self {
+        Platform {
+            mass: v[0],
+            inertia: Matrix3::new(v[1], v[4], v[5], v[4], v[2], v[6], v[5], v[6], v[3]),
+            center_of_mass: Vector3::new(v[7], v[8], v[9]),
+            gravity: Vector3::new(v[10], v[11], v[12]),
+        }
+    }
+}
+
+impl From<Platform> for [Real; 13] {
+    fn from(p: Platform) -> Self {
+        let i = &p.inertia;
+        let (c, g) = (&p.center_of_mass, &p.gravity);
+        [p.mass, i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)], c.x, c.y, c.z, g.x, g.y, g.z]
+    }
+}
+
 impl Platform {
     /// A platform on a horizontal table: mass `mass`, inertia `inertia` about the normal (planar
     /// pose), centre of mass at the origin.
@@ -36,6 +63,31 @@ impl Platform {
             center_of_mass: Vector3::zeros(),
             gravity: Vector3::zeros(),
         }
+    }
+
+    /// The seed's platform: the 0.1 kg plate on its table.
+    pub fn seed() -> Self {
+        Self::on_table(crate::seed::PLATFORM_MASS, crate::seed::PLATFORM_INERTIA)
+    }
+
+    /// Names the first field that is not finite or out of range (mass and inertia's diagonal >= 0;
+    /// `platform` for the centre of mass and gravity).
+    pub fn check(&self) -> Result<(), (&'static str, Real)> {
+        if !(self.mass >= 0.0 && self.mass.is_finite()) {
+            return Err(("mass", self.mass));
+        }
+        if let Some(x) = self.inertia.iter().find(|x| !x.is_finite()) {
+            return Err(("inertia", *x));
+        }
+        if let Some(x) = (0..3).map(|i| self.inertia[(i, i)]).find(|x| *x < 0.0) {
+            return Err(("inertia", x));
+        }
+        // One name for the centre of mass and gravity: on the ATmega2560 every field name is a string
+        // in RAM, and the robot file's checks name the key before a configuration gets here.
+        if let Some(x) = self.center_of_mass.iter().chain(self.gravity.iter()).find(|x| !x.is_finite()) {
+            return Err(("platform", *x));
+        }
+        Ok(())
     }
 
     /// True when gravity acts in the plane or space the platform moves in.
@@ -51,6 +103,9 @@ impl Platform {
 
     /// The external wrench on the platform moving with pose acceleration `acceleration` at `pose`:
     /// the weight and d'Alembert's inertial wrench (see the module's doc for what is left out).
+    // Out of line: inlined into the control cycle, its temporaries would stay in the cycle's frame
+    // while the controller runs below it (on the ATmega2560, stack is what runs out).
+    #[inline(never)]
     pub fn wrench<P: MotionPattern<N>, const N: usize>(
         &self,
         pose: &SVector<Real, N>,
@@ -68,7 +123,16 @@ impl Platform {
         let angular = Vector3::new(acc6[3], acc6[4], acc6[5]);
         let force = (self.gravity - linear) * self.mass;
         let mut moment = Vector3::zeros();
-        if P::AXES.iter().any(|&a| a >= 3) {
+        if P::PLANAR {
+            // In the plane only m_z is controlled and the rotation is about z: no matrix products
+            // (the ATmega2560 runs this every cycle).
+            if P::AXES.iter().any(|&a| a >= 3) {
+                let (_, rot) = P::placement(pose);
+                let arm = P::arm(&rot, &self.center_of_mass);
+                let weight = self.gravity * self.mass;
+                moment.z = (arm.x * weight.y - arm.y * weight.x) - self.inertia[(2, 2)] * angular.z;
+            }
+        } else if P::AXES.iter().any(|&a| a >= 3) {
             let (_, rot) = P::placement(pose);
             let arm = rot * self.center_of_mass;
             let inertia_world = rot * self.inertia * rot.transpose();

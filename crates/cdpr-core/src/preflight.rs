@@ -15,6 +15,7 @@ use crate::cycle::CycleConfig;
 use crate::error::CoreError;
 use crate::kinematics::inverse;
 use crate::pattern::MotionPattern;
+use crate::platform::Platform;
 use crate::robot::Robot;
 use crate::session::SampledPlan;
 use crate::tension::{Choice, Method, distribute};
@@ -29,10 +30,9 @@ pub const DEFAULT_MAX_MOTOR_SPEED: Real = 3400.0;
 pub struct Limits<const M: usize> {
     /// Disturbance force that must be balanced on each translation axis, N (moments: 0).
     pub disturbance: Real,
-    /// Platform mass for the inertial wrench `-m a`, kg (the cycle's, from the robot file).
-    pub mass: Real,
-    /// Platform rotational inertia for `-I alpha`, kg m^2 (the cycle's).
-    pub inertia: Real,
+    /// The platform whose weight and inertial wrench the cables must balance (the cycle's, from the
+    /// robot file).
+    pub platform: Platform,
     /// Largest motor speed, steps/s.
     pub max_motor_speed: Real,
     /// How far the controller may move each cable's commanded rest length away from the planned one,
@@ -54,8 +54,7 @@ impl<const M: usize> Limits<M> {
     ) -> Self {
         Limits {
             disturbance,
-            mass: config.mass,
-            inertia: config.inertia,
+            platform: config.platform,
             max_motor_speed,
             command_band: command_band(robot, &config.control),
             lead: config.servo_lag + config.period,
@@ -320,8 +319,7 @@ fn check_sample<P: MotionPattern<N>, const N: usize, const M: usize>(
         Ok(k) => k,
         Err(e) => return (Some(Problem::NoKinematics(e)), None),
     };
-    let inertial =
-        SVector::<Real, N>::from_fn(|i, _| -acc[i] * if P::AXES[i] < 3 { limits.mass } else { limits.inertia });
+    let inertial = limits.platform.wrench::<P, N>(pose, acc);
     let mut wbox = WrenchBox::symmetric::<P>(limits.disturbance, 0.0);
     wbox.lower += inertial;
     wbox.upper += inertial;

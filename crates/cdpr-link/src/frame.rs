@@ -13,8 +13,9 @@ use crate::message::Message;
 
 /// Longest frame on the wire, delimiter included, of any message in either direction (the test
 /// `largest_frames_fit` pins it). The firmware's receive buffer is sized for it: 160 bytes holds the
-/// largest host message (a cable with its pulley, 126 B) and the telemetry with the measured and
-/// commanded steps and both tension vectors (140 B at the longest varints).
+/// largest host message (the cycle's configuration with the platform's mass, inertia, centre of mass
+/// and gravity, 150 B) and the telemetry with the measured and commanded steps and both tension
+/// vectors (156 B at the longest varints).
 pub const MAX_FRAME: usize = 160;
 
 /// Bytes of a frame carrying `payload` postcard bytes, at most: COBS adds one byte per 254 (and one at

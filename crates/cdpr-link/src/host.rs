@@ -80,8 +80,12 @@ pub fn cycle_config(c: &CycleConfig) -> f32c::cycle::CycleConfig {
             goal_mismatch_cycles: s.goal_mismatch_cycles,
             goal_tolerance: s.goal_tolerance,
         },
-        mass: c.mass as f32,
-        inertia: c.inertia as f32,
+        platform: f32c::platform::Platform {
+            mass: c.platform.mass as f32,
+            inertia: c.platform.inertia.cast(),
+            center_of_mass: c.platform.center_of_mass.cast(),
+            gravity: c.platform.gravity.cast(),
+        },
         servo_lag: c.servo_lag as f32,
         tension_filter: c.tension_filter as f32,
         period: c.period as f32,
@@ -197,7 +201,7 @@ mod tests {
         };
         assert_eq!(c.validate(), Ok(()));
         assert_eq!(c.control.kind, f32c::control::ControlKind::Hybrid);
-        assert_eq!((c.mass, c.period), (config.mass as f32, 0.01));
+        assert_eq!((c.platform.mass, c.period), (config.platform.mass as f32, 0.01));
         // The host's FK step tolerance (1e-9) is below what f32 resolves: the firmware gets the f32 floor.
         assert_eq!(c.fk.step_tolerance, cycle::SINGLE_FK_STEP_TOLERANCE);
     }

@@ -61,4 +61,4 @@ pub use report::{BusFault, CoreError, Fault, Outcome, Problem, Stage, StopReason
 
 /// Version of the protocol: the host's `Hello` and the firmware's `HelloReply` carry it, and the
 /// firmware refuses a host of another version. Bumped on any change to a message's layout.
-pub const PROTOCOL_VERSION: u16 = 4;
+pub const PROTOCOL_VERSION: u16 = 5;

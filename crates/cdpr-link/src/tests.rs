@@ -97,8 +97,7 @@ fn cycle() -> CycleConfig {
             goal_mismatch_cycles: 3,
             goal_tolerance: 0,
         },
-        mass: 0.1,
-        inertia: 1.7e-4,
+        platform: cdpr_core_f32::platform::Platform::on_table(0.1, 1.7e-4),
         servo_lag: 0.01,
         tension_filter: 0.05,
         period: 0.01,
@@ -585,8 +584,9 @@ fn largest_frames_fit() {
     let to_firmware = [
         (ToFirmware::Cable { index: 255, cable: worst_cable() }, 126),
         (ToFirmware::Samples { first: u32::MAX, samples: three }, 119),
-        // The controller's part is fixed-size (34 bytes); supervision's two varints at their longest.
-        (ToFirmware::Cycle(worst_cycle), 106),
+        // The controller's part is fixed-size (34 bytes), the platform 13 floats (52 bytes);
+        // supervision's two varints at their longest.
+        (ToFirmware::Cycle(worst_cycle), 150),
         (
             ToFirmware::Sensor {
                 index: 255,
@@ -637,13 +637,13 @@ fn largest_frames_fit() {
         assert_eq!(frame_of(&msg).len(), size, "{msg:?}");
     }
     // Every message of the round-trip lists fits too (`frame_of` encodes into MAX_FRAME bytes), none
-    // above the worst-case Cable.
+    // above the worst-case telemetry (156 B).
     let largest = all_to_firmware()
         .iter()
         .map(|m| frame_of(m).len())
         .chain(all_to_host().iter().map(|m| frame_of(m).len()))
         .max();
-    assert!(largest.is_some_and(|n| n <= 140), "{largest:?}");
+    assert!(largest.is_some_and(|n| n <= 156), "{largest:?}");
     assert!(frame_of(&ToFirmware::Cable { index: 255, cable: worst_cable() }).len() <= MAX_FRAME);
     // Three samples keep a `Samples` frame within the Mega's 128-byte receive ring.
     assert!(max_frame_len(1 + 5 + 1 + 3 * 36) <= 128);

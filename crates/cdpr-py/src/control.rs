@@ -103,8 +103,8 @@ fn apply_cycle_gains(
         match key.as_str() {
             "tension_filter" => config.tension_filter = x?,
             "servo_lag" => config.servo_lag = x?,
-            "mass" => config.mass = x?,
-            "inertia" => config.inertia = x?,
+            "mass" => config.platform.mass = x?,
+            "inertia" => config.platform.inertia[(2, 2)] = x?,
             "slack_tension" => config.supervision.slack_tension = x?,
             "grace" => config.supervision.grace = x?,
             "over_tension_factor" => config.supervision.over_tension_factor = x?,

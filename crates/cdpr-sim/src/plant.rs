@@ -1,12 +1,19 @@
 //! The plant: platform, cables, winches and servos with their own position loops, integrated at a
 //! fixed step. Nothing here is shared with the controller's model except the robot file it is built
 //! from, and that only as the starting point of the errors the plant draws.
+//!
+//! The platform is a rigid body of any motion pattern: a point mass (planar or spatial point), a
+//! body turning in the plane (planar pose) or in space (spatial pose, 6 DOF, its rotation integrated
+//! as a quaternion so that no Euler-angle singularity reaches the physics). It moves under the cables,
+//! gravity at its centre of mass, a random disturbance and friction: on a horizontal table (no
+//! gravity in the file) Coulomb friction of the table; otherwise only viscous drag.
 
-use cdpr_core::PlanarRobot;
 use cdpr_core::cycle::Reading;
 use cdpr_core::error::CoreError;
-use cdpr_core::kinematics::{inverse, inverse_unchecked};
-use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_core::kinematics::{Kinematics, inverse, inverse_placed_into, inverse_unchecked};
+use cdpr_core::nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
+use cdpr_core::pattern::{MotionPattern, PlanarPose};
+use cdpr_core::platform::Platform;
 use cdpr_core::robot::Robot;
 use cdpr_core::sensing::LoadCalibration;
 use cdpr_core::stretch::rest_length;
@@ -70,7 +77,8 @@ impl Default for ServoModel {
 /// Errors of the model that the controller does not know about.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModelErrors {
-    /// Distance of each true anchor from the model's, m, in a random in-plane direction.
+    /// Distance of each true anchor from the model's, m, in a random direction (in the plane for
+    /// planar robots).
     pub anchor_error: f64,
     /// Relative error of every true drum radius (0.002 = 0.2 % larger).
     pub drum_error: f64,
@@ -101,9 +109,15 @@ impl ModelErrors {
 pub struct PlantConfig {
     /// Platform mass, kg.
     pub mass: f64,
-    /// Platform inertia about z, kg m^2.
-    pub inertia: f64,
-    /// Table friction coefficient (Coulomb).
+    /// Platform inertia about its centre of mass in the platform frame, kg m^2 (a planar platform
+    /// turns about z: its zz element).
+    pub inertia: Matrix3<f64>,
+    /// Centre of mass in the platform frame, m.
+    pub center_of_mass: Vector3<f64>,
+    /// Gravity in the world frame, m/s^2. Zero: the platform slides on a horizontal table, whose
+    /// Coulomb friction then acts.
+    pub gravity: Vector3<f64>,
+    /// Table friction coefficient (Coulomb), on a table only.
     pub friction: f64,
     /// Viscous friction on translation, N s/m.
     pub viscous: f64,
@@ -119,8 +133,6 @@ pub struct PlantConfig {
     pub disturbance: f64,
     /// How often a new disturbance is drawn, s (a property of the plant, not of the control rate).
     pub disturbance_period: f64,
-    /// Where the encoders were homed (`None`: the model's frame centre).
-    pub home: Option<SVector<f64, 3>>,
     /// Integration step, s.
     pub step: f64,
     /// Seed of every random draw.
@@ -135,7 +147,9 @@ impl PlantConfig {
     pub fn seed() -> Self {
         PlantConfig {
             mass: 0.115,
-            inertia: 1.25 * cdpr_core::seed::PLATFORM_INERTIA,
+            inertia: Matrix3::from_diagonal_element(1.25 * cdpr_core::seed::PLATFORM_INERTIA),
+            center_of_mass: Vector3::zeros(),
+            gravity: Vector3::zeros(),
             friction: 0.15,
             viscous: 0.5,
             cable_damping: 5.0,
@@ -151,7 +165,6 @@ impl PlantConfig {
             },
             disturbance: 2.0,
             disturbance_period: 1e-3,
-            home: None,
             step: 1e-4,
             seed: 0,
         }
@@ -164,12 +177,40 @@ impl PlantConfig {
         PlantConfig { errors: ModelErrors::NONE, ..Self::seed() }
     }
 
+    /// The seed's plant (its servos, errors, friction and disturbance) around the platform a robot
+    /// file gives: 15 % heavier than the file says and with 25 % more inertia (a pen, a tool, cable
+    /// ends the file leaves out), under the file's gravity at the file's centre of mass.
+    pub fn for_platform(platform: &Platform) -> Self {
+        PlantConfig {
+            mass: 1.15 * platform.mass,
+            inertia: platform.inertia * 1.25,
+            center_of_mass: platform.center_of_mass,
+            gravity: platform.gravity,
+            ..Self::seed()
+        }
+    }
+
+    /// True when the platform slides on a horizontal table (no gravity in its plane or space).
+    pub fn on_table(&self) -> bool {
+        self.gravity.iter().all(|g| *g == 0.0)
+    }
+
+    /// The true platform, as the planner's type (for the plant's own start and statics).
+    fn platform(&self) -> Platform {
+        Platform { mass: self.mass, inertia: self.inertia, center_of_mass: self.center_of_mass, gravity: self.gravity }
+    }
+
     fn validate(&self) -> Result<(), CoreError> {
         let s = &self.servo;
         let e = &self.errors;
+        if !self.inertia.iter().chain(self.center_of_mass.iter()).chain(self.gravity.iter()).all(|x| x.is_finite()) {
+            return Err(CoreError::NotFinite { what: "plant configuration (inertia, centre of mass, gravity)" });
+        }
         let values = [
             self.mass,
-            self.inertia,
+            self.inertia[(0, 0)],
+            self.inertia[(1, 1)],
+            self.inertia[(2, 2)],
             self.friction,
             self.viscous,
             self.cable_damping,
@@ -198,7 +239,6 @@ impl PlantConfig {
             return Err(CoreError::NotFinite { what: "plant configuration (every value finite and >= 0)" });
         }
         if !(self.mass > 0.0
-            && self.inertia > 0.0
             && self.step > 0.0
             && s.inertia > 0.0
             && s.stall_torque > 0.0
@@ -241,38 +281,71 @@ struct Servo {
     radius: f64,
 }
 
-/// The simulated robot.
+/// The simulated robot: `M` cables on a platform of motion pattern `P` (`N` pose coordinates); the
+/// defaults are the seed's planar pose.
 #[derive(Debug, Clone)]
-pub struct Plant<const M: usize> {
+pub struct Plant<const M: usize, P: MotionPattern<N> = PlanarPose, const N: usize = 3> {
     config: PlantConfig,
-    truth: PlanarRobot<M>,
+    truth: Robot<P, N, M>,
     direction: [f64; M],
     rest_home: [f64; M],
     home_steps: [f64; M],
     servos: [Servo; M],
-    pose: SVector<f64, 3>,
-    velocity: SVector<f64, 3>,
+    /// Pose coordinates (for a spatial pose the ZYZ angles are read from `attitude`).
+    pose: SVector<f64, N>,
+    /// Pose-coordinate rates; for a spatial pose the twist (v, omega) in world axes.
+    velocity: SVector<f64, N>,
+    /// A spatial pose's rotation, integrated directly.
+    attitude: UnitQuaternion<f64>,
     tensions: SVector<f64, M>,
     disturbance: Vector3<f64>,
     applied: Vector3<f64>,
     next_disturbance: f64,
     time: f64,
     rng: Rng,
+    kin: Kinematics<N, M>,
 }
 
-impl<const M: usize> Plant<M> {
-    /// A plant holding the platform at `start` under the model's clamped closed-form tensions. Its
-    /// encoders were homed once, at `config.home` (default: the frame's centre), as the CLI's `home`
-    /// does it: there each servo read the model's steps for the rest length of the planned pretension.
+/// True for the spatial pose, whose pose coordinates are Euler angles the plant does not integrate.
+fn euler<P: MotionPattern<N>, const N: usize>() -> bool {
+    !P::IDENTITY_RATE_MAP
+}
+
+/// ZYZ Euler angles (alpha, beta, gamma) of a rotation, beta in [0, pi]; at beta = 0 (alpha and
+/// gamma merge) gamma is 0.
+pub fn zyz_angles(r: &Matrix3<f64>) -> (f64, f64, f64) {
+    let sb = (r[(0, 2)] * r[(0, 2)] + r[(1, 2)] * r[(1, 2)]).sqrt();
+    let beta = sb.atan2(r[(2, 2)]);
+    if sb > 1e-12 {
+        (r[(1, 2)].atan2(r[(0, 2)]), beta, r[(2, 1)].atan2(-r[(2, 0)]))
+    } else {
+        (r[(1, 0)].atan2(r[(0, 0)]), beta, 0.0)
+    }
+}
+
+impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
+    /// A plant holding the platform at `start` under the model's clamped closed-form tensions of the
+    /// true weight. Its encoders were homed once, at the frame's centre, as the CLI's `home` does
+    /// it: there each servo read the model's steps for the rest length of the planned pretension.
     /// Elsewhere the encoders read what the true drums and the true geometry give, so the model's
     /// forward kinematics of them is as far off as the unknown errors make it (never re-homed at the
     /// start, which would hide the error there).
-    pub fn new(model: &PlanarRobot<M>, config: PlantConfig, start: SVector<f64, 3>) -> Result<Self, CoreError> {
+    pub fn new(model: &Robot<P, N, M>, config: PlantConfig, start: SVector<f64, N>) -> Result<Self, CoreError> {
+        Self::homed_at(model, config, model.centre_pose(), start)
+    }
+
+    /// [`Plant::new`] with the encoders homed at `home` instead of the frame's centre.
+    pub fn homed_at(
+        model: &Robot<P, N, M>,
+        config: PlantConfig,
+        home: SVector<f64, N>,
+        start: SVector<f64, N>,
+    ) -> Result<Self, CoreError> {
         config.validate()?;
-        let home = config.home.unwrap_or_else(|| model.centre_pose());
-        let planned = |pose: &SVector<f64, 3>| -> Result<SVector<f64, M>, CoreError> {
+        let weight = config.platform();
+        let planned = |pose: &SVector<f64, N>| -> Result<SVector<f64, M>, CoreError> {
             let kin = inverse(model, pose)?;
-            Ok(exact(&kin.structure, &SVector::zeros(), model.limits(), Choice::ClampedClosedForm)
+            Ok(exact(&kin.structure, &weight.weight::<P, N>(pose), model.limits(), Choice::ClampedClosedForm)
                 .map(|r| r.tensions)
                 .unwrap_or_else(|_| model.limits().mean()))
         };
@@ -290,25 +363,41 @@ impl<const M: usize> Plant<M> {
     /// now at `start` with each cable carrying `tensions` (N).
     #[allow(clippy::too_many_arguments)]
     fn homed(
-        model: &PlanarRobot<M>,
+        model: &Robot<P, N, M>,
         config: PlantConfig,
-        home: SVector<f64, 3>,
+        home: SVector<f64, N>,
         steps: &[i32; M],
         home_tensions: &SVector<f64, M>,
-        start: SVector<f64, 3>,
+        start: SVector<f64, N>,
         tensions: &SVector<f64, M>,
     ) -> Result<Self, CoreError> {
         config.validate()?;
+        let turns = P::AXES.iter().any(|&a| a >= 3);
+        let inertia_ok =
+            if P::PLANAR { config.inertia[(2, 2)] > 0.0 } else { config.inertia.symmetric_part().cholesky().is_some() };
+        if turns && !inertia_ok {
+            return Err(CoreError::Singular {
+                what: "plant inertia (a turning platform needs a positive inertia: about z in the plane, positive definite in space)",
+            });
+        }
         let mut rng = Rng::new(config.seed);
         let mut cables = *model.cables();
         for c in cables.iter_mut() {
             let angle = rng.range(0.0, 2.0 * core::f64::consts::PI);
-            c.anchor += Vector3::new(angle.cos(), angle.sin(), 0.0) * config.errors.anchor_error;
+            let direction = if P::PLANAR {
+                Vector3::new(angle.cos(), angle.sin(), 0.0)
+            } else {
+                let z = rng.range(-1.0, 1.0);
+                let r = (1.0 - z * z).sqrt();
+                Vector3::new(r * angle.cos(), r * angle.sin(), z)
+            };
+            c.anchor += direction * config.errors.anchor_error;
             if let Some(ea) = config.ea {
                 c.ea = ea;
             }
         }
-        let truth = Robot::new(cables).map_err(|_| CoreError::Singular { what: "true robot geometry" })?;
+        let truth = Robot::with_layout(cables, model.layout())
+            .map_err(|_| CoreError::Singular { what: "true robot geometry" })?;
         let kin_home = inverse_unchecked(&truth, &home)?;
         let kin = inverse_unchecked(&truth, &start)?;
         let e = config.errors;
@@ -348,12 +437,14 @@ impl<const M: usize> Plant<M> {
             servos,
             pose: start,
             velocity: SVector::zeros(),
+            attitude: UnitQuaternion::from_matrix(&P::placement(&start).1),
             tensions: *tensions,
             disturbance: Vector3::zeros(),
             applied: Vector3::zeros(),
             next_disturbance: 0.0,
             time: 0.0,
             rng,
+            kin: Kinematics::zeros(),
         };
         // At the start the drums stand where the true rest lengths under the start tensions put them
         // (the encoders counting from the homing), and the servo loops hold those tensions: each goal
@@ -384,14 +475,43 @@ impl<const M: usize> Plant<M> {
         self.time
     }
 
-    /// The platform's true pose (x, y, phi). Truth: for records and tests, never for a controller.
-    pub fn true_pose(&self) -> SVector<f64, 3> {
+    /// The platform's true pose in the pattern's coordinates (the seed's x, y, phi). Truth: for
+    /// records and tests, never for a controller.
+    pub fn true_pose(&self) -> SVector<f64, N> {
         self.pose
     }
 
-    /// The platform's true velocity.
-    pub fn true_velocity(&self) -> SVector<f64, 3> {
+    /// The platform's true pose-coordinate rates; for a spatial pose the twist (v, omega), world axes.
+    pub fn true_velocity(&self) -> SVector<f64, N> {
         self.velocity
+    }
+
+    /// The platform's true rotation (identity for point patterns).
+    pub fn true_rotation(&self) -> Matrix3<f64> {
+        if euler::<P, N>() { *self.attitude.to_rotation_matrix().matrix() } else { P::placement(&self.pose).1 }
+    }
+
+    /// The platform's true mechanical energy, J: kinetic (about the centre of mass), gravitational,
+    /// and elastic in the taut cables, `EA (L - L0)^2 / (2 L0)` each (the drums' own is left out).
+    pub fn energy(&self) -> Result<f64, CoreError> {
+        let kin = self.kinematics()?;
+        let c = &self.config;
+        let (v, omega) = self.twist();
+        let rot = self.true_rotation();
+        let r = rot * c.center_of_mass;
+        let v_c = v + omega.cross(&r);
+        let inertia = rot * c.inertia * rot.transpose();
+        let position = Vector3::from_fn(|i, _| P::AXES.iter().position(|&a| a == i).map_or(0.0, |k| self.pose[k]));
+        let mut e = 0.5 * c.mass * v_c.norm_squared() + 0.5 * omega.dot(&(inertia * omega))
+            - c.mass * c.gravity.dot(&(position + r));
+        for i in 0..M {
+            let rest = self.rest_length(i);
+            let stretch = kin.lengths[i] - rest;
+            if stretch > 0.0 {
+                e += self.truth.cable(i).ea * stretch * stretch / (2.0 * rest);
+            }
+        }
+        Ok(e)
     }
 
     /// The cables' true tensions, N.
@@ -400,7 +520,7 @@ impl<const M: usize> Plant<M> {
     }
 
     /// The true robot (with the anchor errors).
-    pub fn truth(&self) -> &PlanarRobot<M> {
+    pub fn truth(&self) -> &Robot<P, N, M> {
         &self.truth
     }
 
@@ -539,15 +659,55 @@ impl<const M: usize> Plant<M> {
         s.gain * self.config.servo.stall_torque * ((d - s.offset) / 1000.0 - omega / s.no_load)
     }
 
+    /// Cable i's rest length, m: what the drum has paid out since the homing.
+    fn rest_length(&self, i: usize) -> f64 {
+        let s = &self.servos[i];
+        self.rest_home[i] + s.per_step * (s.theta - self.home_steps[i])
+    }
+
+    /// The twist (v, omega) of the platform's origin in world axes.
+    fn twist(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let (mut v, mut omega) = (Vector3::zeros(), Vector3::zeros());
+        for (i, &a) in P::AXES.iter().enumerate() {
+            if a < 3 { v[a] = self.velocity[i] } else { omega[a - 3] = self.velocity[i] }
+        }
+        (v, omega)
+    }
+
+    /// The true cable geometry now.
+    fn kinematics(&self) -> Result<Kinematics<N, M>, CoreError> {
+        if euler::<P, N>() {
+            let mut k = Kinematics::zeros();
+            let p = Vector3::new(self.pose[0], self.pose[1], self.pose[2]);
+            inverse_placed_into(&self.truth, &self.pose, &p, self.attitude.to_rotation_matrix().matrix(), &mut k)?;
+            Ok(k)
+        } else {
+            inverse_unchecked(&self.truth, &self.pose)
+        }
+    }
+
     fn integrate(&mut self, h: f64) -> Result<(), CoreError> {
         if self.time >= self.next_disturbance - 1e-12 {
             let magnitude = self.rng.range(0.0, self.config.disturbance);
             let angle = self.rng.range(0.0, 2.0 * core::f64::consts::PI);
-            self.disturbance = Vector3::new(angle.cos(), angle.sin(), 0.0) * magnitude;
+            let direction = if P::PLANAR {
+                Vector3::new(angle.cos(), angle.sin(), 0.0)
+            } else {
+                let z = self.rng.range(-1.0, 1.0);
+                let r = (1.0 - z * z).sqrt();
+                Vector3::new(r * angle.cos(), r * angle.sin(), z)
+            };
+            self.disturbance = direction * magnitude;
             self.next_disturbance += self.config.disturbance_period.max(h);
         }
-        let kin = inverse_unchecked(&self.truth, &self.pose)?;
-        let speeds = kin.cable_speeds::<cdpr_core::PlanarPose>(&self.velocity);
+        self.kin = self.kinematics()?;
+        let kin = &self.kin;
+        let speeds = if euler::<P, N>() {
+            // The velocity is the twist itself, which the structure matrix's columns pair with.
+            -(kin.structure.transpose() * self.velocity)
+        } else {
+            kin.cable_speeds::<P>(&self.velocity)
+        };
         let sm = self.config.servo;
         for i in 0..M {
             // Cable: a unilateral spring on the rest length the drum has paid out, damped while taut.
@@ -603,26 +763,68 @@ impl<const M: usize> Plant<M> {
             srv.omega = new_omega * srv.steps_per_rad;
             srv.theta += srv.omega * h;
         }
-        // Platform: cable wrench, disturbance, table friction (regularised Coulomb plus viscous).
-        let cable = kin.structure * self.tensions;
-        let (m, inertia) = (self.config.mass, self.config.inertia);
-        let coulomb = self.config.friction * m * GRAVITY;
-        let v = Vector3::new(self.velocity[0], self.velocity[1], 0.0);
+
+        // Platform: the cables' wrench about its origin, gravity at the centre of mass, disturbance,
+        // friction (a table's regularised Coulomb plus viscous; off the table viscous only).
+        let cable = self.kin.structure * self.tensions;
+        let mut w6 = [0.0; 6];
+        for (i, &a) in P::AXES.iter().enumerate() {
+            w6[a] = cable[i];
+        }
+        let m = self.config.mass;
+        let coulomb = if self.config.on_table() { self.config.friction * m * GRAVITY } else { 0.0 };
+        let (v, omega) = self.twist();
         // 2 mm/s: below it, friction acts as a stiff viscous law instead of switching sign.
         let v_eps = 2e-3;
         let fr = -v * (coulomb / (v.norm_squared() + v_eps * v_eps).sqrt()) - v * self.config.viscous;
         // Rotation: the same friction spread over the plate, arm ~ its characteristic length.
         let ell = self.truth.characteristic_length();
-        let om = self.velocity[2];
         let w_eps = v_eps / ell;
-        let mr = -om * coulomb * ell / (om * om + w_eps * w_eps).sqrt() - om * self.config.viscous * ell * ell;
-        let acc = SVector::<f64, 3>::new(
-            (cable[0] + self.disturbance.x + self.applied.x + fr.x) / m,
-            (cable[1] + self.disturbance.y + self.applied.y + fr.y) / m,
-            (cable[2] + mr) / inertia,
-        );
+        let mr = if P::PLANAR {
+            let om = omega.z;
+            Vector3::new(
+                0.0,
+                0.0,
+                -om * coulomb * ell / (om * om + w_eps * w_eps).sqrt() - om * self.config.viscous * ell * ell,
+            )
+        } else {
+            -omega * (coulomb * ell / (omega.norm_squared() + w_eps * w_eps).sqrt())
+                - omega * (self.config.viscous * ell * ell)
+        };
+        let force = Vector3::new(w6[0], w6[1], w6[2]) + self.disturbance + self.applied + fr + self.config.gravity * m;
+        let turns = P::AXES.iter().any(|&a| a >= 3);
+        let (mut a_o, mut alpha) = (force / m, Vector3::zeros());
+        if turns {
+            // Newton-Euler about the centre of mass r = R c from the origin: the moments about the
+            // origin less r x F, the gyroscopic term, then the origin's acceleration from the centre's.
+            let rot = self.true_rotation();
+            let r = rot * self.config.center_of_mass;
+            let moment = Vector3::new(w6[3], w6[4], w6[5]) + mr + r.cross(&(self.config.gravity * m)) - r.cross(&force);
+            if P::PLANAR {
+                alpha.z = moment.z / self.config.inertia[(2, 2)];
+            } else {
+                let inertia = rot * self.config.inertia * rot.transpose();
+                let gyro = omega.cross(&(inertia * omega));
+                alpha = inertia.try_inverse().ok_or(CoreError::Singular { what: "plant inertia" })? * (moment - gyro);
+            }
+            a_o -= alpha.cross(&r) + omega.cross(&omega.cross(&r));
+        }
+        let acc = SVector::<f64, N>::from_fn(|i, _| match P::AXES[i] {
+            a @ 0..=2 => a_o[a],
+            a => alpha[a - 3],
+        });
         self.velocity += acc * h;
-        self.pose += self.velocity * h;
+        if euler::<P, N>() {
+            let (v, omega) = self.twist();
+            for k in 0..3 {
+                self.pose[k] += v[k] * h;
+            }
+            self.attitude = UnitQuaternion::from_scaled_axis(omega * h) * self.attitude;
+            let (a, b, g) = zyz_angles(self.attitude.to_rotation_matrix().matrix());
+            (self.pose[3], self.pose[4], self.pose[5]) = (a, b, g);
+        } else {
+            self.pose += self.velocity * h;
+        }
         if !self.pose.iter().all(|x| x.is_finite()) {
             return Err(CoreError::NotFinite { what: "simulated pose (the integration diverged)" });
         }
@@ -640,7 +842,7 @@ pub struct ServoReading {
 }
 
 /// The plant behind cdpr-servo's virtual bus: servo IDs 1..=M drive cables 1..=M.
-impl<const M: usize> cdpr_servo::ServoPhysics for Plant<M> {
+impl<const M: usize, P: MotionPattern<N>, const N: usize> cdpr_servo::ServoPhysics for Plant<M, P, N> {
     fn advance(&mut self, now_s: f64, commands: &[cdpr_servo::ServoCommand]) {
         // The commands are the registers in force since the last call.
         for c in commands {

@@ -6,18 +6,20 @@
 //! writes the goals and reads the servos back. What is recorded beside it (true pose,
 //! true tensions) is read from the plant for judging the run, never passed to the controller.
 
-use cdpr_core::PlanarRobot;
 use cdpr_core::cycle::{Flags, Reading, StopReason};
 use cdpr_core::error::CoreError;
 use cdpr_core::nalgebra::{SVector, Vector3};
+use cdpr_core::pattern::{MotionPattern, PlanarPose};
+use cdpr_core::robot::Robot;
 use cdpr_core::session::station::LoadShell;
 use cdpr_core::session::{self, Driver, Ended, Failure, Observed, Outcome, Phase, Plan, Session, SessionOutput, Shell};
 
 use crate::plant::Plant;
 
-/// Everything recorded, one entry per control cycle.
+/// Everything recorded, one entry per control cycle, of a robot with `M` cables and `N` pose
+/// coordinates (the seed's 3 by default).
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct Record<const M: usize> {
+pub struct Record<const M: usize, const N: usize = 3> {
     /// Time, s.
     pub t: Vec<f64>,
     /// Fractional plan index of the set-point.
@@ -25,11 +27,11 @@ pub struct Record<const M: usize> {
     /// Phase of each cycle.
     pub phase: Vec<Phase>,
     /// Set pose (time-scaled, before the servo-lag lead).
-    pub pose_set: Vec<SVector<f64, 3>>,
+    pub pose_set: Vec<SVector<f64, N>>,
     /// True pose after the cycle's transaction.
-    pub pose_true: Vec<SVector<f64, 3>>,
+    pub pose_true: Vec<SVector<f64, N>>,
     /// Pose estimate of the cycle (forward kinematics of the encoders).
-    pub pose_est: Vec<SVector<f64, 3>>,
+    pub pose_est: Vec<SVector<f64, N>>,
     /// True tensions, N.
     pub tensions: Vec<SVector<f64, M>>,
     /// Tensions as the cycle estimated them from the servo loads, N.
@@ -44,6 +46,8 @@ pub struct Record<const M: usize> {
     pub outcome: Option<Outcome>,
     /// The slack threshold of the supervisor, N (the summary counts true tensions below it).
     pub slack_threshold: f64,
+    /// How many leading pose coordinates are a position (x, y: 2 in the plane; x, y, z: 3 in space).
+    pub positions: usize,
 }
 
 /// The numbers a run is judged by.
@@ -73,11 +77,11 @@ pub struct Summary {
     pub saturated_samples: usize,
 }
 
-impl<const M: usize> Record<M> {
-    /// Position error of sample k (true minus set), m.
-    pub fn error(&self, k: usize) -> SVector<f64, 2> {
+impl<const M: usize, const N: usize> Record<M, N> {
+    /// Position error of sample k (true minus set), m; z is 0 in the plane.
+    pub fn error(&self, k: usize) -> Vector3<f64> {
         let d = self.pose_true[k] - self.pose_set[k];
-        SVector::from([d[0], d[1]])
+        Vector3::from_fn(|i, _| if i < self.positions.min(N) { d[i] } else { 0.0 })
     }
 
     /// Summary over the samples in `range`.
@@ -129,7 +133,7 @@ impl<const M: usize> Record<M> {
         self.progress.iter().position(|&u| u >= k - 1e-9).unwrap_or(self.t.len().saturating_sub(1))
     }
 
-    fn push(&mut self, out: &SessionOutput<3, M>, t: f64, truth: (SVector<f64, 3>, SVector<f64, M>)) {
+    fn push(&mut self, out: &SessionOutput<N, M>, t: f64, truth: (SVector<f64, N>, SVector<f64, M>)) {
         self.t.push(t);
         self.progress.push(out.progress);
         self.phase.push(out.phase);
@@ -147,22 +151,22 @@ impl<const M: usize> Record<M> {
 /// The plant where the bus would be: a [`Shell`] whose clock is the plant's own and whose transaction
 /// integrates the plant to the cycle's time, sets the goals and reads the servos back. Each cycle
 /// calls `observe(cycle, plant)` after the transaction.
-pub struct PlantShell<'a, const M: usize> {
+pub struct PlantShell<'a, const M: usize, P: MotionPattern<N> = PlanarPose, const N: usize = 3> {
     /// The plant.
-    pub plant: &'a mut Plant<M>,
+    pub plant: &'a mut Plant<M, P, N>,
     t: f64,
     wall0: std::time::Instant,
     error: Option<CoreError>,
-    record: Option<&'a mut Record<M>>,
-    observe: &'a mut dyn FnMut(&Observed<'_, 3, M>, &Plant<M>),
+    record: Option<&'a mut Record<M, N>>,
+    observe: &'a mut dyn FnMut(&Observed<'_, N, M>, &Plant<M, P, N>),
 }
 
-impl<'a, const M: usize> PlantShell<'a, M> {
+impl<'a, const M: usize, P: MotionPattern<N>, const N: usize> PlantShell<'a, M, P, N> {
     /// A shell on `plant` that records into `record` (if any) and calls `observe` after each cycle.
     pub fn new(
-        plant: &'a mut Plant<M>,
-        record: Option<&'a mut Record<M>>,
-        observe: &'a mut dyn FnMut(&Observed<'_, 3, M>, &Plant<M>),
+        plant: &'a mut Plant<M, P, N>,
+        record: Option<&'a mut Record<M, N>>,
+        observe: &'a mut dyn FnMut(&Observed<'_, N, M>, &Plant<M, P, N>),
     ) -> Self {
         let t = plant.time();
         PlantShell { plant, t, wall0: std::time::Instant::now(), error: None, record, observe }
@@ -183,15 +187,21 @@ impl<'a, const M: usize> PlantShell<'a, M> {
     }
 }
 
-impl<const M: usize> LoadShell<3, M> for PlantShell<'_, M> {
-    /// The simulated user hangs the weight at once.
-    fn place_load(&mut self, w: &SVector<f64, 3>) -> bool {
-        self.plant.apply_force(Vector3::new(w[0], w[1], 0.0));
+impl<const M: usize, P: MotionPattern<N>, const N: usize> LoadShell<N, M> for PlantShell<'_, M, P, N> {
+    /// The simulated user hangs the weight at once (its force; a load's moment is not simulated).
+    fn place_load(&mut self, w: &SVector<f64, N>) -> bool {
+        let mut f = Vector3::zeros();
+        for (i, &a) in P::AXES.iter().enumerate() {
+            if a < 3 {
+                f[a] = w[i];
+            }
+        }
+        self.plant.apply_force(f);
         true
     }
 }
 
-impl<const M: usize> Shell<3, M> for PlantShell<'_, M> {
+impl<const M: usize, P: MotionPattern<N>, const N: usize> Shell<N, M> for PlantShell<'_, M, P, N> {
     fn wait_until(&mut self, t: f64) -> f64 {
         self.t = t;
         t
@@ -219,7 +229,7 @@ impl<const M: usize> Shell<3, M> for PlantShell<'_, M> {
         self.wall0.elapsed().as_secs_f64()
     }
 
-    fn observe(&mut self, c: &Observed<'_, 3, M>) {
+    fn observe(&mut self, c: &Observed<'_, N, M>) {
         if let Some(r) = self.record.as_deref_mut() {
             r.push(c.out, c.deadline, (self.plant.true_pose(), self.plant.tensions()));
         }
@@ -229,32 +239,35 @@ impl<const M: usize> Shell<3, M> for PlantShell<'_, M> {
 
 /// Runs `plan` through `session` against `plant`, one control period per cycle on the plant's clock,
 /// until the session ends (or `max_cycles`, then the outcome stays `None`).
-pub fn run_plan<const M: usize, L: Plan<3> + ?Sized>(
-    robot: &PlanarRobot<M>,
-    plant: &mut Plant<M>,
+pub fn run_plan<const M: usize, P: MotionPattern<N>, const N: usize, L: Plan<N> + ?Sized>(
+    robot: &Robot<P, N, M>,
+    plant: &mut Plant<M, P, N>,
     plan: &L,
-    session: &mut Session<3, M>,
+    session: &mut Session<N, M>,
     max_cycles: usize,
-) -> Result<Record<M>, CoreError> {
+) -> Result<Record<M, N>, CoreError> {
     run_plan_observed(robot, plant, plan, session, max_cycles, &mut |_, _| {})
 }
 
 /// [`run_plan`], calling `observe(cycle, plant)` after each cycle's transaction: a live view or a
 /// real-time pacer watches the run without changing it.
-pub fn run_plan_observed<const M: usize, L: Plan<3> + ?Sized>(
-    robot: &PlanarRobot<M>,
-    plant: &mut Plant<M>,
+pub fn run_plan_observed<const M: usize, P: MotionPattern<N>, const N: usize, L: Plan<N> + ?Sized>(
+    robot: &Robot<P, N, M>,
+    plant: &mut Plant<M, P, N>,
     plan: &L,
-    session: &mut Session<3, M>,
+    session: &mut Session<N, M>,
     max_cycles: usize,
-    observe: &mut dyn FnMut(&Observed<'_, 3, M>, &Plant<M>),
-) -> Result<Record<M>, CoreError> {
+    observe: &mut dyn FnMut(&Observed<'_, N, M>, &Plant<M, P, N>),
+) -> Result<Record<M, N>, CoreError> {
     let period = plan.period();
     if !(period > 0.0 && period.is_finite()) {
         return Err(CoreError::NotFinite { what: "plan period" });
     }
-    let mut record =
-        Record { slack_threshold: session.cycle().config().supervision.slack_tension, ..Record::default() };
+    let mut record = Record {
+        slack_threshold: session.cycle().config().supervision.slack_tension,
+        positions: P::AXES.iter().filter(|&&a| a < 3).count(),
+        ..Record::default()
+    };
     let t0 = plant.time();
     let ended = {
         let mut shell = PlantShell::new(plant, Some(&mut record), observe);
@@ -273,18 +286,18 @@ pub fn run_plan_observed<const M: usize, L: Plan<3> + ?Sized>(
 }
 
 /// [`run_plan`] with a cycle cap of the plan's length plus 10 s (a stop and hold always end sooner).
-pub fn run<const M: usize, L: Plan<3> + ?Sized>(
-    robot: &PlanarRobot<M>,
-    plant: &mut Plant<M>,
+pub fn run<const M: usize, P: MotionPattern<N>, const N: usize, L: Plan<N> + ?Sized>(
+    robot: &Robot<P, N, M>,
+    plant: &mut Plant<M, P, N>,
     plan: &L,
-    session: &mut Session<3, M>,
-) -> Result<Record<M>, CoreError> {
+    session: &mut Session<N, M>,
+) -> Result<Record<M, N>, CoreError> {
     let cap = plan.len() + (10.0 / plan.period()).ceil() as usize;
     run_plan(robot, plant, plan, session, cap)
 }
 
 /// The reason a record's run stopped early, if it did.
-pub fn stop_reason<const M: usize>(record: &Record<M>) -> Option<StopReason> {
+pub fn stop_reason<const M: usize, const N: usize>(record: &Record<M, N>) -> Option<StopReason> {
     match record.outcome {
         Some(Outcome::SafetyStop(r)) => Some(r),
         _ => None,

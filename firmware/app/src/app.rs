@@ -491,7 +491,9 @@ fn validate(u: &Upload) -> Result<Parts, Fault> {
         let [Some(s0), Some(s1), Some(s2), Some(s3)] = u.sensors else {
             return Err(missing(MessageKind::Sensor, Some(first_gap(u.sensors.map(|c| c.is_some())))));
         };
-        let config = u.cycle.ok_or(missing(MessageKind::Cycle, None))?;
+        // Borrowed: a copy here would be one more CycleConfig (with its platform, ~150 bytes) on the
+        // commit's stack, the deepest point of the firmware's.
+        let config = u.cycle.as_ref().ok_or(missing(MessageKind::Cycle, None))?;
         let run = u.run.ok_or(missing(MessageKind::Run, None))?;
         config.validate().map_err(|e| Fault::from(&e))?;
         run.session.validate().map_err(|e| Fault::from(&e))?;
@@ -515,7 +517,7 @@ fn validate(u: &Upload) -> Result<Parts, Fault> {
         let sensor = TensionSensor { servos: [s0, s1, s2, s3] };
         Ok(Parts {
             cables: [c0, c1, c2, c3],
-            config,
+            config: *config,
             sensor,
             runner,
             ids,

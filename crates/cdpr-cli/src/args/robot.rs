@@ -31,14 +31,12 @@ impl LoadedRobot {
         self.sensor.unwrap_or_else(|| TensionSensor::nominal(&self.robot))
     }
 
-    /// The platform's mass and inertia for the planned inertial wrench (kg, kg m^2): the file's
-    /// `[platform]`, else `mass` (`--mass`) with the seed plate's inertia scaled to it.
-    pub fn platform(&self, mass: f64) -> (f64, f64) {
-        match &self.platform {
-            // A planar platform's inertia about its normal.
-            Some(p) => (p.mass, p.inertia[(2, 2)]),
-            None => (mass, mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS),
-        }
+    /// The platform for the planned weight and inertial wrench: the file's `[platform]`, else `mass`
+    /// (`--mass`, kg) on a table with the seed plate's inertia scaled to it.
+    pub fn platform(&self, mass: f64) -> Platform {
+        self.platform.unwrap_or_else(|| {
+            Platform::on_table(mass, mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS)
+        })
     }
 
     /// The built-in robot a simulated plant is built on for this robot: `seed-literal` for the literal

@@ -109,7 +109,7 @@ pub fn with_station<T>(
         exit::coded(exit::BUS, format!("cannot enable the servos on {}: {e} (torque state unknown)", rig.label))
     })?;
     let mut config = station::cycle_config(kind);
-    (config.mass, config.inertia) = loaded.platform(cdpr_core::seed::PLATFORM_MASS);
+    config.platform = loaded.platform(cdpr_core::seed::PLATFORM_MASS);
     let cycle = Cycle::new(robot, config, sensor, start).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
     let session = Session::new(cycle, SessionConfig::default()).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
     let interrupts = crate::signals::install()?;

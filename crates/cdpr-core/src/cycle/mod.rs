@@ -10,7 +10,8 @@
 //!    forward kinematics warm-started where the last two estimates head ([`crate::fk::pose_from_encoders`]);
 //! 3. supervision of every cable and servo ([`Supervisor`]);
 //! 4. the controller ([`crate::control`]) at the set pose led by the servos' lag, with the planned
-//!    wrench `W_set = w - M a` of the model platform (the robot file's mass and inertia).
+//!    wrench `W_set = w + m g - M a` of the model platform (the robot file's mass, inertia, centre of
+//!    mass and gravity; [`crate::platform::Platform::wrench`]).
 //!
 //! Everything with a time scale is in seconds (gains per second, filter constants, grace times), and
 //! the cycle measures its own time step from the times it is given, so one tuning holds at any rate.
@@ -30,6 +31,7 @@ pub use crate::control::TensionLevel;
 use crate::control::{Command, ConfigError, ControlConfig, ControlInput, ControlKind, Controller};
 use crate::fk::{FkSettings, pose_from_encoders};
 use crate::pattern::MotionPattern;
+use crate::platform::Platform;
 use crate::robot::Robot;
 use crate::sensing::TensionSensor;
 
@@ -92,10 +94,9 @@ pub struct CycleConfig {
     pub control: ControlConfig,
     /// Supervision thresholds.
     pub supervision: SupervisorConfig,
-    /// The platform's mass, kg, as the robot file gives it (for the inertial wrench `-M a`).
-    pub mass: Real,
-    /// The platform's rotational inertia, kg m^2, as the robot file gives it.
-    pub inertia: Real,
+    /// The platform as the robot file gives it (mass, inertia, centre of mass, gravity): the planned
+    /// wrench adds its weight and d'Alembert's inertial wrench `-M a` ([`Platform::wrench`]).
+    pub platform: Platform,
     /// The servos' lag, s: goals are computed for the set pose this much ahead, plus one period (the
     /// goal speed makes each servo reach a goal one period after it is sent).
     pub servo_lag: Real,
@@ -114,8 +115,7 @@ impl CycleConfig {
         CycleConfig {
             control: ControlConfig::new(kind),
             supervision: SupervisorConfig::default(),
-            mass: crate::seed::PLATFORM_MASS,
-            inertia: crate::seed::PLATFORM_INERTIA,
+            platform: Platform::seed(),
             servo_lag: 0.01,
             tension_filter: 0.05,
             period,
@@ -136,9 +136,10 @@ impl CycleConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         self.control.validate()?;
         self.supervision.validate()?;
-        let checks: [(&'static str, Real, bool); 5] = [
-            ("mass", self.mass, self.mass >= 0.0),
-            ("inertia", self.inertia, self.inertia >= 0.0),
+        if let Err((name, value)) = self.platform.check() {
+            return Err(ConfigError::Field { name, value });
+        }
+        let checks: [(&'static str, Real, bool); 3] = [
             ("servo_lag", self.servo_lag, self.servo_lag >= 0.0),
             ("tension_filter", self.tension_filter, self.tension_filter >= 0.0),
             ("period", self.period, self.period > 0.0),
@@ -353,11 +354,8 @@ impl<const N: usize, const M: usize> Cycle<N, M> {
         // 4. The controller at the led set pose.
         let lead = self.config.servo_lag + next;
         let pose_set = set.pose + set.velocity * lead + set.acceleration * (0.5 * lead * lead);
-        let a = set.acceleration;
-        let inertial = SVector::<Real, N>::from_fn(|i, _| {
-            let m = if P::AXES[i] < 3 { self.config.mass } else { self.config.inertia };
-            -m * a[i]
-        });
+        // The platform's weight and inertial wrench, at the pose the goals are for.
+        let inertial = self.config.platform.wrench::<P, N>(&pose_set, &set.acceleration);
         let hybrid = self.config.control.kind == ControlKind::Hybrid;
         let input = ControlInput {
             pose_set,
@@ -431,5 +429,16 @@ pub fn pose_distance<P: MotionPattern<N>, const N: usize, const M: usize>(
             r += d * d;
         }
     }
-    crate::math::sqrt(t).max(crate::math::sqrt(r) * robot.characteristic_length())
+    let rotation = if P::IDENTITY_RATE_MAP {
+        crate::math::sqrt(r)
+    } else {
+        // Euler angles: the angle of the rotation between the two orientations, not the angles'
+        // differences (at the ZYZ singularity beta = 0 only alpha + gamma is defined, and an
+        // estimate may hold alpha = -gamma = 0.3 for the identity).
+        let (_, ra) = P::placement(a);
+        let (_, rb) = P::placement(b);
+        let c = (((ra.transpose() * rb).trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+        crate::math::acos(c)
+    };
+    crate::math::sqrt(t).max(rotation * robot.characteristic_length())
 }

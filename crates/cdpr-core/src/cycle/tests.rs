@@ -269,3 +269,69 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_wall_plotter_holds_its_pen_with_the_tensions_of_its_weight() {
+    // Two cables, two degrees of freedom, gravity along -y: the planned tensions are the unique
+    // solution of A f + m g = 0, solved here by hand (Cramer) from the unit vectors to the anchors.
+    let d = crate::description::Description::from_toml(include_str!("../../../../examples/robots/wall-plotter.toml"))
+        .unwrap();
+    let robot = d.build::<crate::PlanarPoint, 2, 2>().unwrap();
+    let platform = d.platform_model::<crate::PlanarPoint, 2>().unwrap().unwrap();
+    let pose = SVector::<Real, 2>::from([0.15, -0.5]);
+    let (m, g) = (0.25, 9.81);
+    let u = |ax: Real| {
+        let (dx, dy) = (ax - pose[0], 0.0 - pose[1]);
+        let n = (dx * dx + dy * dy).sqrt();
+        (dx / n, dy / n)
+    };
+    let ((u1x, u1y), (u2x, u2y)) = (u(-0.6), u(0.6));
+    // f1 u1 + f2 u2 = (0, m g).
+    let det = u1x * u2y - u2x * u1y;
+    let f1 = (0.0 * u2y - u2x * m * g) / det;
+    let f2 = (u1x * m * g - u1y * 0.0) / det;
+
+    let sensor = TensionSensor::nominal(&robot);
+    let kin = inverse(&robot, &pose).unwrap();
+    let f = [f1, f2];
+    let readings: [Reading; 2] = core::array::from_fn(|i| {
+        let c = robot.cable(i);
+        let steps = c.winch.steps(i, rest_length(kin.lengths[i], f[i], c.ea)).unwrap();
+        let load = (f[i] / sensor.servos[i].newton_per_count).round() as i32;
+        Reading { position: steps, speed: 0, load, status: 0, goal: steps }
+    });
+    for kind in [ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid] {
+        let mut config = CycleConfig::new(kind, 1e-2);
+        config.platform = platform;
+        let mut c = Cycle::new(&robot, config, sensor, pose).unwrap();
+        let out = c.step(&robot, 0.0, &SetPoint::still(pose), &readings);
+        assert_eq!(out.stop, None, "{kind:?}: {:?}", out.flags);
+        // The planned tensions are the statics of the weight: equal to the hand solve to rounding.
+        assert!((out.tensions_set[0] - f1).abs() < 1e-9 && (out.tensions_set[1] - f2).abs() < 1e-9, "{kind:?}");
+        // One load count is ~0.18 N: the estimate is within half a count (plus rounding) of them.
+        assert!((out.tensions_est - out.tensions_set).abs().max() < 0.1, "{kind:?}: {}", out.tensions_est);
+    }
+    // Without the weight (the bare statics), 2 cables cannot hold any wrench but zero: no tension
+    // within [f_min, f_max] balances it, the cycle says so, and its tensions are not the weight's.
+    let mut c = Cycle::new(&robot, CycleConfig::new(ControlKind::Tension, 1e-2), sensor, pose).unwrap();
+    let out = c.step(&robot, 0.0, &SetPoint::still(pose), &readings);
+    // (The weight's are 1.66 and 2.06 N here; anything else differs by more than a load count.)
+    assert!((out.tensions_set - SVector::from(f)).abs().max() > 0.18, "{:?}", out.tensions_set);
+    assert!(out.flags.infeasible, "{:?}", out.flags);
+}
+
+#[test]
+fn the_distance_of_two_orientations_is_the_angle_between_them_even_at_the_zyz_singularity() {
+    let d =
+        crate::description::Description::from_toml(include_str!("../../../../examples/robots/ipanema-8.toml")).unwrap();
+    let robot = d.build::<crate::SpatialPose, 6, 8>().unwrap();
+    let level = SVector::<Real, 6>::from([0.0, 0.0, 0.6, 0.0, 0.0, 0.0]);
+    // beta = 0 with alpha = -gamma is the identity again: its angles differ by 0.42 rad, it does not.
+    let same = SVector::<Real, 6>::from([0.0, 0.0, 0.6, 0.3, 0.0, -0.3]);
+    // acos near 1 resolves about 1e-8 rad.
+    assert!(pose_distance(&robot, &level, &same) < 1e-7, "{}", pose_distance(&robot, &level, &same));
+    // A tilt of 0.1 rad about y (beta) weighs 0.1 rad times the characteristic length.
+    let tilted = SVector::<Real, 6>::from([0.0, 0.0, 0.6, 0.0, 0.1, 0.0]);
+    let lc = robot.characteristic_length();
+    assert!((pose_distance(&robot, &level, &tilted) - 0.1 * lc).abs() < 1e-9);
+}

@@ -190,6 +190,30 @@ pub fn build<P: MotionPattern<3>, const M: usize>(
     Ok(plan)
 }
 
+/// A ramp from `from` (if given) to the start of `path`, then `path` as the segment `name`: the
+/// plan of any motion pattern (a [`super::PatternCircle`], a polyline of the pattern's poses).
+#[allow(clippy::too_many_arguments)]
+pub fn build_path<P: MotionPattern<N>, const N: usize, const M: usize, Pa: Path<N>>(
+    robot: &Robot<P, N, M>,
+    from: Option<&SVector<Real, N>>,
+    path: Pa,
+    name: &'static str,
+    timing: Timing,
+    ramp_timing: Timing,
+    period: Real,
+) -> Result<SampledPlan<N>, PlanError> {
+    let mut plan = SampledPlan::new(period);
+    let start = path.pose(0.0);
+    if let Some(f) = from {
+        plan.push("ramp", ramp(robot, f, &start, ramp_timing, period)?);
+    }
+    let caps = cable_speeds(robot, &timing)?;
+    let t = Trajectory::with_motor_limits(robot, path, ProfileKind::SCurve, &timing.limits(), &caps)
+        .map_err(|error| PlanError::Shape { name, error })?;
+    plan.push(name, collect(&t, period)?);
+    Ok(plan)
+}
+
 /// A straight move from `from` to `to` (`goto`), or a one-sample hold where the two coincide.
 pub fn move_to<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,

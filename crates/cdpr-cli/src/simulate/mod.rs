@@ -5,7 +5,9 @@
 //! The run is the one `run circle --mock` makes, without the bus: the plant (`cdpr_sim`) is built at
 //! the trajectory's start with the same seed, the platform is located by forward kinematics of the
 //! first readings, the plan is the same ramp and circle, and the same runner drives it at the same
-//! instants; so both report the same true error.
+//! instants; so both report the same true error. Robot files of other types run in [`any`].
+
+mod any;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -67,6 +69,18 @@ pub struct SimulateArgs {
     /// that `--plant` and `--seed` draw, so a calibrated file is judged against the same truth.
     #[arg(long)]
     pub robot: Option<String>,
+    /// Radius of the circle, m (default: the seed's curve; other robots a quarter of the frame's
+    /// smaller half-width).
+    #[arg(long)]
+    pub radius: Option<f64>,
+    /// Centre of the circle X,Y, m (default: the seed's curve; other robots the centre of the file's
+    /// [frame], else the anchors' centroid).
+    #[arg(long, value_name = "X,Y", value_parser = crate::args::parse::xy, allow_hyphen_values = true)]
+    pub center: Option<[f64; 2]>,
+    /// Height of the circle's horizontal plane, m, for spatial robots (default: the anchors' mean
+    /// height).
+    #[arg(long, allow_hyphen_values = true)]
+    pub z: Option<f64>,
     /// Print JSON (one object, or an array for `--control all`) instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -118,6 +132,9 @@ struct Report {
     /// procedure, `cdpr_core::session::load`).
     #[serde(skip_serializing_if = "Option::is_none")]
     calibration: Option<Vec<ServoCalibration>>,
+    /// A robot file of another type than the seed's: its name, pattern, cables and circle.
+    #[serde(skip_serializing_if = "Option::is_none", flatten)]
+    robot: Option<RobotInfo>,
     curve: &'static str,
     control: &'static str,
     plant: &'static str,
@@ -158,6 +175,19 @@ struct ServoCalibration {
     back_emf_counts_per_step_s: f64,
 }
 
+/// What a run of another robot type reports about the robot and its circle.
+#[derive(Serialize, Debug, Clone)]
+struct RobotInfo {
+    robot: String,
+    pattern: &'static str,
+    cables: usize,
+    radius_m: f64,
+    center_m: [f64; 2],
+    /// The circle's height (spatial robots).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    z_m: Option<f64>,
+}
+
 /// Table 4's angles, degrees.
 const TABLE_ANGLES: [f64; 5] = [0.0, 72.0, 144.0, 216.0, 288.0];
 
@@ -169,6 +199,13 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         return Err(exit::coded(exit::USAGE, format!("--stop-decel {} is out of range", args.stop_decel)));
     }
     args.plan.validate()?;
+    let any = robot_arg::load_any(args.robot.as_deref())?;
+    if !matches!(any.robot, cdpr_core::any_robot::AnyRobot::PlanarPose4(_)) {
+        return any::run(args, &any);
+    }
+    if args.z.is_some() {
+        return Err(exit::coded(exit::USAGE, "--z is the height of a spatial robot's circle; this robot is planar"));
+    }
     let loaded = robot_arg::load(args.robot.as_deref())?;
     let robot = loaded.robot.clone();
     let base = loaded.plant_base();
@@ -176,12 +213,8 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         CurveArg::Circle => Curve::SeedCircle,
         CurveArg::Edge => Curve::Edge,
     };
-    let kinds: Vec<ControlKind> = match args.control {
-        ControlArg::Position => vec![ControlKind::Position],
-        ControlArg::Tension => vec![ControlKind::Tension],
-        ControlArg::Hybrid => vec![ControlKind::Hybrid],
-        ControlArg::All => vec![ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid],
-    };
+    let circle = seed_circle(args, curve)?;
+    let kinds = kinds(args.control);
     let plant = args.sim.plant(args.plan.disturbance);
     let sensor = if args.calibrate {
         calibrate(&robot, &plant).map_err(|e| anyhow::anyhow!("calibrating the tension sensors: {e}"))?
@@ -189,11 +222,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         loaded.sensor_or_nominal()
     };
     let platform = loaded.platform(args.plan.mass);
-    let shape = Shape::Circle(curve.circle());
+    let shape = Shape::Circle(circle);
     let mut logger = match &args.live {
         Some(addr) => {
             let live = Live::start_for_log(addr)?;
-            let c = curve.circle();
+            let c = circle;
             let len = cdpr_core::trajectory::Path::<3>::length(&c);
             let path_xy = (0..=720)
                 .map(|k| cdpr_core::trajectory::Path::<3>::pose(&c, len * k as f64 / 720.0))
@@ -218,7 +251,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         let (record, plan) =
             simulate_one(args, (&robot, &base, platform), &shape, kind, plant, sensor, logger.as_mut())
                 .map_err(|e| anyhow::anyhow!("simulate {}: {e:#}", kind.name()))?;
-        let mut report = report(args, curve, kind, &record, &plan);
+        let mut report = report(args, curve_name(curve), &circle, robot.limits(), kind, &record, &plan);
         if args.calibrate {
             report.calibration = Some(
                 sensor
@@ -236,7 +269,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if let Some(dir) = &args.out {
-            write_outputs(dir, &robot, kind, &curve.circle(), &record, &plan)
+            write_outputs(dir, &robot, kind, &circle, &record, &plan)
                 .with_context(|| format!("writing {}", dir.display()))?;
         }
         if !args.json {
@@ -244,6 +277,12 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         }
         reports.push(report);
     }
+    print_json(args, &reports)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The reports as JSON, one object for one controller, else an array.
+fn print_json(args: &SimulateArgs, reports: &[Report]) -> anyhow::Result<()> {
     if args.json {
         let text = if reports.len() == 1 {
             serde_json::to_string_pretty(&reports[0])?
@@ -252,13 +291,36 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
         };
         outln!("{text}");
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(())
+}
+
+/// The controllers `--control` asks for.
+fn kinds(c: ControlArg) -> Vec<ControlKind> {
+    match c {
+        ControlArg::Position => vec![ControlKind::Position],
+        ControlArg::Tension => vec![ControlKind::Tension],
+        ControlArg::Hybrid => vec![ControlKind::Hybrid],
+        ControlArg::All => vec![ControlKind::Position, ControlKind::Tension, ControlKind::Hybrid],
+    }
+}
+
+/// The seed's curve, or a circle of `--radius` about `--center` (each defaulting to the curve's).
+fn seed_circle(args: &SimulateArgs, curve: Curve) -> anyhow::Result<Circle> {
+    if args.radius.is_none() && args.center.is_none() {
+        return Ok(curve.circle());
+    }
+    let (centre, radius) = match curve {
+        Curve::SeedCircle => (cdpr_core::seed::CIRCLE_CENTRE, cdpr_core::seed::CIRCLE_RADIUS),
+        Curve::Edge => ([-0.03, -0.05], 0.47),
+    };
+    Circle::new(args.center.unwrap_or(centre), args.radius.unwrap_or(radius), 0.0, 1, 1.0, 0.0)
+        .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))
 }
 
 /// One controller on a fresh plant: what `run circle --mock` does, in process.
 fn simulate_one(
     args: &SimulateArgs,
-    (robot, base, platform): (&cdpr_core::SeedRobot, &cdpr_core::SeedRobot, (f64, f64)),
+    (robot, base, platform): (&cdpr_core::SeedRobot, &cdpr_core::SeedRobot, cdpr_core::platform::Platform),
     shape: &Shape<3>,
     kind: ControlKind,
     plant_config: cdpr_sim::PlantConfig,
@@ -273,7 +335,7 @@ fn simulate_one(
     let plan = plans::build(robot, Some(&located), shape, timing, args.plan.ramp(), period)
         .map_err(|e| exit::coded(exit::REFUSED, e.to_string()))?;
     let mut config = CycleConfig::new(kind, period);
-    (config.mass, config.inertia) = platform;
+    config.platform = platform;
     let cycle = Cycle::new(robot, config, sensor, located).map_err(|e| anyhow::anyhow!("controller settings: {e}"))?;
     let mut runner = Session::new(cycle, SessionConfig { stop_decel: args.stop_decel, ..Default::default() })
         .map_err(|e| anyhow::anyhow!("{e}"))?;
@@ -328,18 +390,25 @@ fn curve_name(c: Curve) -> &'static str {
 }
 
 /// The samples of the curve's segment.
-fn curve_range(plan: &SampledPlan<3>, rec: &Record<4>) -> std::ops::Range<usize> {
+fn curve_range<const M: usize, const N: usize>(plan: &SampledPlan<N>, rec: &Record<M, N>) -> std::ops::Range<usize> {
     let first = plan.segments.iter().find(|s| s.name != "ramp").map_or(0, |s| s.first) as f64;
     let from = rec.at_plan_index(first);
     from..rec.t.len()
 }
 
-fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>, plan: &SampledPlan<3>) -> Report {
+fn report<const M: usize, const N: usize>(
+    args: &SimulateArgs,
+    curve: &'static str,
+    circle: &Circle,
+    limits: &cdpr_core::limits::Limits<M>,
+    kind: ControlKind,
+    rec: &Record<M, N>,
+    plan: &SampledPlan<N>,
+) -> Report {
     let all = rec.summary();
     let range = curve_range(plan, rec);
     let s = rec.summary_of(range.clone());
-    let circle = curve.circle();
-    let angle = angles(&circle, rec);
+    let angle = angles(circle, rec);
     let table = TABLE_ANGLES
         .iter()
         .map(|&deg| {
@@ -351,7 +420,7 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
             TableRow { s_deg: deg, dx_mm: e[0] * 1e3, dy_mm: e[1] * 1e3 }
         })
         .collect();
-    let limits = args_limits(rec);
+    let over_limit = outside_limits(rec, limits);
     let (outcome, message) = match rec.outcome {
         Some(o) => (
             o.name().to_string(),
@@ -367,7 +436,8 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
     };
     Report {
         calibration: None,
-        curve: curve_name(curve),
+        robot: None,
+        curve,
         control: kind.name(),
         plant: args.sim.plant.name(),
         seed: args.sim.seed,
@@ -383,7 +453,7 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         rms_error_mm: s.rms_error * 1e3,
         max_estimate_error_mm: range
             .clone()
-            .map(|k| (rec.pose_est[k] - rec.pose_true[k]).fixed_rows::<2>(0).norm())
+            .map(|k| (rec.pose_est[k] - rec.pose_true[k]).rows(0, rec.positions.min(N)).norm())
             .fold(0.0, f64::max)
             * 1e3,
         tension_min_n: s.tension_min,
@@ -391,18 +461,16 @@ fn report(args: &SimulateArgs, curve: Curve, kind: ControlKind, rec: &Record<4>,
         tension_error_rms_n: s.tension_error_rms,
         tension_error_max_n: s.tension_error_max,
         slack_samples: s.slack_samples,
-        over_limit_samples: limits,
+        over_limit_samples: over_limit,
         infeasible_samples: s.infeasible_samples,
         saturated_samples: s.saturated_samples,
         table,
     }
 }
 
-/// Samples whose true tensions leave [f_min, f_max] (the seed's limits: 1 and 20 N for every cable).
-fn args_limits(rec: &Record<4>) -> usize {
-    let robot = cdpr_core::seed::robot();
-    let l = robot.limits();
-    rec.tensions.iter().filter(|f| (0..4).any(|i| f[i] > l.f_max[i] || f[i] < l.f_min[i])).count()
+/// Samples whose true tensions leave the robot's [f_min, f_max].
+fn outside_limits<const M: usize, const N: usize>(rec: &Record<M, N>, l: &cdpr_core::limits::Limits<M>) -> usize {
+    rec.tensions.iter().filter(|f| (0..M).any(|i| f[i] > l.f_max[i] || f[i] < l.f_min[i])).count()
 }
 
 fn print_table(r: &Report) {
@@ -430,7 +498,7 @@ fn print_table(r: &Report) {
 }
 
 /// Angle along the circle of each sample's set pose, degrees from the circle's start, unwrapped.
-fn angles(circle: &Circle, rec: &Record<4>) -> Vec<f64> {
+fn angles<const M: usize, const N: usize>(circle: &Circle, rec: &Record<M, N>) -> Vec<f64> {
     let start = circle.angle(0.0);
     let p0: SVector<f64, 3> = cdpr_core::trajectory::Path::<3>::pose(circle, 0.0);
     let c = [p0[0] - circle.radius() * start.cos(), p0[1] - circle.radius() * start.sin()];
