@@ -1,13 +1,14 @@
 //! `check circle | path FILE`: the pre-flight report of a trajectory without a bus: cable lengths,
-//! planned tensions, capacity margins and motor speeds; `--json` for the data, `--svg` for the path
-//! over the wrench-feasible workspace map (red where a sample fails). Exit 3 when a sample fails, as
-//! `run` would.
+//! planned tensions (holding the platform's weight where the file gives gravity), capacity margins and
+//! motor speeds; `--json` for the data, `--svg` for the path over the wrench-feasible workspace map
+//! (red where a sample fails). Exit 3 when a sample fails, as `run` would. `check circle` takes any
+//! supported robot file; path files and the map are the seed type's.
 
 use std::path::PathBuf;
 
-use cdpr_core::PlanarPose;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::workspace::{WrenchBox, planar_grid};
+use cdpr_core::{MotionPattern, PlanarPose, Robot, with_any_robot};
 use clap::{Args, Subcommand};
 
 use cdpr_core::control::ControlKind;
@@ -16,7 +17,7 @@ use cdpr_core::preflight::{self, Limits};
 use cdpr_core::trajectory::plan::build;
 
 use crate::args::limits::{PlanLimits, check_rate};
-use crate::args::robot as robot_arg;
+use crate::args::robot::{self as robot_arg, AnyLoaded};
 use crate::args::shape::{CircleShape, PathShape};
 use crate::exit;
 use crate::plot::map::{Map, Overlay};
@@ -79,6 +80,28 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
     };
     check_rate(c.rate)?;
     c.plan.validate()?;
+    let any = robot_arg::load_any(c.robot.as_deref())?;
+    if !any.is_seed_type() {
+        let CheckCommand::Circle { shape, .. } = cmd else {
+            return Err(exit::coded(
+                exit::USAGE,
+                format!(
+                    "`check path` reads x,y[,phi] files for the seed's type so far; {}: `check circle` checks it",
+                    any.name
+                ),
+            ));
+        };
+        if c.from.is_some() || c.svg.is_some() {
+            return Err(exit::coded(
+                exit::USAGE,
+                format!(
+                    "--from and --svg are the seed type's so far ({}); `workspace --robot FILE --circle` maps any robot",
+                    any.name
+                ),
+            ));
+        }
+        return with_any_robot!(&any.robot, r => check_any(r, &any, shape, c));
+    }
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
     let period = 1.0 / c.rate;
@@ -119,10 +142,35 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
         let map = Map { title, xs: &grid.xs, ys: &grid.ys, margin: &grid.margin, anchors, overlay: Some(overlay) };
         std::fs::write(path, map.svg()?).map_err(|e| exit::coded(exit::ERROR, format!("{}: {e}", path.display())))?;
     }
+    print(&report, shape.name(), &loaded.name, c)
+}
+
+/// `check circle` on a robot of another type: the circle on its pattern from its own start (no ramp),
+/// judged for the hybrid controller with the file's platform.
+fn check_any<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    loaded: &AnyLoaded,
+    shape: &crate::args::shape::CircleShape,
+    c: &CheckCommon,
+) -> anyhow::Result<u8> {
+    let (circle, timing) = shape.build_for(robot, c.plan.ramp())?;
+    let period = 1.0 / c.rate;
+    let plan = cdpr_core::trajectory::plan::build_path(robot, None, circle, "circle", timing, c.plan.ramp(), period)
+        .map_err(|e| exit::coded(exit::REFUSED, e.to_string()))?;
+    let platform = loaded.platform::<P, N>(c.plan.mass)?;
+    let mut config = CycleConfig::new(ControlKind::Hybrid, period);
+    config.platform = platform;
+    let limits = Limits::of(robot, &config, c.plan.disturbance, c.plan.max_motor_speed);
+    let report = preflight::check(robot, &plan, &limits, c.json.then_some(c.every.max(1)));
+    print(&report, "circle", &loaded.name, c)
+}
+
+/// Prints the report (JSON or text) and gives the exit code: 3 when a sample fails.
+fn print(report: &preflight::Report, shape: &str, robot: &str, c: &CheckCommon) -> anyhow::Result<u8> {
     if c.json {
         outln!("{}", serde_json::to_string_pretty(&report)?);
     } else {
-        outln!("{} on {}: {} samples, {:.2} s", shape.name(), loaded.name, report.samples, report.duration_s);
+        outln!("{} on {}: {} samples, {:.2} s", shape, robot, report.samples, report.duration_s);
         for (i, r) in report.lengths_m.iter().enumerate() {
             outln!("cable {} length   {:.4} .. {:.4} m", i + 1, r.min, r.max);
         }

@@ -213,19 +213,19 @@ fn config_prints_a_template_for_every_supported_type_and_other_robots_are_refuse
     let out = run(BIN, &["config", "--pattern", "spatial-pose", "--cables", "5"], Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("spatial-pose with 5 cables is not supported: spatial-pose runs with 6 to 8 cables"));
-    // Every example robot reads; the commands that run only the seed's type say so and exit 2.
+    // Every example robot reads; the commands that run only the seed's type say so and exit 2 before
+    // anything moves (here `run --mock`, whose virtual robot is the seed's).
     let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
     for name in ["seed", "planar-point-3", "wall-plotter", "maslow", "hangprinter", "ipanema-8"] {
         let file = examples.join(format!("{name}.toml"));
         let out = run(BIN, &["config", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
         assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
-        let check = run(BIN, &["check", "circle", "--robot", file.to_str().unwrap()], Duration::from_secs(60));
-        if name == "seed" {
-            assert_eq!(check.status.code(), Some(0), "{}", stderr(&check));
-        } else {
-            let err = stderr(&check);
-            assert_eq!(check.status.code(), Some(2), "{name}: {err}");
-            assert!(err.contains("cdpr-cli's commands run planar-pose robots with 4 cables so far"), "{err}");
+        if name != "seed" {
+            let args = ["run", "circle", "--mock", "--robot", file.to_str().unwrap(), "--laps", "0.01"];
+            let run_out = run(BIN, &args, Duration::from_secs(60));
+            let err = stderr(&run_out);
+            assert_eq!(run_out.status.code(), Some(2), "{name}: {err}");
+            assert!(err.contains("this command runs planar-pose robots with 4 cables so far"), "{err}");
         }
     }
 }
@@ -314,7 +314,7 @@ fn simulate_follows_a_circle_with_every_example_robot_on_its_own_plant() {
         // Two cables hold the 0.25 kg pen at 1-4 N: the SM30's load reading is ~0.2 N a count and its
         // back-EMF share, uncalibrated, errs by ~1 N per 10 mm/s of cable, and the seed's 2 N
         // disturbance is as large as the pen's weight. At 10 mm/s under a 0.2 N disturbance the
-        // estimate stays above the 0.5 N slack threshold (seen: true tensions 0.97-4.0 N).
+        // estimate stays above the 0.5 N slack threshold (seen: true tensions 1.6-3.1 N).
         ("wall-plotter", "planar-point", 2, &["--speed", "0.01", "--disturbance", "0.2", "--radius", "0.06"]),
         ("hangprinter", "spatial-point", 4, &[]),
         // A 50 mm circle keeps the 6 x 8 cycle's debug build within seconds.
@@ -349,6 +349,42 @@ fn simulate_follows_a_circle_with_every_example_robot_on_its_own_plant() {
     let out = run(BIN, &["simulate", "edge", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("spatial-point with 4 cables"), "{}", stderr(&out));
+}
+
+#[test]
+fn check_judges_the_circle_of_any_robot_with_its_weight() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
+    let plotter = examples.join("wall-plotter.toml");
+    let check = |file: &std::path::Path, extra: &[&str]| {
+        let mut args = vec!["check", "circle", "--robot", file.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        run(BIN, &args, Duration::from_secs(60))
+    };
+    // The wall plotter's 0.25 kg pen hangs at 1.7-2.4 N a cable on its default circle (110 mm about
+    // (0, -0.46) m): a 0.2 N disturbance is held, a 2 N push upward outweighs the pen and leaves no
+    // cable above f_min = 1 N (exit 3, as `run` would refuse it).
+    let out = check(&plotter, &["--disturbance", "0.2"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let r = json_stdout(&out);
+    let t = &r["tensions_n"];
+    // The statics of the weight alone, m g / (2 sin t) at the centre line and more to the sides:
+    // between 1.5 and 3 N (seen 1.72-2.44 N), never the bare statics' zero.
+    assert!(t["min"].as_f64().unwrap() > 1.5 && t["max"].as_f64().unwrap() < 3.0, "{r}");
+    let out = check(&plotter, &[]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(
+        json_stdout(&out)["first_violation"]["reason"].as_str().unwrap_or("").contains("wrench"),
+        "{}",
+        stdout_of(&out)
+    );
+    // The 8-cable spatial robot's default circle (at the anchors' mean height) passes.
+    let out = check(&examples.join("ipanema-8.toml"), &[]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(json_stdout(&out)["lengths_m"].as_array().map(|a| a.len()), Some(8));
+}
+
+fn stdout_of(out: &std::process::Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 #[test]

@@ -127,10 +127,15 @@ impl Platform {
             // In the plane only m_z is controlled and the rotation is about z: no matrix products
             // (the ATmega2560 runs this every cycle).
             if P::AXES.iter().any(|&a| a >= 3) {
-                let (_, rot) = P::placement(pose);
-                let arm = P::arm(&rot, &self.center_of_mass);
-                let weight = self.gravity * self.mass;
-                moment.z = (arm.x * weight.y - arm.y * weight.x) - self.inertia[(2, 2)] * angular.z;
+                // A centre of mass at the origin (the seed's) has no arm: no rotation to compute.
+                let mut weight_moment = 0.0;
+                if self.center_of_mass.x != 0.0 || self.center_of_mass.y != 0.0 {
+                    let (_, rot) = P::placement(pose);
+                    let arm = P::arm(&rot, &self.center_of_mass);
+                    let weight = self.gravity * self.mass;
+                    weight_moment = arm.x * weight.y - arm.y * weight.x;
+                }
+                moment.z = weight_moment - self.inertia[(2, 2)] * angular.z;
             }
         } else if P::AXES.iter().any(|&a| a >= 3) {
             let (_, rot) = P::placement(pose);

@@ -10,14 +10,14 @@
 
 use cdpr_core::cycle::Reading;
 use cdpr_core::error::CoreError;
-use cdpr_core::kinematics::{Kinematics, inverse, inverse_placed_into, inverse_unchecked};
+use cdpr_core::kinematics::{Kinematics, inverse, inverse_placed_into, inverse_unchecked, inverse_unchecked_into};
 use cdpr_core::nalgebra::{Matrix3, SVector, UnitQuaternion, Vector3};
 use cdpr_core::pattern::{MotionPattern, PlanarPose};
 use cdpr_core::platform::Platform;
 use cdpr_core::robot::Robot;
 use cdpr_core::sensing::LoadCalibration;
 use cdpr_core::stretch::rest_length;
-use cdpr_core::tension::{Choice, exact};
+use cdpr_core::tension::{Choice, Method, distribute};
 
 use crate::rng::Rng;
 
@@ -303,6 +303,9 @@ pub struct Plant<const M: usize, P: MotionPattern<N> = PlanarPose, const N: usiz
     next_disturbance: f64,
     time: f64,
     rng: Rng,
+    /// A spatial pose's body-frame inverse inertia (the world one is `R I^-1 R^T`).
+    inertia_inv: Matrix3<f64>,
+    /// The cable geometry of the step, filled in place (for 8 cables in space it is a kilobyte).
     kin: Kinematics<N, M>,
 }
 
@@ -345,9 +348,10 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
         let weight = config.platform();
         let planned = |pose: &SVector<f64, N>| -> Result<SVector<f64, M>, CoreError> {
             let kin = inverse(model, pose)?;
-            Ok(exact(&kin.structure, &weight.weight::<P, N>(pose), model.limits(), Choice::ClampedClosedForm)
-                .map(|r| r.tensions)
-                .unwrap_or_else(|_| model.limits().mean()))
+            // The clamped closed form where the redundancy is one (the seed), else the general method
+            // aiming at the same target (a wall plotter's unique tensions, an 8-cable robot's).
+            let method = Method::Exact(Choice::ClampedClosedForm);
+            Ok(distribute(&kin, &weight.weight::<P, N>(pose), model.limits(), method).tensions)
         };
         let kin_home = inverse(model, &home)?;
         let f_home = planned(&home)?;
@@ -444,6 +448,7 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
             next_disturbance: 0.0,
             time: 0.0,
             rng,
+            inertia_inv: config.inertia.try_inverse().unwrap_or_else(Matrix3::zeros),
             kin: Kinematics::zeros(),
         };
         // At the start the drums stand where the true rest lengths under the start tensions put them
@@ -635,6 +640,10 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
             self.time += h;
         }
         self.time = end;
+        if euler::<P, N>() {
+            let (a, b, g) = zyz_angles(self.attitude.to_rotation_matrix().matrix());
+            (self.pose[3], self.pose[4], self.pose[5]) = (a, b, g);
+        }
         for s in self.servos.iter_mut() {
             s.speed = (s.theta - s.theta_before) / dt;
             s.theta_before = s.theta;
@@ -676,10 +685,15 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
 
     /// The true cable geometry now.
     fn kinematics(&self) -> Result<Kinematics<N, M>, CoreError> {
+        self.kinematics_at(&self.true_rotation())
+    }
+
+    /// [`Self::kinematics`] with the rotation already at hand.
+    fn kinematics_at(&self, rot: &Matrix3<f64>) -> Result<Kinematics<N, M>, CoreError> {
         if euler::<P, N>() {
             let mut k = Kinematics::zeros();
             let p = Vector3::new(self.pose[0], self.pose[1], self.pose[2]);
-            inverse_placed_into(&self.truth, &self.pose, &p, self.attitude.to_rotation_matrix().matrix(), &mut k)?;
+            inverse_placed_into(&self.truth, &self.pose, &p, rot, &mut k)?;
             Ok(k)
         } else {
             inverse_unchecked(&self.truth, &self.pose)
@@ -700,7 +714,14 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
             self.disturbance = direction * magnitude;
             self.next_disturbance += self.config.disturbance_period.max(h);
         }
-        self.kin = self.kinematics()?;
+        // The rotation once a step (a spatial pose's from its quaternion; the planar ones' unused).
+        let rot = if euler::<P, N>() { *self.attitude.to_rotation_matrix().matrix() } else { Matrix3::identity() };
+        if euler::<P, N>() {
+            let p = Vector3::new(self.pose[0], self.pose[1], self.pose[2]);
+            inverse_placed_into(&self.truth, &self.pose, &p, &rot, &mut self.kin)?;
+        } else {
+            inverse_unchecked_into(&self.truth, &self.pose, &mut self.kin)?;
+        }
         let kin = &self.kin;
         let speeds = if euler::<P, N>() {
             // The velocity is the twist itself, which the structure matrix's columns pair with.
@@ -766,7 +787,7 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
 
         // Platform: the cables' wrench about its origin, gravity at the centre of mass, disturbance,
         // friction (a table's regularised Coulomb plus viscous; off the table viscous only).
-        let cable = self.kin.structure * self.tensions;
+        let cable = kin.structure * self.tensions;
         let mut w6 = [0.0; 6];
         for (i, &a) in P::AXES.iter().enumerate() {
             w6[a] = cable[i];
@@ -797,15 +818,16 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
         if turns {
             // Newton-Euler about the centre of mass r = R c from the origin: the moments about the
             // origin less r x F, the gyroscopic term, then the origin's acceleration from the centre's.
-            let rot = self.true_rotation();
+            let rot = if euler::<P, N>() { rot } else { P::placement(&self.pose).1 };
             let r = rot * self.config.center_of_mass;
             let moment = Vector3::new(w6[3], w6[4], w6[5]) + mr + r.cross(&(self.config.gravity * m)) - r.cross(&force);
             if P::PLANAR {
                 alpha.z = moment.z / self.config.inertia[(2, 2)];
             } else {
-                let inertia = rot * self.config.inertia * rot.transpose();
-                let gyro = omega.cross(&(inertia * omega));
-                alpha = inertia.try_inverse().ok_or(CoreError::Singular { what: "plant inertia" })? * (moment - gyro);
+                // In the body frame: I_b^-1 (R^T (m - omega x I_w omega)), I_w omega = R I_b R^T omega.
+                let omega_b = rot.transpose() * omega;
+                let gyro = omega.cross(&(rot * (self.config.inertia * omega_b)));
+                alpha = rot * (self.inertia_inv * (rot.transpose() * (moment - gyro)));
             }
             a_o -= alpha.cross(&r) + omega.cross(&omega.cross(&r));
         }
@@ -819,9 +841,9 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
             for k in 0..3 {
                 self.pose[k] += v[k] * h;
             }
+            // The Euler angles are read from it once an advance (`sync_angles`): the physics uses the
+            // quaternion alone.
             self.attitude = UnitQuaternion::from_scaled_axis(omega * h) * self.attitude;
-            let (a, b, g) = zyz_angles(self.attitude.to_rotation_matrix().matrix());
-            (self.pose[3], self.pose[4], self.pose[5]) = (a, b, g);
         } else {
             self.pose += self.velocity * h;
         }

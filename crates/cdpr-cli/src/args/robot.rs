@@ -7,7 +7,7 @@ use cdpr_core::any_robot::AnyRobot;
 use cdpr_core::description::{self, Description};
 use cdpr_core::platform::Platform;
 use cdpr_core::sensing::TensionSensor;
-use cdpr_core::{PlanarPose, SeedRobot};
+use cdpr_core::{MotionPattern, PlanarPose, SeedRobot};
 
 use crate::exit;
 
@@ -57,6 +57,29 @@ pub struct AnyLoaded {
     pub description: Description,
 }
 
+impl AnyLoaded {
+    /// True for the seed's type as the hardware commands run it: planar pose, 4 cables, on a table.
+    pub fn is_seed_type(&self) -> bool {
+        matches!(self.robot, AnyRobot::PlanarPose4(_))
+            && !self.description.platform_model::<PlanarPose, 3>().is_ok_and(|p| p.is_some_and(|p| p.has_gravity()))
+    }
+
+    /// The platform for the planned weight and inertial wrench: the file's `[platform]`, else `mass`
+    /// (`--mass`, kg) on a table, turning (where the pattern turns) like the seed's plate scaled to it.
+    pub fn platform<P: MotionPattern<N>, const N: usize>(&self, mass: f64) -> anyhow::Result<Platform> {
+        let file = self
+            .description
+            .platform_model::<P, N>()
+            .map_err(|e| exit::coded(exit::USAGE, format!("robot description: {}", e.with_path(&self.name))))?;
+        Ok(file.unwrap_or_else(|| {
+            let turns = P::AXES.iter().any(|&a| a >= 3);
+            let inertia =
+                if turns { mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS } else { 0.0 };
+            Platform::on_table(mass, inertia)
+        }))
+    }
+}
+
 /// Loads `spec` as [`load`] does, for any supported robot type; a file the core refuses exits with
 /// [`exit::USAGE`] and the core's reason.
 pub fn load_any(spec: Option<&str>) -> anyhow::Result<AnyLoaded> {
@@ -79,17 +102,18 @@ pub fn load(spec: Option<&str>) -> anyhow::Result<LoadedRobot> {
     let t = any.robot_type();
     let AnyRobot::PlanarPose4(robot) = any else {
         return Err(usage(format!(
-            "{name}: the file describes a {} robot with {} cables; cdpr-cli's commands run planar-pose robots \
-             with 4 cables so far (Python's cdpr.Robot and `cdpr-cli config --pattern P --cables M` take every \
-             supported robot)",
+            "{name}: the file describes a {} robot with {} cables; this command runs planar-pose robots \
+             with 4 cables so far (`simulate circle`, `check circle`, `workspace`, `config` and Python's \
+             cdpr.Robot take every supported robot)",
             t.pattern, t.cables
         )));
     };
     let platform = description.platform_model::<PlanarPose, 3>().map_err(|e| usage(e.with_path(name).to_string()))?;
     if platform.is_some_and(|p| p.has_gravity()) {
         return Err(usage(format!(
-            "{name}: [platform] gravity_m_s2: the controller and the simulator do not model gravity yet; \
-             a planar-pose robot with 4 cables runs on a horizontal table (remove the key)"
+            "{name}: [platform] gravity_m_s2: the hardware commands do not run a robot under gravity yet \
+             (`simulate circle` and `check circle` do); a planar-pose robot with 4 cables runs here on a \
+             horizontal table (remove the key)"
         )));
     }
     let sensor = description.sensor(&robot);

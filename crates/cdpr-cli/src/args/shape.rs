@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
-use cdpr_core::trajectory::Circle;
-use cdpr_core::trajectory::plan::{Shape, Timing};
+use cdpr_core::trajectory::plan::{Shape, Timing, default_circle};
+use cdpr_core::trajectory::{Circle, PatternCircle};
+use cdpr_core::{MotionPattern, Robot};
 use clap::Args;
 
 use super::parse;
@@ -25,15 +26,37 @@ pub fn check_speed(speed: f64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A circle of `radius` about `center` (each defaulting to the robot's `default_circle`) at
+/// height `z` (spatial robots; a planar robot refuses it), on the robot's pattern.
+pub fn pattern_circle<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    center: Option<[f64; 2]>,
+    radius: Option<f64>,
+    z: Option<f64>,
+) -> anyhow::Result<PatternCircle<P>> {
+    if P::PLANAR && z.is_some() {
+        return Err(exit::coded(exit::USAGE, "--z is the height of a spatial robot's circle; this robot is planar"));
+    }
+    let (c, r, h) = default_circle(robot);
+    let circle = Circle::new(center.unwrap_or(c), radius.unwrap_or(r), 0.0, 1, 1.0, 0.0)
+        .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
+    PatternCircle::new(circle, z.unwrap_or(h)).map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))
+}
+
 /// The circle's geometry and speed (shared by `run circle` and `check circle`).
 #[derive(Args, Debug, Clone)]
 pub struct CircleShape {
-    /// Radius R, m.
-    #[arg(long, default_value_t = cdpr_core::seed::CIRCLE_RADIUS)]
-    pub radius: f64,
-    /// Centre x',y', m.
-    #[arg(long, value_name = "X,Y", value_parser = parse::xy, default_value = "-0.125,-0.110", allow_hyphen_values = true)]
-    pub center: [f64; 2],
+    /// Radius R, m (default: the seed's 0.35; other robots a quarter of the frame's smaller half-width).
+    #[arg(long)]
+    pub radius: Option<f64>,
+    /// Centre x',y', m (default: the seed's -0.125,-0.110; other robots the centre of the file's
+    /// [frame], else the anchors' centroid).
+    #[arg(long, value_name = "X,Y", value_parser = parse::xy, allow_hyphen_values = true)]
+    pub center: Option<[f64; 2]>,
+    /// Height of the circle's horizontal plane, m, for spatial robots (default: the anchors' mean
+    /// height).
+    #[arg(long, allow_hyphen_values = true)]
+    pub z: Option<f64>,
     /// Number of turns (fractions allowed).
     #[arg(long, default_value_t = 1.0)]
     pub laps: f64,
@@ -52,10 +75,47 @@ impl CircleShape {
     /// The shape and its timing under the limits `lim` (whose speed this circle's `--speed` replaces).
     pub fn build(&self, lim: Timing) -> anyhow::Result<(Shape<3>, Timing)> {
         check_speed(self.speed)?;
+        if self.z.is_some() {
+            return Err(exit::coded(
+                exit::USAGE,
+                "--z is the height of a spatial robot's circle; this robot is planar",
+            ));
+        }
         let dir = if self.clockwise { -1 } else { 1 };
-        let circle = Circle::new(self.center, self.radius, self.start_angle.to_radians(), dir, self.laps, 0.0)
+        let center = self.center.unwrap_or(cdpr_core::seed::CIRCLE_CENTRE);
+        let radius = self.radius.unwrap_or(cdpr_core::seed::CIRCLE_RADIUS);
+        let circle = Circle::new(center, radius, self.start_angle.to_radians(), dir, self.laps, 0.0)
             .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
         Ok((Shape::Circle(circle), Timing { speed: self.speed, ..lim }))
+    }
+
+    /// The circle on robot `robot`'s pattern (the defaults its own, `default_circle`) and its timing.
+    pub fn build_for<P: MotionPattern<N>, const N: usize, const M: usize>(
+        &self,
+        robot: &Robot<P, N, M>,
+        lim: Timing,
+    ) -> anyhow::Result<(PatternCircle<P>, Timing)> {
+        check_speed(self.speed)?;
+        let (c, r, h) = default_circle(robot);
+        let dir = if self.clockwise { -1 } else { 1 };
+        if P::PLANAR && self.z.is_some() {
+            return Err(exit::coded(
+                exit::USAGE,
+                "--z is the height of a spatial robot's circle; this robot is planar",
+            ));
+        }
+        let circle = Circle::new(
+            self.center.unwrap_or(c),
+            self.radius.unwrap_or(r),
+            self.start_angle.to_radians(),
+            dir,
+            self.laps,
+            0.0,
+        )
+        .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
+        let circle = PatternCircle::new(circle, self.z.unwrap_or(h))
+            .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
+        Ok((circle, Timing { speed: self.speed, ..lim }))
     }
 }
 

@@ -6,15 +6,15 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use cdpr_core::cycle::{Cycle, CycleConfig};
-use cdpr_core::platform::Platform;
 use cdpr_core::session::{self, Session, SessionConfig};
+use cdpr_core::trajectory::Path;
 use cdpr_core::trajectory::plan as plans;
-use cdpr_core::trajectory::{Circle, Path, PatternCircle};
 use cdpr_core::{MotionPattern, Robot, with_any_robot};
 use cdpr_sim::{Plant, PlantConfig, run_plan};
 
 use super::{CurveArg, Report, RobotInfo, SimulateArgs, kinds, print_json, print_table, report};
 use crate::args::robot::AnyLoaded;
+use crate::args::shape::pattern_circle;
 use crate::exit;
 
 /// Runs `simulate` on `loaded`, a robot of another type than the seed's.
@@ -61,16 +61,7 @@ fn simulate_robot<P: MotionPattern<N>, const N: usize, const M: usize>(
 ) -> anyhow::Result<Vec<Report>> {
     let d = &loaded.description;
     let usage = |e: String| exit::coded(exit::USAGE, format!("{}: {e}", loaded.name));
-    let turns = P::AXES.iter().any(|&a| a >= 3);
-    let platform = d.platform_model::<P, N>().map_err(|e| usage(e.to_string()))?.unwrap_or_else(|| {
-        // No [platform]: `--mass` on a table, turning (if it turns) like the seed's plate scaled to it.
-        let inertia = if turns {
-            args.plan.mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS
-        } else {
-            0.0
-        };
-        Platform::on_table(args.plan.mass, inertia)
-    });
+    let platform = loaded.platform::<P, N>(args.plan.mass)?;
     let sensor = d.sensor(robot).unwrap_or_else(|| cdpr_core::sensing::TensionSensor::nominal(robot));
     let errors = args.sim.plant(args.plan.disturbance);
     let plant_config = PlantConfig {
@@ -80,30 +71,15 @@ fn simulate_robot<P: MotionPattern<N>, const N: usize, const M: usize>(
         ..PlantConfig::for_platform(&platform)
     };
 
-    // The circle's default centre: the middle of the file's frame where it gives one (a wall
-    // plotter's region below its anchors), else the anchors' centroid: over a Hangprinter's low
-    // anchors and at their mean height (not the middle of their bounding box, where its ceiling
-    // cable would lean and the low ones pull down too steeply for f_max).
-    let (lo, hi) = (robot.frame_min(), robot.frame_max());
-    let mut centre = (lo + hi) * 0.5;
-    if robot.layout().frame.is_none() {
-        centre = robot.anchors().iter().sum::<cdpr_core::nalgebra::Vector3<f64>>() / M as f64;
-    }
-    if P::PLANAR && args.z.is_some() {
-        return Err(usage("--z is the height of a spatial robot's circle; this robot is planar".into()));
-    }
-    let radius = args.radius.unwrap_or(0.25 * 0.5 * (hi.x - lo.x).min(hi.y - lo.y));
-    let center = args.center.unwrap_or([centre.x, centre.y]);
-    let z = args.z.unwrap_or(centre.z);
-    let circle = Circle::new(center, radius, 0.0, 1, 1.0, 0.0).map_err(|e| usage(format!("circle: {e}")))?;
-    let path = PatternCircle::<P>::new(circle, z).map_err(|e| usage(format!("circle: {e}")))?;
+    let path = pattern_circle(robot, args.center, args.radius, args.z).map_err(|e| usage(format!("{e:#}")))?;
+    let circle = *path.circle();
     let info = RobotInfo {
         robot: loaded.name.clone(),
         pattern: P::NAME,
         cables: M,
-        radius_m: radius,
-        center_m: center,
-        z_m: (!P::PLANAR).then_some(z),
+        radius_m: circle.radius(),
+        center_m: circle.center(),
+        z_m: (!P::PLANAR).then_some(path.z()),
     };
 
     let period = 1.0 / args.rate;

@@ -200,7 +200,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
     }
     args.plan.validate()?;
     let any = robot_arg::load_any(args.robot.as_deref())?;
-    if !matches!(any.robot, cdpr_core::any_robot::AnyRobot::PlanarPose4(_)) {
+    if !any.is_seed_type() {
         return any::run(args, &any);
     }
     if args.z.is_some() {

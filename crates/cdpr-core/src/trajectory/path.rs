@@ -144,6 +144,11 @@ impl Circle {
         self.radius
     }
 
+    /// Centre, m.
+    pub fn center(&self) -> [Real; 2] {
+        self.centre
+    }
+
     /// The eq. 7 angle theta (rad, not wrapped) at arc length `s` (m, clamped to the path).
     pub fn angle(&self, s: Real) -> Real {
         let s = clamp_to(s, 0.0, self.arc_length());
@@ -204,6 +209,11 @@ impl<P> PatternCircle<P> {
     /// The planar circle inside.
     pub fn circle(&self) -> &Circle {
         &self.circle
+    }
+
+    /// The height of its plane, m (spatial patterns).
+    pub fn z(&self) -> Real {
+        self.z
     }
 }
 

@@ -190,6 +190,22 @@ pub fn build<P: MotionPattern<3>, const M: usize>(
     Ok(plan)
 }
 
+/// The circle a robot follows when no shape is given, as (centre x, y; radius; height z), m: the
+/// middle of the file's frame where it gives one (a wall plotter's region below its anchors), else
+/// the anchors' centroid, over a Hangprinter's low anchors and at their mean height (not the middle
+/// of their bounding box, where its ceiling cable would lean and the low ones pull down too steeply
+/// for f_max); the radius a quarter of the frame's smaller half-width.
+pub fn default_circle<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+) -> ([Real; 2], Real, Real) {
+    let (lo, hi) = (robot.frame_min(), robot.frame_max());
+    let mut centre = (lo + hi) * 0.5;
+    if robot.layout().frame.is_none() {
+        centre = robot.anchors().iter().fold(nalgebra::Vector3::zeros(), |a, b| a + b) / M as Real;
+    }
+    ([centre.x, centre.y], 0.25 * 0.5 * (hi.x - lo.x).min(hi.y - lo.y), centre.z)
+}
+
 /// A ramp from `from` (if given) to the start of `path`, then `path` as the segment `name`: the
 /// plan of any motion pattern (a [`super::PatternCircle`], a polyline of the pattern's poses).
 #[allow(clippy::too_many_arguments)]
