@@ -49,14 +49,11 @@ pub fn inverse_kinematics<P: MotionPattern<N> + Sync, const N: usize, const M: u
 ) -> Result<Vec<f64>, RowError> {
     let mut out = vec![[0.0; M]; poses.len() / N];
     map_rows(&mut out, MIN_ROWS_PER_THREAD, |i, r| {
-        // Borrowed in place: moving the ~500-byte Kinematics out of the Result costs a copy per pose.
-        match &kinematics::inverse(robot, &row::<N>(poses, i)) {
-            Ok(k) => {
-                r.copy_from_slice(k.lengths.as_slice());
-                Ok(())
-            }
-            Err(e) => Err(*e),
-        }
+        // The lengths alone, with the same checks as `inverse`: no unit vectors, arms or structure
+        // matrix (for 8 cables in space a kilobyte a pose, half the time).
+        let l = kinematics::lengths(robot, &row::<N>(poses, i))?;
+        r.copy_from_slice(l.as_slice());
+        Ok(())
     })?;
     Ok(out.into_flattened())
 }
