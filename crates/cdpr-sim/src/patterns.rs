@@ -61,7 +61,7 @@ fn residual<const M: usize, P: MotionPattern<N>, const N: usize>(
 ) -> (f64, f64) {
     let c = plant.config();
     let pose = plant.true_pose();
-    let p = Vector3::from_fn(|i, _| P::AXES.iter().position(|&a| a == i).map_or(0.0, |k| pose[k]));
+    let (p, _) = P::placement(&pose);
     let rot = plant.true_rotation();
     let (mut force, mut moment) = (c.gravity * c.mass, (rot * c.center_of_mass).cross(&(c.gravity * c.mass)));
     for i in 0..M {

@@ -192,7 +192,7 @@ impl PlantConfig {
 
     /// True when the platform slides on a horizontal table (no gravity in its plane or space).
     pub fn on_table(&self) -> bool {
-        self.gravity.iter().all(|g| *g == 0.0)
+        !self.platform().has_gravity()
     }
 
     /// The true platform, as the planner's type (for the plant's own start and statics).
@@ -307,6 +307,21 @@ pub struct Plant<const M: usize, P: MotionPattern<N> = PlanarPose, const N: usiz
     inertia_inv: Matrix3<f64>,
     /// The cable geometry of the step, filled in place (for 8 cables in space it is a kilobyte).
     kin: Kinematics<N, M>,
+}
+
+/// The true cable geometry at `pose` into `out`: a spatial pose's from its integrated rotation `rot`
+/// (the Euler angles in `pose` are only recorded), the other patterns' from their coordinates.
+fn true_geometry<P: MotionPattern<N>, const N: usize, const M: usize>(
+    truth: &Robot<P, N, M>,
+    pose: &SVector<f64, N>,
+    rot: &Matrix3<f64>,
+    out: &mut Kinematics<N, M>,
+) -> Result<(), CoreError> {
+    if euler::<P, N>() {
+        inverse_placed_into(truth, pose, &Vector3::new(pose[0], pose[1], pose[2]), rot, out)
+    } else {
+        inverse_unchecked_into(truth, pose, out)
+    }
 }
 
 /// True for the spatial pose, whose pose coordinates are Euler angles the plant does not integrate.
@@ -506,7 +521,7 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
         let r = rot * c.center_of_mass;
         let v_c = v + omega.cross(&r);
         let inertia = rot * c.inertia * rot.transpose();
-        let position = Vector3::from_fn(|i, _| P::AXES.iter().position(|&a| a == i).map_or(0.0, |k| self.pose[k]));
+        let (position, _) = P::placement(&self.pose);
         let mut e = 0.5 * c.mass * v_c.norm_squared() + 0.5 * omega.dot(&(inertia * omega))
             - c.mass * c.gravity.dot(&(position + r));
         for i in 0..M {
@@ -685,19 +700,9 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
 
     /// The true cable geometry now.
     fn kinematics(&self) -> Result<Kinematics<N, M>, CoreError> {
-        self.kinematics_at(&self.true_rotation())
-    }
-
-    /// [`Self::kinematics`] with the rotation already at hand.
-    fn kinematics_at(&self, rot: &Matrix3<f64>) -> Result<Kinematics<N, M>, CoreError> {
-        if euler::<P, N>() {
-            let mut k = Kinematics::zeros();
-            let p = Vector3::new(self.pose[0], self.pose[1], self.pose[2]);
-            inverse_placed_into(&self.truth, &self.pose, &p, rot, &mut k)?;
-            Ok(k)
-        } else {
-            inverse_unchecked(&self.truth, &self.pose)
-        }
+        let mut k = Kinematics::zeros();
+        true_geometry(&self.truth, &self.pose, &self.true_rotation(), &mut k)?;
+        Ok(k)
     }
 
     fn integrate(&mut self, h: f64) -> Result<(), CoreError> {
@@ -716,12 +721,7 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
         }
         // The rotation once a step (a spatial pose's from its quaternion; the planar ones' unused).
         let rot = if euler::<P, N>() { *self.attitude.to_rotation_matrix().matrix() } else { Matrix3::identity() };
-        if euler::<P, N>() {
-            let p = Vector3::new(self.pose[0], self.pose[1], self.pose[2]);
-            inverse_placed_into(&self.truth, &self.pose, &p, &rot, &mut self.kin)?;
-        } else {
-            inverse_unchecked_into(&self.truth, &self.pose, &mut self.kin)?;
-        }
+        true_geometry(&self.truth, &self.pose, &rot, &mut self.kin)?;
         let kin = &self.kin;
         let speeds = if euler::<P, N>() {
             // The velocity is the twist itself, which the structure matrix's columns pair with.

@@ -34,9 +34,7 @@ impl LoadedRobot {
     /// The platform for the planned weight and inertial wrench: the file's `[platform]`, else `mass`
     /// (`--mass`, kg) on a table with the seed plate's inertia scaled to it.
     pub fn platform(&self, mass: f64) -> Platform {
-        self.platform.unwrap_or_else(|| {
-            Platform::on_table(mass, mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS)
-        })
+        self.platform.unwrap_or_else(|| table_platform(mass, true))
     }
 
     /// The built-in robot a simulated plant is built on for this robot: `seed-literal` for the literal
@@ -71,13 +69,15 @@ impl AnyLoaded {
             .description
             .platform_model::<P, N>()
             .map_err(|e| exit::coded(exit::USAGE, format!("robot description: {}", e.with_path(&self.name))))?;
-        Ok(file.unwrap_or_else(|| {
-            let turns = P::AXES.iter().any(|&a| a >= 3);
-            let inertia =
-                if turns { mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS } else { 0.0 };
-            Platform::on_table(mass, inertia)
-        }))
+        Ok(file.unwrap_or_else(|| table_platform(mass, P::AXES.iter().any(|&a| a >= 3))))
     }
+}
+
+/// A platform of `mass` kg on a table, for a file without `[platform]`: turning (if `turns`) like the
+/// seed's plate scaled to that mass.
+fn table_platform(mass: f64, turns: bool) -> Platform {
+    let inertia = if turns { mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS } else { 0.0 };
+    Platform::on_table(mass, inertia)
 }
 
 /// Loads `spec` as [`load`] does, for any supported robot type; a file the core refuses exits with

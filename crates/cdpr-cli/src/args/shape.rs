@@ -27,18 +27,23 @@ pub fn check_speed(speed: f64) -> anyhow::Result<()> {
 }
 
 /// A circle of `radius` about `center` (each defaulting to the robot's `default_circle`) at
-/// height `z` (spatial robots; a planar robot refuses it), on the robot's pattern.
+/// height `z` (spatial robots; a planar robot refuses it), on the robot's pattern, from angle `start`
+/// (rad), turning `direction` (+1 counter-clockwise), for `laps` turns.
+#[allow(clippy::too_many_arguments)]
 pub fn pattern_circle<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     center: Option<[f64; 2]>,
     radius: Option<f64>,
     z: Option<f64>,
+    start: f64,
+    direction: i32,
+    laps: f64,
 ) -> anyhow::Result<PatternCircle<P>> {
     if P::PLANAR && z.is_some() {
         return Err(exit::coded(exit::USAGE, "--z is the height of a spatial robot's circle; this robot is planar"));
     }
     let (c, r, h) = default_circle(robot);
-    let circle = Circle::new(center.unwrap_or(c), radius.unwrap_or(r), 0.0, 1, 1.0, 0.0)
+    let circle = Circle::new(center.unwrap_or(c), radius.unwrap_or(r), start, direction, laps, 0.0)
         .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
     PatternCircle::new(circle, z.unwrap_or(h)).map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))
 }
@@ -96,25 +101,9 @@ impl CircleShape {
         lim: Timing,
     ) -> anyhow::Result<(PatternCircle<P>, Timing)> {
         check_speed(self.speed)?;
-        let (c, r, h) = default_circle(robot);
         let dir = if self.clockwise { -1 } else { 1 };
-        if P::PLANAR && self.z.is_some() {
-            return Err(exit::coded(
-                exit::USAGE,
-                "--z is the height of a spatial robot's circle; this robot is planar",
-            ));
-        }
-        let circle = Circle::new(
-            self.center.unwrap_or(c),
-            self.radius.unwrap_or(r),
-            self.start_angle.to_radians(),
-            dir,
-            self.laps,
-            0.0,
-        )
-        .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
-        let circle = PatternCircle::new(circle, self.z.unwrap_or(h))
-            .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))?;
+        let circle =
+            pattern_circle(robot, self.center, self.radius, self.z, self.start_angle.to_radians(), dir, self.laps)?;
         Ok((circle, Timing { speed: self.speed, ..lim }))
     }
 }

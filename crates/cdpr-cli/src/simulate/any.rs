@@ -71,7 +71,8 @@ fn simulate_robot<P: MotionPattern<N>, const N: usize, const M: usize>(
         ..PlantConfig::for_platform(&platform)
     };
 
-    let path = pattern_circle(robot, args.center, args.radius, args.z).map_err(|e| usage(format!("{e:#}")))?;
+    let path =
+        pattern_circle(robot, args.center, args.radius, args.z, 0.0, 1, 1.0).map_err(|e| usage(format!("{e:#}")))?;
     let circle = *path.circle();
     let info = RobotInfo {
         robot: loaded.name.clone(),

@@ -309,11 +309,8 @@ fn seed_circle(args: &SimulateArgs, curve: Curve) -> anyhow::Result<Circle> {
     if args.radius.is_none() && args.center.is_none() {
         return Ok(curve.circle());
     }
-    let (centre, radius) = match curve {
-        Curve::SeedCircle => (cdpr_core::seed::CIRCLE_CENTRE, cdpr_core::seed::CIRCLE_RADIUS),
-        Curve::Edge => ([-0.03, -0.05], 0.47),
-    };
-    Circle::new(args.center.unwrap_or(centre), args.radius.unwrap_or(radius), 0.0, 1, 1.0, 0.0)
+    let c = curve.circle();
+    Circle::new(args.center.unwrap_or(c.center()), args.radius.unwrap_or(c.radius()), 0.0, 1, 1.0, 0.0)
         .map_err(|e| exit::coded(exit::USAGE, format!("circle: {e}")))
 }
 
