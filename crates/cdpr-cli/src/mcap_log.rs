@@ -17,7 +17,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::Context as _;
-use cdpr_core::SeedRobot;
+use cdpr_core::nalgebra::{Rotation3, SVector, UnitQuaternion};
+use cdpr_core::{MotionPattern, Robot};
 use mcap::records::MessageHeader;
 use serde_json::{Value, json};
 
@@ -76,10 +77,75 @@ pub struct LogInfo {
     pub control: String,
     /// Target rate, Hz.
     pub rate_hz: f64,
-    /// Planned path (x, y) for the scene.
-    pub path_xy: Vec<[f64; 2]>,
+    /// Planned path (positions x, y, z, m) for the scene.
+    pub path: Vec<[f64; 3]>,
     /// Samples of the plan (0: not a plan's run).
     pub plan_samples: usize,
+}
+
+/// What the log draws and states of a robot, of any type: its anchors and attachments (m, 3-D; z = 0
+/// in the plane), its limits, and how a pose of its pattern places the platform.
+#[derive(Clone, Debug)]
+pub struct Geometry {
+    /// Anchors, world frame.
+    pub anchors: Vec<[f64; 3]>,
+    /// Attachments, platform frame.
+    pub attach: Vec<[f64; 3]>,
+    /// Tension limits, N, per cable.
+    pub f_min: Vec<f64>,
+    /// Tension limits, N, per cable.
+    pub f_max: Vec<f64>,
+    /// The limits for the log's metadata.
+    limits: Vec<(String, String)>,
+    /// A pose (the pattern's coordinates) to the platform's position and orientation quaternion
+    /// (x, y, z, w).
+    frame: Frame,
+}
+
+/// A pose (its pattern's coordinates) to a position (m) and an orientation quaternion (x, y, z, w).
+type Frame = fn(&[f64]) -> ([f64; 3], [f64; 4]);
+
+impl Geometry {
+    /// The positions along `plan` for the scene (at most about 2000 points).
+    pub fn path<const N: usize>(&self, plan: &cdpr_core::session::SampledPlan<N>) -> Vec<[f64; 3]> {
+        let every = (plan.samples.len() / 2000).max(1);
+        plan.samples.iter().step_by(every).map(|s| self.frame(s.pose.as_slice()).0).collect()
+    }
+
+    /// The geometry of `robot`.
+    pub fn of<P: MotionPattern<N>, const N: usize, const M: usize>(robot: &Robot<P, N, M>) -> Geometry {
+        let v = |a: &cdpr_core::nalgebra::Vector3<f64>| [a.x, a.y, a.z];
+        Geometry {
+            anchors: robot.anchors().iter().map(v).collect(),
+            attach: robot.attachments().iter().map(v).collect(),
+            f_min: robot.cables().iter().map(|c| c.f_min).collect(),
+            f_max: robot.cables().iter().map(|c| c.f_max).collect(),
+            limits: limits_metadata(robot),
+            frame: frame_of::<P, N>,
+        }
+    }
+
+    /// Where pose `p` places the platform: position and orientation quaternion (x, y, z, w).
+    pub fn frame(&self, p: &[f64]) -> ([f64; 3], [f64; 4]) {
+        (self.frame)(p)
+    }
+}
+
+/// The placement of pose `p` of pattern `P` (the origin for a pose of another size). A planar
+/// pattern turns about z by its angle coordinate (the one its moment m_z is), taken as it is.
+fn frame_of<P: MotionPattern<N>, const N: usize>(p: &[f64]) -> ([f64; 3], [f64; 4]) {
+    if p.len() != N {
+        return ([0.0; 3], [0.0, 0.0, 0.0, 1.0]);
+    }
+    let (pos, rot) = P::placement(&SVector::from_column_slice(p));
+    let q = if P::PLANAR {
+        let phi = P::AXES.iter().position(|&a| a == 5).map_or(0.0, |i| p[i]);
+        [0.0, 0.0, (phi / 2.0).sin(), (phi / 2.0).cos()]
+    } else {
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+        [q.i, q.j, q.k, q.w]
+    };
+    ([pos.x, pos.y, pos.z], q)
 }
 
 /// Finishes `logger`, if there is one: its statistics, or why the file could not be finished (a log
@@ -95,26 +161,16 @@ pub fn finish(logger: Option<Logger>) -> (Option<LogStats>, Option<String>) {
 impl Logger {
     /// Creates the file (if any) and starts the writer thread for it, the live view (if any), or both:
     /// every message goes to each.
-    pub fn start(path: Option<&Path>, robot: &SeedRobot, info: LogInfo, live: Option<Live>) -> anyhow::Result<Logger> {
+    pub fn start(path: Option<&Path>, geometry: Geometry, info: LogInfo, live: Option<Live>) -> anyhow::Result<Logger> {
         let file = match path {
             Some(p) => Some(File::create(p).with_context(|| format!("cannot create log file {}", p.display()))?),
             None => None,
         };
         let (tx, rx) = sync_channel(QUEUE);
-        let anchors: Vec<[f64; 2]> = (0..4).map(|i| [robot.cable(i).anchor.x, robot.cable(i).anchor.y]).collect();
-        let attach: Vec<[f64; 2]> =
-            (0..4).map(|i| [robot.cable(i).attachment.x, robot.cable(i).attachment.y]).collect();
-        let f_max = robot.cable(0).f_max;
-        let bounds = Bounds {
-            f_min: std::array::from_fn(|i| robot.cable(i).f_min),
-            f_max: std::array::from_fn(|i| robot.cable(i).f_max),
-        };
-        let limits = limits_metadata(robot);
         let p = path.map_or(String::new(), |p| p.display().to_string());
-        let sinks = Sinks { file, live, bounds };
-        let thread = std::thread::Builder::new()
-            .name("cdpr-mcap".into())
-            .spawn(move || writer(sinks, rx, info, limits, anchors, attach, f_max, p))?;
+        let sinks = Sinks { file, live };
+        let thread =
+            std::thread::Builder::new().name("cdpr-mcap".into()).spawn(move || writer(sinks, rx, info, geometry, p))?;
         Ok(Logger {
             tx: Some(tx),
             thread: Some(thread),
@@ -183,11 +239,13 @@ impl Drop for Logger {
     }
 }
 
-/// The robot's limits for the log's metadata (`report` draws them): JSON arrays of cables 1-4, N and
+/// The robot's limits for the log's metadata (`report` draws them): JSON arrays of cables 1-M, N and
 /// m; and its characteristic length, m.
-fn limits_metadata(robot: &SeedRobot) -> Vec<(String, String)> {
+fn limits_metadata<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+) -> Vec<(String, String)> {
     let per_cable = |get: fn(&cdpr_core::robot::Cable) -> f64| -> String {
-        serde_json::to_string(&(0..4).map(|i| get(robot.cable(i))).collect::<Vec<f64>>()).unwrap_or_default()
+        serde_json::to_string(&robot.cables().iter().map(get).collect::<Vec<f64>>()).unwrap_or_default()
     };
     vec![
         ("f_min_n".into(), per_cable(|c| c.f_min)),
@@ -230,16 +288,14 @@ fn stamp(ns: u64) -> Value {
     json!({ "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 })
 }
 
-fn quat(phi: f64) -> Value {
-    json!({ "x": 0.0, "y": 0.0, "z": (phi / 2.0).sin(), "w": (phi / 2.0).cos() })
+/// A placement (position, quaternion x y z w) as a `foxglove.Pose`.
+fn placed_json((p, q): ([f64; 3], [f64; 4])) -> Value {
+    json!({ "position": { "x": p[0], "y": p[1], "z": p[2] },
+            "orientation": { "x": q[0], "y": q[1], "z": q[2], "w": q[3] } })
 }
 
-fn pose_json(p: &[f64; 3]) -> Value {
-    json!({ "position": { "x": p[0], "y": p[1], "z": 0.0 }, "orientation": quat(p[2]) })
-}
-
-fn pt(x: f64, y: f64) -> Value {
-    json!({ "x": x, "y": y, "z": 0.0 })
+fn pt3(p: &[f64; 3]) -> Value {
+    json!({ "x": p[0], "y": p[1], "z": p[2] })
 }
 
 fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
@@ -247,7 +303,7 @@ fn color(r: f64, g: f64, b: f64, a: f64) -> Value {
 }
 
 fn identity() -> Value {
-    pose_json(&[0.0, 0.0, 0.0])
+    placed_json(([0.0; 3], [0.0, 0.0, 0.0, 1.0]))
 }
 
 fn line(kind: u8, points: Vec<Value>, thickness: f64, c: Value, colors: Vec<Value>) -> Value {
@@ -261,11 +317,11 @@ fn entity(ns: u64, id: &str, lifetime_ns: u64, lines: Vec<Value>, cubes: Vec<Val
             "triangles": [], "texts": [], "models": [] })
 }
 
-/// The static part of the scene: the frame through the anchors and the planned path (x, y, m), kept
+/// The static part of the scene: the frame through the anchors and the planned path (m), kept
 /// for ever (lifetime 0). `ns`: Unix epoch, ns.
-pub fn frame_scene(ns: u64, anchors: &[[f64; 2]], path_xy: &[[f64; 2]]) -> Value {
-    let frame_pts: Vec<Value> = anchors.iter().map(|a| pt(a[0], a[1])).collect();
-    let path_pts: Vec<Value> = path_xy.iter().map(|p| pt(p[0], p[1])).collect();
+pub fn frame_scene(ns: u64, anchors: &[[f64; 3]], path: &[[f64; 3]]) -> Value {
+    let frame_pts: Vec<Value> = anchors.iter().map(pt3).collect();
+    let path_pts: Vec<Value> = path.iter().map(pt3).collect();
     let mut static_lines = vec![line(1, frame_pts, 0.01, color(0.6, 0.6, 0.6, 1.0), vec![])];
     if path_pts.len() >= 2 {
         static_lines.push(line(0, path_pts, 0.004, color(0.2, 0.5, 1.0, 0.8), vec![]));
@@ -273,25 +329,24 @@ pub fn frame_scene(ns: u64, anchors: &[[f64; 2]], path_xy: &[[f64; 2]]) -> Value
     json!({ "deletions": [], "entities": [entity(ns, "frame", 0, static_lines, vec![])] })
 }
 
-/// The robot at pose `p` (x, y, phi): cables from the anchors to the attachments (platform frame, m)
-/// coloured by `tensions` (N; green low, red at `f_max`), the platform, and a red cube at `set`.
-pub fn robot_scene(
-    ns: u64,
-    anchors: &[[f64; 2]],
-    attach: &[[f64; 2]],
-    f_max: f64,
-    p: &[f64; 3],
-    tensions: &[f64],
-    set: Option<&[f64; 3]>,
-) -> Value {
-    let (c, s) = (p[2].cos(), p[2].sin());
-    let world = |b: &[f64; 2]| [p[0] + c * b[0] - s * b[1], p[1] + s * b[0] + c * b[1]];
+/// The robot of `g` at pose `p`: cables from the anchors to the attachments coloured by `tensions` (N;
+/// green low, red at the largest f_max), the platform, and a red cube at `set`.
+pub fn robot_scene(ns: u64, g: &Geometry, p: &[f64], tensions: &[f64], set: Option<&[f64]>) -> Value {
+    let (anchors, attach) = (&g.anchors, &g.attach);
+    let f_max = g.f_max.iter().copied().fold(0.0, f64::max);
+    let placed = g.frame(p);
+    let (pos, q) = placed;
+    let rot = UnitQuaternion::from_quaternion(cdpr_core::nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
+    let world = |b: &[f64; 3]| {
+        let r = rot * cdpr_core::nalgebra::Vector3::from(*b);
+        [pos[0] + r.x, pos[1] + r.y, pos[2] + r.z]
+    };
     let mut pts = Vec::new();
     let mut cols = Vec::new();
     for i in 0..attach.len().min(anchors.len()) {
         let b = world(&attach[i]);
-        pts.push(pt(anchors[i][0], anchors[i][1]));
-        pts.push(pt(b[0], b[1]));
+        pts.push(pt3(&anchors[i]));
+        pts.push(pt3(&b));
         let u = (tensions.get(i).copied().unwrap_or(0.0) / f_max).clamp(0.0, 1.0);
         let col = color(u, 0.8 * (1.0 - u), 0.2, 1.0);
         cols.push(col.clone());
@@ -300,51 +355,33 @@ pub fn robot_scene(
     let cables = line(2, pts, 0.003, color(1.0, 0.6, 0.0, 1.0), cols);
     let size = attach.iter().fold(0.0f64, |m, b| m.max(b[0].abs()).max(b[1].abs())) * 2.0;
     let mut cubes = vec![
-        json!({ "pose": pose_json(p), "size": { "x": size, "y": size, "z": 0.005 }, "color": color(0.1, 0.7, 0.9, 0.8) }),
+        json!({ "pose": placed_json(placed), "size": { "x": size, "y": size, "z": 0.005 }, "color": color(0.1, 0.7, 0.9, 0.8) }),
     ];
     if let Some(q) = set {
-        cubes.push(json!({ "pose": pose_json(q), "size": { "x": 0.01, "y": 0.01, "z": 0.01 }, "color": color(1.0, 0.1, 0.1, 1.0) }));
+        cubes.push(json!({ "pose": placed_json(g.frame(q)), "size": { "x": 0.01, "y": 0.01, "z": 0.01 }, "color": color(1.0, 0.1, 0.1, 1.0) }));
     }
     json!({ "deletions": [], "entities": [entity(ns, "robot", 0, vec![cables], cubes)] })
 }
 
-/// A `foxglove.PoseInFrame` message in frame `world`.
-pub fn pose_message(ns: u64, p: &[f64; 3]) -> Value {
-    json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": pose_json(p) })
+/// A `foxglove.PoseInFrame` message in frame `world` of pose `p` of `g`'s pattern.
+pub fn pose_message(ns: u64, g: &Geometry, p: &[f64]) -> Value {
+    json!({ "timestamp": stamp(ns), "frame_id": "world", "pose": placed_json(g.frame(p)) })
 }
 
 /// Where the writer's messages go.
 struct Sinks {
     file: Option<File>,
     live: Option<Live>,
-    bounds: Bounds,
 }
 
-/// The cables' tension limits, N, repeated in every tension message so that a plot of the live view
-/// (or of the file) can draw them beside the tensions.
-struct Bounds {
-    f_min: [f64; 4],
-    f_max: [f64; 4],
-}
-
-#[allow(clippy::too_many_arguments)]
-fn writer(
-    sinks: Sinks,
-    rx: Receiver<Msg>,
-    info: LogInfo,
-    limits: Vec<(String, String)>,
-    anchors: Vec<[f64; 2]>,
-    attach: Vec<[f64; 2]>,
-    f_max: f64,
-    path: String,
-) -> anyhow::Result<LogStats> {
+fn writer(sinks: Sinks, rx: Receiver<Msg>, info: LogInfo, g: Geometry, path: String) -> anyhow::Result<LogStats> {
     let opts = mcap::WriteOptions::new()
         .compression(None)
         .profile("")
         .library(concat!("cdpr-cli ", env!("CARGO_PKG_VERSION")))
         .disable_seeking(true)
         .chunk_size(Some(256 * 1024));
-    let (live, bounds) = (sinks.live, sinks.bounds);
+    let live = sinks.live;
     let mut file = match sinks.file {
         Some(f) => Some(opts.create(BufWriter::new(f)).context("cannot start the MCAP file")?),
         None => None,
@@ -362,7 +399,7 @@ fn writer(
         meta.insert("control".to_string(), info.control.clone());
         meta.insert("rate_hz".to_string(), format!("{}", info.rate_hz));
         meta.insert("plan_samples".to_string(), format!("{}", info.plan_samples));
-        meta.extend(limits);
+        meta.extend(g.limits.iter().cloned());
         w.write_metadata(&mcap::records::Metadata { name: "cdpr-run".into(), metadata: meta })?;
     }
 
@@ -391,7 +428,7 @@ fn writer(
         Ok(())
     };
 
-    let scene0 = frame_scene(epoch_ns, &anchors, &info.path_xy);
+    let scene0 = frame_scene(epoch_ns, &g.anchors, &info.path);
     put(&mut file, &mut stats, SCENE, epoch_ns, &scene0)?;
     let scene0_bytes = serde_json::to_vec(&scene0)?;
 
@@ -445,7 +482,7 @@ fn writer(
                     ns,
                     &json!({
                     "timestamp": stamp(ns), "cycle": r.cycle, "desired": r.tension_set, "estimated": r.tension_est, "true": r.tension_true,
-                    "f_min": bounds.f_min, "f_max": bounds.f_max }),
+                    "f_min": g.f_min, "f_max": g.f_max }),
                 )?;
                 let f = r.flags;
                 put(
@@ -459,14 +496,15 @@ fn writer(
                     "pose_saturated": f.pose_saturated, "infeasible": f.infeasible, "tracking": f.tracking,
                     "estimate_lost": f.estimate_lost }),
                 )?;
-                put(&mut file, &mut stats, POSE_SET, ns, &pose_message(ns, &r.pose_set))?;
-                put(&mut file, &mut stats, POSE_EST, ns, &pose_message(ns, &r.pose_est))?;
-                if let Some(p) = r.pose_true {
-                    put(&mut file, &mut stats, POSE_TRUE, ns, &pose_message(ns, &p))?;
+                put(&mut file, &mut stats, POSE_SET, ns, &pose_message(ns, &g, &r.pose_set))?;
+                put(&mut file, &mut stats, POSE_EST, ns, &pose_message(ns, &g, &r.pose_est))?;
+                if let Some(p) = &r.pose_true {
+                    put(&mut file, &mut stats, POSE_TRUE, ns, &pose_message(ns, &g, p))?;
                 }
                 // The errors the live view and the plots want, computed once here (Foxglove's plots
-                // cannot subtract two topics): estimate and truth minus the set pose, m and rad.
-                let minus = |a: &[f64; 3]| [a[0] - r.pose_set[0], a[1] - r.pose_set[1], a[2] - r.pose_set[2]];
+                // cannot subtract two topics): estimate and truth minus the set pose, in the
+                // pattern's coordinates (m and rad).
+                let minus = |a: &Vec<f64>| a.iter().zip(&r.pose_set).map(|(a, s)| a - s).collect::<Vec<f64>>();
                 put(
                     &mut file,
                     &mut stats,
@@ -497,7 +535,7 @@ fn writer(
                 )?;
                 if r.cycle % scene_every == 0 {
                     let f = r.tension_est.as_ref().unwrap_or(&r.tension_set);
-                    let scene = robot_scene(ns, &anchors, &attach, f_max, &r.pose_est, f, Some(&r.pose_set));
+                    let scene = robot_scene(ns, &g, &r.pose_est, f, Some(&r.pose_set));
                     put(&mut file, &mut stats, SCENE, ns, &scene)?;
                 }
             }

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use cdpr_core::nalgebra::SVector;
+use cdpr_core::{MotionPattern, Robot, with_any_robot};
 use cdpr_servo::fault::Fault;
 use cdpr_servo::{PtyOptions, PtyServer, ServoId, StatusFlags};
 use clap::Args;
@@ -21,9 +21,10 @@ use crate::mcap_log;
 /// `mock-bus` options.
 #[derive(Args, Debug)]
 pub struct MockBusArgs {
-    /// Robot: `seed` (default), `seed-literal`, or a TOML description file. The simulated plant is
-    /// the built-in robot (`seed-literal` for the literal wiring, else `seed`) with its seeded errors;
-    /// a file only places the start.
+    /// Robot: `seed` (default), `seed-literal`, or a TOML description file of any supported type
+    /// (servos 1-M for its M cables). For the seed's type the simulated plant is the built-in robot
+    /// (`seed-literal` for the literal wiring, else `seed`) with its seeded errors, so a calibrated
+    /// file describes the same machine; any other type simulates the file's own robot.
     #[arg(long, value_name = "FILE")]
     pub robot: Option<String>,
     /// Baud rate of the virtual servos (and of the wire emulation), bit/s.
@@ -32,9 +33,14 @@ pub struct MockBusArgs {
     /// Also make a symlink to the pty at this path (removed on exit).
     #[arg(long, value_name = "PATH")]
     pub link: Option<PathBuf>,
-    /// Where the simulated platform rests at the start, X,Y[,PHI] in m and rad (default: frame centre).
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = parse::pose, allow_hyphen_values = true)]
-    pub start: Option<SVector<f64, 3>>,
+    /// Where the simulated platform rests at the start, in the robot pattern's coordinates, m and rad
+    /// (the seed's X,Y[,PHI]; default: the frame's centre).
+    #[arg(long, value_name = "X,Y[,...]", value_parser = parse::coordinates, allow_hyphen_values = true)]
+    pub start: Option<parse::Coordinates>,
+    /// Mass of the simulated platform's model, kg, for a file without `[platform]` (the plant then
+    /// weighs 15 % more, as with `--mock`).
+    #[arg(long, default_value_t = cdpr_core::seed::PLATFORM_MASS)]
+    pub mass: f64,
     /// Answer at once instead of pacing replies at the baud rate and return delay.
     #[arg(long)]
     pub no_wire: bool,
@@ -85,19 +91,29 @@ fn parse_alarm(s: &str) -> Result<(ServoId, StatusFlags), String> {
 
 /// Runs `mock-bus`.
 pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
-    let loaded = robot_arg::load(a.robot.as_deref())?;
-    let start = a.start.unwrap_or_else(|| loaded.robot.centre_pose());
     if !(a.disturbance >= 0.0 && a.disturbance.is_finite()) {
         return Err(crate::exit::coded(crate::exit::USAGE, "--disturbance must be finite and >= 0"));
     }
-    let m = mock::mock_bus(&loaded.plant_base(), &start, a.baud, a.sim.plant(a.disturbance))?;
+    let loaded = robot_arg::load_any(a.robot.as_deref())?;
+    with_any_robot!(&loaded.plant_base(), r => serve(a, &loaded, r))
+}
+
+/// Serves the plant of `robot` (`AnyLoaded::plant_base`) until a signal.
+fn serve<P: MotionPattern<N>, const N: usize, const M: usize>(
+    a: &MockBusArgs,
+    loaded: &robot_arg::AnyLoaded,
+    robot: &Robot<P, N, M>,
+) -> anyhow::Result<u8> {
+    let plant = loaded.plant_config::<P, N>(a.sim.plant(a.disturbance), a.mass)?;
+    let start = loaded.start::<P, N>(a.start.as_ref().map(|s| s.0.as_slice()), robot.centre_pose())?;
+    let m = mock::mock_bus(robot, &start, a.baud, plant)?;
     let mut signals = Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
     let opts = PtyOptions { link: a.link.clone(), emulate_wire: !a.no_wire, baud: Some(a.baud) };
     let server = PtyServer::start(m.bus, opts).context("starting the pty server")?;
     let shown = server.link().unwrap_or(server.path()).display().to_string();
     outln!("{shown}");
     eprintln!(
-        "cdpr-cli mock-bus: servos 1-4 of {} at {} bit/s on {} ({}); Ctrl-C or SIGTERM stops",
+        "cdpr-cli mock-bus: servos 1-{M} of {} at {} bit/s on {} ({}); Ctrl-C or SIGTERM stops",
         loaded.name,
         a.baud,
         server.path().display(),
@@ -107,7 +123,7 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
         Some(addr) => {
             let l = Live::start(addr, &crate::channels::CHANNELS)?;
             eprintln!("cdpr-cli mock-bus: live view on ws://{} (the plant's truth)", l.addr);
-            Some(TruthView::new(l, &loaded.plant_base()))
+            Some(TruthView::new(l, mcap_log::Geometry::of(robot)))
         }
         None => None,
     };
@@ -140,7 +156,7 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
     let s = server.stats();
     server.stop().context("stopping the pty server")?;
     // The plant's truth at the end, for tests that judge a run by where the platform really is.
-    let true_pose = m.probe.true_pose().map(|p| [p[0], p[1], p[2]]);
+    let true_pose = m.probe.true_pose();
     let j = serde_json::json!({
         "signal": sig, "goal_position_writes": s.goal_position_writes, "sync_write": s.sync_write, "sync_read": s.sync_read,
         "true_pose": true_pose, "ping": s.ping, "read": s.read, "write": s.write, "decode_errors": s.decode_errors, "bytes_in": s.bytes_in, "replies": s.replies,
@@ -152,42 +168,30 @@ pub fn run(a: &MockBusArgs) -> anyhow::Result<u8> {
 /// The plant's truth for the live view: the true pose, the true tensions and the robot in the scene.
 struct TruthView {
     live: Live,
-    anchors: Vec<[f64; 2]>,
-    attach: Vec<[f64; 2]>,
-    f_min: [f64; 4],
-    f_max: [f64; 4],
+    geometry: mcap_log::Geometry,
     samples: u64,
 }
 
 impl TruthView {
-    fn new(live: Live, robot: &cdpr_core::SeedRobot) -> TruthView {
-        let c = |i: usize| robot.cable(i);
-        TruthView {
-            live,
-            anchors: (0..4).map(|i| [c(i).anchor.x, c(i).anchor.y]).collect(),
-            attach: (0..4).map(|i| [c(i).attachment.x, c(i).attachment.y]).collect(),
-            f_min: std::array::from_fn(|i| c(i).f_min),
-            f_max: std::array::from_fn(|i| c(i).f_max),
-            samples: 0,
-        }
+    fn new(live: Live, geometry: mcap_log::Geometry) -> TruthView {
+        TruthView { live, geometry, samples: 0 }
     }
 
     /// One sample of the plant, every 20 ms of the server's loop (never blocks on a viewer).
     fn publish(&mut self, probe: &dyn Probe) {
         let (Some(p), Some(f)) = (probe.true_pose(), probe.tensions()) else { return };
         let ns = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos() as u64);
-        let (p, f): ([f64; 3], [f64; 4]) = (p.into(), f.into());
+        let g = &self.geometry;
         let tension = serde_json::json!({ "timestamp": { "sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000 },
-            "cycle": self.samples, "desired": null, "estimated": null, "true": f, "f_min": self.f_min, "f_max": self.f_max });
-        let max = self.f_max.iter().copied().fold(0.0, f64::max);
+            "cycle": self.samples, "desired": null, "estimated": null, "true": f, "f_min": g.f_min, "f_max": g.f_max });
         let mut messages = vec![
-            (crate::channels::POSE_TRUE, mcap_log::pose_message(ns, &p)),
+            (crate::channels::POSE_TRUE, mcap_log::pose_message(ns, g, &p)),
             (crate::channels::TENSIONS, tension),
-            (crate::channels::SCENE, mcap_log::robot_scene(ns, &self.anchors, &self.attach, max, &p, &f, None)),
+            (crate::channels::SCENE, mcap_log::robot_scene(ns, g, &p, &f, None)),
         ];
         // The frame once a second, for viewers that join at any time.
         if self.samples % 50 == 0 {
-            messages.push((crate::channels::SCENE, mcap_log::frame_scene(ns, &self.anchors, &[])));
+            messages.push((crate::channels::SCENE, mcap_log::frame_scene(ns, &g.anchors, &[])));
         }
         self.samples += 1;
         for (channel, v) in messages {

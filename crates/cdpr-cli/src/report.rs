@@ -16,7 +16,7 @@ use serde::Serialize;
 use crate::args::robot as robot_arg;
 use crate::exit;
 use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
-use crate::run_log::{self, RunLog};
+use crate::run_log::{self, Placement, RunLog};
 use cdpr_host::stats::{MinMax, Percentiles, percentiles_us};
 
 /// `report` options.
@@ -130,14 +130,16 @@ impl Limits {
             return Limits { f_min, f_max, l_min, l_max, lc, from: Some("log") };
         }
         // Older logs name only the robot: the built-in ones (or a file still at hand) give the limits.
-        if let Some(Ok(r)) = log.meta.get("robot").map(|name| robot_arg::load(Some(name))) {
-            let get = |f: fn(&cdpr_core::robot::Cable) -> f64| (0..4).map(|i| f(r.robot.cable(i))).collect();
+        if let Some(Ok(r)) = log.meta.get("robot").map(|name| robot_arg::load_any(Some(name))) {
+            let (cables, lc) =
+                cdpr_core::with_any_robot!(&r.robot, x => (x.cables().to_vec(), x.characteristic_length()));
+            let get = |f: fn(&cdpr_core::robot::Cable) -> f64| cables.iter().map(f).collect();
             return Limits {
                 f_min: get(|c| c.f_min),
                 f_max: get(|c| c.f_max),
                 l_min: get(|c| c.length_min),
                 l_max: get(|c| c.length_max),
-                lc: Some(r.robot.characteristic_length()),
+                lc: Some(lc),
                 from: Some("robot"),
             };
         }
@@ -164,9 +166,8 @@ fn summarise(log: &RunLog, lc: Option<f64>, plots: Vec<String>) -> Summary {
     };
     let duration = if n > 1 { log.t[n - 1] - log.t[0] } else { 0.0 };
     let mut periods: Vec<f64> = log.period.iter().skip(1).copied().collect();
-    let err = |a: &[[f64; 3]], b: &[[f64; 3]], lc: f64| -> (f64, f64) {
-        let e: Vec<f64> =
-            a.iter().zip(b).map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]).max((p[2] - q[2]).abs() * lc)).collect();
+    let err = |a: &[Placement], b: &[Placement], lc: f64| -> (f64, f64) {
+        let e: Vec<f64> = a.iter().zip(b).map(|(p, q)| p.distance(q).max(p.angle_to(q) * lc)).collect();
         let max = e.iter().copied().fold(0.0, f64::max);
         (max, (e.iter().map(|x| x * x).sum::<f64>() / e.len().max(1) as f64).sqrt())
     };
@@ -179,8 +180,8 @@ fn summarise(log: &RunLog, lc: Option<f64>, plots: Vec<String>) -> Summary {
     };
     // `run`'s true error is the translation only.
     let truth = (!log.pose_true.is_empty()).then(|| err(&log.pose_true, &log.pose_set, 0.0));
-    let range = |rows: &[[f64; 4]], whole: bool| -> Option<MinMax> {
-        // `run` takes the planned tensions only from cycles where all four are finite.
+    let range = |rows: &[Vec<f64>], whole: bool| -> Option<MinMax> {
+        // `run` takes the planned tensions only from cycles where all of them are finite.
         let vals = rows
             .iter()
             .filter(|r| !whole || r.iter().all(|x| x.is_finite()))
@@ -300,7 +301,7 @@ fn figures(log: &RunLog, lim: &Limits) -> Vec<(&'static str, Figure)> {
             .collect()
     };
     let cables = |y_label: &str, f: &dyn Fn(usize) -> (Vec<Series>, Vec<Limit>)| -> Vec<Panel> {
-        (0..4)
+        (0..log.cables())
             .map(|i| {
                 let (series, limits) = f(i);
                 Panel {
@@ -333,14 +334,17 @@ fn figures(log: &RunLog, lim: &Limits) -> Vec<(&'static str, Figure)> {
         (s, [per_cable(i, &lim.f_min, "f_min", "N", 1.0), per_cable(i, &lim.f_max, "f_max", "N", 1.0)].concat())
     });
     let zero = || vec![Limit { name: "0 mm".into(), value: 0.0, colour: grey }];
+    // A spatial robot's path leaves the plane z = 0: its height error too.
+    let spatial = log.pose_set.iter().any(|p| p.position[2] != 0.0);
+    let axes: &[(&str, usize)] = if spatial { &[("dX", 0), ("dY", 1), ("dZ", 2)] } else { &[("dX", 0), ("dY", 1)] };
     let mut error = vec![Panel {
         caption: "tracking error: estimate (FK on encoders) minus set pose".into(),
         x_label: "t [s]".into(),
         y_label: "error [mm]".into(),
-        series: vec![
-            line("dX", PALETTE[0], &diff_mm(&log.pose_est, &log.pose_set, 0)),
-            line("dY", PALETTE[1], &diff_mm(&log.pose_est, &log.pose_set, 1)),
-        ],
+        series: axes
+            .iter()
+            .map(|&(name, j)| line(name, PALETTE[j], &diff_mm(&log.pose_est, &log.pose_set, j)))
+            .collect(),
         limits: zero(),
     }];
     if !log.pose_true.is_empty() {
@@ -348,10 +352,10 @@ fn figures(log: &RunLog, lim: &Limits) -> Vec<(&'static str, Figure)> {
             caption: "true error: simulator's pose minus set pose".into(),
             x_label: "t [s]".into(),
             y_label: "error [mm]".into(),
-            series: vec![
-                line("dX", PALETTE[0], &diff_mm(&log.pose_true, &log.pose_set, 0)),
-                line("dY", PALETTE[1], &diff_mm(&log.pose_true, &log.pose_set, 1)),
-            ],
+            series: axes
+                .iter()
+                .map(|&(name, j)| line(name, PALETTE[j], &diff_mm(&log.pose_true, &log.pose_set, j)))
+                .collect(),
             limits: zero(),
         });
     }
@@ -402,8 +406,8 @@ fn figures(log: &RunLog, lim: &Limits) -> Vec<(&'static str, Figure)> {
 }
 
 /// Component `j` of `a - b` at sample k, mm.
-fn diff_mm<'a>(a: &'a [[f64; 3]], b: &'a [[f64; 3]], j: usize) -> impl Fn(usize) -> f64 + 'a {
-    move |k| (a[k][j] - b[k][j]) * 1e3
+fn diff_mm<'a>(a: &'a [Placement], b: &'a [Placement], j: usize) -> impl Fn(usize) -> f64 + 'a {
+    move |k| (a[k].position[j] - b[k].position[j]) * 1e3
 }
 
 /// Sample k of `v` (s), ms.

@@ -13,25 +13,29 @@ use cdpr_core::control::ControlKind;
 use cdpr_core::cycle::{Cycle, CycleConfig};
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::preflight::{self, Limits};
+use cdpr_core::sensing::TensionSensor;
 use cdpr_core::session::{self, SampledPlan, Session, SessionConfig};
+use cdpr_core::trajectory::Path;
 use cdpr_core::trajectory::plan::{self as plans, Shape, Timing};
+use cdpr_core::{MotionPattern, PlanarPose, Robot, with_any_robot};
 use cdpr_host::firmware;
 use cdpr_host::rig::{Rig, Target};
 use cdpr_host::run::{RunHooks, follow};
 use cdpr_host::shell::{self, reading};
 use cdpr_host::stats::LoopStats;
 use cdpr_servo::ServoId;
+use cdpr_sim::PlantConfig;
 use clap::{Args, Subcommand};
 use serde::Serialize;
 
 use crate::args::bus::{BusArgs, serial_options};
 use crate::args::limits::{PlanLimits, check_rate};
 use crate::args::parse;
-use crate::args::robot::{self as robot_arg, LoadedRobot};
+use crate::args::robot::{self as robot_arg, AnyLoaded, LoadedRobot};
 use crate::args::shape::{CircleShape, PathShape, check_speed};
 use crate::args::sim::SimArgs;
 use crate::exit;
-use crate::mcap_log::{LogInfo, LogStats, Logger};
+use crate::mcap_log::{Geometry, LogInfo, LogStats, Logger};
 use crate::progress::Progress;
 
 /// `run`'s trajectories.
@@ -57,10 +61,11 @@ pub struct Common {
     /// With --mock: run on the wall clock with wire-time emulation instead of simulated time.
     #[arg(long, requires = "mock")]
     pub realtime: bool,
-    /// With --mock: where the simulated platform rests at the start, X,Y[,PHI] in m and rad
-    /// (default: the trajectory's start; for `goto`, the centre of the frame).
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = parse::pose, allow_hyphen_values = true)]
-    pub start: Option<SVector<f64, 3>>,
+    /// With --mock: where the simulated platform rests at the start, in the robot pattern's
+    /// coordinates, m and rad (the seed's X,Y[,PHI]; default: the trajectory's start; for `goto`, the
+    /// centre of the frame).
+    #[arg(long, value_name = "X,Y[,...]", value_parser = parse::coordinates, allow_hyphen_values = true)]
+    pub start: Option<parse::Coordinates>,
     /// With --mock: the simulated plant (its seed and kind; its disturbance is --disturbance).
     #[command(flatten)]
     pub sim: SimArgs,
@@ -146,7 +151,7 @@ struct Summary {
     control: String,
     port: String,
     trajectory: &'static str,
-    start_pose: [f64; 3],
+    start_pose: Vec<f64>,
     preflight: PreflightSummary,
     #[serde(flatten)]
     stats: LoopStats,
@@ -191,30 +196,131 @@ pub struct Prepared {
 
 /// Runs a `run` subcommand.
 pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
-    let (common, motion) = match cmd {
+    let common = match cmd {
+        RunCommand::Circle(a) => &a.common,
+        RunCommand::Path(a) => &a.common,
+        RunCommand::Goto(a) => &a.common,
+    };
+    check_common(common)?;
+    let any = robot_arg::load_any(common.robot.as_deref())?;
+    if !any.is_seed_type() {
+        return run_any(cmd, common, &any);
+    }
+    let motion = match cmd {
         RunCommand::Circle(a) => {
             let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
-            (&a.common, Motion::Follow { shape, timing })
+            Motion::Follow { shape, timing }
         }
         RunCommand::Path(a) => {
             let (shape, timing) = a.shape.build(a.common.plan.ramp())?;
-            (&a.common, Motion::Follow { shape, timing })
+            Motion::Follow { shape, timing }
         }
         RunCommand::Goto(a) => {
             check_speed(a.speed)?;
             let pose = SVector::from([a.x, a.y, a.phi.unwrap_or(0.0)]);
-            (&a.common, Motion::MoveTo { pose, timing: a.common.plan.timing(a.speed) })
+            Motion::MoveTo { pose, timing: a.common.plan.timing(a.speed) }
         }
     };
-    let prepared = prepare(common)?;
+    let p = prepare(common)?;
     if common.firmware {
-        return firmware(common, &prepared, &motion);
+        return firmware(common, &p, &motion);
     }
-    on_bus(common, &prepared, &motion)
+    let robot = &p.loaded.robot;
+    let plant_base = p.loaded.plant_base();
+    let default_start = match &motion {
+        Motion::Follow { shape, .. } => shape.start(),
+        Motion::MoveTo { .. } => robot.centre_pose(),
+    };
+    let start = any.start::<PlanarPose, 3>(common.start.as_ref().map(|s| s.0.as_slice()), default_start)?;
+    let plan_from = |current: &SVector<f64, 3>| plan_for(common, robot, &motion, current, p.period);
+    let through_firmware = || firmware(common, &p, &motion);
+    on_bus(
+        common,
+        BusRun {
+            robot,
+            name: &p.loaded.name,
+            config: p.config,
+            sensor: p.loaded.sensor_or_nominal(),
+            period: p.period,
+            plant: (&plant_base, common.sim.plant(common.plan.disturbance), start),
+            plan_for: &plan_from,
+            firmware: Some(&through_firmware),
+        },
+    )
 }
 
-/// Checks the arguments and loads the robot.
-fn prepare(c: &Common) -> anyhow::Result<Prepared> {
+/// `run` on a robot of another type than the seed's: `run circle` (its own default circle, or
+/// `--radius`, `--center`, `--z`) on the bus or the mock, whose plant is the file's robot.
+fn run_any(cmd: &RunCommand, c: &Common, any: &AnyLoaded) -> anyhow::Result<u8> {
+    let t = any.robot.robot_type();
+    let RunCommand::Circle(a) = cmd else {
+        return Err(exit::coded(
+            exit::USAGE,
+            format!(
+                "`run path` and `run goto` take the seed's type (planar-pose with 4 cables) so far; {} is {}                  with {} cables: `run circle` with --radius, --center and --z runs it",
+                any.name, t.pattern, t.cables
+            ),
+        ));
+    };
+    if c.firmware {
+        return Err(exit::coded(
+            exit::USAGE,
+            format!(
+                "the firmware is built for the seed's type (planar-pose with 4 cables) so far; {} is {} with {}                  cables: run it on the servo bus (--port) or --mock",
+                any.name, t.pattern, t.cables
+            ),
+        ));
+    }
+    with_any_robot!(&any.robot, r => circle_any(c, &a.shape, any, r))
+}
+
+/// `run circle` on `robot`, of any type.
+fn circle_any<P: MotionPattern<N>, const N: usize, const M: usize>(
+    c: &Common,
+    shape: &CircleShape,
+    any: &AnyLoaded,
+    robot: &Robot<P, N, M>,
+) -> anyhow::Result<u8> {
+    let kind = ControlKind::parse(&c.control).context("unknown controller")?;
+    let period = 1.0 / c.rate;
+    let mut config = CycleConfig::new(kind, period);
+    config.platform = any.platform::<P, N>(c.plan.mass)?;
+    let sensor = any.description.sensor(robot);
+    check_calibration(c, &any.name, sensor.is_some(), kind)?;
+    let (circle, timing) = shape.build_for(robot, c.plan.ramp())?;
+    let ramp = c.plan.ramp();
+    let plan_from = |current: &SVector<f64, N>| -> anyhow::Result<(&'static str, SampledPlan<N>)> {
+        let plan = plans::build_path(robot, Some(current), circle, "circle", timing, ramp, period).map_err(refused)?;
+        Ok(("circle", plan))
+    };
+    let start = any.start::<P, N>(c.start.as_ref().map(|s| s.0.as_slice()), Path::<N>::pose(&circle, 0.0))?;
+    let plant = any.plant_config::<P, N>(c.sim.plant(c.plan.disturbance), c.plan.mass)?;
+    on_bus(
+        c,
+        BusRun {
+            robot,
+            name: &any.name,
+            config,
+            sensor: sensor.unwrap_or_else(|| TensionSensor::nominal(robot)),
+            period,
+            plant: (robot, plant, start),
+            plan_for: &plan_from,
+            firmware: None,
+        },
+    )
+}
+
+/// A plan the planner refuses: a motor limit or a sampling problem is the arguments' (usage), the
+/// rest the robot's (refused).
+fn refused(e: plans::PlanError) -> anyhow::Error {
+    match e {
+        plans::PlanError::MotorLimit(_) | plans::PlanError::Sampling(_) => exit::coded(exit::USAGE, e.to_string()),
+        _ => exit::coded(exit::REFUSED, e.to_string()),
+    }
+}
+
+/// Checks the arguments every robot type shares.
+fn check_common(c: &Common) -> anyhow::Result<()> {
     check_rate(c.rate)?;
     if !(c.stop_decel > 0.0 && c.stop_decel.is_finite()) {
         return Err(exit::coded(
@@ -229,12 +335,17 @@ fn prepare(c: &Common) -> anyhow::Result<Prepared> {
             "--live with --mock needs --realtime (simulated time runs far ahead of a viewer)",
         ));
     }
+    Ok(())
+}
+
+/// Loads the robot of the seed's type and settles its cycle.
+fn prepare(c: &Common) -> anyhow::Result<Prepared> {
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let kind = ControlKind::parse(&c.control).context("unknown controller")?;
     let period = 1.0 / c.rate;
     let mut config = CycleConfig::new(kind, period);
     config.platform = loaded.platform(c.plan.mass);
-    check_calibration(c, &loaded, kind)?;
+    check_calibration(c, &loaded.name, loaded.sensor.is_some(), kind)?;
     Ok(Prepared { loaded, period, config })
 }
 
@@ -246,10 +357,6 @@ fn plan_for(
     current: &SVector<f64, 3>,
     period: f64,
 ) -> anyhow::Result<(&'static str, SampledPlan<3>)> {
-    let refused = |e: plans::PlanError| match e {
-        plans::PlanError::MotorLimit(_) | plans::PlanError::Sampling(_) => exit::coded(exit::USAGE, e.to_string()),
-        _ => exit::coded(exit::REFUSED, e.to_string()),
-    };
     Ok(match motion {
         Motion::Follow { shape, timing } => {
             (shape.name(), plans::build(robot, Some(current), shape, *timing, c.plan.ramp(), period).map_err(refused)?)
@@ -262,12 +369,11 @@ fn plan_for(
 
 /// Hybrid control senses tension through the servos' loads: without a load calibration it runs on
 /// the SM30's nominal figures (a few newtons off, docs/calibration.md).
-fn check_calibration(c: &Common, loaded: &LoadedRobot, kind: ControlKind) -> anyhow::Result<()> {
-    if kind == ControlKind::Hybrid && loaded.sensor.is_none() {
+fn check_calibration(c: &Common, name: &str, calibrated: bool, kind: ControlKind) -> anyhow::Result<()> {
+    if kind == ControlKind::Hybrid && !calibrated {
         let msg = format!(
-            "{} has no load calibration: hybrid control runs on the SM30's nominal load-to-tension figures \
-             (run `cdpr-cli calibrate load` to fit the servos)",
-            loaded.name
+            "{name} has no load calibration: hybrid control runs on the SM30's nominal load-to-tension figures \
+             (run `cdpr-cli calibrate load` to fit the servos)"
         );
         if c.require_calibration {
             return Err(exit::coded(exit::REFUSED, format!("--require-calibration: {msg}")));
@@ -278,11 +384,11 @@ fn check_calibration(c: &Common, loaded: &LoadedRobot, kind: ControlKind) -> any
 }
 
 /// Pre-flight: refuses a plan before anything reaches the bus.
-fn preflight(
+fn preflight<P: MotionPattern<N>, const N: usize, const M: usize>(
     c: &Common,
-    robot: &cdpr_core::SeedRobot,
+    robot: &Robot<P, N, M>,
     config: &CycleConfig,
-    plan: &SampledPlan<3>,
+    plan: &SampledPlan<N>,
 ) -> anyhow::Result<preflight::Report> {
     let limits = Limits::of(robot, config, c.plan.disturbance, c.plan.max_motor_speed);
     let report = preflight::check(robot, plan, &limits, None);
@@ -302,11 +408,13 @@ fn preflight(
     Ok(report)
 }
 
-/// The log (file, live view, or both) of a run of `plan` at `rate_hz`, if asked for.
-pub fn start_logger(
+/// The log (file, live view, or both) of a run of `plan` at `rate_hz` of robot `name` drawn as
+/// `geometry`, if asked for.
+pub fn start_logger<const N: usize>(
     c: &Common,
-    loaded: &LoadedRobot,
-    plan: &SampledPlan<3>,
+    name: &str,
+    geometry: Geometry,
+    plan: &SampledPlan<N>,
     rate_hz: f64,
 ) -> anyhow::Result<Option<Logger>> {
     let live = c.live.as_deref().map(crate::live::Live::start_for_log).transpose()?;
@@ -314,32 +422,73 @@ pub fn start_logger(
         (None, None) => None,
         (p, live) => {
             let info = LogInfo {
-                robot: loaded.name.clone(),
+                robot: name.to_string(),
                 control: c.control.clone(),
                 rate_hz,
-                path_xy: plan.path_xy(),
+                path: geometry.path(plan),
                 plan_samples: plan.samples.len(),
             };
-            Some(Logger::start(p.as_deref(), &loaded.robot, info, live)?)
+            Some(Logger::start(p.as_deref(), geometry, info, live)?)
         }
     })
 }
 
-/// The run on a bus: a serial port, the pty of `mock-bus`, or the in-process mock.
-fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
-    let robot = &p.loaded.robot;
+/// The plan from where the platform is (a ramp to the start, then the trajectory).
+type PlanFrom<'a, const N: usize> = dyn Fn(&SVector<f64, N>) -> anyhow::Result<(&'static str, SampledPlan<N>)> + 'a;
+
+/// What a run on the bus needs of its robot, of any type.
+struct BusRun<'a, P: MotionPattern<N>, const N: usize, const M: usize> {
+    /// The controller's robot.
+    robot: &'a Robot<P, N, M>,
+    /// Its name (`seed` or the file).
+    name: &'a str,
+    /// The cycle's configuration.
+    config: CycleConfig,
+    /// The controller's tension sensor.
+    sensor: TensionSensor<M>,
+    /// Control period, s.
+    period: f64,
+    /// `--mock`: the robot whose truth the simulated plant keeps, the plant, and where it starts.
+    plant: (&'a Robot<P, N, M>, PlantConfig, Vec<f64>),
+    /// The plan from where the platform is.
+    plan_for: &'a PlanFrom<'a, N>,
+    /// A port on which no servo answers may be cdpr firmware's link: the run through it, if this
+    /// robot runs there.
+    firmware: Option<&'a dyn Fn() -> anyhow::Result<u8>>,
+}
+
+/// The pose in words, each coordinate with its name and unit (the seed's x, y, phi).
+fn pose_words<P: MotionPattern<N>, const N: usize>(pose: &SVector<f64, N>) -> String {
+    let spatial_angles = ["alpha", "beta", "gamma"];
+    let mut angle = 0;
+    P::AXES
+        .iter()
+        .zip(pose.iter())
+        .map(|(&a, v)| {
+            if a < 3 {
+                format!("{} = {v:.4} m", ["x", "y", "z"][a])
+            } else {
+                let n = if P::PLANAR { "phi" } else { spatial_angles[angle.min(2)] };
+                angle += 1;
+                format!("{n} = {v:.4} rad")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The run on a bus: a serial port, the pty of `mock-bus`, or the in-process mock; any robot type.
+fn on_bus<P: MotionPattern<N>, const N: usize, const M: usize>(
+    c: &Common,
+    b: BusRun<'_, P, N, M>,
+) -> anyhow::Result<u8> {
+    let robot = b.robot;
     let target = match &c.bus.port {
         Some(port) => Target::Port(port.clone(), serial_options(c.bus.rts.as_deref(), c.bus.baud)),
-        None => {
-            let start = c.start.unwrap_or_else(|| match motion {
-                Motion::Follow { shape, .. } => shape.start(),
-                Motion::MoveTo { .. } => robot.centre_pose(),
-            });
-            Target::Mock { realtime: c.realtime, start, plant: Box::new(c.sim.plant(c.plan.disturbance)) }
-        }
+        None => Target::Mock { realtime: c.realtime, start: b.plant.2.clone(), plant: Box::new(b.plant.1) },
     };
-    let mut rig = Rig::open(&target, c.bus.baud, &p.loaded.plant_base()).map_err(exit::host)?;
-    let ids = ServoId::of_cables::<4>();
+    let mut rig = Rig::open(&target, c.bus.baud, b.plant.0).map_err(exit::host)?;
+    let ids = ServoId::of_cables::<M>();
 
     // Where the platform is now: the session's locate on the encoders (reading only; nothing is written).
     let fb = match shell::read(&mut rig, &ids) {
@@ -347,7 +496,7 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
         Err(e) => {
             // No servo answers: the port may be cdpr firmware's host link (found by the hello). Not on
             // an RTS-switched RS485 adapter, which is a bus.
-            if let Target::Port(path, options) = &target
+            if let (Target::Port(path, options), Some(through_firmware)) = (&target, b.firmware)
                 && options.rts_direction.is_none()
             {
                 drop(rig);
@@ -358,7 +507,7 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
                     if !c.quiet {
                         eprintln!("cdpr-cli: cdpr firmware answers on {path}: running through it (as --firmware)");
                     }
-                    return firmware(c, p, motion);
+                    return through_firmware();
                 }
                 return Err(exit::coded(
                     exit::BUS,
@@ -376,10 +525,10 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
         .map_err(|e| exit::coded(exit::REFUSED, format!("{e} (`cdpr-cli home` declares where the platform is)")))?;
 
     // The plan: a ramp from here to the start, then the trajectory; refused before anything reaches the bus.
-    let (name, plan) = plan_for(c, robot, motion, &current, p.period)?;
-    let report = preflight(c, robot, &p.config, &plan)?;
+    let (name, plan) = (b.plan_for)(&current)?;
+    let report = preflight(c, robot, &b.config, &plan)?;
 
-    let logger = RefCell::new(start_logger(c, &p.loaded, &plan, c.rate)?);
+    let logger = RefCell::new(start_logger(c, b.name, Geometry::of(robot), &plan, c.rate)?);
     let interrupts = crate::signals::install()?;
     let progress = RefCell::new(Progress::new(plan.samples.len(), c.quiet));
     let event = |t: f64, level: &'static str, text: String| {
@@ -393,15 +542,13 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
         format!("{name} on {} at {} Hz, {} control, {} samples", rig.label, c.rate, c.control, plan.samples.len()),
     );
     progress.borrow().note(&format!(
-        "{} on {}: {} samples ({:.1} s at {} Hz), platform at x = {:.4} m, y = {:.4} m, phi = {:.4} rad",
+        "{} on {}: {} samples ({:.1} s at {} Hz), platform at {}",
         name,
         rig.label,
         plan.samples.len(),
         plan.duration(),
         c.rate,
-        current[0],
-        current[1],
-        current[2]
+        pose_words::<P, N>(&current)
     ));
 
     // Arm: hold the present positions, then torque on.
@@ -413,7 +560,7 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
         }
         return Err(exit::coded(exit::BUS, msg));
     }
-    let cycle = Cycle::new(robot, p.config, p.loaded.sensor_or_nominal(), current)
+    let cycle = Cycle::new(robot, b.config, b.sensor, current)
         .map_err(|e| exit::coded(exit::USAGE, format!("controller settings: {e}")))?;
     // On a terminal a Ctrl-C stops and holds until a second one releases the torque; elsewhere (a
     // script, a service) the run ends once stopped.
@@ -428,7 +575,7 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
         event(0.0, "warning", msg.to_string());
     };
     let mut request = crate::signals::requests(&interrupts, &notify);
-    let mut mean_period = p.period;
+    let mut mean_period = b.period;
     let mut record = |r: &cdpr_host::record::CycleRecord, progress_k: f64| {
         // Live loop rate for the progress display: periods averaged over about 50 cycles.
         if r.period > 0.0 {
@@ -464,11 +611,11 @@ fn on_bus(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
     // stays the outcome's.
     let (log_stats, log_error) = crate::mcap_log::finish(logger.borrow_mut().take());
     let summary = Summary {
-        robot: p.loaded.name.clone(),
+        robot: b.name.to_string(),
         control: c.control.clone(),
         port: label,
         trajectory: name,
-        start_pose: current.into(),
+        start_pose: current.iter().copied().collect(),
         preflight: PreflightSummary {
             min_margin_n: report.min_margin_n,
             max_motor_speed: report.max_motor_speed,
@@ -503,7 +650,7 @@ fn firmware(c: &Common, p: &Prepared, motion: &Motion) -> anyhow::Result<u8> {
     let mut started_err = None;
     let mut started = |plan: &SampledPlan<3>, hello: &cdpr_link::HelloReply| {
         // The same channels as a host-driven run, filled from the telemetry: file, live view, or both.
-        match start_logger(c, &p.loaded, plan, c.rate) {
+        match start_logger(c, &p.loaded.name, Geometry::of(robot), plan, c.rate) {
             Ok(l) => *logger.borrow_mut() = l,
             Err(e) => started_err = Some(e),
         }

@@ -30,22 +30,22 @@ pub struct RunLog {
     pub t: Vec<f64>,
     /// Plan segment of the cycle.
     pub phase: Vec<String>,
-    /// Commanded cable lengths, m.
-    pub commanded: Vec<[f64; 4]>,
+    /// Commanded cable lengths, m, one per cable (as many as the robot has).
+    pub commanded: Vec<Vec<f64>>,
     /// Cable lengths from the encoders, m.
-    pub measured: Vec<[f64; 4]>,
+    pub measured: Vec<Vec<f64>>,
     /// Planned tensions, N (NaN where the log has none).
-    pub desired: Vec<[f64; 4]>,
+    pub desired: Vec<Vec<f64>>,
     /// Estimated tensions, N (NaN where not sensed).
-    pub estimated: Vec<[f64; 4]>,
+    pub estimated: Vec<Vec<f64>>,
     /// True tensions of a simulated plant, N; empty for a real robot.
-    pub truth: Vec<[f64; 4]>,
-    /// Set pose (x, y, phi).
-    pub pose_set: Vec<[f64; 3]>,
+    pub truth: Vec<Vec<f64>>,
+    /// Set pose.
+    pub pose_set: Vec<Placement>,
     /// Pose from forward kinematics of the encoders.
-    pub pose_est: Vec<[f64; 3]>,
+    pub pose_est: Vec<Placement>,
     /// True pose of a simulated plant; empty for a real robot.
-    pub pose_true: Vec<[f64; 3]>,
+    pub pose_true: Vec<Placement>,
     /// Start-to-start period, s.
     pub period: Vec<f64>,
     /// Lateness against the deadline, s.
@@ -65,10 +65,42 @@ pub struct RunLog {
     pub events: Vec<(f64, u8, String)>,
 }
 
+/// A logged pose: the platform's position (m) and orientation (quaternion x, y, z, w), as the log's
+/// `foxglove.PoseInFrame` holds it for every robot type.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Placement {
+    /// Position, m.
+    pub position: [f64; 3],
+    /// Orientation quaternion x, y, z, w.
+    pub orientation: [f64; 4],
+}
+
+impl Placement {
+    /// The rotation angle from `other` to this placement, rad (a planar robot's |delta phi|).
+    pub fn angle_to(&self, other: &Placement) -> f64 {
+        let q = |o: &[f64; 4]| {
+            cdpr_core::nalgebra::UnitQuaternion::from_quaternion(cdpr_core::nalgebra::Quaternion::new(
+                o[3], o[0], o[1], o[2],
+            ))
+        };
+        q(&self.orientation).angle_to(&q(&other.orientation))
+    }
+
+    /// The distance between the two positions, m.
+    pub fn distance(&self, other: &Placement) -> f64 {
+        (0..3).map(|i| (self.position[i] - other.position[i]).powi(2)).sum::<f64>().sqrt()
+    }
+}
+
 impl RunLog {
     /// Number of cycles.
     pub fn len(&self) -> usize {
         self.t.len()
+    }
+
+    /// Number of cables.
+    pub fn cables(&self) -> usize {
+        self.commanded.first().map_or(0, Vec::len)
     }
 
     /// A metadata value parsed as JSON numbers (the limits' arrays), if present and well formed.
@@ -145,13 +177,17 @@ fn read_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<RunLog> {
     for (k, (_, v)) in get("/cdpr/cables/length").iter().take(n).enumerate() {
         let tp = "/cdpr/cables/length";
         log.phase.push(v.get("phase").and_then(Value::as_str).unwrap_or("").to_string());
-        log.commanded.push(four(&v["commanded"]).ok_or_else(|| anyhow!("{tp} message {k}: no `commanded`"))?);
-        log.measured.push(four(&v["measured"]).ok_or_else(|| anyhow!("{tp} message {k}: no `measured`"))?);
+        let m = log.commanded.first().map(Vec::len);
+        let commanded = numbers(&v["commanded"], m).ok_or_else(|| anyhow!("{tp} message {k}: no `commanded`"))?;
+        let m = Some(commanded.len());
+        log.commanded.push(commanded);
+        log.measured.push(numbers(&v["measured"], m).ok_or_else(|| anyhow!("{tp} message {k}: no `measured`"))?);
     }
+    let m = log.cables();
     for (_, v) in get("/cdpr/cables/tension").iter().take(n) {
-        log.desired.push(four(&v["desired"]).unwrap_or([f64::NAN; 4]));
-        log.estimated.push(four(&v["estimated"]).unwrap_or([f64::NAN; 4]));
-        if let Some(f) = four(&v["true"]) {
+        log.desired.push(numbers(&v["desired"], Some(m)).unwrap_or_else(|| vec![f64::NAN; m]));
+        log.estimated.push(numbers(&v["estimated"], Some(m)).unwrap_or_else(|| vec![f64::NAN; m]));
+        if let Some(f) = numbers(&v["true"], Some(m)) {
             log.truth.push(f);
         }
     }
@@ -159,11 +195,14 @@ fn read_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<RunLog> {
     if log.truth.len() != n {
         log.truth.clear();
     }
-    let pose = |topic: &str, k: usize, v: &Value| -> anyhow::Result<[f64; 3]> {
+    let pose = |topic: &str, k: usize, v: &Value| -> anyhow::Result<Placement> {
         let p = &v["pose"];
         let num = |x: &Value| x.as_f64().ok_or_else(|| anyhow!("{topic} message {k}: no pose"));
-        let (qz, qw) = (num(&p["orientation"]["z"])?, num(&p["orientation"]["w"])?);
-        Ok([num(&p["position"]["x"])?, num(&p["position"]["y"])?, 2.0 * qz.atan2(qw)])
+        let (o, x) = (&p["orientation"], &p["position"]);
+        Ok(Placement {
+            position: [num(&x["x"])?, num(&x["y"])?, num(&x["z"])?],
+            orientation: [num(&o["x"])?, num(&o["y"])?, num(&o["z"])?, num(&o["w"])?],
+        })
     };
     for (topic, out) in [
         ("/cdpr/pose/set", &mut log.pose_set),
@@ -215,14 +254,14 @@ fn read_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<RunLog> {
     Ok(log)
 }
 
-/// Four numbers from a JSON array (a `null` entry, which is how a NaN was written, reads as NaN);
-/// `None` for `null` or anything else.
-fn four(v: &Value) -> Option<[f64; 4]> {
+/// The numbers of a JSON array, one per cable, `m` of them if given (a `null` entry, which is how a
+/// NaN was written, reads as NaN); `None` for `null`, an empty array, another count or anything else.
+fn numbers(v: &Value, m: Option<usize>) -> Option<Vec<f64>> {
     let a = v.as_array()?;
-    if a.len() != 4 {
+    if a.is_empty() || m.is_some_and(|m| a.len() != m) {
         return None;
     }
-    Some(std::array::from_fn(|i| a[i].as_f64().unwrap_or(f64::NAN)))
+    Some(a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
 }
 
 #[cfg(test)]
@@ -236,12 +275,27 @@ mod tests {
     }
 
     #[test]
-    fn four_reads_nulls_as_nan_and_refuses_other_shapes() {
+    fn numbers_reads_nulls_as_nan_and_refuses_other_shapes() {
         let v: Value = serde_json::from_str("[1.0, null, 3, 4]").unwrap();
-        let f = four(&v).unwrap();
+        let f = numbers(&v, Some(4)).unwrap();
         assert_eq!((f[0], f[2], f[3]), (1.0, 3.0, 4.0));
         assert!(f[1].is_nan());
-        assert!(four(&Value::Null).is_none());
-        assert!(four(&serde_json::json!([1.0, 2.0])).is_none());
+        assert!(numbers(&Value::Null, None).is_none());
+        // Another cable count than the log's first cycle, or none at all, is not this robot's.
+        assert!(numbers(&serde_json::json!([1.0, 2.0]), Some(4)).is_none());
+        assert!(numbers(&serde_json::json!([]), None).is_none());
+        assert_eq!(
+            numbers(&serde_json::json!([1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]), None).map(|v| v.len()),
+            Some(8)
+        );
+    }
+
+    #[test]
+    fn a_planar_turn_reads_back_as_its_angle() {
+        // The writer's planar quaternion: (0, 0, sin(phi/2), cos(phi/2)).
+        let at =
+            |phi: f64| Placement { position: [0.0; 3], orientation: [0.0, 0.0, (phi / 2.0).sin(), (phi / 2.0).cos()] };
+        // Rounding of the quaternion's four products: 1e-12 rad.
+        assert!((at(0.3).angle_to(&at(-0.1)) - 0.4).abs() < 1e-12);
     }
 }

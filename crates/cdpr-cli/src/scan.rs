@@ -22,7 +22,7 @@ pub struct ScanArgs {
     /// IDs to ping: a range `A-B` or a list `1,2,3`.
     #[arg(long, default_value = "0-253")]
     pub ids: String,
-    /// Extra wait for each reply beyond the wire time, ms.
+    /// Extra wait for each reply beyond the wire time, ms (an ID that stays silent is pinged once more).
     #[arg(long, default_value_t = 3)]
     pub timeout_ms: u64,
     /// Print JSON.
@@ -82,7 +82,13 @@ pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
     rig.bus.set_config(BusConfig { latency_margin: Duration::from_millis(a.timeout_ms), retries: 0, ..normal });
     let mut found = Vec::new();
     for id in ids {
-        match rig.bus.ping(id) {
+        // A reply that missed the short margin once (a busy host, a USB adapter's latency) is asked
+        // for again before the ID counts as absent: a scan must not lose a servo that is there.
+        let ping = match rig.bus.ping(id) {
+            Err(e) if e.is_timeout() => rig.bus.ping(id),
+            other => other,
+        };
+        match ping {
             Ok(_) => {
                 rig.bus.set_config(normal);
                 match describe(&mut rig.bus, id) {

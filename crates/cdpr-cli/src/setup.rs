@@ -212,7 +212,7 @@ mod tests {
         let robot = robot_arg::load(None).expect("the seed robot loads");
         let target = Target::Mock {
             realtime: false,
-            start: robot.robot.centre_pose(),
+            start: robot.robot.centre_pose().iter().copied().collect(),
             plant: Box::new(cdpr_sim::PlantConfig::seed()),
         };
         Rig::open(&target, 1_000_000, &robot.robot).expect("the mock opens")

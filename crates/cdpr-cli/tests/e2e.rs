@@ -214,14 +214,14 @@ fn config_prints_a_template_for_every_supported_type_and_other_robots_are_refuse
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("spatial-pose with 5 cables is not supported: spatial-pose runs with 6 to 8 cables"));
     // Every example robot reads; the commands that run only the seed's type say so and exit 2 before
-    // anything moves (here `run --mock`, whose virtual robot is the seed's).
+    // anything moves (here `home --mock`).
     let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
     for name in ["seed", "planar-point-3", "wall-plotter", "maslow", "hangprinter", "ipanema-8"] {
         let file = examples.join(format!("{name}.toml"));
         let out = run(BIN, &["config", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
         assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
         if name != "seed" {
-            let args = ["run", "circle", "--mock", "--robot", file.to_str().unwrap(), "--laps", "0.01"];
+            let args = ["home", "--mock", "--robot", file.to_str().unwrap(), "--pose", "0.1,0.1"];
             let run_out = run(BIN, &args, Duration::from_secs(60));
             let err = stderr(&run_out);
             assert_eq!(run_out.status.code(), Some(2), "{name}: {err}");
@@ -349,6 +349,127 @@ fn simulate_follows_a_circle_with_every_example_robot_on_its_own_plant() {
     let out = run(BIN, &["simulate", "edge", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     assert!(stderr(&out).contains("spatial-point with 4 cables"), "{}", stderr(&out));
+}
+
+#[test]
+fn run_drives_every_example_robot_through_the_servo_bus_and_report_reads_its_log() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
+    let dir = scratch("run-any");
+    // `run circle --mock`: the file's robot behind the virtual bus (M servos, the real wire protocol
+    // on a simulated clock), the plant with the seed plant's unknown errors and a 15 % heavier
+    // platform, hybrid control at 200 Hz on the default circle, logged to MCAP. Bounds as
+    // for `simulate` (the anchor errors move the platform by up to ~3 mm; seen 0.5-1.7 mm). The
+    // Hangprinter's 1 kg effector leaves its ceiling cable little margin: its pre-flight holds a
+    // 0.5 N disturbance box but not the 2 N one, so its plant is pushed by 0.5 N.
+    let cases: [(&str, usize, usize, &[&str]); 5] = [
+        ("planar-point-3", 2, 3, &[]),
+        ("maslow", 2, 4, &[]),
+        ("wall-plotter", 2, 2, &["--speed", "0.01", "--disturbance", "0.2", "--radius", "0.06"]),
+        ("hangprinter", 3, 4, &["--disturbance", "0.5"]),
+        ("ipanema-8", 6, 8, &["--radius", "0.05"]),
+    ];
+    for (name, n, m, extra) in cases {
+        let file = examples.join(format!("{name}.toml"));
+        let log = dir.join(format!("{name}.mcap"));
+        let mut args = vec![
+            "run",
+            "circle",
+            "--mock",
+            "--robot",
+            file.to_str().unwrap(),
+            "--rate",
+            "200",
+            "--json",
+            "--log",
+            log.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let out = run(BIN, &args, Duration::from_secs(240));
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
+        let s = json_stdout(&out);
+        assert_eq!(s["outcome"], "completed", "{name}: {s}");
+        assert_eq!(s["start_pose"].as_array().unwrap().len(), n, "{name}: the pattern's coordinates");
+        assert_eq!(s["samples"], s["plan_samples"], "{name}: {s}");
+        let true_error = s["max_true_error_m"].as_f64().unwrap();
+        assert!(true_error < 0.003, "{name}: {s}");
+        assert_eq!(s["faults"].as_array().unwrap().len(), 0, "{name}: {s}");
+        // The true tensions, from the log: the plant starts in the statics of its own (heavier)
+        // weight with its own distribution, and the first goals hand it over to the controller's
+        // (the Hangprinter's 1.15 kg effector slackens a low cable for up to 80 ms there). After
+        // 100 ms no true cable goes slack (0.2 N: well above the plant's 1 ms tension noise). Only
+        // the 15 % of weight the controller does not know loads a cable past its f_max, by at most
+        // that much (the Hangprinter's ceiling cable: seen 21.5 N of 20 N).
+        for t in topic_messages(&log, "/cdpr/cables/tension") {
+            let k = t["cycle"].as_u64().unwrap();
+            let truth: Vec<f64> = t["true"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            let limit: Vec<f64> = t["f_max"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+            if k >= 20 {
+                assert!(truth.iter().all(|&f| f > 0.2), "{name}: cycle {k}: true tensions {truth:?}");
+            }
+            assert!(truth.iter().zip(&limit).all(|(f, l)| *f <= 1.15 * l), "{name}: cycle {k}: {truth:?} of {limit:?}");
+        }
+
+        // The log has M cables on every channel, poses in 3-D, and `report` reads it back.
+        let mcap = read_mcap(&log).expect("the log parses");
+        assert_eq!(mcap.first["/cdpr/cables/length"]["commanded"].as_array().unwrap().len(), m, "{name}");
+        assert_eq!(mcap.first["/cdpr/cables/tension"]["f_max"].as_array().unwrap().len(), m, "{name}");
+        assert_eq!(mcap.first["/cdpr/servo/status"]["servos"].as_array().unwrap().len(), m, "{name}");
+        let set_z = mcap.first["/cdpr/pose/set"]["pose"]["position"]["z"].as_f64().unwrap();
+        assert_eq!(set_z != 0.0, n >= 3, "{name}: a spatial robot's circle lies at its height, z = {set_z}");
+        let report_dir = dir.join(format!("{name}-report"));
+        let out = run(
+            BIN,
+            &["report", log.to_str().unwrap(), "--json", "--out", report_dir.to_str().unwrap()],
+            Duration::from_secs(120),
+        );
+        assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
+        let r = json_stdout(&out);
+        assert_eq!(r["outcome"], "completed", "{name}: {r}");
+        // The same translation error from the log's poses as from the run's cycles (JSON's 17
+        // significant digits and the quaternion's round trip: 1e-9 relative).
+        let logged = r["max_true_error_m"].as_f64().unwrap();
+        assert!((logged - true_error).abs() <= 1e-9 * true_error, "{name}: report {logged}, run {true_error}");
+        // One tension panel per cable.
+        let tensions = cdpr_e2e::svg::read(&report_dir.join("tensions.svg"));
+        assert!(tensions.has(&format!("cable {m}")) && !tensions.has(&format!("cable {}", m + 1)), "{name}");
+    }
+}
+
+#[test]
+fn mock_bus_serves_the_servos_of_another_robot_type_in_real_time() {
+    let _turn = serial();
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots/planar-point-3.toml");
+    let robot = file.to_str().unwrap();
+    let mock = MockBus::spawn(BIN, &["--robot", robot]);
+    let scan = run(BIN, &["scan", "--port", &mock.path, "--ids", "0-5", "--json"], Duration::from_secs(60));
+    assert!(scan.status.success(), "{}", stderr(&scan));
+    let ids: Vec<u64> = json_stdout(&scan).as_array().unwrap().iter().map(|f| f["id"].as_u64().unwrap()).collect();
+    assert_eq!(ids, vec![1, 2, 3], "one servo per cable");
+    let out = run(
+        BIN,
+        &[
+            "run", "circle", "--port", &mock.path, "--robot", robot, "--laps", "0.1", "--radius", "0.1", "--center",
+            "0,0", "--json",
+        ],
+        Duration::from_secs(120),
+    );
+    let stats = mock.stop();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    assert_eq!(s["clock"], "wall", "{s}");
+    let samples = s["samples"].as_u64().unwrap();
+    // Each cycle wrote its three goals once, plus the arming write.
+    assert_eq!(stats["goal_position_writes"].as_u64().unwrap(), 3 * (samples + 1), "{stats}");
+    // The plan ends 36 degrees round the circle (0.1 m about (0, 0), from angle 0); the plant's own
+    // point is there within the anchor errors' ~3 mm plus the lag of a loop stalled by a loaded
+    // machine (50 mm/s times the largest lateness).
+    let truth: Vec<f64> = stats["true_pose"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(truth.len(), 2, "a planar point's pose: {truth:?}");
+    let end = [0.1 * 36f64.to_radians().cos(), 0.1 * 36f64.to_radians().sin()];
+    let jmax = s["jitter_us"]["max"].as_f64().unwrap() * 1e-6;
+    let e = (truth[0] - end[0]).hypot(truth[1] - end[1]);
+    assert!(e < 0.003 + 0.05 * jmax, "true end {truth:?} is {:.2} mm from {end:?}", e * 1e3);
 }
 
 #[test]

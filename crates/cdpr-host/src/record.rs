@@ -1,10 +1,10 @@
 //! What a run records of each cycle, built in one place for every shell ([`Recorder`]): the log and
 //! the live view write it, the statistics add it up.
 
-use cdpr_core::PlanarRobot;
 use cdpr_core::cycle::Flags;
 use cdpr_core::nalgebra::SVector;
 use cdpr_core::session::Observed;
+use cdpr_core::{MotionPattern, Robot};
 use cdpr_servo::Feedback;
 
 /// One servo's feedback beyond what the cycle reads.
@@ -47,12 +47,14 @@ pub struct CycleRecord {
     pub tension_est: Option<Vec<f64>>,
     /// True tensions of a simulated plant, N, if known.
     pub tension_true: Option<Vec<f64>>,
-    /// Set pose (x, y, phi).
-    pub pose_set: [f64; 3],
+    /// Set pose, in the pattern's coordinates (the seed's x, y, phi).
+    pub pose_set: Vec<f64>,
     /// Pose estimate of the cycle (forward kinematics of the encoders).
-    pub pose_est: [f64; 3],
+    pub pose_est: Vec<f64>,
     /// True pose of a simulated plant, if known.
-    pub pose_true: Option<[f64; 3]>,
+    pub pose_true: Option<Vec<f64>>,
+    /// How many of the pose's leading coordinates are positions, m (2 in the plane, 3 in space).
+    pub positions: usize,
     /// The cycle's flags.
     pub flags: Flags,
     /// The cycle's tracking error: its pose estimate's distance from the set pose, m
@@ -71,18 +73,19 @@ pub struct CycleRecord {
 }
 
 impl CycleRecord {
-    /// The position error of the truth against the set pose, m (the plane's translation: the paper's
+    /// The position error of the truth against the set pose, m (the translation: the paper's
     /// measure), if the truth is known.
     pub fn true_error(&self) -> Option<f64> {
-        self.pose_true.map(|p| ((p[0] - self.pose_set[0]).powi(2) + (p[1] - self.pose_set[1]).powi(2)).sqrt())
+        let p = self.pose_true.as_ref()?;
+        Some((0..self.positions).map(|i| (p[i] - self.pose_set[i]).powi(2)).sum::<f64>().sqrt())
     }
 }
 
 /// The plant's truth at a cycle (simulated runs only): pose and tensions.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Truth<const M: usize> {
+pub struct Truth<const N: usize, const M: usize> {
     /// True pose.
-    pub pose: SVector<f64, 3>,
+    pub pose: SVector<f64, N>,
     /// True tensions, N.
     pub tensions: SVector<f64, M>,
 }
@@ -102,13 +105,13 @@ impl Recorder {
 
     /// The record of cycle `c` of a session on `robot`, in plan segment `phase`, with the servos'
     /// full feedback (a bus) and the plant's truth (a simulation) where the shell has them.
-    pub fn record<const M: usize>(
+    pub fn record<P: MotionPattern<N>, const N: usize, const M: usize>(
         &mut self,
-        robot: &PlanarRobot<M>,
-        c: &Observed<'_, 3, M>,
+        robot: &Robot<P, N, M>,
+        c: &Observed<'_, N, M>,
         phase: &'static str,
         feedback: Option<&[Feedback; M]>,
-        truth: Option<Truth<M>>,
+        truth: Option<Truth<N, M>>,
     ) -> CycleRecord {
         let t0 = *self.t0.get_or_insert(c.deadline);
         let out = &c.out.cycle;
@@ -145,9 +148,10 @@ impl Recorder {
             tension_set: out.tensions_set.iter().copied().collect(),
             tension_est: Some(out.tensions_est.iter().copied().collect()),
             tension_true: truth.map(|t| t.tensions.iter().copied().collect()),
-            pose_set: c.out.set.pose.into(),
-            pose_est: out.pose_est.into(),
-            pose_true: truth.map(|t| t.pose.into()),
+            pose_set: c.out.set.pose.iter().copied().collect(),
+            pose_est: out.pose_est.iter().copied().collect(),
+            pose_true: truth.map(|t| t.pose.iter().copied().collect()),
+            positions: positions::<P, N>(),
             flags: out.flags,
             tracking_error: out.tracking_error,
             period,
@@ -157,4 +161,9 @@ impl Recorder {
             servo,
         }
     }
+}
+
+/// How many of pattern `P`'s leading pose coordinates are positions (its forces' axes).
+pub fn positions<P: MotionPattern<N>, const N: usize>() -> usize {
+    P::AXES.iter().filter(|&&a| a < 3).count()
 }

@@ -13,8 +13,7 @@
 use std::io;
 use std::time::Duration;
 
-use cdpr_core::SeedRobot;
-use cdpr_core::nalgebra::SVector;
+use cdpr_core::{MotionPattern, Robot};
 use cdpr_servo::link::{SimLink, SimTime, VirtualLink};
 use cdpr_servo::port::{Port, SerialOptions};
 use cdpr_servo::{Bus, BusConfig};
@@ -51,8 +50,8 @@ pub enum Target {
     Mock {
         /// Wall clock and wire-time emulation instead of simulated time.
         realtime: bool,
-        /// Where the simulated platform starts (x, y, phi).
-        start: SVector<f64, 3>,
+        /// Where the simulated platform starts, in the robot pattern's coordinates (the seed's x, y, phi).
+        start: Vec<f64>,
         /// The simulated plant.
         plant: Box<PlantConfig>,
     },
@@ -83,9 +82,13 @@ fn bus_config(baud: u32) -> BusConfig {
 }
 
 impl Rig {
-    /// Opens `target` at `baud`; a mock builds its plant on `plant_base` (the built-in robot whose
-    /// truth the simulator keeps). A port that cannot be opened is a [`Kind::Bus`] error.
-    pub fn open(target: &Target, baud: u32, plant_base: &SeedRobot) -> Result<Rig, HostError> {
+    /// Opens `target` at `baud`; a mock builds its plant on `plant_base` (the robot whose truth the
+    /// simulator keeps), of any type. A port that cannot be opened is a [`Kind::Bus`] error.
+    pub fn open<P: MotionPattern<N>, const N: usize, const M: usize>(
+        target: &Target,
+        baud: u32,
+        plant_base: &Robot<P, N, M>,
+    ) -> Result<Rig, HostError> {
         match target {
             Target::Port(path, options) => {
                 let mut config = bus_config(baud);

@@ -4,9 +4,9 @@
 
 use std::time::Instant;
 
-use cdpr_core::PlanarRobot;
 use cdpr_core::cycle::{Reading, StopReason};
 use cdpr_core::session::{Driver, Ended, Interrupt, Outcome, Phase, SampledPlan, Session, SessionOutput, StopCause};
+use cdpr_core::{MotionPattern, Robot};
 use cdpr_servo::ServoId;
 
 use crate::record::{CycleRecord, Recorder};
@@ -42,7 +42,7 @@ pub fn outcome_message(o: &Outcome, ids: &[ServoId], bus_error: Option<&str>) ->
 }
 
 /// The segment a cycle is in: the plan's, or the session's stop or hold.
-pub fn segment<const M: usize>(plan: &SampledPlan<3>, out: &SessionOutput<3, M>) -> &'static str {
+pub fn segment<const N: usize, const M: usize>(plan: &SampledPlan<N>, out: &SessionOutput<N, M>) -> &'static str {
     match out.phase {
         Phase::Follow => plan.segment_of(out.progress as usize),
         p => p.name(),
@@ -74,12 +74,12 @@ fn cpu_ns() -> Option<u64> {
 
 /// Follows `plan` through `session` on `rig`'s servos `ids`, which must be armed (torque on, holding
 /// the positions `readings` report). A second-Ctrl-C release takes the torque off.
-pub fn follow<const M: usize>(
+pub fn follow<P: MotionPattern<N>, const N: usize, const M: usize>(
     rig: &mut Rig,
     ids: [ServoId; M],
-    robot: &PlanarRobot<M>,
-    plan: &SampledPlan<3>,
-    session: &mut Session<3, M>,
+    robot: &Robot<P, N, M>,
+    plan: &SampledPlan<N>,
+    session: &mut Session<N, M>,
     readings: [Reading; M],
     hooks: RunHooks<'_>,
 ) -> Run {
@@ -94,7 +94,7 @@ pub fn follow<const M: usize>(
     let mut stats = Stats::new();
     let mut recorder = Recorder::new();
     let RunHooks { request, record, event } = hooks;
-    let mut observe = |c: &crate::shell::BusCycle<'_, M>| {
+    let mut observe = |c: &crate::shell::BusCycle<'_, N, M>| {
         let out = c.observed.out;
         let r = recorder.record(robot, c.observed, segment(plan, out), Some(c.feedback), c.truth);
         if let Some(cause) = out.stop_began {

@@ -37,37 +37,37 @@ pub fn arm<const M: usize>(rig: &mut Rig, ids: &[ServoId; M], hold: &[i32; M]) -
 
 /// One cycle as the bus saw it: the session's view, every servo's full feedback, and the plant's truth
 /// when the bus is the in-process simulation.
-pub struct BusCycle<'a, const M: usize> {
+pub struct BusCycle<'a, const N: usize, const M: usize> {
     /// The session's cycle.
-    pub observed: &'a Observed<'a, 3, M>,
+    pub observed: &'a Observed<'a, N, M>,
     /// The servos' feedback blocks.
     pub feedback: &'a [Feedback; M],
     /// The simulated plant's truth (`--mock` only; never seen by the controller).
-    pub truth: Option<Truth<M>>,
+    pub truth: Option<Truth<N, M>>,
 }
 
 /// A person placing or removing a load: called with `Some(w)` when asked to (false: wait for them),
 /// with `None` while waiting (true: done).
-pub type Prompt<'a> = dyn FnMut(Option<&SVector<f64, 3>>) -> bool + 'a;
+pub type Prompt<'a, const N: usize> = dyn FnMut(Option<&SVector<f64, N>>) -> bool + 'a;
 
 /// What the caller plugs into a [`BusShell`].
-pub struct Hooks<'a, const M: usize> {
+pub struct Hooks<'a, const N: usize, const M: usize> {
     /// A stop asked for from outside since the last cycle (Ctrl-C, SIGTERM).
     pub request: &'a mut dyn FnMut() -> Option<Interrupt>,
     /// Each cycle, after its transaction.
-    pub observe: &'a mut dyn FnMut(&BusCycle<'_, M>),
+    pub observe: &'a mut dyn FnMut(&BusCycle<'_, N, M>),
     /// A person places or removes a load (`Some(w)`: asked to; `None`: polled, true when done).
-    pub prompt: Option<&'a mut Prompt<'a>>,
+    pub prompt: Option<&'a mut Prompt<'a, N>>,
 }
 
 /// The servo bus of a [`Rig`] as a session's shell. Servo `ids[i]` drives cable `i`.
-pub struct BusShell<'a, const M: usize> {
+pub struct BusShell<'a, const N: usize, const M: usize> {
     rig: &'a mut Rig,
     ids: [ServoId; M],
     /// The cycle's transaction (the state machine the firmware runs too).
     transaction: Transaction<M, 128>,
     feedback: [Feedback; M],
-    hooks: Hooks<'a, M>,
+    hooks: Hooks<'a, N, M>,
     wall0: Instant,
     cycles_per_second: u64,
     k: u64,
@@ -75,9 +75,9 @@ pub struct BusShell<'a, const M: usize> {
     pub last_error: Option<BusError>,
 }
 
-impl<'a, const M: usize> BusShell<'a, M> {
+impl<'a, const N: usize, const M: usize> BusShell<'a, N, M> {
     /// The shell of `rig`'s servos `ids` at a control period of `period` s.
-    pub fn new(rig: &'a mut Rig, ids: [ServoId; M], period: f64, hooks: Hooks<'a, M>) -> Self {
+    pub fn new(rig: &'a mut Rig, ids: [ServoId; M], period: f64, hooks: Hooks<'a, N, M>) -> Self {
         let baud = rig.baud;
         BusShell {
             rig,
@@ -126,16 +126,17 @@ impl<'a, const M: usize> BusShell<'a, M> {
     }
 
     /// The plant's truth, on a simulated bus.
-    pub fn truth(&self) -> Option<Truth<M>> {
+    pub fn truth(&self) -> Option<Truth<N, M>> {
         let p = self.rig.probe.as_ref()?;
         let pose = p.true_pose()?;
         let t = p.tensions()?;
-        // The probe's plant has the robot's cable count (the rig builds it on the same robot).
-        (t.len() == M).then(|| Truth { pose, tensions: SVector::from_fn(|i, _| t[i]) })
+        // The probe's plant has the robot's type (the rig builds it on the same robot).
+        (t.len() == M && pose.len() == N)
+            .then(|| Truth { pose: SVector::from_column_slice(&pose), tensions: SVector::from_column_slice(&t) })
     }
 }
 
-impl<const M: usize> Shell<3, M> for BusShell<'_, M> {
+impl<const N: usize, const M: usize> Shell<N, M> for BusShell<'_, N, M> {
     fn wait_until(&mut self, t: f64) -> f64 {
         self.rig.clock.sleep_until(t);
         self.rig.clock.now()
@@ -163,7 +164,7 @@ impl<const M: usize> Shell<3, M> for BusShell<'_, M> {
         self.wall0.elapsed().as_secs_f64()
     }
 
-    fn observe(&mut self, c: &Observed<'_, 3, M>) {
+    fn observe(&mut self, c: &Observed<'_, N, M>) {
         // A late SYNC_READ reply makes the bus read that servo with READ from then on (ref §2); every
         // second, try SYNC_READ again, so one hiccup does not cost a round trip per servo for good.
         if self.k % self.cycles_per_second == 0 && self.ids.iter().any(|&id| self.rig.bus.uses_read_fallback(id)) {
@@ -175,11 +176,11 @@ impl<const M: usize> Shell<3, M> for BusShell<'_, M> {
     }
 }
 
-impl<const M: usize> LoadShell<3, M> for BusShell<'_, M> {
-    fn place_load(&mut self, w: &SVector<f64, 3>) -> bool {
+impl<const N: usize, const M: usize> LoadShell<N, M> for BusShell<'_, N, M> {
+    fn place_load(&mut self, w: &SVector<f64, N>) -> bool {
         if let Some(p) = &self.rig.probe {
             // The simulated user hangs the weight at once.
-            p.apply_force([w[0], w[1]]);
+            p.hang(w.as_slice());
             return true;
         }
         match self.hooks.prompt.as_mut() {

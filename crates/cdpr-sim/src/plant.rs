@@ -585,6 +585,18 @@ impl<const M: usize, P: MotionPattern<N>, const N: usize> Plant<M, P, N> {
         self.applied = force;
     }
 
+    /// Hangs a load given in the pattern's wrench coordinates (what a calibration asks a person to
+    /// place): its force components; a load's moment is not simulated.
+    pub fn hang(&mut self, w: &SVector<f64, N>) {
+        let mut f = Vector3::zeros();
+        for (i, &a) in P::AXES.iter().enumerate() {
+            if a < 3 {
+                f[a] = w[i];
+            }
+        }
+        self.apply_force(f);
+    }
+
     /// Sets servo i's goal (steps), goal speed (steps/s, 0 = jump) and torque.
     pub fn command(&mut self, i: usize, goal: i32, speed: i32, torque_on: bool) {
         let s = &mut self.servos[i];

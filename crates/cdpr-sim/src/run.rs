@@ -190,13 +190,7 @@ impl<'a, const M: usize, P: MotionPattern<N>, const N: usize> PlantShell<'a, M, 
 impl<const M: usize, P: MotionPattern<N>, const N: usize> LoadShell<N, M> for PlantShell<'_, M, P, N> {
     /// The simulated user hangs the weight at once (its force; a load's moment is not simulated).
     fn place_load(&mut self, w: &SVector<f64, N>) -> bool {
-        let mut f = Vector3::zeros();
-        for (i, &a) in P::AXES.iter().enumerate() {
-            if a < 3 {
-                f[a] = w[i];
-            }
-        }
-        self.plant.apply_force(f);
+        self.plant.hang(w);
         true
     }
 }

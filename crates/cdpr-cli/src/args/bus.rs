@@ -49,7 +49,11 @@ impl BusArgs {
     ) -> anyhow::Result<Rig> {
         let target = match &self.port {
             Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
-            None => Target::Mock { realtime: false, start, plant: Box::new(plant.unwrap_or_else(PlantConfig::seed)) },
+            None => Target::Mock {
+                realtime: false,
+                start: start.iter().copied().collect(),
+                plant: Box::new(plant.unwrap_or_else(PlantConfig::seed)),
+            },
         };
         Rig::open(&target, self.baud, &robot.plant_base()).map_err(exit::host)
     }

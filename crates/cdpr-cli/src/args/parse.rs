@@ -44,3 +44,19 @@ pub fn pose(s: &str) -> Result<SVector<f64, 3>, String> {
     let p = |t: &str| t.parse::<f64>().map_err(|e| format!("`{t}`: {e}"));
     Ok(SVector::from([p(v[0])?, p(v[1])?, if v.len() == 3 { p(v[2])? } else { 0.0 }]))
 }
+
+/// A pose in a robot pattern's coordinates (m and rad), as one option value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coordinates(pub Vec<f64>);
+
+/// A pose in a robot pattern's coordinates: numbers separated by commas (m and rad), 1 to 6 of them.
+pub fn coordinates(s: &str) -> Result<Coordinates, String> {
+    let v = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().map_err(|e| format!("`{}`: {e}", t.trim())))
+        .collect::<Result<Vec<f64>, String>>()?;
+    if v.is_empty() || v.len() > 6 || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("expected 1 to 6 finite numbers separated by commas (m and rad), found `{s}`"));
+    }
+    Ok(Coordinates(v))
+}

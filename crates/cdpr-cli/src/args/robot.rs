@@ -8,6 +8,7 @@ use cdpr_core::description::{self, Description};
 use cdpr_core::platform::Platform;
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::{MotionPattern, PlanarPose, SeedRobot};
+use cdpr_sim::PlantConfig;
 
 use crate::exit;
 
@@ -41,8 +42,13 @@ impl LoadedRobot {
     /// wiring, else `seed` (a calibrated or edited file describes the same machine, whose truth the
     /// simulator keeps).
     pub fn plant_base(&self) -> SeedRobot {
-        if self.name == "seed-literal" { cdpr_core::seed::literal() } else { cdpr_core::seed::robot() }
+        seed_base(&self.name)
     }
+}
+
+/// The built-in robot whose truth the simulator keeps for a robot of the seed's type loaded as `name`.
+fn seed_base(name: &str) -> SeedRobot {
+    if name == "seed-literal" { cdpr_core::seed::literal() } else { cdpr_core::seed::robot() }
 }
 
 /// A robot of any supported type and the file it came from (for the commands that run every type).
@@ -70,6 +76,52 @@ impl AnyLoaded {
             .platform_model::<P, N>()
             .map_err(|e| exit::coded(exit::USAGE, format!("robot description: {}", e.with_path(&self.name))))?;
         Ok(file.unwrap_or_else(|| table_platform(mass, P::AXES.iter().any(|&a| a >= 3))))
+    }
+
+    /// The robot a simulated plant is built on: for the seed's type the built-in robot, as
+    /// [`LoadedRobot::plant_base`]; any other type the file's own robot.
+    pub fn plant_base(&self) -> AnyRobot {
+        if self.is_seed_type() { seed_base(&self.name).into() } else { self.robot.clone() }
+    }
+
+    /// The simulated plant: `errors` (`SimArgs::plant`: the build errors, their seed, the disturbance)
+    /// on the seed's plate for the seed's type, else on the file's platform (or `mass`, kg) made 15 %
+    /// heavier with 25 % more inertia ([`PlantConfig::for_platform`]), under its gravity.
+    pub fn plant_config<P: MotionPattern<N>, const N: usize>(
+        &self,
+        errors: PlantConfig,
+        mass: f64,
+    ) -> anyhow::Result<PlantConfig> {
+        if self.is_seed_type() {
+            return Ok(errors);
+        }
+        let platform = self.platform::<P, N>(mass)?;
+        Ok(PlantConfig {
+            errors: errors.errors,
+            seed: errors.seed,
+            disturbance: errors.disturbance,
+            ..PlantConfig::for_platform(&platform)
+        })
+    }
+
+    /// The start of a simulated platform from `given` (`--start`, the pattern's coordinates, whose
+    /// trailing angles may be left out: 0), else `default`.
+    pub fn start<P: MotionPattern<N>, const N: usize>(
+        &self,
+        given: Option<&[f64]>,
+        default: cdpr_core::nalgebra::SVector<f64, N>,
+    ) -> anyhow::Result<Vec<f64>> {
+        let Some(g) = given else { return Ok(default.iter().copied().collect()) };
+        let positions = P::AXES.iter().filter(|&&a| a < 3).count();
+        if g.len() < positions || g.len() > N {
+            return Err(exit::coded(
+                exit::USAGE,
+                format!("--start has {} coordinates; {} ({}) takes {positions} to {N}", g.len(), self.name, P::NAME),
+            ));
+        }
+        let mut v = g.to_vec();
+        v.resize(N, 0.0);
+        Ok(v)
     }
 }
 
@@ -103,8 +155,8 @@ pub fn load(spec: Option<&str>) -> anyhow::Result<LoadedRobot> {
     let AnyRobot::PlanarPose4(robot) = any else {
         return Err(usage(format!(
             "{name}: the file describes a {} robot with {} cables; this command runs planar-pose robots \
-             with 4 cables so far (`simulate circle`, `check circle`, `workspace`, `config` and Python's \
-             cdpr.Robot take every supported robot)",
+             with 4 cables so far (`run circle`, `mock-bus`, `report`, `simulate circle`, `check circle`, \
+             `workspace`, `config` and Python's cdpr.Robot take every supported robot)",
             t.pattern, t.cables
         )));
     };

@@ -91,10 +91,10 @@ pub fn run(a: &LoadArgs) -> anyhow::Result<u8> {
             offset_n: sensor.servos[i].offset,
             friction_n: sensor.servos[i].friction,
             nominal_newton_per_count: nominal.servos[i].newton_per_count,
-            plant_newton_per_count: truth.map(|t| t[i].newton_per_count),
+            plant_newton_per_count: truth.as_ref().and_then(|t| t.get(i)).map(|t| t.newton_per_count),
             back_emf_counts_per_step_s: sensor.servos[i].back_emf,
             nominal_back_emf: nominal.servos[i].back_emf,
-            plant_back_emf: truth.map(|t| t[i].back_emf),
+            plant_back_emf: truth.as_ref().and_then(|t| t.get(i)).map(|t| t.back_emf),
         })
         .collect();
     let mut d = loaded.description.clone();

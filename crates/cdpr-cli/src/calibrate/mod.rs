@@ -79,7 +79,7 @@ impl BusTarget {
 }
 
 /// A calibration's station on the bus.
-pub type BusStation<'a, 'b> = Station<'a, cdpr_core::PlanarPose, BusShell<'b, 4>, 3, 4>;
+pub type BusStation<'a, 'b> = Station<'a, cdpr_core::PlanarPose, BusShell<'b, 3, 4>, 3, 4>;
 
 /// The servos on a calibration's bus: servo ID i drives cable i.
 pub fn ids() -> [ServoId; 4] {
@@ -115,7 +115,7 @@ pub fn with_station<T>(
     let interrupts = crate::signals::install()?;
     let notify = |msg: &str| eprintln!("cdpr-cli: {msg}");
     let mut request = crate::signals::requests(&interrupts, &notify);
-    let mut observe = |_: &BusCycle<'_, 4>| {};
+    let mut observe = |_: &BusCycle<'_, 3, 4>| {};
     let simulated = rig.probe.is_some();
     let asker = (!simulated).then(Prompt::new);
     let mut ask = |w: Option<&SVector<f64, 3>>| -> bool {

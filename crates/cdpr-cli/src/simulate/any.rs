@@ -10,7 +10,7 @@ use cdpr_core::session::{self, Session, SessionConfig};
 use cdpr_core::trajectory::Path;
 use cdpr_core::trajectory::plan as plans;
 use cdpr_core::{MotionPattern, Robot, with_any_robot};
-use cdpr_sim::{Plant, PlantConfig, run_plan};
+use cdpr_sim::{Plant, run_plan};
 
 use super::{CurveArg, Report, RobotInfo, SimulateArgs, kinds, print_json, print_table, report};
 use crate::args::robot::AnyLoaded;
@@ -63,13 +63,7 @@ fn simulate_robot<P: MotionPattern<N>, const N: usize, const M: usize>(
     let usage = |e: String| exit::coded(exit::USAGE, format!("{}: {e}", loaded.name));
     let platform = loaded.platform::<P, N>(args.plan.mass)?;
     let sensor = d.sensor(robot).unwrap_or_else(|| cdpr_core::sensing::TensionSensor::nominal(robot));
-    let errors = args.sim.plant(args.plan.disturbance);
-    let plant_config = PlantConfig {
-        errors: errors.errors,
-        seed: errors.seed,
-        disturbance: errors.disturbance,
-        ..PlantConfig::for_platform(&platform)
-    };
+    let plant_config = loaded.plant_config::<P, N>(args.sim.plant(args.plan.disturbance), args.plan.mass)?;
 
     let path =
         pattern_circle(robot, args.center, args.radius, args.z, 0.0, 1, 1.0).map_err(|e| usage(format!("{e:#}")))?;

@@ -34,7 +34,7 @@ use crate::args::shape::check_speed;
 use crate::args::sim::SimArgs;
 use crate::exit;
 use crate::live::Live;
-use crate::mcap_log::{LogInfo, Logger};
+use crate::mcap_log::{Geometry, LogInfo, Logger};
 use crate::plot::{self, Figure, Limit, PALETTE, Panel, Series};
 use plotters::style::RGBColor;
 
@@ -228,18 +228,18 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<ExitCode> {
             let live = Live::start_for_log(addr)?;
             let c = circle;
             let len = cdpr_core::trajectory::Path::<3>::length(&c);
-            let path_xy = (0..=720)
+            let path = (0..=720)
                 .map(|k| cdpr_core::trajectory::Path::<3>::pose(&c, len * k as f64 / 720.0))
-                .map(|p| [p[0], p[1]])
+                .map(|p| [p[0], p[1], 0.0])
                 .collect();
             let info = LogInfo {
                 robot: loaded.name.clone(),
                 control: kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(","),
                 rate_hz: args.rate,
-                path_xy,
+                path,
                 plan_samples: 0,
             };
-            Some(Logger::start(None, &robot, info, Some(live))?)
+            Some(Logger::start(None, Geometry::of(&robot), info, Some(live))?)
         }
         None => None,
     };
