@@ -20,16 +20,19 @@ use cdpr_core::cycle::{Cycle, CycleConfig};
 use cdpr_core::description::Description;
 use cdpr_core::kinematics::inverse;
 use cdpr_core::nalgebra::SVector;
+use cdpr_core::sensing::TensionSensor;
 use cdpr_core::session::{self, Outcome, PlanSample, Pretension, Procedure, SampledPlan, Session, SessionConfig};
 use cdpr_core::stretch::rest_length;
 use cdpr_core::tension::{Choice, Method, distribute};
+use cdpr_core::{MotionPattern, Robot, with_any_robot};
 use cdpr_host::run::{RunHooks, follow};
 use cdpr_host::shell::{self, reading};
 use cdpr_servo::ServoId;
+use cdpr_sim::PlantConfig;
 use clap::Args;
 
 use crate::args::bus::BusArgs;
-use crate::args::robot as robot_arg;
+use crate::args::robot::{self as robot_arg, AnyLoaded};
 use crate::exit;
 
 /// The longest pretension ramp, s.
@@ -42,12 +45,14 @@ const RATE: f64 = 50.0;
 pub struct HomeArgs {
     #[command(flatten)]
     pub bus: BusArgs,
-    /// Robot before homing: `seed` (default), `seed-literal`, or a description file.
+    /// Robot before homing: `seed` (default), `seed-literal`, or a description file of any supported
+    /// type.
     #[arg(long, value_name = "FILE")]
     pub robot: Option<String>,
-    /// The platform's present pose, X,Y[,PHI] in m and rad.
-    #[arg(long, value_name = "X,Y[,PHI]", value_parser = crate::args::parse::pose, allow_hyphen_values = true)]
-    pub pose: SVector<f64, 3>,
+    /// The platform's present pose in the robot pattern's coordinates, m and rad (the seed's
+    /// X,Y[,PHI]; trailing angles left out are 0).
+    #[arg(long, value_name = "X,Y[,...]", value_parser = crate::args::parse::coordinates, allow_hyphen_values = true)]
+    pub pose: crate::args::parse::Coordinates,
     /// Write the homed robot description here (default: stdout).
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
@@ -67,19 +72,32 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
             format!("--ramp-s {} must be a positive number of seconds, at most {MAX_RAMP_S}", a.ramp_s),
         ));
     }
-    let loaded = robot_arg::load(a.robot.as_deref())?;
-    let kin = inverse(&loaded.robot, &a.pose).map_err(|e| exit::coded(exit::USAGE, format!("--pose: {e}")))?;
-    let mut rig = a.bus.open_at(&loaded, a.pose, None)?;
-    let ids = ServoId::of_cables::<4>();
+    let loaded = robot_arg::load_any(a.robot.as_deref())?;
+    with_any_robot!(&loaded.robot, r => home(a, &loaded, r))
+}
+
+/// Homes `robot` at `--pose`, of any type.
+fn home<P: MotionPattern<N>, const N: usize, const M: usize>(
+    a: &HomeArgs,
+    loaded: &AnyLoaded,
+    robot: &Robot<P, N, M>,
+) -> anyhow::Result<u8> {
+    let pose = SVector::<f64, N>::from_column_slice(&loaded.start::<P, N>(Some(&a.pose.0), robot.centre_pose())?);
+    let kin = inverse(robot, &pose).map_err(|e| exit::coded(exit::USAGE, format!("--pose: {e}")))?;
+    let platform = loaded.platform::<P, N>(cdpr_core::seed::PLATFORM_MASS)?;
+    let plant = loaded.plant_config::<P, N>(PlantConfig::seed(), cdpr_core::seed::PLATFORM_MASS)?;
+    let mut rig = a.bus.open_any(loaded, pose.iter().copied().collect(), plant)?;
+    let ids = ServoId::of_cables::<M>();
     let fb = shell::read(&mut rig, &ids).map_err(|e| exit::coded(exit::BUS, format!("reading the servos: {e}")))?;
     // The cables' present tensions from the servo loads (about zero for cables just taut): the
     // encoder reading then stands for the rest length L - L F / EA, not for the geometric length.
-    let sensor = loaded.sensor_or_nominal();
+    let file_sensor = loaded.description.sensor(robot);
+    let sensor = file_sensor.unwrap_or_else(|| TensionSensor::nominal(robot));
     let now = sensor.tensions(&fb.map(|f| f.load), &fb.map(|f| f.speed));
-    let f_now: [f64; 4] = std::array::from_fn(|i| if now[i].is_finite() { now[i].max(0.0) } else { 0.0 });
+    let f_now: [f64; M] = std::array::from_fn(|i| if now[i].is_finite() { now[i].max(0.0) } else { 0.0 });
     // The servo's multi-turn register spans +-32767 steps (about 1.6 m of cable on the seed's drum);
     // where the homed zero shifts a cable's length range beyond it, the range is narrowed to fit.
-    let mut cables = *loaded.robot.cables();
+    let mut cables = *robot.cables();
     for (i, c) in cables.iter_mut().enumerate() {
         c.winch.zero_offset = fb[i].position;
         c.winch.reference_length = rest_length(kin.lengths[i], f_now[i], c.ea);
@@ -103,12 +121,14 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
             c.length_max = new_max;
         }
     }
-    let homed = cdpr_core::SeedRobot::new(cables).context("the homed robot")?;
-    let name = format!("{} homed at ({:.4}, {:.4}, {:.4})", loaded.name, a.pose[0], a.pose[1], a.pose[2]);
+    let homed = Robot::<P, N, M>::with_layout(cables, robot.layout()).context("the homed robot")?;
+    let at: Vec<String> = pose.iter().map(|v| format!("{v:.4}")).collect();
+    let name = format!("{} homed at ({})", loaded.name, at.join(", "));
     let mut d = Description::of(&homed, &name);
     d.platform = loaded.description.platform.clone();
+    d.frame = loaded.description.frame.clone();
     d.calibration = loaded.description.calibration.clone();
-    if let Some(s) = &loaded.sensor {
+    if let Some(s) = &file_sensor {
         d.set_sensor(s);
     }
     let text = d.to_toml();
@@ -121,8 +141,10 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     }
     // Every cable must reach its pretension: a target out of the winch's range is refused before
     // anything moves, with what to do about it.
-    let td = distribute(&kin, &SVector::zeros(), homed.limits(), Method::Exact(Choice::ClampedClosedForm));
-    for i in 0..4 {
+    // Under gravity the cables already carry the weight: the targets are the tensions that hold it.
+    let td =
+        distribute(&kin, &platform.weight::<P, N>(&pose), homed.limits(), Method::Exact(Choice::ClampedClosedForm));
+    for i in 0..M {
         let l = rest_length(kin.lengths[i], td.tensions[i], homed.cable(i).ea);
         homed.winch_steps(i, l).map_err(|e| {
             exit::coded(
@@ -142,13 +164,16 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     let located = session::locate(&homed, &fb.map(|f| f.position))
         .map_err(|e| exit::coded(exit::REFUSED, format!("the homed robot: {e}")))?;
     let mut config = CycleConfig::new(ControlKind::Tension, period);
-    config.platform = loaded.platform(cdpr_core::seed::PLATFORM_MASS);
+    config.platform = platform;
     let cycle = Cycle::new(&homed, config, sensor, located).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
     let mut session =
         Session::new(cycle, SessionConfig::default()).map_err(|e| exit::coded(exit::USAGE, e.to_string()))?;
-    session.begin(Procedure::follow().with_pretension(Pretension { from: 0.0, to: 1.0, floor: 0.0 }));
+    // On a table the planned tension ramps up from nothing. A suspended platform hangs on its
+    // cables already, and no lower level holds its weight: the ramp holds the robot's own level.
+    let from = if platform.has_gravity() { 1.0 } else { 0.0 };
+    session.begin(Procedure::follow().with_pretension(Pretension { from, to: 1.0, floor: 0.0 }));
     let mut plan = SampledPlan::new(period);
-    plan.push("pretension", (0..=(a.ramp_s * RATE).ceil() as usize).map(|_| PlanSample::still(a.pose)));
+    plan.push("pretension", (0..=(a.ramp_s * RATE).ceil() as usize).map(|_| PlanSample::still(pose)));
     let hold = session::arm(&mut readings);
     shell::arm(&mut rig, &ids, &hold)
         .map_err(|e| exit::coded(exit::BUS, format!("cannot enable the servos: {e} (torque state unknown)")))?;
@@ -173,8 +198,10 @@ pub fn run(a: &HomeArgs) -> anyhow::Result<u8> {
     match done.outcome {
         Outcome::Completed => {
             eprintln!(
-                "cdpr-cli: homed at x = {:.4} m, y = {:.4} m, phi = {:.4} rad; pretension {:.1}-{:.1} N; the servos hold it (torque on)",
-                a.pose[0], a.pose[1], a.pose[2], done.stats.tension_desired_n.min, done.stats.tension_desired_n.max
+                "cdpr-cli: homed at {}; pretension {:.1}-{:.1} N; the servos hold it (torque on)",
+                crate::args::parse::pose_words::<P, N>(&pose),
+                done.stats.tension_desired_n.min,
+                done.stats.tension_desired_n.max
             );
             Ok(exit::OK)
         }

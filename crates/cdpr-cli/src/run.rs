@@ -457,26 +457,6 @@ struct BusRun<'a, P: MotionPattern<N>, const N: usize, const M: usize> {
     firmware: Option<&'a dyn Fn() -> anyhow::Result<u8>>,
 }
 
-/// The pose in words, each coordinate with its name and unit (the seed's x, y, phi).
-fn pose_words<P: MotionPattern<N>, const N: usize>(pose: &SVector<f64, N>) -> String {
-    let spatial_angles = ["alpha", "beta", "gamma"];
-    let mut angle = 0;
-    P::AXES
-        .iter()
-        .zip(pose.iter())
-        .map(|(&a, v)| {
-            if a < 3 {
-                format!("{} = {v:.4} m", ["x", "y", "z"][a])
-            } else {
-                let n = if P::PLANAR { "phi" } else { spatial_angles[angle.min(2)] };
-                angle += 1;
-                format!("{n} = {v:.4} rad")
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 /// The run on a bus: a serial port, the pty of `mock-bus`, or the in-process mock; any robot type.
 fn on_bus<P: MotionPattern<N>, const N: usize, const M: usize>(
     c: &Common,
@@ -548,7 +528,7 @@ fn on_bus<P: MotionPattern<N>, const N: usize, const M: usize>(
         plan.samples.len(),
         plan.duration(),
         c.rate,
-        pose_words::<P, N>(&current)
+        parse::pose_words::<P, N>(&current)
     ));
 
     // Arm: hold the present positions, then torque on.

@@ -214,14 +214,25 @@ fn config_prints_a_template_for_every_supported_type_and_other_robots_are_refuse
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("spatial-pose with 5 cables is not supported: spatial-pose runs with 6 to 8 cables"));
     // Every example robot reads; the commands that run only the seed's type say so and exit 2 before
-    // anything moves (here `home --mock`).
+    // anything moves (here `calibrate load --mock`).
     let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
     for name in ["seed", "planar-point-3", "wall-plotter", "maslow", "hangprinter", "ipanema-8"] {
         let file = examples.join(format!("{name}.toml"));
         let out = run(BIN, &["config", "--robot", file.to_str().unwrap()], Duration::from_secs(30));
         assert_eq!(out.status.code(), Some(0), "{name}: {}", stderr(&out));
         if name != "seed" {
-            let args = ["home", "--mock", "--robot", file.to_str().unwrap(), "--pose", "0.1,0.1"];
+            let out_file = dir.join(format!("{name}-load.toml"));
+            let args = [
+                "calibrate",
+                "load",
+                "--mock",
+                "--robot",
+                file.to_str().unwrap(),
+                "--weight",
+                "0.2",
+                "--out",
+                out_file.to_str().unwrap(),
+            ];
             let run_out = run(BIN, &args, Duration::from_secs(60));
             let err = stderr(&run_out);
             assert_eq!(run_out.status.code(), Some(2), "{name}: {err}");
@@ -779,6 +790,41 @@ fn home_writes_a_homed_robot_that_run_accepts() {
     let s = json_stdout(&out);
     let p = s["start_pose"].as_array().unwrap();
     assert!((p[0].as_f64().unwrap() - 0.20).abs() < 0.003 && (p[1].as_f64().unwrap() + 0.10).abs() < 0.003, "{s}");
+}
+
+#[test]
+fn a_suspended_robot_is_homed_under_its_weight_and_runs_from_there() {
+    let _turn = serial();
+    let dir = scratch("home-maslow");
+    let homed = dir.join("homed.toml");
+    // The Maslow-like frame: a 1 kg sled hanging in a plane tilted 15 degrees from vertical, on the
+    // real-time bus. (A wall plotter's pen hangs at 1.5 N a cable, within the uncalibrated load
+    // reading's noise on a loaded machine's real-time loop: seen -0.4 N estimated for 100 ms, a
+    // slack stop. Its runs are tested on the simulated clock above.)
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots/maslow.toml");
+    let robot = file.to_str().unwrap();
+    let mock = MockBus::spawn(BIN, &["--robot", robot, "--start=0.1,0.05"]);
+    let out = run(
+        BIN,
+        &["home", "--port", &mock.path, "--robot", robot, "--pose=0.1,0.05", "--out", homed.to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    // The targets hold the sled's 9.5 N: the hold is supervised like a run (slack, over-tension).
+    assert!(stderr(&out).contains("homed at x = 0.1000 m, y = 0.0500 m; pretension"), "{}", stderr(&out));
+    assert!(std::fs::read_to_string(&homed).unwrap().contains("gravity_m_s2"), "the homed file keeps the platform");
+    let out = run(
+        BIN,
+        &["run", "circle", "--port", &mock.path, "--robot", homed.to_str().unwrap(), "--laps", "0.1", "--json", "-q"],
+        Duration::from_secs(120),
+    );
+    let _ = mock.stop();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!(s["outcome"], "completed", "{s}");
+    // The homed file locates the sled where it was declared, within the anchor errors' ~3 mm.
+    let p: Vec<f64> = s["start_pose"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!((p[0] - 0.1).hypot(p[1] - 0.05) < 0.003, "{s}");
 }
 
 #[test]

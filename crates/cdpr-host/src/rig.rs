@@ -13,7 +13,8 @@
 use std::io;
 use std::time::Duration;
 
-use cdpr_core::{MotionPattern, Robot};
+use cdpr_core::any_robot::AnyRobot;
+use cdpr_core::{MotionPattern, Robot, with_any_robot};
 use cdpr_servo::link::{SimLink, SimTime, VirtualLink};
 use cdpr_servo::port::{Port, SerialOptions};
 use cdpr_servo::{Bus, BusConfig};
@@ -82,6 +83,11 @@ fn bus_config(baud: u32) -> BusConfig {
 }
 
 impl Rig {
+    /// [`Rig::open`] with the plant's robot of whichever type `plant_base` holds.
+    pub fn open_any(target: &Target, baud: u32, plant_base: &AnyRobot) -> Result<Rig, HostError> {
+        with_any_robot!(plant_base, r => Rig::open(target, baud, r))
+    }
+
     /// Opens `target` at `baud`; a mock builds its plant on `plant_base` (the robot whose truth the
     /// simulator keeps), of any type. A port that cannot be opened is a [`Kind::Bus`] error.
     pub fn open<P: MotionPattern<N>, const N: usize, const M: usize>(

@@ -6,7 +6,7 @@ use cdpr_servo::port::{RtsDirection, SerialOptions};
 use cdpr_sim::PlantConfig;
 use clap::Args;
 
-use super::robot::LoadedRobot;
+use super::robot::{AnyLoaded, LoadedRobot};
 use crate::exit;
 
 /// Where the servos are.
@@ -56,5 +56,15 @@ impl BusArgs {
             },
         };
         Rig::open(&target, self.baud, &robot.plant_base()).map_err(exit::host)
+    }
+
+    /// Opens the bus for a robot of any type: the port, or the mock's plant `plant` built on
+    /// `loaded`'s plant base (`AnyLoaded::plant_base`) resting at `start` (the pattern's coordinates).
+    pub fn open_any(&self, loaded: &AnyLoaded, start: Vec<f64>, plant: PlantConfig) -> anyhow::Result<Rig> {
+        let target = match &self.port {
+            Some(p) => Target::Port(p.clone(), serial_options(self.rts.as_deref(), self.baud)),
+            None => Target::Mock { realtime: false, start, plant: Box::new(plant) },
+        };
+        Rig::open_any(&target, self.baud, &loaded.plant_base()).map_err(exit::host)
     }
 }

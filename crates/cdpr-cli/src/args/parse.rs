@@ -60,3 +60,25 @@ pub fn coordinates(s: &str) -> Result<Coordinates, String> {
     }
     Ok(Coordinates(v))
 }
+
+/// The pose in words, each coordinate with its name and unit (the seed's x, y, phi).
+pub fn pose_words<P: cdpr_core::MotionPattern<N>, const N: usize>(
+    pose: &cdpr_core::nalgebra::SVector<f64, N>,
+) -> String {
+    let spatial_angles = ["alpha", "beta", "gamma"];
+    let mut angle = 0;
+    P::AXES
+        .iter()
+        .zip(pose.iter())
+        .map(|(&a, v)| {
+            if a < 3 {
+                format!("{} = {v:.4} m", ["x", "y", "z"][a])
+            } else {
+                let n = if P::PLANAR { "phi" } else { spatial_angles[angle.min(2)] };
+                angle += 1;
+                format!("{n} = {v:.4} rad")
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
