@@ -1,4 +1,5 @@
-//! `cdpr-cli`: drives a four-cable planar robot over a Feetech servo bus, the pty mock, or the simulator.
+//! `cdpr-cli`: drives a cable robot (the seed's four-cable planar robot, or any supported robot file)
+//! over a Feetech servo bus, the pty mock, or the simulator.
 //!
 //! `main` parses the arguments and maps the outcome to an exit code (see [`exit`]); each subcommand is
 //! one module. Data (summaries, reports, tables) goes to stdout, logs and progress to stderr.
@@ -52,7 +53,7 @@ mod signals;
 mod simulate;
 mod workspace;
 
-/// Drive a cable-driven parallel robot (four Feetech SM30 servos on RS485) or its simulator.
+/// Drive a cable-driven parallel robot on Feetech SM30 servos (RS485; one per cable, the seed has four) or its simulator.
 ///
 /// Units are SI: positions in m, angles in rad (`--start-angle` in degrees), speeds in m/s.
 #[derive(Parser, Debug)]

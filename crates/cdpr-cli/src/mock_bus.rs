@@ -1,4 +1,4 @@
-//! `mock-bus`: the simulated robot (servos 1-4 on the plant of `--mock`) served on a pseudo-terminal.
+//! `mock-bus`: the simulated robot (servos 1-M on the plant of `--mock`, for any supported robot file) served on a pseudo-terminal.
 //! The pty path is the first line of stdout; the server runs until SIGINT or SIGTERM, then prints its
 //! instruction counts as one JSON line on stdout (e.g. `goal_position_writes`) and exits 0.
 

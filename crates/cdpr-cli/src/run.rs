@@ -41,7 +41,8 @@ use crate::progress::Progress;
 /// `run`'s trajectories.
 #[derive(Subcommand, Debug)]
 pub enum RunCommand {
-    /// The seed paper's circle (eq. 7): X = R cos(s) + x', Y = R sin(s) + y'.
+    /// A circle: the seed paper's (eq. 7, X = R cos(s) + x', Y = R sin(s) + y') for the seed; any
+    /// other robot its own default circle (`--radius`, `--center`, `--z`).
     Circle(CircleArgs),
     /// A path from a file: CSV rows `x,y[,phi]` in m, or SVG path data (M L H V C S Q T Z).
     Path(PathArgs),
