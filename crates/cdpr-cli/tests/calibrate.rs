@@ -49,6 +49,13 @@ fn a_sheet_calibration_beats_the_uncalibrated_model_on_the_circle() {
     let r = json_stdout(&out);
     assert_eq!(r["samples"], 9 + 50, "the 9 targets and 50 free poses");
     assert!(r["converged"].as_bool().unwrap(), "{r}");
+    // The guard's trial fit held every fifth free pose out (10 of 50) and explains them better than
+    // the nominal file: 2 mm anchor errors leave 0.14-0.73 mm of length residual on four cables over
+    // three degrees of freedom, a sheet calibration 0.03-0.05 mm (seeds 0-3, 101-105; this seed:
+    // 0.57 and 0.04 mm).
+    let h = &r["holdout"];
+    assert_eq!(h["free_poses_held_out"], 10, "{r}");
+    assert!(h["after_mm"].as_f64().unwrap() < 0.5 * h["before_mm"].as_f64().unwrap(), "{r}");
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.contains("[calibration.geometry]") && text.contains("sheet 3x3"), "{text}");
     let sim = |robot: &str| {

@@ -10,7 +10,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context as _;
-use cdpr_core::calibration::{FitOptions, Frame, Sample, fit};
+use cdpr_core::calibration::{FitOptions, Frame, Sample, consistency_rms, fit};
 use cdpr_core::control::ControlKind;
 use cdpr_core::description::{CalibrationRecord, Description};
 use cdpr_core::nalgebra::SVector;
@@ -62,6 +62,9 @@ pub struct GeometryArgs {
     pub json: bool,
 }
 
+/// Every HOLD_OUT-th sample of a free pose is held out of the guard's trial fit (a fifth).
+const HOLD_OUT: usize = 5;
+
 /// The set tension of the samples: half the limits about their mean (about 5 N on the seed): every
 /// cable taut, the stretch small.
 const TENSION_LEVEL: f64 = 0.65;
@@ -75,8 +78,13 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
             return Err(exit::coded(exit::USAGE, format!("{name} {v} must be finite and >= 0")));
         }
     }
-    if a.self_poses.is_some_and(|n| !(5..=500).contains(&n)) {
-        return Err(exit::coded(exit::USAGE, "--self N takes 5 to 500 poses"));
+    // 16 samples take part in a fit at least (`cdpr_core::calibration`); the guard's trial fit holds a
+    // fifth of the free poses out: 18 poses and home leave 16.
+    if a.self_poses.is_some_and(|n| !(18..=500).contains(&n)) {
+        return Err(exit::coded(
+            exit::USAGE,
+            "--self N takes 18 to 500 poses (a fit needs 16 samples after a fifth of the poses are held out for its check)",
+        ));
     }
     let loaded = robot_arg::load(a.robot.as_deref())?;
     let robot = loaded.robot.clone();
@@ -134,8 +142,49 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
         options.placement_sigma = (a.placement_error_mm * 1e-3).max(1e-5);
         options.rotation_sigma = (a.placement_error_mrad * 1e-3).max(1e-4);
     }
-    let fitted = fit(&robot, &samples, &options)
-        .map_err(|e| exit::coded(exit::REFUSED, format!("geometry calibration: {e}")))?;
+    let refused =
+        |e: cdpr_core::calibration::CalibrationError| exit::coded(exit::REFUSED, format!("geometry calibration: {e}"));
+    // The guard: every HOLD_OUT-th free pose is held out of a trial fit, which must explain them
+    // better than the file it started from (`consistency_rms`: their poses are unknown, but four
+    // cables over-determine each). Then the file is fitted on every sample, as it is written.
+    // (A known point held out instead judges the frame too, but one target's 0.3 mm placement error
+    // outweighs the geometry's own error near the sheet's centre: it refused 2 of 12 sheet
+    // calibrations that halve the circle's error.)
+    let held: Vec<usize> =
+        (0..samples.len()).filter(|&k| k > 0 && samples[k].known.is_none() && k % HOLD_OUT == 0).collect();
+    let kept: Vec<Sample<4>> = (0..samples.len()).filter(|k| !held.contains(k)).map(|k| samples[k]).collect();
+    let out: Vec<Sample<4>> = held.iter().map(|&k| samples[k]).collect();
+    let trial = fit(&robot, &kept, &options).map_err(|e| {
+        exit::coded(
+            exit::REFUSED,
+            format!("geometry calibration, holding {} free poses out for the check: {e}", out.len()),
+        )
+    })?;
+    let (before, after) = (consistency_rms(&robot, &out), consistency_rms(&trial.robot, &out));
+    let guard =
+        serde_json::json!({ "free_poses_held_out": out.len(), "before_mm": before * 1e3, "after_mm": after * 1e3 });
+    if !(after <= before) {
+        let msg = format!(
+            "geometry calibration: the fit explains the {} free poses held out of it worse than {} does \
+             ({:.4} mm of length residual rms against {:.4} mm): nothing written. Take more poses (--self, \
+             --free), or keep {}",
+            out.len(),
+            loaded.name,
+            after * 1e3,
+            before * 1e3,
+            loaded.name
+        );
+        if a.json {
+            outln!(
+                "{}",
+                serde_json::to_string_pretty(
+                    &serde_json::json!({ "outcome": "refused", "message": msg, "holdout": guard })
+                )?
+            );
+        }
+        return Err(exit::coded(exit::REFUSED, msg));
+    }
+    let fitted = fit(&robot, &samples, &options).map_err(refused)?;
     let r = &fitted.report;
     let mut d = Description::of(&fitted.robot, &format!("{} calibrated ({method})", loaded.name));
     d.platform = loaded.description.platform.clone();
@@ -160,7 +209,7 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
             "anchor_std_mm": r.anchor_std.map(|a| [a[0] * 1e3, a[1] * 1e3]),
             "drum_scale": r.drum_scale, "drum_scale_std": r.drum_scale_std,
             "offset_mm": r.offset.map(|v| v * 1e3), "offset_std_mm": r.offset_std.map(|v| v * 1e3),
-            "out": a.out,
+            "holdout": guard, "out": a.out,
         });
         outln!("{}", serde_json::to_string_pretty(&j)?);
     } else {
@@ -184,11 +233,13 @@ pub fn run(a: &GeometryArgs) -> anyhow::Result<u8> {
                 r.anchor_std[i][1] * 1e3
             );
         }
+        outln!("outliers rejected: {:?} (threshold {:.3} mm)", r.outliers, r.outlier_threshold_m * 1e3);
         outln!(
-            "outliers rejected: {:?} (threshold {:.3} mm); held-out error: {}",
-            r.outliers,
-            r.outlier_threshold_m * 1e3,
-            r.holdout_error_m.map_or("none held out".to_string(), |v| format!("{:.3} mm", v * 1e3))
+            "held out of a trial fit: {} free poses, length residual rms {:.4} mm with {}, {:.4} mm fitted without them",
+            out.len(),
+            before * 1e3,
+            loaded.name,
+            after * 1e3
         );
         outln!(
             "written to {} (judge it by trajectory error: `simulate circle --robot {}`)",

@@ -163,6 +163,41 @@ pub struct Fitted<const M: usize> {
     pub report: Report<M>,
 }
 
+/// The position error (m) at which `robot` places a known point: forward kinematics of the sample's
+/// encoders against the pose it was placed at; infinite if forward kinematics fails, `None` for a
+/// sample of an unknown pose.
+pub fn known_point_error<const M: usize>(robot: &PlanarRobot<M>, sample: &Sample<M>) -> Option<f64> {
+    let known = sample.known?;
+    Some(match pose_from_encoders(robot, &sample.steps, &sample.tensions, &known, &FkSettings::default()) {
+        Ok(r) => (r.pose.fixed_rows::<2>(0) - known.fixed_rows::<2>(0)).norm(),
+        Err(_) => f64::INFINITY,
+    })
+}
+
+/// How well `robot` explains resting samples whose poses are not known: the root mean square over
+/// `samples` of forward kinematics' length residual (m), each pose found from its encoders (from its
+/// known pose if it has one, else the frame's centre). Four cables on three degrees of freedom
+/// over-determine each pose, so a geometry closer to the machine leaves smaller residuals on samples
+/// it was not fitted to: the measure by which a calibration is judged against the file it started
+/// from. Infinite if forward kinematics fails on a sample.
+pub fn consistency_rms<const M: usize>(robot: &PlanarRobot<M>, samples: &[Sample<M>]) -> f64 {
+    if samples.is_empty() {
+        return 0.0;
+    }
+    let settings = FkSettings::default();
+    let sum: f64 = samples
+        .iter()
+        .map(|s| {
+            let guess = s.known.unwrap_or_else(|| robot.centre_pose());
+            match pose_from_encoders(robot, &s.steps, &s.tensions, &guess, &settings) {
+                Ok(r) if r.converged || r.residual.is_finite() => r.residual * r.residual,
+                _ => f64::INFINITY,
+            }
+        })
+        .sum();
+    (sum / samples.len() as f64).sqrt()
+}
+
 /// Calibrates `robot`'s anchors, drum scales and length offsets from `samples`.
 ///
 /// Standard deviations come from the inverse of the Gauss-Newton normal matrix at the solution with the
@@ -255,20 +290,9 @@ fn finish<const M: usize>(
     let used = problem.used.len();
     let residual_rms = sums.map(|s| (s / used as f64).sqrt());
 
-    let settings = FkSettings::default();
-    let holdout_errors_m: Vec<f64> = options
-        .holdout
-        .iter()
-        .map(|&h| {
-            let s = &samples[h];
-            // Hold-out indices were checked to be known points.
-            let known = s.known.unwrap_or_default();
-            match pose_from_encoders(&fitted, &s.steps, &s.tensions, &known, &settings) {
-                Ok(r) => (r.pose.fixed_rows::<2>(0) - known.fixed_rows::<2>(0)).norm(),
-                Err(_) => f64::INFINITY,
-            }
-        })
-        .collect();
+    // Hold-out indices were checked to be known points.
+    let holdout_errors_m: Vec<f64> =
+        options.holdout.iter().map(|&h| known_point_error(&fitted, &samples[h]).unwrap_or(f64::INFINITY)).collect();
     let holdout_error_m = holdout_errors_m.iter().copied().reduce(f64::max);
 
     let rows = solution.rows.len();

@@ -316,3 +316,20 @@ fn jacobian_rows_match_finite_differences() {
         assert!((fd - gradient[j]).abs() < tol, "parameter {j}: {fd} vs {}", gradient[j]);
     }
 }
+
+#[test]
+fn consistency_judges_a_geometry_on_samples_whose_poses_are_unknown() {
+    let mut rng = Lcg(77);
+    let truth = true_robot(&mut rng);
+    let samples: Vec<Sample<4>> =
+        free_poses(&mut rng, 30).iter().map(|p| sample(steps_at(&truth, p, Some(&mut rng)), None)).collect();
+    let exact = consistency_rms(&truth, &samples);
+    let nominal = consistency_rms(&seed::robot(), &samples);
+    // The true geometry leaves only the count noise: +-1 step (25 um of cable) on each of four cables,
+    // some 20 um of residual. The nominal file, 2 mm off at every anchor and 0.2 % off on the drums,
+    // cannot explain the four lengths at once: a residual of a millimetre's order, well above it.
+    eprintln!("consistency: true {:.1} um, nominal {:.1} um", exact * 1e6, nominal * 1e6);
+    assert!(exact < 3e-5, "true geometry: {:.1} um", exact * 1e6);
+    assert!(nominal > 10.0 * exact, "nominal {:.1} um against true {:.1} um", nominal * 1e6, exact * 1e6);
+    assert_eq!(consistency_rms(&truth, &[]), 0.0);
+}
