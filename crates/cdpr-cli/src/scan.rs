@@ -41,7 +41,10 @@ pub struct Found {
     mode: i32,
     multi_turn: bool,
     return_delay_us: i32,
+    /// The baud rate register's code (0 is 1 Mbit/s).
     baud_code: i32,
+    /// The baud rate it stands for, bit/s (`None` for a code outside the eight).
+    baud: Option<u32>,
     position: i32,
     torque_enabled: bool,
     alarms: String,
@@ -67,6 +70,7 @@ pub fn describe(bus: &mut ServoBus, id: ServoId) -> anyhow::Result<Found> {
         multi_turn: min == 0 && max == 0 && (phase as u8) & PHASE_MULTI_TURN != 0,
         return_delay_us: 2 * reg(bus, id, &register::RETURN_DELAY)?,
         baud_code: reg(bus, id, &register::BAUD)?,
+        baud: u8::try_from(reg(bus, id, &register::BAUD)?).ok().and_then(register::baud_from_code),
         position: reg(bus, id, &register::PRESENT_POSITION)?,
         torque_enabled: reg(bus, id, &register::TORQUE_ENABLE)? != 0,
         alarms: ping.alarms.to_string(),
@@ -112,10 +116,10 @@ pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
         if found.is_empty() {
             eprintln!("cdpr-cli: no servo answered on {} at {} bit/s (wiring, power, baud?)", rig.label, a.bus.baud);
         }
-        outln!("id  model  fw     volt  temp  mode  multi-turn  ret.delay  baud  position  torque  alarms");
+        outln!("id  model  fw     volt  temp  mode  multi-turn  ret.delay  baud bit/s  position  torque  alarms");
         for f in &found {
             outln!(
-                "{:<3} {:<6} {:<6} {:<5.1} {:<5} {:<5} {:<11} {:<10} {:<5} {:<9} {:<7} {}",
+                "{:<3} {:<6} {:<6} {:<5.1} {:<5} {:<5} {:<11} {:<10} {:<10} {:<9} {:<7} {}",
                 f.id,
                 f.model,
                 f.firmware,
@@ -124,7 +128,7 @@ pub fn run(a: &ScanArgs) -> anyhow::Result<u8> {
                 f.mode,
                 if f.multi_turn { "yes" } else { "no" },
                 format!("{} us", f.return_delay_us),
-                f.baud_code,
+                f.baud.map_or(format!("code {}", f.baud_code), |b| b.to_string()),
                 f.position,
                 if f.torque_enabled { "on" } else { "off" },
                 f.alarms

@@ -749,6 +749,8 @@ fn scan_finds_the_four_servos_of_the_mock_in_multi_turn_mode() {
     let ids: Vec<u64> = found.as_array().unwrap().iter().map(|f| f["id"].as_u64().unwrap()).collect();
     assert_eq!(ids, vec![1, 2, 3, 4]);
     assert!(found.as_array().unwrap().iter().all(|f| f["multi_turn"] == true));
+    // The register's code 0 is the 1 Mbit/s the mock runs at; the table says so in bit/s.
+    assert!(found.as_array().unwrap().iter().all(|f| f["baud_code"] == 0 && f["baud"] == 1_000_000), "{found}");
 }
 
 #[test]
