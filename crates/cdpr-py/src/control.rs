@@ -4,6 +4,7 @@
 
 use cdpr_core::control::{Command, ControlConfig, ControlInput, ControlKind, Controller};
 use cdpr_core::cycle::{Cycle, CycleConfig, Flags};
+use cdpr_core::platform::Platform;
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::session::{Outcome, PlanSample, SampledPlan, Session, SessionConfig};
 use cdpr_core::{MotionPattern, Robot, SeedRobot};
@@ -121,19 +122,87 @@ fn apply_cycle_gains(
     Ok(())
 }
 
-/// The error for what the controller and the simulator do not run yet: robots other than the seed's type.
+/// The error for what `simulate` does not run yet: robots other than the seed's type.
 fn seed_type_only(what: &str, robot: &AnyRobot) -> Error {
     let t = robot.robot_type();
     Error::input(format!(
-        "{what} runs planar-pose robots with 4 cables so far (the control cycle and the simulated plant \
-         have no gravity nor other types yet), not {} with {} cables",
+        "{what} runs planar-pose robots with 4 cables so far, not {} with {} cables (`cdpr-cli simulate \
+         circle --robot FILE` simulates every type; cdpr.Controller steps any robot's controller)",
         t.pattern, t.cables
     ))
 }
 
-/// A controller with its own robot (the model it believes in).
-enum AnyController {
-    PlanarPose4(SeedRobot, Controller<4>),
+/// A controller with its own robot (the model it believes in), of any supported type, behind one
+/// object: its pose has `dims().0` coordinates and it drives `dims().1` cables.
+trait AnyController: Send + Sync {
+    /// (degrees of freedom, cables).
+    fn dims(&self) -> (usize, usize);
+    /// One step at set pose `pose` (the weight of `platform`, if given, added to `wrench`).
+    fn step(
+        &mut self,
+        pose: &[f64],
+        tensions: Option<&[f64]>,
+        wrench: Option<&[f64]>,
+        platform: Option<&Platform>,
+        dt: f64,
+    ) -> Result<Cmd, Error>;
+    fn reset(&mut self);
+    fn length_correction(&self) -> Vec<f64>;
+    fn config(&self) -> ControlConfig;
+}
+
+/// The controller of one robot type.
+struct Typed<P: MotionPattern<N>, const N: usize, const M: usize> {
+    robot: Robot<P, N, M>,
+    controller: Controller<M>,
+}
+
+impl<P: MotionPattern<N>, const N: usize, const M: usize> AnyController for Typed<P, N, M> {
+    fn dims(&self) -> (usize, usize) {
+        (N, M)
+    }
+    fn step(
+        &mut self,
+        pose: &[f64],
+        tensions: Option<&[f64]>,
+        wrench: Option<&[f64]>,
+        platform: Option<&Platform>,
+        dt: f64,
+    ) -> Result<Cmd, Error> {
+        let pose_set = SVector::<f64, N>::from_column_slice(pose);
+        let mut wrench_set = wrench.map_or_else(SVector::zeros, SVector::from_column_slice);
+        if let Some(p) = platform {
+            wrench_set += p.weight::<P, N>(&pose_set);
+        }
+        let input = ControlInput {
+            pose_set,
+            wrench_set,
+            tensions: tensions.map(SVector::from_column_slice),
+            dt,
+            level: cdpr_core::control::TensionLevel::FULL,
+        };
+        self.controller
+            .step(&self.robot, &input)
+            .map(|c| cmd(&c))
+            .map_err(|error| Error::Core { context: "step".into(), error })
+    }
+    fn reset(&mut self) {
+        self.controller.reset();
+    }
+    fn length_correction(&self) -> Vec<f64> {
+        self.controller.length_correction().iter().copied().collect()
+    }
+    fn config(&self) -> ControlConfig {
+        *self.controller.config()
+    }
+}
+
+fn controller_of<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    config: ControlConfig,
+) -> Result<Box<dyn AnyController>, Error> {
+    let controller = Controller::new(robot, config).map_err(Error::from)?;
+    Ok(Box::new(Typed { robot: robot.clone(), controller }))
 }
 
 /// One cycle's command, as Python values.
@@ -164,24 +233,6 @@ fn cmd<const N: usize, const M: usize>(c: &Command<N, M>) -> Cmd {
     }
 }
 
-fn step_one<P: MotionPattern<N>, const N: usize, const M: usize>(
-    robot: &Robot<P, N, M>,
-    ctl: &mut Controller<M>,
-    pose: &[f64],
-    tensions: Option<&[f64]>,
-    wrench: Option<&[f64]>,
-    dt: f64,
-) -> Result<Cmd, Error> {
-    let input = ControlInput {
-        pose_set: SVector::from_column_slice(pose),
-        wrench_set: wrench.map_or_else(SVector::zeros, SVector::from_column_slice),
-        tensions: tensions.map(SVector::from_column_slice),
-        dt,
-        level: cdpr_core::control::TensionLevel::FULL,
-    };
-    ctl.step(robot, &input).map(|c| cmd(&c)).map_err(|error| Error::Core { context: "step".into(), error })
-}
-
 fn vector_arg(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<f64>> {
     let a = float_array(obj, name)?;
     if a.shape() != [len] {
@@ -198,9 +249,11 @@ fn bits(py: Python<'_>, mask: u32, m: usize) -> PyResult<Py<PyAny>> {
 /// plant: call `step` once per control period with the set pose and the measured tensions.
 #[pyclass(module = "cdpr", name = "Controller")]
 pub struct PyController {
-    inner: AnyController,
+    inner: Box<dyn AnyController>,
     kind: ControlKind,
     period: f64,
+    /// The robot file's platform where it gives gravity: its weight joins the planned wrench.
+    platform: Option<Platform>,
 }
 
 #[pymethods]
@@ -218,22 +271,18 @@ impl PyController {
         check_period(period)?;
         let mut config = ControlConfig::new(k);
         apply_control_gains(&mut config, gains)?;
-        let inner = match robot.inner() {
-            AnyRobot::PlanarPose4(r) => {
-                AnyController::PlanarPose4(r.clone(), Controller::new(r, config).map_err(Error::from)?)
-            }
-            other => return Err(seed_type_only("Controller", other).into()),
-        };
-        Ok(PyController { inner, kind: k, period })
+        let inner = cdpr_core::with_any_robot!(robot.inner(), r => controller_of(r, config))?;
+        Ok(PyController { inner, kind: k, period, platform: robot.gravity_platform() })
     }
 
     /// One control step. `pose_set` (dof,), `measured_tensions` (m,) N or None (the hybrid
     /// controller's feedback), `wrench_set` (dof,) the planned external wrench (default zero), `dt` the
-    /// time since the previous step, s (default: the controller's period). Returns a dict: lengths (m,
-    /// commanded rest lengths), steps (int32 winch goals), pose_command, tensions_set, status and
-    /// reason (cdpr.Status / cdpr.Reason codes of the tension distribution), saturated (bool per
-    /// cable), pose_saturated and infeasible.
-    #[pyo3(signature = (pose_set, measured_tensions = None, wrench_set = None, dt = None))]
+    /// time since the previous step, s (default: the controller's period). When the robot file gives
+    /// gravity the platform's weight at the set pose is added to the wrench (`weight=False`: not).
+    /// Returns a dict: lengths (m, commanded rest lengths), steps (int32 winch goals), pose_command,
+    /// tensions_set, status and reason (cdpr.Status / cdpr.Reason codes of the tension
+    /// distribution), saturated (bool per cable), pose_saturated and infeasible.
+    #[pyo3(signature = (pose_set, measured_tensions = None, wrench_set = None, dt = None, weight = true))]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -241,10 +290,9 @@ impl PyController {
         measured_tensions: Option<&Bound<'py, PyAny>>,
         wrench_set: Option<&Bound<'py, PyAny>>,
         dt: Option<f64>,
+        weight: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (n, m) = match &self.inner {
-            AnyController::PlanarPose4(..) => (3, 4),
-        };
+        let (n, m) = self.inner.dims();
         let pose = vector_arg(pose_set, "pose_set", n)?;
         let f =
             measured_tensions.filter(|x| !x.is_none()).map(|x| vector_arg(x, "measured_tensions", m)).transpose()?;
@@ -253,9 +301,8 @@ impl PyController {
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(Error::input(format!("dt {dt} s must be finite and non-negative")).into());
         }
-        let c = match &mut self.inner {
-            AnyController::PlanarPose4(r, ctl) => step_one(r, ctl, &pose, f.as_deref(), w.as_deref(), dt)?,
-        };
+        let platform = self.platform.filter(|_| weight);
+        let c = self.inner.step(&pose, f.as_deref(), w.as_deref(), platform.as_ref(), dt)?;
         let d = PyDict::new(py);
         d.set_item("lengths", output(py, c.lengths, &[], &[m])?)?;
         d.set_item("steps", output(py, c.steps, &[], &[m])?)?;
@@ -271,17 +318,13 @@ impl PyController {
 
     /// Forgets all memory: the force- and position-loop corrections, the homing pretension.
     fn reset(&mut self) {
-        match &mut self.inner {
-            AnyController::PlanarPose4(_, c) => c.reset(),
-        }
+        self.inner.reset();
     }
 
     /// The accumulated force-loop length correction per cable, m.
     #[getter]
     fn length_correction(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let v: Vec<f64> = match &self.inner {
-            AnyController::PlanarPose4(_, c) => c.length_correction().iter().copied().collect(),
-        };
+        let v = self.inner.length_correction();
         let m = v.len();
         output(py, v, &[], &[m])
     }
@@ -301,9 +344,7 @@ impl PyController {
     /// The settings in force (gains and limits, SI).
     #[getter]
     fn settings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = match &self.inner {
-            AnyController::PlanarPose4(_, c) => *c.config(),
-        };
+        let c = self.inner.config();
         let d = PyDict::new(py);
         d.set_item("tension_margin", c.tension_margin)?;
         d.set_item("force_gain", c.force_gain)?;

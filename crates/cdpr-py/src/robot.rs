@@ -238,6 +238,11 @@ impl PyRobot {
         self.platform.as_ref().map(|(_, p)| p).filter(|p| weight && p.has_gravity())
     }
 
+    /// The file's platform, when it gives gravity (its weight is then part of the statics).
+    pub fn gravity_platform(&self) -> Option<Platform> {
+        self.weight(true).copied()
+    }
+
     /// The robot inside.
     pub fn inner(&self) -> &AnyRobot {
         &self.inner

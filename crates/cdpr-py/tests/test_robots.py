@@ -200,7 +200,38 @@ def test_a_spatial_circle_lies_in_the_horizontal_plane_at_its_height():
 
 def test_what_runs_only_on_the_seed_type_says_so():
     robot = load("wall-plotter")
-    with pytest.raises(cdpr.InputError, match=r"Controller runs planar-pose robots with 4 cables so far.*planar-point"):
-        cdpr.Controller(robot)
-    with pytest.raises(cdpr.InputError, match=r"simulate runs planar-pose robots with 4 cables so far"):
+    with pytest.raises(cdpr.InputError, match=r"simulate runs planar-pose robots with 4 cables so far.*planar-point"):
         cdpr.simulate(robot)
+
+
+@pytest.mark.parametrize("name", list(EXAMPLES))
+def test_the_controller_steps_every_robot_with_its_shapes(name):
+    _, dof, cables, pose = EXAMPLES[name]
+    robot = load(name)
+    c = cdpr.Controller(robot, "tension")
+    cmd = c.step(pose)
+    assert cmd["lengths"].shape == cmd["tensions_set"].shape == cmd["steps"].shape == (cables,)
+    assert cmd["pose_command"].shape == (dof,) and cmd["saturated"].shape == (cables,)
+    # The planned tensions are the statics' with the weight (robot.tensions balances it too), inside
+    # the limits by the controller's 0.5 N margin; the commanded rest lengths carry them at the IK
+    # lengths by Hooke's law on the rest length (1e-9 relative: rounding).
+    f = cmd["tensions_set"]
+    a = robot.structure_matrix(pose)
+    weight = robot.tensions(pose).tensions
+    assert np.abs(a @ f - a @ weight).max() < 1e-9, (f, weight)
+    lengths = robot.inverse_kinematics(pose)
+    assert np.allclose(robot.axial_stiffness * (lengths - cmd["lengths"]) / cmd["lengths"], f, rtol=1e-9, atol=0)
+    assert len(c.length_correction) == cables
+
+
+def test_the_wall_plotter_controller_plans_the_tensions_that_hold_its_pen():
+    robot = load("wall-plotter")
+    pose = [0.1, -0.5]
+    f1, f2 = hand_tensions(*pose)
+    # Two cables, two degrees of freedom: the tensions are unique, the 2 x 2 solve by hand (1e-9 N:
+    # rounding), with the weight; without it the zero wrench needs tensions below f_min.
+    got = cdpr.Controller(robot, "tension").step(pose)
+    assert np.allclose(got["tensions_set"], [f1, f2], atol=1e-9), got["tensions_set"]
+    assert not got["infeasible"]
+    bare = cdpr.Controller(robot, "tension").step(pose, weight=False)
+    assert bare["infeasible"]

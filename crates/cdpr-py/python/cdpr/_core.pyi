@@ -210,9 +210,9 @@ class TrajectorySamples:
 
 @final
 class Controller:
-    """A position, tension or hybrid controller (the seed's Fig. 4) for closing the loop around any
-    plant; call ``step`` once per control period. The bare controller: tension filtering and
-    supervision belong to the control cycle that ``simulate`` runs."""
+    """A position, tension or hybrid controller (the seed's Fig. 4) of any supported robot, for
+    closing the loop around any plant; call ``step`` once per control period. The bare controller:
+    tension filtering and supervision belong to the control cycle that ``simulate`` runs."""
 
     def __new__(
         cls,
@@ -230,9 +230,12 @@ class Controller:
         measured_tensions: Optional[_ArrayLike] = None,
         wrench_set: Optional[_ArrayLike] = None,
         dt: Optional[float] = None,
+        weight: bool = True,
     ) -> dict[str, Any]:
         """One step of ``dt`` s (default ``period``): lengths (m), steps (int32), pose_command,
-        tensions_set, status, reason, saturated (bool per cable), pose_saturated, infeasible."""
+        tensions_set, status, reason, saturated (bool per cable), pose_saturated, infeasible. The
+        platform's weight joins ``wrench_set`` when the robot file gives gravity (``weight=False``:
+        not)."""
     def reset(self) -> None:
         """Forget the force- and position-loop corrections and the homing pretension."""
     @property
