@@ -7,7 +7,7 @@ use cdpr_core::cycle::{Cycle, CycleConfig, Flags};
 use cdpr_core::platform::Platform;
 use cdpr_core::sensing::TensionSensor;
 use cdpr_core::session::{Outcome, PlanSample, SampledPlan, Session, SessionConfig};
-use cdpr_core::{MotionPattern, Robot, SeedRobot};
+use cdpr_core::{MotionPattern, Robot};
 use cdpr_sim::{Plant, PlantConfig, Record, Summary};
 use nalgebra::SVector;
 use numpy::PyUntypedArrayMethods;
@@ -364,24 +364,24 @@ impl PyController {
 }
 
 /// One simulated run.
-struct Run {
-    record: Record<4>,
+struct Run<const M: usize, const N: usize> {
+    record: Record<M, N>,
     summary: Summary,
 }
 
 /// One controller on a fresh plant at the plan's start, located by forward kinematics of the first
 /// readings, driven by the runner until it ends the run (as `cdpr_sim::scenario::Scenario::run_with`).
-fn run_one(
-    robot: &SeedRobot,
-    plan: &SampledPlan<3>,
+fn run_one<P: MotionPattern<N>, const N: usize, const M: usize>(
+    robot: &Robot<P, N, M>,
+    plan: &SampledPlan<N>,
     config: &CycleConfig,
     runner: &SessionConfig,
     plant: &PlantConfig,
-    sensor: TensionSensor<4>,
-) -> Result<Run, Error> {
+    sensor: TensionSensor<M>,
+) -> Result<Run<M, N>, Error> {
     let core = |error| Error::Core { context: "simulate".into(), error };
     let start = plan.samples.first().map(|s| s.pose).ok_or_else(|| Error::input("the trajectory has no samples"))?;
-    let mut p = Plant::new(robot, *plant, start).map_err(core)?;
+    let mut p = Plant::<M, P, N>::new(robot, *plant, start).map_err(core)?;
     let located = cdpr_core::session::locate(robot, &p.readings().map(|r| r.position))
         .map_err(|e| Error::input(format!("simulate: {e}")))?;
     let cycle = Cycle::new(robot, *config, sensor, located)?;
@@ -399,11 +399,16 @@ fn outcome_parts(o: Option<Outcome>) -> (&'static str, Option<String>) {
     }
 }
 
-fn run_dict<'py>(py: Python<'py>, r: Run, path_s: &[f64]) -> PyResult<Bound<'py, PyDict>> {
+fn run_dict<'py, const M: usize, const N: usize>(
+    py: Python<'py>,
+    r: Run<M, N>,
+    path_s: &[f64],
+) -> PyResult<Bound<'py, PyDict>> {
     let k = r.record.t.len();
     let rec = &r.record;
-    let flat3 = |v: &[SVector<f64, 3>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
-    let flat4 = |v: &[SVector<f64, 4>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+    let flat3 = |v: &[SVector<f64, N>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+    let flat4 = |v: &[SVector<f64, M>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+    let positions = rec.positions.min(3);
     // The runner's fractional plan index, as arc length along the path (linear between samples).
     let along = |u: f64| -> f64 {
         let last = path_s.len().saturating_sub(1);
@@ -417,33 +422,33 @@ fn run_dict<'py>(py: Python<'py>, r: Run, path_s: &[f64]) -> PyResult<Bound<'py,
     d.set_item("progress", output(py, rec.progress.iter().map(|&u| along(u)).collect::<Vec<_>>(), &[], &[k])?)?;
     d.set_item("plan_index", output(py, rec.progress.clone(), &[], &[k])?)?;
     d.set_item("phase", rec.phase.iter().map(|p| p.name()).collect::<Vec<_>>())?;
-    d.set_item("pose_set", output(py, flat3(&rec.pose_set), &[k], &[3])?)?;
-    d.set_item("pose", output(py, flat3(&rec.pose_true), &[k], &[3])?)?;
-    d.set_item("pose_est", output(py, flat3(&rec.pose_est), &[k], &[3])?)?;
+    d.set_item("pose_set", output(py, flat3(&rec.pose_set), &[k], &[N])?)?;
+    d.set_item("pose", output(py, flat3(&rec.pose_true), &[k], &[N])?)?;
+    d.set_item("pose_est", output(py, flat3(&rec.pose_est), &[k], &[N])?)?;
     let err: Vec<f64> = (0..k)
         .flat_map(|i| {
             let e = rec.error(i);
-            [e[0], e[1]]
+            (0..positions).map(move |j| e[j])
         })
         .collect();
-    d.set_item("error", output(py, err, &[k], &[2])?)?;
-    d.set_item("tensions", output(py, flat4(&rec.tensions), &[k], &[4])?)?;
-    d.set_item("tensions_est", output(py, flat4(&rec.tensions_est), &[k], &[4])?)?;
-    d.set_item("tensions_set", output(py, flat4(&rec.tensions_set), &[k], &[4])?)?;
-    d.set_item("lengths", output(py, flat4(&rec.lengths), &[k], &[4])?)?;
+    d.set_item("error", output(py, err, &[k], &[positions])?)?;
+    d.set_item("tensions", output(py, flat4(&rec.tensions), &[k], &[M])?)?;
+    d.set_item("tensions_est", output(py, flat4(&rec.tensions_est), &[k], &[M])?)?;
+    d.set_item("tensions_set", output(py, flat4(&rec.tensions_set), &[k], &[M])?)?;
+    d.set_item("lengths", output(py, flat4(&rec.lengths), &[k], &[M])?)?;
     let mask = |f: fn(&Flags) -> u32| -> Vec<bool> {
         rec.flags
             .iter()
             .flat_map(|x| {
                 let b = f(x);
-                (0..4).map(move |i| b >> i & 1 == 1)
+                (0..M).map(move |i| b >> i & 1 == 1)
             })
             .collect()
     };
     let each = |f: fn(&Flags) -> bool| -> Vec<bool> { rec.flags.iter().map(f).collect() };
-    d.set_item("slack", output(py, mask(|f| f.slack), &[k], &[4])?)?;
-    d.set_item("over_tension", output(py, mask(|f| f.over_tension), &[k], &[4])?)?;
-    d.set_item("saturated", output(py, mask(|f| f.saturated), &[k], &[4])?)?;
+    d.set_item("slack", output(py, mask(|f| f.slack), &[k], &[M])?)?;
+    d.set_item("over_tension", output(py, mask(|f| f.over_tension), &[k], &[M])?)?;
+    d.set_item("saturated", output(py, mask(|f| f.saturated), &[k], &[M])?)?;
     d.set_item("infeasible", output(py, each(|f| f.infeasible), &[], &[k])?)?;
     d.set_item("pose_saturated", output(py, each(|f| f.pose_saturated), &[], &[k])?)?;
     d.set_item("tracking", output(py, each(|f| f.tracking), &[], &[k])?)?;
@@ -467,9 +472,10 @@ fn run_dict<'py>(py: Python<'py>, r: Run, path_s: &[f64]) -> PyResult<Bound<'py,
     Ok(d)
 }
 
-/// Simulates the closed loop on `cdpr_sim`'s physical plant (elastic cables, servos with their own
-/// position loops, stiction and gear friction, table friction, model errors, a random in-plane
-/// disturbance below `disturbance` N) along `trajectory` (a `cdpr.Path`, default the seed circle,
+/// Simulates the closed loop on `cdpr_sim`'s physical plant of any supported robot (elastic cables,
+/// servos with their own position loops, stiction and gear friction, table friction or gravity,
+/// model errors, a random disturbance below `disturbance` N) along `trajectory` (a `cdpr.Path`,
+/// default the seed circle for the seed's type, else the robot's own default circle,
 /// timed by an S-curve under `speed`, `acceleration`, `jerk`), through the one control cycle: tension
 /// estimates from the servo loads, pose from the encoders, supervision, the controller, with a
 /// controlled stop and hold on a safety trigger. `control`: 'position', 'tension', 'hybrid', or a list
@@ -478,12 +484,13 @@ fn run_dict<'py>(py: Python<'py>, r: Run, path_s: &[f64]) -> PyResult<Bound<'py,
 /// (true), tensions_est, tensions_set, lengths, slack, over_tension, saturated, infeasible,
 /// pose_saturated, tracking, outcome, stop_reason, summary); for several, a dict of such dicts by name.
 /// `ideal` removes the model errors; `calibrate` fits the tension sensors by static holds with known
-/// weights first, as on the real robot (else the nominal calibration). Every controller meets the same
+/// weights first, as on the real robot (default for the seed's type, which alone runs it; else the
+/// nominal calibration). Every controller meets the same
 /// plant and disturbances. Keyword gains: the controller's, and the cycle's tension_filter, servo_lag,
 /// mass, inertia, slack_tension, grace, over_tension_factor, tracking_limit, stop_decel.
 #[pyfunction]
 #[pyo3(signature = (robot, trajectory = None, control = None, disturbance = 2.0, seed = 0, period = 1e-3,
-    speed = 0.06, acceleration = 0.2, jerk = 2.0, ideal = false, calibrate = true, **gains))]
+    speed = 0.06, acceleration = 0.2, jerk = 2.0, ideal = false, calibrate = None, **gains))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(
     py: Python<'py>,
@@ -497,7 +504,7 @@ pub fn simulate<'py>(
     acceleration: f64,
     jerk: f64,
     ideal: bool,
-    calibrate: bool,
+    calibrate: Option<bool>,
     gains: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let names: Vec<String> = match control {
@@ -521,57 +528,42 @@ pub fn simulate<'py>(
     let mut plant = if ideal { PlantConfig::ideal() } else { PlantConfig::seed() };
     plant.disturbance = disturbance;
     plant.seed = seed;
-    let path = trajectory.unwrap_or_else(PyPath::seed_circle_spec);
+    // The seed's circle for the seed's type; any other robot's own default circle
+    // (`cdpr_core::trajectory::plan::default_circle`).
+    let path = match trajectory {
+        Some(p) => p,
+        None => match robot.inner() {
+            AnyRobot::PlanarPose4(_) => PyPath::seed_circle_spec(),
+            other => {
+                let (centre, radius, z) =
+                    cdpr_core::with_any_robot!(other, r => cdpr_core::trajectory::plan::default_circle(r));
+                PyPath {
+                    spec: trajectory::PathSpec::Circle {
+                        centre,
+                        radius,
+                        start: 0.0,
+                        direction: 1,
+                        laps: 1.0,
+                        phi: 0.0,
+                        z,
+                    },
+                }
+            }
+        },
+    };
     let timing = Timing {
         kind: cdpr_core::trajectory::ProfileKind::SCurve,
         limits: cdpr_core::trajectory::MotionLimits { speed, acceleration, jerk },
         period,
         cable_speed_max: None,
     };
-    let (runs, path_s) = match robot.inner() {
-        AnyRobot::PlanarPose4(r) => {
-            let samples = trajectory::sample(r, &path.spec, &timing)?;
-            let v3 = |v: &[f64], i: usize| SVector::<f64, 3>::from_column_slice(&v[3 * i..3 * i + 3]);
-            let mut plan = SampledPlan::new(period);
-            plan.push(
-                "path",
-                (0..samples.t.len()).map(|i| PlanSample {
-                    pose: v3(&samples.poses, i),
-                    velocity: v3(&samples.velocities, i),
-                    acceleration: v3(&samples.accelerations, i),
-                }),
-            );
-            let runs = py.allow_threads(|| -> Result<Vec<Result<Run, Error>>, Error> {
-                // One sensor for every controller: calibrated once on the plant, or nominal.
-                let sensor = if calibrate {
-                    cdpr_sim::scenario::calibrate(r, &plant).map_err(|e| Error::input(format!("simulate: {e}")))?
-                } else {
-                    TensionSensor::nominal(r)
-                };
-                // The controllers are independent runs: one thread each.
-                Ok(std::thread::scope(|s| {
-                    let handles: Vec<_> = kinds
-                        .iter()
-                        .map(|&k| {
-                            let (plan, runner, plant) = (&plan, &runner, &plant);
-                            let config = CycleConfig { control: ControlConfig { kind: k, ..config.control }, ..config };
-                            s.spawn(move || run_one(r, plan, &config, runner, plant, sensor))
-                        })
-                        .collect();
-                    handles
-                        .into_iter()
-                        .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-                        .collect::<Vec<_>>()
-                }))
-            })?;
-            (runs, samples.s)
-        }
-        other => return Err(seed_type_only("simulate", other).into()),
-    };
-    let mut dicts = Vec::new();
-    for r in runs {
-        dicts.push(run_dict(py, r?, &path_s)?);
+    let seed_type = matches!(robot.inner(), AnyRobot::PlanarPose4(_)) && robot.gravity_platform().is_none();
+    if calibrate == Some(true) && !seed_type {
+        return Err(seed_type_only("simulate's calibrate=True (the load calibration)", robot.inner()).into());
     }
+    let setup = Setup { kinds: &kinds, config, runner, plant, calibrate: calibrate.unwrap_or(seed_type) };
+    let dicts = cdpr_core::with_any_robot!(robot.inner(), r => simulate_typed(py, r, robot, &path, &timing, &setup))?;
+    let mut dicts = dicts;
     if control.is_some_and(|c| c.is_instance_of::<PyString>() && c.extract::<String>().is_ok_and(|s| s != "all")) {
         return Ok(dicts.remove(0).into_any());
     }
@@ -580,4 +572,77 @@ pub fn simulate<'py>(
         all.set_item(name, d)?;
     }
     Ok(all.into_any())
+}
+
+/// What every controller of one `simulate` call shares.
+struct Setup<'a> {
+    kinds: &'a [ControlKind],
+    config: CycleConfig,
+    runner: SessionConfig,
+    plant: PlantConfig,
+    calibrate: bool,
+}
+
+/// `simulate` on `r`, of any type: the plan along `path`, then every controller on its own plant.
+/// The seed's type keeps the seed plant's platform and may calibrate its sensors first; any other
+/// type's plant carries the file's platform (15 % heavier, 25 % more inertia, its gravity) and its
+/// cycle plans with the file's platform.
+fn simulate_typed<'py, P: MotionPattern<N>, const N: usize, const M: usize>(
+    py: Python<'py>,
+    r: &Robot<P, N, M>,
+    robot: &PyRobot,
+    path: &PyPath,
+    timing: &Timing,
+    setup: &Setup<'_>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let samples = trajectory::sample(r, &path.spec, timing)?;
+    let vn = |v: &[f64], i: usize| SVector::<f64, N>::from_column_slice(&v[N * i..N * i + N]);
+    let mut plan = SampledPlan::new(timing.period);
+    plan.push(
+        "path",
+        (0..samples.t.len()).map(|i| PlanSample {
+            pose: vn(&samples.poses, i),
+            velocity: vn(&samples.velocities, i),
+            acceleration: vn(&samples.accelerations, i),
+        }),
+    );
+    let (mut config, mut plant) = (setup.config, setup.plant);
+    let seed_type = P::NAME == "planar-pose" && M == 4 && robot.gravity_platform().is_none();
+    if !seed_type {
+        let platform = robot.platform_or_table::<P, N>(config.platform.mass);
+        config.platform = platform;
+        plant = PlantConfig {
+            errors: plant.errors,
+            seed: plant.seed,
+            disturbance: plant.disturbance,
+            ..PlantConfig::for_platform(&platform)
+        };
+    }
+    let inner = robot.inner();
+    let calibrate = setup.calibrate;
+    let runs = py.allow_threads(|| -> Result<Vec<Result<Run<M, N>, Error>>, Error> {
+        // One sensor for every controller: calibrated once on the plant (the seed's type), or nominal.
+        let sensor = match (calibrate, inner) {
+            (true, AnyRobot::PlanarPose4(seed)) if M == 4 => {
+                let s =
+                    cdpr_sim::scenario::calibrate(seed, &plant).map_err(|e| Error::input(format!("simulate: {e}")))?;
+                TensionSensor { servos: core::array::from_fn(|i| s.servos[i]) }
+            }
+            _ => TensionSensor::nominal(r),
+        };
+        // The controllers are independent runs: one thread each.
+        std::thread::scope(|s| {
+            let handles: Vec<_> = setup
+                .kinds
+                .iter()
+                .map(|&k| {
+                    let (plan, runner, plant) = (&plan, &setup.runner, &plant);
+                    let config = CycleConfig { control: ControlConfig { kind: k, ..config.control }, ..config };
+                    s.spawn(move || run_one(r, plan, &config, runner, plant, sensor))
+                })
+                .collect();
+            Ok(handles.into_iter().map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p))).collect())
+        })
+    })?;
+    runs.into_iter().map(|run| run_dict(py, run?, &samples.s)).collect()
 }

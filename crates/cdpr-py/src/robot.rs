@@ -238,6 +238,17 @@ impl PyRobot {
         self.platform.as_ref().map(|(_, p)| p).filter(|p| weight && p.has_gravity())
     }
 
+    /// The file's platform, else `mass` (kg) on a table, turning (where the pattern turns) like the
+    /// seed's plate scaled to it: what a controller plans with and a simulated plant is built on.
+    pub fn platform_or_table<P: MotionPattern<N>, const N: usize>(&self, mass: f64) -> Platform {
+        self.platform.as_ref().map(|(_, p)| *p).unwrap_or_else(|| {
+            let turns = P::AXES.iter().any(|&a| a >= 3);
+            let inertia =
+                if turns { mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS } else { 0.0 };
+            Platform::on_table(mass, inertia)
+        })
+    }
+
     /// The file's platform, when it gives gravity (its weight is then part of the statics).
     pub fn gravity_platform(&self) -> Option<Platform> {
         self.weight(true).copied()

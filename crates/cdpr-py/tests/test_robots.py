@@ -200,8 +200,36 @@ def test_a_spatial_circle_lies_in_the_horizontal_plane_at_its_height():
 
 def test_what_runs_only_on_the_seed_type_says_so():
     robot = load("wall-plotter")
-    with pytest.raises(cdpr.InputError, match=r"simulate runs planar-pose robots with 4 cables so far.*planar-point"):
-        cdpr.simulate(robot)
+    with pytest.raises(cdpr.InputError, match=r"the load calibration\) runs planar-pose robots with 4 cables so far"):
+        cdpr.simulate(robot, calibrate=True)
+
+
+# Per example: simulate's options where the defaults do not hold (docs/robots.md explains each).
+SIMULATED = {
+    "planar-point-3": {},
+    "maslow": {},
+    "wall-plotter": {"speed": 0.01, "disturbance": 0.2},
+    "hangprinter": {},
+    "ipanema-8": {},
+}
+
+
+@pytest.mark.parametrize("name", list(SIMULATED))
+def test_simulate_runs_every_robot_on_its_own_plant(name):
+    _, dof, cables, _ = EXAMPLES[name]
+    robot = load(name)
+    run = cdpr.simulate(robot, control="hybrid", period=5e-3, **SIMULATED[name])
+    k = len(run["time"])
+    assert run["outcome"] == "completed", run["stop_reason"]
+    assert run["pose"].shape == run["pose_set"].shape == (k, dof)
+    assert run["tensions"].shape == run["lengths"].shape == run["slack"].shape == (k, cables)
+    positions = 2 if dof <= 3 and name != "hangprinter" else 3
+    assert run["error"].shape == (k, positions)
+    # The default circle, a quarter of the frame's smaller half-width about its centre; the anchor
+    # errors (2 mm) move the platform by up to ~3 mm (the CLI's simulate: 0.5-1.4 mm).
+    assert run["summary"]["max_error"] < 3e-3, run["summary"]
+    # error is the true position minus the set one.
+    assert np.allclose(run["error"], (run["pose"] - run["pose_set"])[:, :positions], atol=1e-12)
 
 
 @pytest.mark.parametrize("name", list(EXAMPLES))

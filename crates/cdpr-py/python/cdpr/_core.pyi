@@ -260,12 +260,15 @@ def simulate(
     acceleration: float = 0.2,
     jerk: float = 2.0,
     ideal: bool = False,
-    calibrate: bool = True,
+    calibrate: Optional[bool] = None,
     **gains: Union[float, bool],
 ) -> dict[str, Any]:
     """Closed-loop simulation on cdpr-sim's plant through the one control cycle (tension estimates
     from the servo loads, pose from the encoders, supervision, a controlled stop on a safety trigger)
-    along ``trajectory`` (default the seed circle), for one controller (a dict: time, progress (m
+    of any supported robot (its file's platform and gravity on the plant, 15 % heavier than the file
+    says) along ``trajectory`` (default the seed circle for the seed's type, else the robot's own
+    default circle), with poses (k, dof), tensions (k, m) and errors (k, 2 or 3); ``calibrate`` (the
+    load calibration first; default for the seed's type, which alone runs it) for one controller (a dict: time, progress (m
     along the path), plan_index, phase (list of 'follow' / 'stop' / 'hold'), pose_set, pose (true),
     pose_est, error, tensions (true), tensions_est, tensions_set, lengths, slack, over_tension,
     saturated, infeasible, pose_saturated, tracking, outcome ('completed', 'interrupted',
