@@ -68,29 +68,13 @@ pub struct CheckCommon {
 
 /// Runs `check`.
 pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
-    let (shape, timing, c) = match cmd {
-        CheckCommand::Circle { shape, common } => {
-            let (s, t) = shape.build(common.plan.ramp())?;
-            (s, t, common)
-        }
-        CheckCommand::Path { shape, common } => {
-            let (s, t) = shape.build(common.plan.ramp())?;
-            (s, t, common)
-        }
+    let c = match cmd {
+        CheckCommand::Circle { common, .. } | CheckCommand::Path { common, .. } => common,
     };
     check_rate(c.rate)?;
     c.plan.validate()?;
     let any = robot_arg::load_any(c.robot.as_deref())?;
     if !any.is_seed_type() {
-        let CheckCommand::Circle { shape, .. } = cmd else {
-            return Err(exit::coded(
-                exit::USAGE,
-                format!(
-                    "`check path` reads x,y[,phi] files for the seed's type so far; {}: `check circle` checks it",
-                    any.name
-                ),
-            ));
-        };
         if c.from.is_some() || c.svg.is_some() {
             return Err(exit::coded(
                 exit::USAGE,
@@ -100,8 +84,12 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
                 ),
             ));
         }
-        return with_any_robot!(&any.robot, r => check_any(r, &any, shape, c));
+        return with_any_robot!(&any.robot, r => check_any(r, &any, cmd, c));
     }
+    let (shape, timing) = match cmd {
+        CheckCommand::Circle { shape, .. } => shape.build(c.plan.ramp())?,
+        CheckCommand::Path { shape, .. } => shape.build(c.plan.ramp())?,
+    };
     let loaded = robot_arg::load(c.robot.as_deref())?;
     let robot = &loaded.robot;
     let period = 1.0 / c.rate;
@@ -150,19 +138,28 @@ pub fn run(cmd: &CheckCommand) -> anyhow::Result<u8> {
 fn check_any<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
     loaded: &AnyLoaded,
-    shape: &crate::args::shape::CircleShape,
+    cmd: &CheckCommand,
     c: &CheckCommon,
 ) -> anyhow::Result<u8> {
-    let (circle, timing) = shape.build_for(robot, c.plan.ramp())?;
     let period = 1.0 / c.rate;
-    let plan = cdpr_core::trajectory::plan::build_path(robot, None, circle, "circle", timing, c.plan.ramp(), period)
+    let (shape, name, timing): (Box<dyn cdpr_core::trajectory::Path<N>>, &'static str, _) = match cmd {
+        CheckCommand::Circle { shape, .. } => {
+            let (circle, timing) = shape.build_for(robot, c.plan.ramp())?;
+            (Box::new(circle), "circle", timing)
+        }
+        CheckCommand::Path { shape, .. } => {
+            let (path, timing) = shape.build_for::<P, N>(c.plan.ramp())?;
+            (Box::new(path), "path", timing)
+        }
+    };
+    let plan = cdpr_core::trajectory::plan::build_path(robot, None, &shape, name, timing, c.plan.ramp(), period)
         .map_err(|e| exit::coded(exit::REFUSED, e.to_string()))?;
     let platform = loaded.platform::<P, N>(c.plan.mass)?;
     let mut config = CycleConfig::new(ControlKind::Hybrid, period);
     config.platform = platform;
     let limits = Limits::of(robot, &config, c.plan.disturbance, c.plan.max_motor_speed);
     let report = preflight::check(robot, &plan, &limits, c.json.then_some(c.every.max(1)));
-    print(&report, "circle", &loaded.name, c)
+    print(&report, name, &loaded.name, c)
 }
 
 /// Prints the report (JSON or text) and gives the exit code: 3 when a sample fails.

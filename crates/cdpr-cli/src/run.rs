@@ -44,7 +44,8 @@ pub enum RunCommand {
     /// A circle: the seed paper's (eq. 7, X = R cos(s) + x', Y = R sin(s) + y') for the seed; any
     /// other robot its own default circle (`--radius`, `--center`, `--z`).
     Circle(CircleArgs),
-    /// A path from a file: CSV rows `x,y[,phi]` in m, or SVG path data (M L H V C S Q T Z).
+    /// A path from a file: CSV with a header naming each column and its unit (`x_mm,y_mm[,phi_deg]`;
+    /// spatial robots `z_mm` too), or for planar robots SVG path data (M L H V C S Q T Z).
     Path(PathArgs),
     /// A straight move to a pose.
     Goto(GotoArgs),
@@ -251,34 +252,37 @@ pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
 }
 
 /// `run` on a robot of another type than the seed's: `run circle` (its own default circle, or
-/// `--radius`, `--center`, `--z`) on the bus or the mock, whose plant is the file's robot.
+/// `--radius`, `--center`, `--z`) or `run path FILE` (a CSV of the pattern's columns; SVG for planar
+/// robots) on the bus or the mock, whose plant is the file's robot.
 fn run_any(cmd: &RunCommand, c: &Common, any: &AnyLoaded) -> anyhow::Result<u8> {
     let t = any.robot.robot_type();
-    let RunCommand::Circle(a) = cmd else {
+    if let RunCommand::Goto(_) = cmd {
         return Err(exit::coded(
             exit::USAGE,
             format!(
-                "`run path` and `run goto` take the seed's type (planar-pose with 4 cables) so far; {} is {}                  with {} cables: `run circle` with --radius, --center and --z runs it",
-                any.name, t.pattern, t.cables
-            ),
-        ));
-    };
-    if c.firmware {
-        return Err(exit::coded(
-            exit::USAGE,
-            format!(
-                "the firmware is built for the seed's type (planar-pose with 4 cables) so far; {} is {} with {}                  cables: run it on the servo bus (--port) or --mock",
+                "`run goto X Y [PHI]` takes the seed's type (planar-pose with 4 cables) so far; {} is {} with {} \
+                 cables: `run path` with a two-row CSV runs a straight line",
                 any.name, t.pattern, t.cables
             ),
         ));
     }
-    with_any_robot!(&any.robot, r => circle_any(c, &a.shape, any, r))
+    if c.firmware {
+        return Err(exit::coded(
+            exit::USAGE,
+            format!(
+                "the firmware is built for the seed's type (planar-pose with 4 cables) so far; {} is {} with {} \
+                 cables: run it on the servo bus (--port) or --mock",
+                any.name, t.pattern, t.cables
+            ),
+        ));
+    }
+    with_any_robot!(&any.robot, r => follow_any(c, cmd, any, r))
 }
 
-/// `run circle` on `robot`, of any type.
-fn circle_any<P: MotionPattern<N>, const N: usize, const M: usize>(
+/// `run circle` or `run path` on `robot`, of any type.
+fn follow_any<P: MotionPattern<N>, const N: usize, const M: usize>(
     c: &Common,
-    shape: &CircleShape,
+    cmd: &RunCommand,
     any: &AnyLoaded,
     robot: &Robot<P, N, M>,
 ) -> anyhow::Result<u8> {
@@ -288,13 +292,24 @@ fn circle_any<P: MotionPattern<N>, const N: usize, const M: usize>(
     config.platform = any.platform::<P, N>(c.plan.mass)?;
     let sensor = any.description.sensor(robot);
     check_calibration(c, &any.name, sensor.is_some(), kind)?;
-    let (circle, timing) = shape.build_for(robot, c.plan.ramp())?;
     let ramp = c.plan.ramp();
-    let plan_from = |current: &SVector<f64, N>| -> anyhow::Result<(&'static str, SampledPlan<N>)> {
-        let plan = plans::build_path(robot, Some(current), circle, "circle", timing, ramp, period).map_err(refused)?;
-        Ok(("circle", plan))
+    // The shape: a circle (Copy) or a polyline, each behind the path trait.
+    let (shape, name, timing): (Box<dyn Path<N>>, &'static str, Timing) = match cmd {
+        RunCommand::Circle(a) => {
+            let (circle, timing) = a.shape.build_for(robot, ramp)?;
+            (Box::new(circle), "circle", timing)
+        }
+        RunCommand::Path(a) => {
+            let (path, timing) = a.shape.build_for::<P, N>(ramp)?;
+            (Box::new(path), "path", timing)
+        }
+        RunCommand::Goto(_) => unreachable!("refused by run_any"),
     };
-    let start = any.start::<P, N>(c.start.as_ref().map(|s| s.0.as_slice()), Path::<N>::pose(&circle, 0.0))?;
+    let plan_from = |current: &SVector<f64, N>| -> anyhow::Result<(&'static str, SampledPlan<N>)> {
+        let plan = plans::build_path(robot, Some(current), &shape, name, timing, ramp, period).map_err(refused)?;
+        Ok((name, plan))
+    };
+    let start = any.start::<P, N>(c.start.as_ref().map(|s| s.0.as_slice()), shape.pose(0.0))?;
     let plant = any.plant_config::<P, N>(c.sim.plant(c.plan.disturbance), c.plan.mass)?;
     on_bus(
         c,

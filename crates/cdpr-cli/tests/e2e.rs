@@ -447,6 +447,45 @@ fn run_drives_every_example_robot_through_the_servo_bus_and_report_reads_its_log
 }
 
 #[test]
+fn run_and_check_follow_a_path_file_in_the_robots_own_coordinates() {
+    let examples = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots");
+    let dir = scratch("path-any");
+    let hp = examples.join("hangprinter.toml");
+    let csv = dir.join("square.csv");
+    // A square at 0.3 m and 0.32 m height: x, y, z columns with their unit.
+    std::fs::write(&csv, "x_mm,y_mm,z_mm\n100,0,300\n100,60,300\n40,60,320\n40,0,320\n100,0,300\n").unwrap();
+    let (hp, csv) = (hp.to_str().unwrap(), csv.to_str().unwrap());
+    // The Hangprinter holds a 0.5 N disturbance box there, not the default 2 N (docs/robots.md).
+    let out =
+        run(BIN, &["check", "path", csv, "--robot", hp, "--disturbance", "0.5", "--json"], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert_eq!(json_stdout(&out)["ok"], true);
+    let out = run(
+        BIN,
+        &["run", "path", csv, "--mock", "--robot", hp, "--disturbance", "0.5", "--json", "-q"],
+        Duration::from_secs(120),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!((s["outcome"].as_str(), s["trajectory"].as_str()), (Some("completed"), Some("path")), "{s}");
+    // The mock starts on the file's first point: x, y, z of it (the anchor errors: ~3 mm).
+    let p: Vec<f64> = s["start_pose"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(p.len(), 3);
+    assert!(((p[0] - 0.1).powi(2) + p[1].powi(2) + (p[2] - 0.3).powi(2)).sqrt() < 0.003, "{s}");
+    assert!(s["max_true_error_m"].as_f64().unwrap() < 0.003, "{s}");
+    // Another pattern's columns, and SVG for a spatial robot, are refused by name before anything moves.
+    let maslow = examples.join("maslow.toml");
+    let out = run(BIN, &["run", "path", csv, "--mock", "--robot", maslow.to_str().unwrap()], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("column z_mm: unknown column for a planar-point robot"), "{}", stderr(&out));
+    let svg = dir.join("p.svg");
+    std::fs::write(&svg, "M0 0 L 50 0 L 50 50").unwrap();
+    let out = run(BIN, &["run", "path", svg.to_str().unwrap(), "--mock", "--robot", hp], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("SVG paths are planar"), "{}", stderr(&out));
+}
+
+#[test]
 fn mock_bus_serves_the_servos_of_another_robot_type_in_real_time() {
     let _turn = serial();
     let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/robots/planar-point-3.toml");

@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
+use cdpr_core::nalgebra::SVector;
 use cdpr_core::trajectory::plan::{Shape, Timing, default_circle};
-use cdpr_core::trajectory::{Circle, PatternCircle};
+use cdpr_core::trajectory::{Circle, OwnedPolyline, PatternCircle, csv, svg};
 use cdpr_core::{MotionPattern, Robot};
 use clap::Args;
 
@@ -111,7 +112,9 @@ impl CircleShape {
 /// A path file and its speed (shared by `run path` and `check path`).
 #[derive(Args, Debug, Clone)]
 pub struct PathShape {
-    /// CSV (`.csv`: x,y[,phi] in m per row) or SVG path data / an SVG file (first `d` attribute).
+    /// CSV (`.csv`: a header naming each column with its unit, `x_mm,y_mm[,phi_deg]`; spatial robots
+    /// `z` too, a spatial pose `alpha`, `beta`, `gamma`) or, for planar robots, SVG path data / an SVG
+    /// file (first `d` attribute).
     pub file: PathBuf,
     /// Metres per SVG user unit (0.001: the drawing is in mm). SVG's y axis is flipped.
     #[arg(long, default_value_t = 0.001)]
@@ -130,5 +133,35 @@ impl PathShape {
         check_speed(self.speed)?;
         let pts = parse::path_file(&self.file, self.svg_scale, self.svg_offset)?;
         Ok((Shape::Polyline(pts), Timing { speed: self.speed, ..lim }))
+    }
+
+    /// The path in the poses of pattern `P` and its timing: a CSV with the pattern's columns
+    /// (`cdpr_core::trajectory::csv::read`), or for a planar robot SVG path data (its x and y).
+    pub fn build_for<P: MotionPattern<N>, const N: usize>(
+        &self,
+        lim: Timing,
+    ) -> anyhow::Result<(OwnedPolyline<N>, Timing)> {
+        check_speed(self.speed)?;
+        let file = &self.file;
+        let text =
+            std::fs::read_to_string(file).map_err(|e| exit::coded(exit::USAGE, format!("{}: {e}", file.display())))?;
+        let bad = |e: String| exit::coded(exit::USAGE, format!("{}: {e}", file.display()));
+        let is_csv = file.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        let path = if is_csv {
+            csv::read::<P, N>(&text).map_err(|e| bad(e.to_string()))?
+        } else if P::PLANAR {
+            let data = svg::path_data(&text).unwrap_or(&text);
+            let options = svg::SvgOptions { scale: self.svg_scale, offset: self.svg_offset, ..Default::default() };
+            let xy = svg::read_planar_point(data, &options).map_err(|e| bad(e.to_string()))?;
+            // The drawing's x and y; a turning platform keeps its orientation 0.
+            let points = xy.points().iter().map(|p| SVector::<f64, N>::from_fn(|i, _| if i < 2 { p[i] } else { 0.0 }));
+            OwnedPolyline::new::<P>(points.collect()).map_err(|e| bad(e.to_string()))?
+        } else {
+            return Err(bad(format!(
+                "SVG paths are planar; a {} robot reads a CSV file (.csv) with columns x, y and z",
+                P::NAME
+            )));
+        };
+        Ok((path, Timing { speed: self.speed, ..lim }))
     }
 }
