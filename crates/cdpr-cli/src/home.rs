@@ -82,7 +82,11 @@ fn home<P: MotionPattern<N>, const N: usize, const M: usize>(
     loaded: &AnyLoaded,
     robot: &Robot<P, N, M>,
 ) -> anyhow::Result<u8> {
-    let pose = SVector::<f64, N>::from_column_slice(&loaded.start::<P, N>(Some(&a.pose.0), robot.centre_pose())?);
+    let pose = SVector::<f64, N>::from_column_slice(&loaded.pose_from::<P, N>(
+        "--pose",
+        Some(&a.pose.0),
+        robot.centre_pose(),
+    )?);
     let kin = inverse(robot, &pose).map_err(|e| exit::coded(exit::USAGE, format!("--pose: {e}")))?;
     let platform = loaded.platform::<P, N>(cdpr_core::seed::PLATFORM_MASS)?;
     let plant = loaded.plant_config::<P, N>(PlantConfig::seed(), cdpr_core::seed::PLATFORM_MASS)?;

@@ -105,7 +105,7 @@ fn serve<P: MotionPattern<N>, const N: usize, const M: usize>(
     robot: &Robot<P, N, M>,
 ) -> anyhow::Result<u8> {
     let plant = loaded.plant_config::<P, N>(a.sim.plant(a.disturbance), a.mass)?;
-    let start = loaded.start::<P, N>(a.start.as_ref().map(|s| s.0.as_slice()), robot.centre_pose())?;
+    let start = loaded.pose_from::<P, N>("--start", a.start.as_ref().map(|s| s.0.as_slice()), robot.centre_pose())?;
     let m = mock::mock_bus(robot, &start, a.baud, plant)?;
     let mut signals = Signals::new([SIGINT, SIGTERM]).context("installing signal handlers")?;
     let opts = PtyOptions { link: a.link.clone(), emulate_wire: !a.no_wire, baud: Some(a.baud) };

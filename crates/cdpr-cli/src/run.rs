@@ -130,15 +130,10 @@ pub struct PathArgs {
 /// `run goto X Y [PHI]`.
 #[derive(Args, Debug)]
 pub struct GotoArgs {
-    /// x, m.
-    #[arg(allow_hyphen_values = true)]
-    pub x: f64,
-    /// y, m.
-    #[arg(allow_hyphen_values = true)]
-    pub y: f64,
-    /// phi, rad.
-    #[arg(allow_hyphen_values = true)]
-    pub phi: Option<f64>,
+    /// The pose in the robot pattern's coordinates, m and rad: the seed's X Y [PHI]; a spatial
+    /// robot's X Y Z [ALPHA BETA GAMMA]. Angles left out are 0.
+    #[arg(allow_negative_numbers = true, num_args = 2..=6, required = true, value_name = "COORD")]
+    pub pose: Vec<f64>,
     /// Speed, m/s.
     #[arg(long, default_value_t = 0.05)]
     pub speed: f64,
@@ -219,7 +214,11 @@ pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
         }
         RunCommand::Goto(a) => {
             check_speed(a.speed)?;
-            let pose = SVector::from([a.x, a.y, a.phi.unwrap_or(0.0)]);
+            let pose = SVector::from_column_slice(&any.pose_from::<PlanarPose, 3>(
+                "run goto",
+                Some(&a.pose),
+                SVector::zeros(),
+            )?);
             Motion::MoveTo { pose, timing: a.common.plan.timing(a.speed) }
         }
     };
@@ -233,7 +232,8 @@ pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
         Motion::Follow { shape, .. } => shape.start(),
         Motion::MoveTo { .. } => robot.centre_pose(),
     };
-    let start = any.start::<PlanarPose, 3>(common.start.as_ref().map(|s| s.0.as_slice()), default_start)?;
+    let start =
+        any.pose_from::<PlanarPose, 3>("--start", common.start.as_ref().map(|s| s.0.as_slice()), default_start)?;
     let plan_from = |current: &SVector<f64, 3>| plan_for(common, robot, &motion, current, p.period);
     let through_firmware = || firmware(common, &p, &motion);
     on_bus(
@@ -252,20 +252,11 @@ pub fn run(cmd: &RunCommand) -> anyhow::Result<u8> {
 }
 
 /// `run` on a robot of another type than the seed's: `run circle` (its own default circle, or
-/// `--radius`, `--center`, `--z`) or `run path FILE` (a CSV of the pattern's columns; SVG for planar
-/// robots) on the bus or the mock, whose plant is the file's robot.
+/// `--radius`, `--center`, `--z`), `run path FILE` (a CSV of the pattern's columns; SVG for planar
+/// robots) or `run goto` (a pose in its coordinates) on the bus or the mock, whose plant is the
+/// file's robot.
 fn run_any(cmd: &RunCommand, c: &Common, any: &AnyLoaded) -> anyhow::Result<u8> {
     let t = any.robot.robot_type();
-    if let RunCommand::Goto(_) = cmd {
-        return Err(exit::coded(
-            exit::USAGE,
-            format!(
-                "`run goto X Y [PHI]` takes the seed's type (planar-pose with 4 cables) so far; {} is {} with {} \
-                 cables: `run path` with a two-row CSV runs a straight line",
-                any.name, t.pattern, t.cables
-            ),
-        ));
-    }
     if c.firmware {
         return Err(exit::coded(
             exit::USAGE,
@@ -279,7 +270,7 @@ fn run_any(cmd: &RunCommand, c: &Common, any: &AnyLoaded) -> anyhow::Result<u8> 
     with_any_robot!(&any.robot, r => follow_any(c, cmd, any, r))
 }
 
-/// `run circle` or `run path` on `robot`, of any type.
+/// `run circle`, `run path` or `run goto` on `robot`, of any type.
 fn follow_any<P: MotionPattern<N>, const N: usize, const M: usize>(
     c: &Common,
     cmd: &RunCommand,
@@ -293,23 +284,56 @@ fn follow_any<P: MotionPattern<N>, const N: usize, const M: usize>(
     let sensor = any.description.sensor(robot);
     check_calibration(c, &any.name, sensor.is_some(), kind)?;
     let ramp = c.plan.ramp();
-    // The shape: a circle (Copy) or a polyline, each behind the path trait.
-    let (shape, name, timing): (Box<dyn Path<N>>, &'static str, Timing) = match cmd {
+    // The shape: a circle (Copy) or a polyline behind the path trait, after a ramp from where the
+    // platform is; or a straight move to a pose. The mock starts on the shape, or (goto) at the
+    // centre of the robot's default circle.
+    let shape: Option<(Box<dyn Path<N>>, &'static str, Timing)> = match cmd {
         RunCommand::Circle(a) => {
             let (circle, timing) = a.shape.build_for(robot, ramp)?;
-            (Box::new(circle), "circle", timing)
+            Some((Box::new(circle), "circle", timing))
         }
         RunCommand::Path(a) => {
             let (path, timing) = a.shape.build_for::<P, N>(ramp)?;
-            (Box::new(path), "path", timing)
+            Some((Box::new(path), "path", timing))
         }
-        RunCommand::Goto(_) => unreachable!("refused by run_any"),
+        RunCommand::Goto(_) => None,
+    };
+    let target = match cmd {
+        RunCommand::Goto(a) => {
+            check_speed(a.speed)?;
+            let to = SVector::<f64, N>::from_column_slice(&any.pose_from::<P, N>(
+                "run goto",
+                Some(&a.pose),
+                robot.centre_pose(),
+            )?);
+            Some((to, c.plan.timing(a.speed)))
+        }
+        _ => None,
     };
     let plan_from = |current: &SVector<f64, N>| -> anyhow::Result<(&'static str, SampledPlan<N>)> {
-        let plan = plans::build_path(robot, Some(current), &shape, name, timing, ramp, period).map_err(refused)?;
-        Ok((name, plan))
+        match (&shape, &target) {
+            (Some((path, name, timing)), _) => {
+                let plan =
+                    plans::build_path(robot, Some(current), path, name, *timing, ramp, period).map_err(refused)?;
+                Ok((*name, plan))
+            }
+            (None, Some((to, timing))) => {
+                Ok(("goto", plans::move_to(robot, current, to, *timing, period).map_err(refused)?))
+            }
+            (None, None) => unreachable!("a run has a shape or a target"),
+        }
     };
-    let start = any.start::<P, N>(c.start.as_ref().map(|s| s.0.as_slice()), shape.pose(0.0))?;
+    // Where the robot works: its default circle's centre (a spatial robot's frame centre may lie
+    // where no tensions hold it, up by its ceiling anchors).
+    let (centre, _, height) = plans::default_circle(robot);
+    let working: Vec<f64> = if P::PLANAR { centre.to_vec() } else { vec![centre[0], centre[1], height] };
+    let working = SVector::from_column_slice(&any.pose_from::<P, N>(
+        "the working centre",
+        Some(&working),
+        robot.centre_pose(),
+    )?);
+    let default_start = shape.as_ref().map_or(working, |(path, _, _)| path.pose(0.0));
+    let start = any.pose_from::<P, N>("--start", c.start.as_ref().map(|s| s.0.as_slice()), default_start)?;
     let plant = any.plant_config::<P, N>(c.sim.plant(c.plan.disturbance), c.plan.mass)?;
     on_bus(
         c,

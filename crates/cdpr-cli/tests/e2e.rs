@@ -473,6 +473,20 @@ fn run_and_check_follow_a_path_file_in_the_robots_own_coordinates() {
     assert_eq!(p.len(), 3);
     assert!(((p[0] - 0.1).powi(2) + p[1].powi(2) + (p[2] - 0.3).powi(2)).sqrt() < 0.003, "{s}");
     assert!(s["max_true_error_m"].as_f64().unwrap() < 0.003, "{s}");
+    // `run goto` takes the pose in the robot's coordinates: x, y, z here; the mock starts at the
+    // centre of the robot's default circle, (0, 0, 0.3) m.
+    let out = run(
+        BIN,
+        &["run", "goto", "0.05", "0.02", "0.31", "--mock", "--robot", hp, "--disturbance", "0.5", "--json", "-q"],
+        Duration::from_secs(120),
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let s = json_stdout(&out);
+    assert_eq!((s["outcome"].as_str(), s["trajectory"].as_str()), (Some("completed"), Some("goto")), "{s}");
+    assert!(s["max_true_error_m"].as_f64().unwrap() < 0.003, "{s}");
+    let out = run(BIN, &["run", "goto", "0.05", "0.02", "--mock", "--robot", hp], Duration::from_secs(60));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("run goto has 2 coordinates"), "{}", stderr(&out));
     // Another pattern's columns, and SVG for a spatial robot, are refused by name before anything moves.
     let maslow = examples.join("maslow.toml");
     let out = run(BIN, &["run", "path", csv, "--mock", "--robot", maslow.to_str().unwrap()], Duration::from_secs(60));

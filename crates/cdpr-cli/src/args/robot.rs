@@ -104,10 +104,11 @@ impl AnyLoaded {
         })
     }
 
-    /// The start of a simulated platform from `given` (`--start`, the pattern's coordinates, whose
-    /// trailing angles may be left out: 0), else `default`.
-    pub fn start<P: MotionPattern<N>, const N: usize>(
+    /// A pose from option `what`'s `given` coordinates (the pattern's, whose trailing angles may be
+    /// left out: 0), else `default`.
+    pub fn pose_from<P: MotionPattern<N>, const N: usize>(
         &self,
+        what: &str,
         given: Option<&[f64]>,
         default: cdpr_core::nalgebra::SVector<f64, N>,
     ) -> anyhow::Result<Vec<f64>> {
@@ -116,7 +117,7 @@ impl AnyLoaded {
         if g.len() < positions || g.len() > N {
             return Err(exit::coded(
                 exit::USAGE,
-                format!("--start has {} coordinates; {} ({}) takes {positions} to {N}", g.len(), self.name, P::NAME),
+                format!("{what} has {} coordinates; {} ({}) takes {positions} to {N}", g.len(), self.name, P::NAME),
             ));
         }
         let mut v = g.to_vec();
