@@ -181,6 +181,13 @@ enum Motion {
     },
 }
 
+/// What a run of any robot type follows after the ramp from where the platform is: a shape (a
+/// circle or a polyline behind the path trait, its name and timing), or a straight move to a pose.
+enum AnyMotion<const N: usize> {
+    Follow(Box<dyn Path<N>>, &'static str, Timing),
+    MoveTo(SVector<f64, N>, Timing),
+}
+
 /// What every `run` settles before it touches a port: the robot, the controller, the cycle.
 pub struct Prepared {
     /// The robot.
@@ -287,18 +294,15 @@ fn follow_any<P: MotionPattern<N>, const N: usize, const M: usize>(
     // The shape: a circle (Copy) or a polyline behind the path trait, after a ramp from where the
     // platform is; or a straight move to a pose. The mock starts on the shape, or (goto) at the
     // centre of the robot's default circle.
-    let shape: Option<(Box<dyn Path<N>>, &'static str, Timing)> = match cmd {
+    let motion: AnyMotion<N> = match cmd {
         RunCommand::Circle(a) => {
             let (circle, timing) = a.shape.build_for(robot, ramp)?;
-            Some((Box::new(circle), "circle", timing))
+            AnyMotion::Follow(Box::new(circle), "circle", timing)
         }
         RunCommand::Path(a) => {
             let (path, timing) = a.shape.build_for::<P, N>(ramp)?;
-            Some((Box::new(path), "path", timing))
+            AnyMotion::Follow(Box::new(path), "path", timing)
         }
-        RunCommand::Goto(_) => None,
-    };
-    let target = match cmd {
         RunCommand::Goto(a) => {
             check_speed(a.speed)?;
             let to = SVector::<f64, N>::from_column_slice(&any.pose_from::<P, N>(
@@ -306,21 +310,19 @@ fn follow_any<P: MotionPattern<N>, const N: usize, const M: usize>(
                 Some(&a.pose),
                 robot.centre_pose(),
             )?);
-            Some((to, c.plan.timing(a.speed)))
+            AnyMotion::MoveTo(to, c.plan.timing(a.speed))
         }
-        _ => None,
     };
     let plan_from = |current: &SVector<f64, N>| -> anyhow::Result<(&'static str, SampledPlan<N>)> {
-        match (&shape, &target) {
-            (Some((path, name, timing)), _) => {
+        match &motion {
+            AnyMotion::Follow(path, name, timing) => {
                 let plan =
                     plans::build_path(robot, Some(current), path, name, *timing, ramp, period).map_err(refused)?;
                 Ok((*name, plan))
             }
-            (None, Some((to, timing))) => {
+            AnyMotion::MoveTo(to, timing) => {
                 Ok(("goto", plans::move_to(robot, current, to, *timing, period).map_err(refused)?))
             }
-            (None, None) => unreachable!("a run has a shape or a target"),
         }
     };
     // Where the robot works: its default circle's centre (a spatial robot's frame centre may lie
@@ -332,7 +334,10 @@ fn follow_any<P: MotionPattern<N>, const N: usize, const M: usize>(
         Some(&working),
         robot.centre_pose(),
     )?);
-    let default_start = shape.as_ref().map_or(working, |(path, _, _)| path.pose(0.0));
+    let default_start = match &motion {
+        AnyMotion::Follow(path, _, _) => path.pose(0.0),
+        AnyMotion::MoveTo(..) => working,
+    };
     let start = any.pose_from::<P, N>("--start", c.start.as_ref().map(|s| s.0.as_slice()), default_start)?;
     let plant = any.plant_config::<P, N>(c.sim.plant(c.plan.disturbance), c.plan.mass)?;
     on_bus(

@@ -65,6 +65,14 @@ impl Platform {
         }
     }
 
+    /// A platform of `mass` kg on a table for a robot file without `[platform]`: turning (where
+    /// pattern `P` turns) like the seed's plate scaled to that mass.
+    pub fn table_like_seed<P: MotionPattern<N>, const N: usize>(mass: Real) -> Self {
+        let turns = P::AXES.iter().any(|&a| a >= 3);
+        let inertia = if turns { mass * crate::seed::PLATFORM_INERTIA / crate::seed::PLATFORM_MASS } else { 0.0 };
+        Self::on_table(mass, inertia)
+    }
+
     /// The seed's platform: the 0.1 kg plate on its table.
     pub fn seed() -> Self {
         Self::on_table(crate::seed::PLATFORM_MASS, crate::seed::PLATFORM_INERTIA)

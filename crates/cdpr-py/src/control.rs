@@ -561,7 +561,7 @@ pub fn simulate<'py>(
     if calibrate == Some(true) && !seed_type {
         return Err(seed_type_only("simulate's calibrate=True (the load calibration)", robot.inner()).into());
     }
-    let setup = Setup { kinds: &kinds, config, runner, plant, calibrate: calibrate.unwrap_or(seed_type) };
+    let setup = Setup { kinds: &kinds, config, runner, plant, seed_type, calibrate: calibrate.unwrap_or(seed_type) };
     let dicts = cdpr_core::with_any_robot!(robot.inner(), r => simulate_typed(py, r, robot, &path, &timing, &setup))?;
     let mut dicts = dicts;
     if control.is_some_and(|c| c.is_instance_of::<PyString>() && c.extract::<String>().is_ok_and(|s| s != "all")) {
@@ -580,6 +580,8 @@ struct Setup<'a> {
     config: CycleConfig,
     runner: SessionConfig,
     plant: PlantConfig,
+    /// Planar pose, 4 cables, on a table: the seed plant's platform and the load calibration apply.
+    seed_type: bool,
     calibrate: bool,
 }
 
@@ -607,16 +609,9 @@ fn simulate_typed<'py, P: MotionPattern<N>, const N: usize, const M: usize>(
         }),
     );
     let (mut config, mut plant) = (setup.config, setup.plant);
-    let seed_type = P::NAME == "planar-pose" && M == 4 && robot.gravity_platform().is_none();
-    if !seed_type {
-        let platform = robot.platform_or_table::<P, N>(config.platform.mass);
-        config.platform = platform;
-        plant = PlantConfig {
-            errors: plant.errors,
-            seed: plant.seed,
-            disturbance: plant.disturbance,
-            ..PlantConfig::for_platform(&platform)
-        };
+    if !setup.seed_type {
+        config.platform = robot.platform_or_table::<P, N>(config.platform.mass);
+        plant = plant.on_platform(&config.platform);
     }
     let inner = robot.inner();
     let calibrate = setup.calibrate;

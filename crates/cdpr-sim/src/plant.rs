@@ -190,6 +190,17 @@ impl PlantConfig {
         }
     }
 
+    /// This configuration's build errors, their seed and the disturbance on [`Self::for_platform`]'s
+    /// platform: a robot file's plant with the errors of `SimArgs` or Python's `ideal`.
+    pub fn on_platform(self, platform: &Platform) -> Self {
+        PlantConfig {
+            errors: self.errors,
+            seed: self.seed,
+            disturbance: self.disturbance,
+            ..Self::for_platform(platform)
+        }
+    }
+
     /// True when the platform slides on a horizontal table (no gravity in its plane or space).
     pub fn on_table(&self) -> bool {
         !self.platform().has_gravity()

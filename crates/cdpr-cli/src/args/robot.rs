@@ -35,7 +35,7 @@ impl LoadedRobot {
     /// The platform for the planned weight and inertial wrench: the file's `[platform]`, else `mass`
     /// (`--mass`, kg) on a table with the seed plate's inertia scaled to it.
     pub fn platform(&self, mass: f64) -> Platform {
-        self.platform.unwrap_or_else(|| table_platform(mass, true))
+        self.platform.unwrap_or_else(|| Platform::table_like_seed::<PlanarPose, 3>(mass))
     }
 
     /// The built-in robot a simulated plant is built on for this robot: `seed-literal` for the literal
@@ -75,7 +75,7 @@ impl AnyLoaded {
             .description
             .platform_model::<P, N>()
             .map_err(|e| exit::coded(exit::USAGE, format!("robot description: {}", e.with_path(&self.name))))?;
-        Ok(file.unwrap_or_else(|| table_platform(mass, P::AXES.iter().any(|&a| a >= 3))))
+        Ok(file.unwrap_or_else(|| Platform::table_like_seed::<P, N>(mass)))
     }
 
     /// The robot a simulated plant is built on: for the seed's type the built-in robot, as
@@ -95,13 +95,7 @@ impl AnyLoaded {
         if self.is_seed_type() {
             return Ok(errors);
         }
-        let platform = self.platform::<P, N>(mass)?;
-        Ok(PlantConfig {
-            errors: errors.errors,
-            seed: errors.seed,
-            disturbance: errors.disturbance,
-            ..PlantConfig::for_platform(&platform)
-        })
+        Ok(errors.on_platform(&self.platform::<P, N>(mass)?))
     }
 
     /// A pose from option `what`'s `given` coordinates (the pattern's, whose trailing angles may be
@@ -124,13 +118,6 @@ impl AnyLoaded {
         v.resize(N, 0.0);
         Ok(v)
     }
-}
-
-/// A platform of `mass` kg on a table, for a file without `[platform]`: turning (if `turns`) like the
-/// seed's plate scaled to that mass.
-fn table_platform(mass: f64, turns: bool) -> Platform {
-    let inertia = if turns { mass * cdpr_core::seed::PLATFORM_INERTIA / cdpr_core::seed::PLATFORM_MASS } else { 0.0 };
-    Platform::on_table(mass, inertia)
 }
 
 /// Loads `spec` as [`load`] does, for any supported robot type; a file the core refuses exits with
